@@ -1,0 +1,1 @@
+//! `bake` stage (skeleton; filled by its issue).

@@ -1,0 +1,1 @@
+//! `cli` stage (skeleton; filled by its issue).

@@ -1,0 +1,1 @@
+//! `lod` stage (skeleton; filled by its issue).

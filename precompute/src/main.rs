@@ -1,0 +1,4 @@
+//! The `facetlod` command line (see `facetlod --help`).
+fn main() {
+    println!("facetlod: skeleton");
+}

@@ -1,0 +1,1 @@
+//! The perceptual metric of SPEC §2 (skeleton; see issue 3).

@@ -1,0 +1,1 @@
+//! `render` stage (skeleton; filled by its issue).
