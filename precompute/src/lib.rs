@@ -8,6 +8,7 @@
 pub mod bake;
 pub mod camera;
 pub mod cli;
+pub mod figure;
 pub mod image;
 pub mod lod;
 pub mod metric;

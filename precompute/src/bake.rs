@@ -1,1 +1,0 @@
-//! `bake` stage (skeleton; filled by its issue).

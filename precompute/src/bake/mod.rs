@@ -1,0 +1,1 @@
+//! `bake` stage (in progress, issue 5).

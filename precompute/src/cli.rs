@@ -1,1 +1,0 @@
-//! `cli` stage (skeleton; filled by its issue).

@@ -1,0 +1,1 @@
+//! `cli` stage (in progress, issue 5).

@@ -1,0 +1,576 @@
+//! Pictures for people: the images and plots that `docs/` shows and the CLI writes.
+//!
+//! * Image writers turn an [`Image`] into an 8-bit PNG with a fixed, documented mapping:
+//!   [`save_gray`] (linear ramp between two values), [`save_signed`] (a diverging blue–white–red
+//!   map symmetric about 0, for faceting signals and filtered contrast), [`save_heat`] (a
+//!   viridis-like ramp over [0, 1], for visibility maps), [`save_log_magnitude`] (log₁₀ of a
+//!   magnitude image, e.g. a spectrum). [`save_exr`] keeps the 32-bit float values.
+//! * [`LinePlot`] draws line/point series with axes, labels and optional horizontal reference
+//!   lines (e.g. a threshold) to PNG through `plotters`' bitmap backend.
+//!
+//! Text in plots needs a TrueType font. None is bundled: the first plot registers DejaVu Sans
+//! (or Liberation Sans) from the usual system font folders, or the font named by the
+//! `FACETLOD_FONT` environment variable. Without one, plots are drawn without text (axes,
+//! ticks and curves only) rather than failing.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+
+use crate::image::Image;
+
+/// Why a picture could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    /// The image has no pixels or its size does not match its data.
+    #[error("{path}: cannot write an empty or malformed {width}×{height} image")]
+    BadImage {
+        /// Destination file.
+        path: PathBuf,
+        /// Width of the offending image.
+        width: usize,
+        /// Height of the offending image.
+        height: usize,
+    },
+    /// Encoding or writing the file failed.
+    #[error("{path}: {source}")]
+    Write {
+        /// Destination file.
+        path: PathBuf,
+        /// The encoder's error.
+        source: ::image::ImageError,
+    },
+    /// Drawing the plot failed.
+    #[error("{path}: drawing the plot failed: {message}")]
+    Plot {
+        /// Destination file.
+        path: PathBuf,
+        /// What the plotting library said.
+        message: String,
+    },
+}
+
+fn check(path: &Path, img: &Image) -> Result<(), FigureError> {
+    if img.width == 0 || img.height == 0 || img.data.len() != img.width * img.height {
+        return Err(FigureError::BadImage {
+            path: path.to_path_buf(),
+            width: img.width,
+            height: img.height,
+        });
+    }
+    Ok(())
+}
+
+fn write_rgb(path: &Path, width: usize, height: usize, rgb: Vec<u8>) -> Result<(), FigureError> {
+    let buf = ::image::RgbImage::from_raw(width as u32, height as u32, rgb).ok_or_else(|| {
+        FigureError::BadImage {
+            path: path.to_path_buf(),
+            width,
+            height,
+        }
+    })?;
+    buf.save(path).map_err(|source| FigureError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn map_image(path: &Path, img: &Image, colour: impl Fn(f32) -> [u8; 3]) -> Result<(), FigureError> {
+    check(path, img)?;
+    let mut rgb = Vec::with_capacity(img.data.len() * 3);
+    for &v in &img.data {
+        rgb.extend_from_slice(&colour(v));
+    }
+    write_rgb(path, img.width, img.height, rgb)
+}
+
+fn unit_to_u8(t: f32) -> u8 {
+    if t.is_nan() {
+        return 0;
+    }
+    (t.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+/// Largest finite `|v|` in the image (0 when there is none).
+pub fn max_abs(img: &Image) -> f32 {
+    img.data
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f32, |m, v| m.max(v.abs()))
+}
+
+/// Writes `img` as a grey PNG: `lo` maps to black, `hi` to white, linearly (values are
+/// clamped; NaN is black). The PNG stores the ramp as sRGB-encoded bytes as they are.
+pub fn save_gray(path: &Path, img: &Image, lo: f32, hi: f32) -> Result<(), FigureError> {
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    map_image(path, img, |v| {
+        let g = unit_to_u8((v - lo) / span);
+        [g, g, g]
+    })
+}
+
+/// The diverging colour of `t ∈ [−1, 1]`: blue (−1) → white (0) → red (+1).
+pub fn diverging(t: f32) -> [u8; 3] {
+    let t = if t.is_nan() { 0.0 } else { t.clamp(-1.0, 1.0) };
+    let (r, g, b) = if t >= 0.0 {
+        (1.0, 1.0 - 0.85 * t, 1.0 - 0.85 * t)
+    } else {
+        (1.0 + 0.85 * t, 1.0 + 0.85 * t, 1.0)
+    };
+    [unit_to_u8(r), unit_to_u8(g), unit_to_u8(b)]
+}
+
+/// Writes a signed image with the [`diverging`] map, `±scale` at the ends. With `scale = None`
+/// the image's own largest `|v|` is used (returned, so a caption can state it).
+pub fn save_signed(path: &Path, img: &Image, scale: Option<f32>) -> Result<f32, FigureError> {
+    let scale = scale
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .unwrap_or_else(|| max_abs(img).max(f32::MIN_POSITIVE));
+    map_image(path, img, |v| diverging(v / scale))?;
+    Ok(scale)
+}
+
+/// Viridis-like colour of `t ∈ [0, 1]` (piecewise-linear through five of viridis' key colours;
+/// perceptually ordered dark blue → green → yellow). NaN maps to black.
+pub fn heat(t: f32) -> [u8; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.230, 0.322, 0.546],
+        [0.128, 0.567, 0.551],
+        [0.369, 0.789, 0.383],
+        [0.993, 0.906, 0.144],
+    ];
+    if t.is_nan() {
+        return [0, 0, 0];
+    }
+    let x = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f32;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - k as f32;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    [
+        unit_to_u8(a[0] + (b[0] - a[0]) * f),
+        unit_to_u8(a[1] + (b[1] - a[1]) * f),
+        unit_to_u8(a[2] + (b[2] - a[2]) * f),
+    ]
+}
+
+/// Writes a [0, 1] image (a visibility map, a probability) with the [`heat`] ramp.
+pub fn save_heat(path: &Path, img: &Image) -> Result<(), FigureError> {
+    map_image(path, img, heat)
+}
+
+/// Writes `log₁₀(magnitude)` with the [`heat`] ramp over `decades` decades below the image's
+/// maximum (e.g. a spectrum's magnitude with `decades = 6`). Zero maps to the bottom.
+pub fn save_log_magnitude(path: &Path, img: &Image, decades: f32) -> Result<(), FigureError> {
+    let top = max_abs(img).max(f32::MIN_POSITIVE).log10();
+    let decades = if decades > 0.0 { decades } else { 6.0 };
+    map_image(path, img, |v| {
+        let l = v.abs().max(f32::MIN_POSITIVE).log10();
+        heat((l - (top - decades)) / decades)
+    })
+}
+
+/// Writes the 32-bit float values as a single-layer OpenEXR (the value in R, G and B).
+pub fn save_exr(path: &Path, img: &Image) -> Result<(), FigureError> {
+    check(path, img)?;
+    let data: Vec<f32> = img.data.iter().flat_map(|&v| [v, v, v]).collect();
+    let buf = ::image::Rgb32FImage::from_raw(img.width as u32, img.height as u32, data)
+        .ok_or_else(|| FigureError::BadImage {
+            path: path.to_path_buf(),
+            width: img.width,
+            height: img.height,
+        })?;
+    ::image::DynamicImage::ImageRgb32F(buf)
+        .save_with_format(path, ::image::ImageFormat::OpenExr)
+        .map_err(|source| FigureError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// Nearest-neighbour enlargement by an integer factor (small images stay legible in docs).
+pub fn upscale(img: &Image, factor: usize) -> Image {
+    let factor = factor.max(1);
+    let (w, h) = (img.width * factor, img.height * factor);
+    let mut data = Vec::with_capacity(w * h);
+    for j in 0..h {
+        for i in 0..w {
+            data.push(img.get(i / factor, j / factor).unwrap_or(0.0));
+        }
+    }
+    Image {
+        width: w,
+        height: h,
+        data,
+    }
+}
+
+/// Places images side by side (top-aligned) with `gap` pixels of `fill` between them.
+pub fn hstack(images: &[&Image], gap: usize, fill: f32) -> Image {
+    let height = images.iter().map(|im| im.height).max().unwrap_or(0);
+    let width =
+        images.iter().map(|im| im.width).sum::<usize>() + gap * images.len().saturating_sub(1);
+    let mut out = Image::filled(width, height, fill);
+    let mut x0 = 0;
+    for im in images {
+        for j in 0..im.height {
+            let src = im.row(j);
+            let start = j * width + x0;
+            if let Some(dst) = out.data.get_mut(start..start + src.len()) {
+                dst.copy_from_slice(src);
+            }
+        }
+        x0 += im.width + gap;
+    }
+    out
+}
+
+/// How a [`Series`] is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Mark {
+    /// A polyline through the points.
+    #[default]
+    Line,
+    /// A small filled circle at each point.
+    Points,
+}
+
+/// One curve of a [`LinePlot`].
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// `(x, y)` points, in drawing order; non-finite points are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Line or points.
+    pub mark: Mark,
+}
+
+impl Series {
+    /// A polyline series.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.into(),
+            points,
+            mark: Mark::Line,
+        }
+    }
+
+    /// A point series.
+    pub fn points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.into(),
+            points,
+            mark: Mark::Points,
+        }
+    }
+}
+
+/// A 2-D line plot with labelled axes, written as PNG.
+#[derive(Clone, Debug)]
+pub struct LinePlot {
+    /// Caption above the plot.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Logarithmic x axis (non-positive x values are skipped).
+    pub x_log: bool,
+    /// Logarithmic y axis (non-positive y values are skipped).
+    pub y_log: bool,
+    /// x range; `None` fits the data.
+    pub x_range: Option<(f64, f64)>,
+    /// y range; `None` fits the data.
+    pub y_range: Option<(f64, f64)>,
+    /// Horizontal reference lines `(y, label)`, drawn dashed in grey.
+    pub hlines: Vec<(f64, String)>,
+    /// The curves.
+    pub series: Vec<Series>,
+    /// Picture size in pixels.
+    pub size: (u32, u32),
+}
+
+impl Default for LinePlot {
+    fn default() -> Self {
+        Self {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            x_log: false,
+            y_log: false,
+            x_range: None,
+            y_range: None,
+            hlines: Vec::new(),
+            series: Vec::new(),
+            size: (900, 600),
+        }
+    }
+}
+
+/// Registers a system sans-serif font with plotters once; `false` when none was found.
+fn font_available() -> bool {
+    static FONT: OnceLock<bool> = OnceLock::new();
+    *FONT.get_or_init(|| {
+        let mut candidates: Vec<PathBuf> = Vec::new();
+        if let Some(p) = std::env::var_os("FACETLOD_FONT") {
+            candidates.push(PathBuf::from(p));
+        }
+        for p in [
+            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+            "/usr/share/fonts/TTF/DejaVuSans.ttf",
+            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+            "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+            "/Library/Fonts/Arial.ttf",
+            "C:\\Windows\\Fonts\\arial.ttf",
+        ] {
+            candidates.push(PathBuf::from(p));
+        }
+        for path in candidates {
+            if let Ok(bytes) = std::fs::read(&path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    })
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+fn finite_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return if log { (1.0, 10.0) } else { (0.0, 1.0) };
+    }
+    if hi == lo {
+        return if log {
+            (lo / 2.0, hi * 2.0)
+        } else {
+            (lo - 0.5, hi + 0.5)
+        };
+    }
+    if log {
+        (lo, hi)
+    } else {
+        let pad = 0.04 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
+
+impl LinePlot {
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let xs = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0));
+        let ys = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .chain(self.hlines.iter().map(|h| h.0));
+        (
+            self.x_range.unwrap_or_else(|| finite_range(xs, self.x_log)),
+            self.y_range.unwrap_or_else(|| finite_range(ys, self.y_log)),
+        )
+    }
+
+    /// Draws the plot to a PNG file.
+    pub fn save_png(&self, path: &Path) -> Result<(), FigureError> {
+        let (w, h) = (self.size.0.max(64), self.size.1.max(64));
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        let text = font_available();
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            let plot_err = |e: &dyn std::fmt::Display| FigureError::Plot {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            };
+            let ((x0, x1), (y0, y1)) = self.ranges();
+            match (self.x_log, self.y_log) {
+                (false, false) => self.draw(&root, x0..x1, y0..y1, text),
+                (true, false) => self.draw(&root, (x0..x1).log_scale(), y0..y1, text),
+                (false, true) => self.draw(&root, x0..x1, (y0..y1).log_scale(), text),
+                (true, true) => self.draw(&root, (x0..x1).log_scale(), (y0..y1).log_scale(), text),
+            }
+            .map_err(|e| plot_err(&e))?;
+            root.present().map_err(|e| plot_err(&e))?;
+        }
+        write_rgb(path, w as usize, h as usize, rgb)
+    }
+
+    fn draw<'a, X, Y>(
+        &self,
+        root: &DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>,
+        x: X,
+        y: Y,
+        text: bool,
+    ) -> Result<(), String>
+    where
+        X: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+        Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+        X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+        Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+    {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        let mut builder = ChartBuilder::on(root);
+        builder.margin(18);
+        if text {
+            builder
+                .caption(&self.title, ("sans-serif", 22))
+                .x_label_area_size(48)
+                .y_label_area_size(64);
+        } else {
+            builder.x_label_area_size(8).y_label_area_size(8);
+        }
+        let mut chart = builder.build_cartesian_2d(x, y).map_err(|x| e(&x))?;
+        let mut mesh = chart.configure_mesh();
+        if text {
+            mesh.x_desc(&self.x_label)
+                .y_desc(&self.y_label)
+                .label_style(("sans-serif", 15));
+        } else {
+            mesh.x_labels(0).y_labels(0);
+        }
+        mesh.draw().map_err(|x| e(&x))?;
+
+        let log_ok = |p: &(f64, f64)| {
+            p.0.is_finite()
+                && p.1.is_finite()
+                && (!self.x_log || p.0 > 0.0)
+                && (!self.y_log || p.1 > 0.0)
+        };
+        let (xr, _) = self.ranges();
+        for (value, label) in &self.hlines {
+            let grey = RGBColor(110, 110, 110);
+            let pts = vec![(xr.0, *value), (xr.1, *value)];
+            let series = chart
+                .draw_series(DashedLineSeries::new(pts, 8, 5, grey.stroke_width(2)))
+                .map_err(|x| e(&x))?;
+            if text && !label.is_empty() {
+                series.label(label.as_str()).legend(move |(lx, ly)| {
+                    PathElement::new(vec![(lx, ly), (lx + 18, ly)], grey.stroke_width(2))
+                });
+            }
+        }
+        for (k, s) in self.series.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(log_ok).collect();
+            let anno = match s.mark {
+                Mark::Line => chart
+                    .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+                    .map_err(|x| e(&x))?,
+                Mark::Points => chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
+                    .map_err(|x| e(&x))?,
+            };
+            if text && !s.name.is_empty() {
+                anno.label(s.name.as_str()).legend(move |(lx, ly)| {
+                    PathElement::new(vec![(lx, ly), (lx + 18, ly)], colour.stroke_width(3))
+                });
+            }
+        }
+        if text && (self.series.iter().any(|s| !s.name.is_empty()) || !self.hlines.is_empty()) {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 15))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|x| e(&x))?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("facetlod-figure-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn colour_maps_are_ordered_and_centred() {
+        assert_eq!(diverging(0.0), [255, 255, 255]);
+        assert!(diverging(1.0)[0] > diverging(1.0)[2]); // red end
+        assert!(diverging(-1.0)[2] > diverging(-1.0)[0]); // blue end
+                                                          // Viridis-like ramp: brightness (sum) grows monotonically.
+        let lum = |t: f32| heat(t).iter().map(|&c| c as u32).sum::<u32>();
+        let mut last = 0;
+        for k in 0..=20 {
+            let l = lum(k as f32 / 20.0);
+            assert!(l >= last, "heat ramp not monotone at {k}");
+            last = l;
+        }
+    }
+
+    #[test]
+    fn images_round_trip_through_png_and_exr() {
+        let img = Image::from_vec(4, 2, vec![-1.0, -0.5, 0.0, 0.5, 1.0, 0.25, 0.75, 0.0]).unwrap();
+        let p = tmp("signed.png");
+        assert_eq!(save_signed(&p, &img, None).unwrap(), 1.0);
+        let back = ::image::open(&p).unwrap().to_rgb8();
+        assert_eq!(back.dimensions(), (4, 2));
+        assert_eq!(back.get_pixel(2, 0).0, [255, 255, 255]);
+        let e = tmp("values.exr");
+        save_exr(&e, &img).unwrap();
+        let back = ::image::open(&e).unwrap().to_rgb32f();
+        assert_eq!(back.get_pixel(1, 0).0[0], -0.5);
+        let empty = Image::filled(0, 0, 0.0);
+        assert!(save_heat(&tmp("empty.png"), &empty).is_err());
+    }
+
+    #[test]
+    fn plots_are_written() {
+        let plot = LinePlot {
+            title: "test".into(),
+            x_log: true,
+            series: vec![Series::line(
+                "a",
+                vec![(1.0, 0.1), (10.0, 0.5), (100.0, 0.2)],
+            )],
+            hlines: vec![(0.3, "threshold".into())],
+            size: (320, 240),
+            ..LinePlot::default()
+        };
+        let p = tmp("plot.png");
+        plot.save_png(&p).unwrap();
+        assert_eq!(
+            ::image::open(&p).unwrap().to_rgb8().dimensions(),
+            (320, 240)
+        );
+    }
+
+    #[test]
+    fn stacking_and_upscaling_keep_values() {
+        let a = Image::from_vec(2, 1, vec![1.0, 2.0]).unwrap();
+        let b = Image::from_vec(1, 2, vec![3.0, 4.0]).unwrap();
+        let s = hstack(&[&a, &b], 1, 0.0);
+        assert_eq!((s.width, s.height), (4, 2));
+        assert_eq!(s.data, vec![1.0, 2.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0]);
+        let u = upscale(&a, 3);
+        assert_eq!((u.width, u.height), (6, 3));
+        assert_eq!(u.get(5, 2), Some(2.0));
+    }
+}
