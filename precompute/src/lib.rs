@@ -12,5 +12,6 @@ pub mod figure;
 pub mod image;
 pub mod lod;
 pub mod metric;
+pub mod procedural;
 pub mod render;
 pub mod scene;

@@ -1,1 +1,666 @@
-//! `render` stage (skeleton; filled by its issue).
+//! `render` stage: an `obvhs` BVH2 ray tracer giving the value image `v` and the coverage image
+//! of one view (SPEC §1), the two renders whose difference is Qu & Meyer's faceting signal (§2).
+//!
+//! * Primary rays only, `s × s` stratified samples per pixel at sub-pixel offsets
+//!   `((a + 0.5)/s, (b + 0.5)/s)` averaged with a box filter; the same positions for every model,
+//!   so a reference and an LOD are sampled identically.
+//! * A sample's value is `v = a · (max(n·l, 0) + k_a)` (SPEC §1; Qu & Meyer §2.1's `I = n·l`
+//!   plus an ambient term), with `a` the material's linear luminance times its texture
+//!   (bilinear, repeat wrap); misses take the background value.
+//! * Shading models (Qu & Meyer §2.3): `flat` (geometric normal), `gouraud` (Lambert at the
+//!   vertices, interpolated), `phong` (interpolated, renormalised normals). Faces are two-sided:
+//!   where the geometric normal faces away from the ray the shading normals are negated.
+//! * The BVH (obvhs BVH2, `RtTriangle`s reordered by `primitive_indices`) is built once per model
+//!   in [`Renderer::new`]; rays are traced in coherent 4 × 4 sample packets ([`packet`]) by
+//!   `rayon` over bands of rows. Every pixel's result depends only on its own samples, summed
+//!   in a fixed order, so images are identical whatever the thread count.
+
+mod packet;
+
+use std::time::{Duration, Instant};
+
+use glam::{Vec2, Vec3, Vec3A};
+use obvhs::{bvh2::Bvh2, rt_triangle::RtTriangle, triangle::Triangle, BvhBuildParams};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::image::Image;
+use crate::scene::{Material, Model, Texture};
+
+/// Errors from building a renderer or rendering.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RenderError {
+    /// The model has no (non-degenerate) triangle to trace.
+    #[error("model '{model}' has no renderable triangle ({dropped} zero-area triangles dropped)")]
+    NoTriangles {
+        /// Model name.
+        model: String,
+        /// Zero-area triangles dropped.
+        dropped: usize,
+    },
+    /// A triangle refers to a vertex that does not exist.
+    #[error("model '{model}': triangle {triangle} refers to vertex {index}, but there are only {count} vertices")]
+    IndexOutOfRange {
+        /// Model name.
+        model: String,
+        /// Triangle index.
+        triangle: usize,
+        /// The bad vertex index.
+        index: u32,
+        /// Number of vertices.
+        count: usize,
+    },
+    /// A vertex attribute array has the wrong length.
+    #[error("model '{model}': {attribute} has {len} entries, expected {expected}")]
+    AttributeLength {
+        /// Model name.
+        model: String,
+        /// Attribute name (`normals`, `uvs`, `triangle_materials`).
+        attribute: &'static str,
+        /// Its length.
+        len: usize,
+        /// The expected length.
+        expected: usize,
+    },
+    /// A vertex position, normal or UV is NaN or infinite.
+    #[error("model '{model}': {attribute} of vertex {vertex} is not finite")]
+    NonFinite {
+        /// Model name.
+        model: String,
+        /// Attribute name.
+        attribute: &'static str,
+        /// Vertex index.
+        vertex: usize,
+    },
+    /// A triangle refers to a material that does not exist.
+    #[error("model '{model}': triangle {triangle} uses material {material}, but there are only {count}")]
+    MaterialOutOfRange {
+        /// Model name.
+        model: String,
+        /// Triangle index.
+        triangle: usize,
+        /// The bad material index.
+        material: u32,
+        /// Number of materials.
+        count: usize,
+    },
+    /// A texture's texel array does not match its size.
+    #[error("model '{model}': texture of material {material} is {width}×{height} but has {len} texels")]
+    BadTexture {
+        /// Model name.
+        model: String,
+        /// Material index.
+        material: usize,
+        /// Texture width.
+        width: u32,
+        /// Texture height.
+        height: u32,
+        /// Number of texels.
+        len: usize,
+    },
+    /// A render setting is unusable.
+    #[error("render settings: {0}")]
+    Settings(String),
+}
+
+/// Shading model (SPEC §1; Qu & Meyer §2.3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shading {
+    /// Geometric face normal.
+    Flat,
+    /// Lambert evaluated at the three vertices, interpolated barycentrically.
+    Gouraud,
+    /// Vertex normals interpolated barycentrically and renormalised, Lambert per sample.
+    #[default]
+    Phong,
+}
+
+impl Shading {
+    /// The lowercase name used in configurations and table headers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shading::Flat => "flat",
+            Shading::Gouraud => "gouraud",
+            Shading::Phong => "phong",
+        }
+    }
+}
+
+/// The directional light (SPEC §1). Vectors point *towards* the light (the `l` of `n·l`) and
+/// need not be unit length.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Light {
+    /// Shines along the view direction: `l = −forward` (Qu & Meyer's "perpendicular" light).
+    #[default]
+    Headlight,
+    /// Fixed in camera space: `[x, y, z]` with x = image right, y = image up, z = towards the
+    /// viewer (`−forward`), so `Camera([0, 0, 1])` is the headlight.
+    Camera([f32; 3]),
+    /// Fixed in object space.
+    Object([f32; 3]),
+}
+
+impl Light {
+    /// The unit direction towards the light in object space for this camera.
+    pub fn direction(&self, camera: &Camera) -> Result<Vec3, RenderError> {
+        let v = match *self {
+            Light::Headlight => -camera.forward,
+            Light::Camera([x, y, z]) => camera.right * x + camera.up * y - camera.forward * z,
+            Light::Object(v) => Vec3::from(v),
+        };
+        if v.is_finite() && v.length_squared() > 1e-20 {
+            Ok(v.normalize())
+        } else {
+            Err(RenderError::Settings(format!(
+                "light direction {self:?} must be finite and non-zero"
+            )))
+        }
+    }
+}
+
+/// Everything that fixes how a view is rendered (SPEC §1 defaults).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RenderSettings {
+    /// Shading model (default `phong`).
+    pub shading: Shading,
+    /// Light (default headlight).
+    pub light: Light,
+    /// `s`: samples per pixel along each axis (default 2, so 4 samples per pixel).
+    pub samples_per_axis: u32,
+    /// Value `v_bg` of rays that miss (default 0.18).
+    pub background: f32,
+    /// Ambient term `k_a` (default 0).
+    pub ambient: f32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            shading: Shading::Phong,
+            light: Light::Headlight,
+            samples_per_axis: 2,
+            background: 0.18,
+            ambient: 0.0,
+        }
+    }
+}
+
+/// The most samples per axis accepted (64² = 4096 samples per pixel).
+pub const MAX_SAMPLES_PER_AXIS: u32 = 64;
+
+impl RenderSettings {
+    /// Checks the settings: `1 ≤ s ≤ 64`, finite background and ambient.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        if self.samples_per_axis == 0 || self.samples_per_axis > MAX_SAMPLES_PER_AXIS {
+            return Err(RenderError::Settings(format!(
+                "samples_per_axis = {} must be in 1..={MAX_SAMPLES_PER_AXIS}",
+                self.samples_per_axis
+            )));
+        }
+        if !self.background.is_finite() || !self.ambient.is_finite() {
+            return Err(RenderError::Settings(format!(
+                "background ({}) and ambient ({}) must be finite",
+                self.background, self.ambient
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One rendered view: the value image `v` and the coverage image (fraction of each pixel's
+/// samples that hit the object), both `N × N` for the camera's window.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Render {
+    /// Box-filtered sample values `v` (background where no sample hit).
+    pub value: Image,
+    /// Fraction of the pixel's samples that hit the object, in [0, 1].
+    pub coverage: Image,
+    /// Primary rays traced (`N² · s²`).
+    pub rays: u64,
+    /// Rays that hit the object.
+    pub hits: u64,
+}
+
+/// Per-triangle shading data, stored in BVH order.
+#[derive(Clone, Copy, Debug)]
+struct ShadeTri {
+    n: [Vec3; 3],
+    /// Unit geometric normal `(p1 − p0) × (p2 − p0)` normalised.
+    ng: Vec3,
+    uv: [Vec2; 3],
+    material: u32,
+}
+
+/// A model prepared for ray tracing: its BVH (built once) and shading data.
+pub struct Renderer {
+    bvh: Bvh2,
+    /// Triangles in BVH leaf order (`rt[i]` is model triangle `source[i]`).
+    rt: Vec<RtTriangle>,
+    shade: Vec<ShadeTri>,
+    source: Vec<u32>,
+    materials: Vec<Material>,
+    has_uvs: bool,
+    dropped: usize,
+    build_time: Duration,
+}
+
+/// The closest hit of one ray: BVH slot and the barycentric weights of vertices 1 and 2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Hit {
+    pub slot: u32,
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+}
+
+impl Hit {
+    pub(crate) const MISS: Hit = Hit {
+        slot: u32::MAX,
+        t: f32::INFINITY,
+        u: 0.0,
+        v: 0.0,
+    };
+}
+
+impl Renderer {
+    /// Validates the model and builds its BVH (obvhs BVH2, `medium_build`). Zero-area triangles
+    /// are dropped and counted ([`Renderer::dropped_triangles`]).
+    pub fn new(model: &Model) -> Result<Renderer, RenderError> {
+        let name = &model.name;
+        let nv = model.positions.len();
+        let attr_len = |attribute: &'static str, len: usize, expected: usize| {
+            if len == expected {
+                Ok(())
+            } else {
+                Err(RenderError::AttributeLength {
+                    model: name.clone(),
+                    attribute,
+                    len,
+                    expected,
+                })
+            }
+        };
+        attr_len("normals", model.normals.len(), nv)?;
+        let has_uvs = !model.uvs.is_empty();
+        if has_uvs {
+            attr_len("uvs", model.uvs.len(), nv)?;
+        }
+        if !model.triangle_materials.is_empty() {
+            attr_len(
+                "triangle_materials",
+                model.triangle_materials.len(),
+                model.triangles.len(),
+            )?;
+        }
+        let non_finite = |attribute: &'static str, vertex: usize| RenderError::NonFinite {
+            model: name.clone(),
+            attribute,
+            vertex,
+        };
+        for (i, p) in model.positions.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(non_finite("position", i));
+            }
+            if !model.normals[i].is_finite() {
+                return Err(non_finite("normal", i));
+            }
+            if has_uvs && !model.uvs[i].is_finite() {
+                return Err(non_finite("uv", i));
+            }
+        }
+        let materials = if model.materials.is_empty() {
+            vec![Material::default()]
+        } else {
+            model.materials.clone()
+        };
+        for (k, m) in materials.iter().enumerate() {
+            if let Some(t) = &m.texture {
+                let expected = t.width as usize * t.height as usize;
+                if expected == 0 || t.texels.len() != expected {
+                    return Err(RenderError::BadTexture {
+                        model: name.clone(),
+                        material: k,
+                        width: t.width,
+                        height: t.height,
+                        len: t.texels.len(),
+                    });
+                }
+            }
+            if !m.base_luminance.is_finite() {
+                return Err(RenderError::Settings(format!(
+                    "model '{name}': material {k} has a non-finite base luminance"
+                )));
+            }
+        }
+
+        let mut tris = Vec::with_capacity(model.triangles.len());
+        let mut kept = Vec::with_capacity(model.triangles.len());
+        let mut dropped = 0;
+        for (t, idx) in model.triangles.iter().enumerate() {
+            for &i in idx {
+                if i as usize >= nv {
+                    return Err(RenderError::IndexOutOfRange {
+                        model: name.clone(),
+                        triangle: t,
+                        index: i,
+                        count: nv,
+                    });
+                }
+            }
+            let material = model.triangle_materials.get(t).copied().unwrap_or(0);
+            if material as usize >= materials.len() {
+                return Err(RenderError::MaterialOutOfRange {
+                    model: name.clone(),
+                    triangle: t,
+                    material,
+                    count: materials.len(),
+                });
+            }
+            let p = idx.map(|i| model.positions[i as usize]);
+            let ng = (p[1] - p[0]).cross(p[2] - p[0]);
+            if !(ng.length_squared() > 0.0) || !ng.is_finite() {
+                dropped += 1;
+                continue;
+            }
+            tris.push(Triangle {
+                v0: p[0].into(),
+                v1: p[1].into(),
+                v2: p[2].into(),
+            });
+            kept.push(t as u32);
+        }
+        if tris.is_empty() {
+            return Err(RenderError::NoTriangles {
+                model: name.clone(),
+                dropped,
+            });
+        }
+
+        let start = Instant::now();
+        let bvh = obvhs::bvh2::builder::build_bvh2_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let build_time = start.elapsed();
+
+        let mut rt = Vec::with_capacity(bvh.primitive_indices.len());
+        let mut shade = Vec::with_capacity(bvh.primitive_indices.len());
+        let mut source = Vec::with_capacity(bvh.primitive_indices.len());
+        for &pi in &bvh.primitive_indices {
+            let pi = pi as usize;
+            let tri = &tris[pi];
+            let t = kept[pi] as usize;
+            let idx = model.triangles[t];
+            rt.push(RtTriangle::from(tri));
+            let p = idx.map(|i| model.positions[i as usize]);
+            let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+            let n = idx.map(|i| model.normals[i as usize]);
+            let uv = if has_uvs {
+                idx.map(|i| model.uvs[i as usize])
+            } else {
+                [Vec2::ZERO; 3]
+            };
+            shade.push(ShadeTri {
+                n,
+                ng,
+                uv,
+                material: model.triangle_materials.get(t).copied().unwrap_or(0),
+            });
+            source.push(t as u32);
+        }
+        Ok(Renderer {
+            bvh,
+            rt,
+            shade,
+            source,
+            materials,
+            has_uvs,
+            dropped,
+            build_time,
+        })
+    }
+
+    /// Number of triangles traced (the model's, less the dropped zero-area ones).
+    pub fn triangle_count(&self) -> usize {
+        self.rt.len()
+    }
+
+    /// Number of zero-area triangles dropped when building.
+    pub fn dropped_triangles(&self) -> usize {
+        self.dropped
+    }
+
+    /// Wall time of the BVH build in [`Renderer::new`].
+    pub fn build_time(&self) -> Duration {
+        self.build_time
+    }
+
+    /// The model triangle index hit in BVH slot `slot`.
+    pub fn source_triangle(&self, slot: usize) -> Option<u32> {
+        self.source.get(slot).copied()
+    }
+
+    /// Renders the camera's whole `N × N` window.
+    pub fn render(&self, camera: &Camera, settings: &RenderSettings) -> Result<Render, RenderError> {
+        let n = camera.window;
+        self.render_region(camera, settings, 0..n, 0..n)
+    }
+
+    /// Renders the part `columns × rows` of the camera's window (pixel indices of the full
+    /// window), e.g. a few scanlines; pixels are exactly those of [`Renderer::render`].
+    pub fn render_region(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        columns: std::ops::Range<usize>,
+        rows: std::ops::Range<usize>,
+    ) -> Result<Render, RenderError> {
+        settings.validate()?;
+        let light = light_direction(settings, camera)?;
+        let n = camera.window;
+        let columns = columns.start.min(n)..columns.end.min(n);
+        let rows = rows.start.min(n)..rows.end.min(n);
+        let width = columns.len();
+        let height = rows.len();
+        let s = settings.samples_per_axis as usize;
+        let ctx = Frame {
+            origin: camera.position.into(),
+            right: Vec3A::from(camera.right) * (1.0 / camera.focal) as f32,
+            up: Vec3A::from(camera.up) * (1.0 / camera.focal) as f32,
+            forward: camera.forward.into(),
+            half: n as f64 / 2.0,
+            s,
+            light,
+            settings: *settings,
+            x0: columns.start,
+        };
+        let mut value = vec![0.0f32; width * height];
+        let mut coverage = vec![0.0f32; width * height];
+        let band = BAND_ROWS * width;
+        let hits: u64 = if width == 0 {
+            0
+        } else {
+            value
+                .par_chunks_mut(band)
+                .zip(coverage.par_chunks_mut(band))
+                .enumerate()
+                .map(|(b, (vband, cband))| {
+                    self.render_band(&ctx, rows.start + b * BAND_ROWS, width, vband, cband)
+                })
+                .sum()
+        };
+        let to_image = |d: Vec<f32>| Image::from_vec(width, height, d).unwrap_or_else(|| Image::filled(0, 0, 0.0));
+        Ok(Render {
+            value: to_image(value),
+            coverage: to_image(coverage),
+            rays: (width * height * s * s) as u64,
+            hits,
+        })
+    }
+
+    /// A band of up to [`BAND_ROWS`] pixel rows starting at window row `j0`: its `rows·s`
+    /// sample rows are traced in packets of 4 × 4 neighbouring samples.
+    fn render_band(
+        &self,
+        ctx: &Frame,
+        j0: usize,
+        width: usize,
+        vband: &mut [f32],
+        cband: &mut [f32],
+    ) -> u64 {
+        let s = ctx.s;
+        let rows = vband.len() / width;
+        let inv_s = 1.0 / s as f64;
+        let mut vsum = vec![0.0f32; vband.len()];
+        let mut hsum = vec![0u32; vband.len()];
+        let mut hits = 0u64;
+        let sample_cols = width * s;
+        let sample_rows = rows * s;
+        let mut out = [Hit::MISS; packet::LANES];
+        let mut sy = 0;
+        while sy < sample_rows {
+            let rows_here = (sample_rows - sy).min(packet::LANES_Y);
+            let mut sx = 0;
+            while sx < sample_cols {
+                let cols_here = (sample_cols - sx).min(packet::LANES_X);
+                let mut rays = packet::Packet::empty(ctx.origin);
+                for b in 0..rows_here {
+                    // Sample row (sy + b) of the band: pixel row j0 + (sy + b) / s, sub-row
+                    // (sy + b) % s; its image y is j + (b' + 0.5)/s − N/2 (SPEC §1).
+                    let y = (j0 * s + sy + b) as f64 * inv_s + 0.5 * inv_s - ctx.half;
+                    for a in 0..cols_here {
+                        let x = (ctx.x0 * s + sx + a) as f64 * inv_s + 0.5 * inv_s - ctx.half;
+                        let d = ctx.right * x as f32 - ctx.up * y as f32 + ctx.forward;
+                        rays.set(b * packet::LANES_X + a, d);
+                    }
+                }
+                packet::trace(self, &rays, &mut out);
+                for b in 0..rows_here {
+                    let prow = (sy + b) / s;
+                    for a in 0..cols_here {
+                        let lane = b * packet::LANES_X + a;
+                        let px = prow * width + (sx + a) / s;
+                        let h = out[lane];
+                        if h.slot != u32::MAX {
+                            vsum[px] += self.shade(ctx, &h, rays.dir(lane));
+                            hsum[px] += 1;
+                            hits += 1;
+                        } else {
+                            vsum[px] += ctx.settings.background;
+                        }
+                    }
+                }
+                sx += cols_here;
+            }
+            sy += rows_here;
+        }
+        let inv = 1.0 / (s * s) as f32;
+        for i in 0..vband.len() {
+            vband[i] = vsum[i] * inv;
+            cband[i] = hsum[i] as f32 * inv;
+        }
+        hits
+    }
+
+    /// The value `v = a · (max(n·l, 0) + k_a)` of a hit (SPEC §1).
+    fn shade(&self, ctx: &Frame, h: &Hit, dir: Vec3A) -> f32 {
+        let tri = &self.shade[h.slot as usize];
+        let (u, v) = (h.u, h.v);
+        let w = 1.0 - u - v;
+        // Two-sided faces: flip the shading normals where the geometric normal faces away from
+        // the ray (SPEC §1).
+        let flip = if Vec3A::from(tri.ng).dot(dir) > 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let l = ctx.light;
+        let lambert = match ctx.settings.shading {
+            Shading::Flat => (flip * tri.ng.dot(l)).max(0.0),
+            Shading::Gouraud => {
+                let d = tri.n.map(|n| (flip * n.dot(l)).max(0.0));
+                w * d[0] + u * d[1] + v * d[2]
+            }
+            Shading::Phong => {
+                let n = w * tri.n[0] + u * tri.n[1] + v * tri.n[2];
+                let n = n.try_normalize().unwrap_or(tri.ng);
+                (flip * n.dot(l)).max(0.0)
+            }
+        };
+        let m = &self.materials[tri.material as usize];
+        let mut a = m.base_luminance;
+        if let (Some(tex), true) = (&m.texture, self.has_uvs) {
+            let uv = w * tri.uv[0] + u * tri.uv[1] + v * tri.uv[2];
+            a *= sample_bilinear(tex, uv);
+        }
+        a * (lambert + ctx.settings.ambient)
+    }
+
+    /// Traces one ray with obvhs's own single-ray traversal (reference path for tests).
+    pub(crate) fn trace_single(&self, origin: Vec3A, dir: Vec3A) -> Hit {
+        let ray = obvhs::ray::Ray::new_inf(origin, dir);
+        let mut hit = obvhs::ray::RayHit::none();
+        if self
+            .bvh
+            .ray_traverse(ray, &mut hit, |ray, id| self.rt[id].intersect(ray))
+        {
+            let slot = hit.primitive_id as usize;
+            let r = obvhs::ray::Ray::new_inf(origin, dir);
+            let bc = self.rt[slot].compute_barycentric(&r);
+            Hit {
+                slot: slot as u32,
+                t: hit.t,
+                u: bc.x,
+                v: bc.y,
+            }
+        } else {
+            Hit::MISS
+        }
+    }
+}
+
+/// Pixel rows per parallel work item.
+const BAND_ROWS: usize = 4;
+
+/// Per-render constants.
+struct Frame {
+    origin: Vec3A,
+    /// `right / f`.
+    right: Vec3A,
+    /// `up / f`.
+    up: Vec3A,
+    forward: Vec3A,
+    half: f64,
+    s: usize,
+    light: Vec3,
+    settings: RenderSettings,
+    x0: usize,
+}
+
+fn light_direction(settings: &RenderSettings, camera: &Camera) -> Result<Vec3, RenderError> {
+    settings.light.direction(camera)
+}
+
+/// Bilinear lookup with repeat wrap; glTF UV (0, 0) is the top-left corner of texel row 0.
+pub fn sample_bilinear(tex: &Texture, uv: Vec2) -> f32 {
+    let (w, h) = (tex.width as usize, tex.height as usize);
+    if w == 0 || h == 0 || tex.texels.len() != w * h || !uv.is_finite() {
+        return 1.0;
+    }
+    let x = uv.x as f64 * w as f64 - 0.5;
+    let y = uv.y as f64 * h as f64 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let wrap = |i: f64, n: usize| (i as i64).rem_euclid(n as i64) as usize;
+    let (xa, xb) = (wrap(x0, w), wrap(x0 + 1.0, w));
+    let (ya, yb) = (wrap(y0, h), wrap(y0 + 1.0, h));
+    let t = |x: usize, y: usize| tex.texels[y * w + x];
+    let top = t(xa, ya) * (1.0 - fx) + t(xb, ya) * fx;
+    let bottom = t(xa, yb) * (1.0 - fx) + t(xb, yb) * fx;
+    top * (1.0 - fy) + bottom * fy
+}

@@ -29,7 +29,8 @@
 //! let bytes = write_table(&input).unwrap();
 //! let table = Table::open(&bytes).unwrap();
 //! assert_eq!(table.lod_count(), 2);
-//! assert_eq!(table.probability(None, 1, 0, 1, 1), Some(0.5));
+//! // round(0.5 · 65535) = 32768
+//! assert_eq!(table.probability_u16(None, 1, 0, 1, 1), Some(32768));
 //! # }
 //! ```
 #![no_std]

@@ -47,7 +47,7 @@ pub fn view_directions() -> [[f32; 3]; VIEW_COUNT] {
 }
 
 #[cfg(test)]
-#[allow(clippy::indexing_slicing)]
+#[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

@@ -1,1 +1,621 @@
-//! `bake` stage (in progress, issue 5).
+//! The bake: for every (LOD, view, light L, observer distance d, camera distance D) of SPEC §3,
+//! the probability that the LOD's faceting is visible (Qu & Meyer, "Faceting Artifact
+//! Analysis", eq. 3 pooled per SPEC §2.9–2.10), written as one `facetlod-tables` table per model.
+//!
+//! Work is never done twice (see `docs/bake.md`):
+//! * each (model, view, D) is rendered once — the reference's render and its response image
+//!   serve every LOD; LOD 0 is not rendered again when it is the reference (its value is 0);
+//! * one forward FFT of each faceting signal serves every (L, d) cell ([`eval`]);
+//! * CSF filters are planned once per (window size, L, d) for each D and shared by all views
+//!   and LODs;
+//! * views run in parallel on a local `rayon` pool of `--jobs` threads; D is the outer loop, so
+//!   only the images of the views in flight are alive (memory is bounded by the largest window
+//!   times the thread count, not by the grid);
+//! * per-view results are reduced in view order, so the bytes do not depend on `--jobs`.
+//!
+//! Settings: [`config`]; batch inputs: [`batch`]; content hash: [`hash`]; atomic writes:
+//! [`write`].
+
+pub mod batch;
+pub mod config;
+pub mod eval;
+pub mod hash;
+pub mod write;
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::camera::{self, Bounds, Camera, Projection};
+use crate::render::{RenderSettings, Renderer};
+use crate::scene::Model;
+use config::{BakeSettings, LightSetting, ViewAggregate};
+
+/// What a bake reads: the built-in demo or model files.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ChainSource {
+    /// The built-in procedural demo: the paper's cylinder at several tessellations.
+    Demo,
+    /// A glTF model (LOD 0) and where its coarser LODs come from.
+    Files {
+        /// LOD 0.
+        model: PathBuf,
+        /// LODs 1..
+        lods: LodSource,
+        /// A separate reference ("gold standard"); LOD 0 is the reference without one.
+        reference: Option<PathBuf>,
+    },
+}
+
+/// Where LODs 1.. come from (SPEC §1).
+#[derive(Clone, Debug, PartialEq)]
+pub enum LodSource {
+    /// Separate files, finest first.
+    Files(Vec<PathBuf>),
+    /// meshoptimizer simplification of LOD 0 at these triangle ratios.
+    Generate(Vec<f64>),
+    /// Inside the model file: `*_LODn` nodes or `MSFT_lod`.
+    Embedded,
+}
+
+/// One table to bake.
+#[derive(Clone, Debug)]
+pub struct BakeJob {
+    /// Name in messages.
+    pub name: String,
+    /// The inputs.
+    pub source: ChainSource,
+    /// The table file to write.
+    pub output: PathBuf,
+    /// The validated settings.
+    pub settings: BakeSettings,
+}
+
+/// Options that do not change the table's bytes (and are not hashed).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BakeOptions {
+    /// Worker threads; 0 = one per core.
+    pub jobs: usize,
+    /// Rebake even when the existing table's content hash matches.
+    pub force: bool,
+}
+
+/// Progress reporting (the CLI draws a bar or prints lines; tests pass [`NoProgress`]).
+pub trait Progress: Sync {
+    /// A job starts; `total` work units (pixels × views summed over distances).
+    fn begin(&self, job: &str, total: u64);
+    /// `amount` units are done; `what` describes the current step.
+    fn advance(&self, amount: u64, what: &str);
+    /// A message (a warning of the loader, a generated LOD's statistics).
+    fn note(&self, message: &str);
+    /// The job is over.
+    fn end(&self);
+}
+
+/// Reports nothing.
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn begin(&self, _: &str, _: u64) {}
+    fn advance(&self, _: u64, _: &str) {}
+    fn note(&self, _: &str) {}
+    fn end(&self) {}
+}
+
+/// Why a bake failed. Messages name the file and the part.
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    /// Loading a model or building its LODs.
+    #[error("{0}")]
+    Load(String),
+    /// Reading a file for the content hash.
+    #[error(transparent)]
+    Hash(#[from] hash::HashError),
+    /// Rendering.
+    #[error("rendering {model}: {message}")]
+    Render {
+        /// The model (LOD name).
+        model: String,
+        /// The renderer's message.
+        message: String,
+    },
+    /// The metric.
+    #[error("metric: {0}")]
+    Metric(String),
+    /// The table writer refused the data.
+    #[error("{path}: cannot build the table: {message}")]
+    Table {
+        /// The output file.
+        path: PathBuf,
+        /// The writer's message.
+        message: String,
+    },
+    /// Writing the table.
+    #[error(transparent)]
+    Write(#[from] write::WriteError),
+    /// The thread pool.
+    #[error("cannot start {0} worker threads")]
+    Threads(usize),
+}
+
+/// A loaded LOD chain: the models to compare and the reference they are compared against.
+pub struct Chain {
+    /// LOD names (file stems, node names or generator descriptions), finest first.
+    pub names: Vec<String>,
+    /// The LODs, finest first.
+    pub lods: Vec<Model>,
+    /// A separate reference; `None` means LOD 0 is the reference.
+    pub reference: Option<Model>,
+    /// Loader and LOD-builder warnings.
+    pub warnings: Vec<String>,
+}
+
+impl Chain {
+    /// The reference model.
+    pub fn reference(&self) -> Option<&Model> {
+        self.reference.as_ref().or(self.lods.first())
+    }
+}
+
+/// Time split of one bake. `render` and `metric` are summed over the worker threads (so they
+/// can exceed `total` with several threads); `total` is the wall time.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timings {
+    /// Loading models, building LODs, hashing, building BVHs (wall).
+    pub load: Duration,
+    /// Ray tracing (thread time).
+    pub render: Duration,
+    /// Contrast, FFTs, CSF filtering, psychometric function, pooling (thread time).
+    pub metric: Duration,
+    /// Encoding and writing the table (wall).
+    pub write: Duration,
+    /// Wall time of the whole bake.
+    pub total: Duration,
+}
+
+/// One LOD in a bake's summary.
+#[derive(Clone, Debug)]
+pub struct LodReport {
+    /// Its name.
+    pub name: String,
+    /// Triangle count.
+    pub triangles: u32,
+    /// Smallest probability over the grid (view aggregate).
+    pub min: f64,
+    /// Largest probability over the grid (view aggregate).
+    pub max: f64,
+}
+
+/// What a finished bake reports.
+#[derive(Clone, Debug)]
+pub struct BakeReport {
+    /// The job's name.
+    pub name: String,
+    /// The table written.
+    pub output: PathBuf,
+    /// Its content hash.
+    pub hash: [u8; 32],
+    /// Size of the table in bytes.
+    pub bytes: usize,
+    /// Per LOD.
+    pub lods: Vec<LodReport>,
+    /// Grid cells per LOD.
+    pub cells: usize,
+    /// Views rendered.
+    pub views: usize,
+    /// Rays traced in total.
+    pub rays: u64,
+    /// Time split.
+    pub timings: Timings,
+    /// Loader warnings.
+    pub warnings: Vec<String>,
+}
+
+/// The result of one job.
+#[derive(Clone, Debug)]
+pub enum BakeOutcome {
+    /// The existing table has the same content hash (no `--force`).
+    Skipped {
+        /// The table.
+        output: PathBuf,
+        /// Its hash.
+        hash: [u8; 32],
+    },
+    /// A new table was written.
+    Baked(BakeReport),
+}
+
+/// The built-in demo's segment counts: the reference (LOD 0) and four coarser tessellations.
+pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 32, 16, 8];
+
+/// The content hash of a job (reads every input file).
+pub fn content_hash(job: &BakeJob) -> Result<[u8; 32], BakeError> {
+    let mut h = hash::ContentHasher::new(
+        u32::from(facetlod_tables::FORMAT_VERSION),
+        &job.settings,
+    );
+    match &job.source {
+        ChainSource::Demo => {
+            let desc = format!("demo cylinder chain, segments {DEMO_SEGMENTS:?}");
+            h.field(b"demo", desc.as_bytes());
+        }
+        ChainSource::Files {
+            model,
+            lods,
+            reference,
+        } => {
+            if let Some(r) = reference {
+                h.file("reference", r)?;
+            }
+            h.file("LOD 0", model)?;
+            match lods {
+                LodSource::Files(files) => {
+                    for (i, f) in files.iter().enumerate() {
+                        h.file(&format!("LOD {}", i + 1), f)?;
+                    }
+                }
+                LodSource::Generate(ratios) => {
+                    h.field(b"generate", format!("{ratios:?}").as_bytes());
+                }
+                LodSource::Embedded => h.field(b"embedded", b""),
+            }
+        }
+    }
+    Ok(h.finish())
+}
+
+/// The content hash of an existing table at `path`, if it opens.
+pub fn existing_hash(path: &Path) -> Option<[u8; 32]> {
+    let bytes = std::fs::read(path).ok()?;
+    let table = facetlod_tables::Table::open(&bytes).ok()?;
+    Some(*table.content_hash())
+}
+
+/// Runs one job: skip when unchanged, else load, bake and write atomically.
+pub fn bake(
+    job: &BakeJob,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+) -> Result<BakeOutcome, BakeError> {
+    let start = Instant::now();
+    let hash = content_hash(job)?;
+    if !opts.force && existing_hash(&job.output) == Some(hash) {
+        return Ok(BakeOutcome::Skipped {
+            output: job.output.clone(),
+            hash,
+        });
+    }
+    let chain = load_chain(&job.source)?;
+    for w in &chain.warnings {
+        progress.note(w);
+    }
+    let load = start.elapsed();
+    let mut baked = bake_chain(&job.name, &chain, &job.settings, hash, opts.jobs, progress)?;
+    let t_write = Instant::now();
+    write::write_atomic(&job.output, &baked.bytes)?;
+    baked.timings.write += t_write.elapsed();
+    baked.timings.load = load;
+    baked.timings.total = start.elapsed();
+    Ok(BakeOutcome::Baked(BakeReport {
+        name: job.name.clone(),
+        output: job.output.clone(),
+        hash,
+        bytes: baked.bytes.len(),
+        lods: baked.lods,
+        cells: job.settings.cell_count(),
+        views: job.settings.views.len(),
+        rays: baked.rays,
+        timings: baked.timings,
+        warnings: chain.warnings,
+    }))
+}
+
+/// Loads a chain (models, LODs, reference).
+pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
+    eval::load_chain(source)
+}
+
+/// The bytes of a baked table and its statistics.
+pub struct Baked {
+    /// The table file's bytes.
+    pub bytes: Vec<u8>,
+    /// Per LOD.
+    pub lods: Vec<LodReport>,
+    /// Rays traced.
+    pub rays: u64,
+    /// Time split (`load` and `total` left for the caller).
+    pub timings: Timings,
+}
+
+/// The render settings of a bake.
+pub fn render_settings(s: &BakeSettings) -> RenderSettings {
+    use crate::render::{Light, Shading};
+    let f = |v: [f64; 3]| v.map(|c| c as f32);
+    RenderSettings {
+        shading: match s.shading {
+            config::Shading::Flat => Shading::Flat,
+            config::Shading::Gouraud => Shading::Gouraud,
+            config::Shading::Phong => Shading::Phong,
+        },
+        light: match s.light {
+            LightSetting::Headlight => Light::Headlight,
+            LightSetting::Camera(v) => Light::Camera(f(v)),
+            LightSetting::Object(v) => Light::Object(f(v)),
+        },
+        samples_per_axis: s.samples,
+        background: s.background as f32,
+        ambient: s.ambient as f32,
+    }
+}
+
+/// The reference projection of a bake.
+pub fn projection(s: &BakeSettings) -> Projection {
+    Projection {
+        fov_y_deg: s.fov_y_deg,
+        viewport_height: s.viewport_height,
+    }
+}
+
+/// The table header's metadata for these settings.
+pub fn metadata(s: &BakeSettings, hash: [u8; 32]) -> facetlod_tables::Metadata {
+    use facetlod_tables::{Aggregator as A, Shading as S, ViewAggregation as V};
+    facetlod_tables::Metadata {
+        fov_y_deg: s.fov_y_deg as f32,
+        viewport_height_px: s.viewport_height,
+        pixel_pitch_m: s.pixel_pitch as f32,
+        shading: match s.shading {
+            config::Shading::Flat => S::Flat,
+            config::Shading::Gouraud => S::Gouraud,
+            config::Shading::Phong => S::Phong,
+        },
+        alpha: s.alpha as f32,
+        beta: s.beta as f32,
+        aggregator: match s.aggregator {
+            config::Aggregator::Detect => A::Detect,
+            config::Aggregator::Mean => A::Mean,
+            config::Aggregator::Max => A::Max,
+            config::Aggregator::Psum => A::Psum,
+        },
+        view_aggregation: match s.view_aggregate {
+            ViewAggregate::Mean => V::Mean,
+            ViewAggregate::Max => V::Max,
+        },
+        samples_per_axis: s.samples,
+        masking: s.masking,
+        content_hash: hash,
+    }
+}
+
+/// Bakes a loaded chain into table bytes, with `jobs` threads (0 = one per core).
+pub fn bake_chain(
+    name: &str,
+    chain: &Chain,
+    s: &BakeSettings,
+    hash: [u8; 32],
+    jobs: usize,
+    progress: &dyn Progress,
+) -> Result<Baked, BakeError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .thread_name(|i| format!("facetlod-bake-{i}"))
+        .build()
+        .map_err(|_| BakeError::Threads(jobs))?;
+    pool.install(|| bake_chain_in_pool(name, chain, s, hash, progress))
+}
+
+fn bake_chain_in_pool(
+    name: &str,
+    chain: &Chain,
+    s: &BakeSettings,
+    hash: [u8; 32],
+    progress: &dyn Progress,
+) -> Result<Baked, BakeError> {
+    let reference = chain
+        .reference()
+        .ok_or_else(|| BakeError::Load(format!("{name}: the LOD chain is empty")))?;
+    let n_lods = chain.lods.len();
+    let render_error = |model: &str, e: &dyn std::fmt::Display| BakeError::Render {
+        model: model.to_string(),
+        message: e.to_string(),
+    };
+    // One BVH per model, built once for every view and distance.
+    let t0 = Instant::now();
+    let ref_renderer = match &chain.reference {
+        Some(r) => Some(Renderer::new(r).map_err(|e| render_error("reference", &e))?),
+        None => None,
+    };
+    let lod_renderers: Vec<Renderer> = chain
+        .lods
+        .iter()
+        .zip(&chain.names)
+        .map(|(m, n)| Renderer::new(m).map_err(|e| render_error(n, &e)))
+        .collect::<Result<_, _>>()?;
+    let build_time = t0.elapsed();
+    let ref_renderer = ref_renderer.as_ref().unwrap_or(&lod_renderers[0]);
+    // LOD 0 compared with itself is 0 where it is the reference (SPEC §3): not rendered twice.
+    let lod0_is_reference = chain.reference.is_none();
+
+    let bounds = Bounds::of_model(reference);
+    let proj = projection(s);
+    let rs = render_settings(s);
+    let directions = camera::view_directions();
+    let views: Vec<usize> = s.views.clone();
+    let (nl, no, nc) = (
+        s.lights.len(),
+        s.observer_distances.len(),
+        s.camera_distances.len(),
+    );
+    let per_cell = nl * no;
+
+    let total: u64 = s
+        .camera_distances
+        .iter()
+        .map(|&d| {
+            let n = camera::window_size(&proj, d) as u64;
+            n * n * views.len() as u64
+        })
+        .sum();
+    progress.begin(name, total);
+
+    let mut aggregate = vec![0.0f64; nl * no * nc * n_lods];
+    let mut per_view = s.per_view.then(|| vec![0.0f64; 24 * nl * no * nc * n_lods]);
+    let render_time = Mutex::new(build_time);
+    let metric_time = Mutex::new(Duration::ZERO);
+    let rays = Mutex::new(0u64);
+
+    for (ci, &dist) in s.camera_distances.iter().enumerate() {
+        let window = camera::window_size(&proj, dist);
+        // Filters planned once per (window, L, d) and shared by every view and LOD.
+        let t_plan = Instant::now();
+        let plan = eval::DistancePlan::new(s, window).map_err(BakeError::Metric)?;
+        *lock(&metric_time) += t_plan.elapsed();
+        let step = format!("D = {dist} ({window}² px)");
+        let results: Vec<Result<Vec<f64>, BakeError>> = views
+            .par_iter()
+            .map(|&k| {
+                let cam = Camera::new(&bounds, directions[k], dist, &proj)
+                    .map_err(|e| render_error(name, &e))?;
+                let mut scratch = eval::Scratch::default();
+                let t = Instant::now();
+                let ref_render = ref_renderer
+                    .render(&cam, &rs)
+                    .map_err(|e| render_error("reference", &e))?;
+                let mut r_time = t.elapsed();
+                let mut m_time = Duration::ZERO;
+                let mut view_rays = ref_render.rays;
+                let t = Instant::now();
+                let reference_view = plan
+                    .reference(&ref_render, &mut scratch)
+                    .map_err(BakeError::Metric)?;
+                m_time += t.elapsed();
+                // values[lod][light][obs]
+                let mut values = vec![0.0f64; n_lods * per_cell];
+                for (li, renderer) in lod_renderers.iter().enumerate() {
+                    if li == 0 && lod0_is_reference {
+                        continue;
+                    }
+                    let t = Instant::now();
+                    let lod_render = renderer
+                        .render(&cam, &rs)
+                        .map_err(|e| render_error(&chain.names[li], &e))?;
+                    r_time += t.elapsed();
+                    view_rays += lod_render.rays;
+                    let t = Instant::now();
+                    plan.evaluate(
+                        &ref_render,
+                        &reference_view,
+                        &lod_render,
+                        &mut scratch,
+                        &mut values[li * per_cell..(li + 1) * per_cell],
+                    )
+                    .map_err(BakeError::Metric)?;
+                    m_time += t.elapsed();
+                }
+                *lock(&render_time) += r_time;
+                *lock(&metric_time) += m_time;
+                *lock(&rays) += view_rays;
+                progress.advance((window * window) as u64, &step);
+                Ok(values)
+            })
+            .collect();
+        // Reduce in view order: the bytes do not depend on the thread count.
+        let mut sums = vec![0.0f64; n_lods * per_cell];
+        let mut first = true;
+        for (&k, result) in views.iter().zip(results) {
+            let values = result?;
+            for (acc, v) in sums.iter_mut().zip(&values) {
+                *acc = match s.view_aggregate {
+                    ViewAggregate::Mean => *acc + v,
+                    ViewAggregate::Max if first => *v,
+                    ViewAggregate::Max => acc.max(*v),
+                };
+            }
+            first = false;
+            if let Some(pv) = per_view.as_mut() {
+                scatter(pv, k * nl * no * nc * n_lods, &values, ci, nl, no, nc, n_lods);
+            }
+        }
+        if s.view_aggregate == ViewAggregate::Mean {
+            let n = views.len() as f64;
+            sums.iter_mut().for_each(|v| *v /= n);
+        }
+        scatter(&mut aggregate, 0, &sums, ci, nl, no, nc, n_lods);
+    }
+    progress.end();
+
+    let t_write = Instant::now();
+    let clamp = |v: &mut f64| *v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 1.0 };
+    aggregate.iter_mut().for_each(clamp);
+    if let Some(pv) = per_view.as_mut() {
+        pv.iter_mut().for_each(clamp);
+    }
+    let lods = (0..n_lods)
+        .map(|li| {
+            let vals = aggregate.iter().skip(li).step_by(n_lods);
+            let (min, max) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+            LodReport {
+                name: chain.names[li].clone(),
+                triangles: chain.lods[li].triangle_count().min(u32::MAX as usize) as u32,
+                min,
+                max,
+            }
+        })
+        .collect::<Vec<_>>();
+    let input = facetlod_tables::TableInput {
+        light: s.lights.clone(),
+        observer: s.observer_distances.clone(),
+        camera: s.camera_distances.clone(),
+        triangle_counts: lods.iter().map(|l| l.triangles).collect(),
+        metadata: metadata(s, hash),
+        probabilities: aggregate,
+        per_view,
+    };
+    let bytes = facetlod_tables::write_table(&input).map_err(|e| BakeError::Table {
+        path: PathBuf::from(name),
+        message: e.to_string(),
+    })?;
+    let timings = Timings {
+        render: *lock(&render_time),
+        metric: *lock(&metric_time),
+        write: t_write.elapsed(),
+        ..Timings::default()
+    };
+    let rays = *lock(&rays);
+    Ok(Baked {
+        bytes,
+        lods,
+        rays,
+        timings,
+    })
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Writes `values[lod][light][obs]` of camera distance `ci` into a table-ordered array at
+/// `offset`: `((light · n_obs + obs) · n_cam + cam) · n_lods + lod`.
+#[allow(clippy::too_many_arguments)]
+fn scatter(
+    out: &mut [f64],
+    offset: usize,
+    values: &[f64],
+    ci: usize,
+    nl: usize,
+    no: usize,
+    nc: usize,
+    n_lods: usize,
+) {
+    for lod in 0..n_lods {
+        for l in 0..nl {
+            for o in 0..no {
+                let v = values[(lod * nl + l) * no + o];
+                out[offset + ((l * no + o) * nc + ci) * n_lods + lod] = v;
+            }
+        }
+    }
+}

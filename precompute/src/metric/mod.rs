@@ -1,1 +1,290 @@
-//! The perceptual metric of SPEC §2 (skeleton; see issue 3).
+//! The perceptual metric of SPEC §2 (Qu & Meyer, "Faceting Artifact Analysis", §3): from a
+//! reference render and an LOD render to a visibility map and a probability of visibility.
+//!
+//! Stages, one module each: [`nonlinearity`] (cube root with CIE L*'s toe, §2.2) →
+//! [`contrast`] (faceting signal `C`, §2.3) → [`filter`] (FFT, Daly's [`csf`], §2.4–2.6) →
+//! [`masking`] (optional, §2.7) → [`psychometric`] (§2.8) → [`pooling`] + [`aggregate`] (§2.9);
+//! [`viewing`] describes display and observer. `docs/metric.md` gives every equation, unit and
+//! default; `docs/architecture.md` ("metric API") shows how the bake drives it:
+//!
+//! ```no_run
+//! # use facetlod::metric::*;
+//! # use facetlod::image::Image;
+//! # fn main() -> Result<(), MetricError> {
+//! # let (r, rc, l, lc) = (Image::filled(64, 64, 0.5), Image::filled(64, 64, 1.0),
+//! #     Image::filled(64, 64, 0.4), Image::filled(64, 64, 1.0));
+//! let settings = MetricSettings::default();
+//! let viewings: Vec<Viewing> = [0.5, 1.0].iter().map(|&d| Viewing::new(d, 100.0)).collect();
+//! let plan = SignalPlan::for_viewings(64, 64, &viewings)?;        // once per window size
+//! let filters: Vec<CsfFilter> = viewings.iter()
+//!     .map(|v| CsfFilter::new(&plan, v)).collect::<Result<_, _>>()?; // once per (size, cell)
+//! let mut ws = plan.workspace();                                  // once per thread
+//! let c = faceting_contrast(&r, &rc, &l, &lc, 1.0, 1.0)?;         // per (view, LOD)
+//! let spectrum = plan.forward(&c, &mut ws)?;
+//! let footprint = Footprint::new(&rc, &lc)?;
+//! for f in &filters {                                             // per cell
+//!     let p: Probabilities = f.evaluate(&spectrum, &footprint, None, &settings, &mut ws)?;
+//!     let _ = p.get(Aggregator::Detect);
+//! }
+//! # Ok(()) }
+//! ```
+
+pub mod aggregate;
+pub mod contrast;
+pub mod csf;
+pub mod filter;
+pub mod masking;
+pub mod nonlinearity;
+pub mod pooling;
+pub mod psychometric;
+pub mod viewing;
+
+use serde::{Deserialize, Serialize};
+
+use crate::image::Image;
+
+pub use aggregate::{aggregate, Aggregator, Probabilities};
+pub use contrast::{faceting_contrast, reference_contrast, Footprint};
+pub use csf::{Csf, CsfParams};
+pub use filter::{min_padding, smooth_size, CsfFilter, SignalPlan, Spectrum, Workspace};
+pub use masking::{MaskingMap, DEFAULT_MASKING_EXPONENT};
+pub use pooling::GaussianPool;
+pub use psychometric::{DEFAULT_ALPHA, DEFAULT_BETA};
+pub use viewing::{pixels_per_degree, Viewing, DEFAULT_PIXEL_PITCH_M};
+
+/// Default pooling σ in degrees of visual angle (SPEC §2.9).
+pub const DEFAULT_POOLING_SIGMA_DEG: f64 = 0.3;
+
+/// Errors of the metric. The metric reads no files: callers add which file/view it was.
+#[derive(Debug, thiserror::Error)]
+pub enum MetricError {
+    /// An input image has the wrong size.
+    #[error("{what}: expected {expected:?} pixels (width, height), found {found:?}")]
+    SizeMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Expected (width, height).
+        expected: (usize, usize),
+        /// Found (width, height).
+        found: (usize, usize),
+    },
+    /// An input image has a NaN or infinite pixel.
+    #[error("{what}: non-finite value {value} at pixel ({x}, {y})")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Column.
+        x: usize,
+        /// Row.
+        y: usize,
+        /// The value.
+        value: f32,
+    },
+    /// A parameter is out of range or not finite.
+    #[error("metric parameter {name} = {value} is out of range")]
+    InvalidParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A zero-sized image.
+    #[error("empty image (zero width or height)")]
+    EmptyImage,
+    /// A spectrum, workspace or filter from a different plan size.
+    #[error("{what} was made for (width, height, padded width, padded height) {found:?}, the plan is {expected:?}")]
+    PlanMismatch {
+        /// Which object.
+        what: &'static str,
+        /// The plan's dimensions.
+        expected: (usize, usize, usize, usize),
+        /// The object's dimensions.
+        found: (usize, usize, usize, usize),
+    },
+    /// The plan pads less than half a degree for this viewing (SPEC §2.6).
+    #[error("plan pads {padding} px but this viewing needs at least {needed} px (half a degree)")]
+    InsufficientPadding {
+        /// The plan's padding.
+        padding: usize,
+        /// `ceil(ppd/2)`.
+        needed: usize,
+    },
+    /// The FFT library rejected its input.
+    #[error("FFT failed: {0}")]
+    Fft(String),
+}
+
+/// Settings of the metric beyond the viewing condition (SPEC §2.7–2.9 defaults).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetricSettings {
+    /// Psychometric threshold α in threshold units (SPEC §2.8, default 1).
+    pub alpha: f64,
+    /// Psychometric slope β (SPEC §2.8, default 3.5).
+    pub beta: f64,
+    /// Contrast masking by the reference (SPEC §2.7, default off).
+    pub masking: bool,
+    /// Masking exponent (SPEC §2.7, default 0.7).
+    pub masking_exponent: f64,
+    /// σ of the `detect` pooling Gaussian in degrees (SPEC §2.9, default 0.3°).
+    pub pooling_sigma_deg: f64,
+}
+
+impl Default for MetricSettings {
+    fn default() -> Self {
+        Self {
+            alpha: DEFAULT_ALPHA,
+            beta: DEFAULT_BETA,
+            masking: false,
+            masking_exponent: DEFAULT_MASKING_EXPONENT,
+            pooling_sigma_deg: DEFAULT_POOLING_SIGMA_DEG,
+        }
+    }
+}
+
+impl MetricSettings {
+    /// Checks α, β > 0, exponent ≥ 0, σ ≥ 0, all finite.
+    pub fn validate(&self) -> Result<(), MetricError> {
+        let bad = |name: &'static str, value: f64| MetricError::InvalidParameter { name, value };
+        if !(self.alpha.is_finite() && self.alpha > 0.0) {
+            return Err(bad("alpha", self.alpha));
+        }
+        if !(self.beta.is_finite() && self.beta > 0.0) {
+            return Err(bad("beta", self.beta));
+        }
+        if !(self.masking_exponent.is_finite() && self.masking_exponent >= 0.0) {
+            return Err(bad("masking_exponent", self.masking_exponent));
+        }
+        if !(self.pooling_sigma_deg.is_finite() && self.pooling_sigma_deg >= 0.0) {
+            return Err(bad("pooling_sigma_deg", self.pooling_sigma_deg));
+        }
+        Ok(())
+    }
+}
+
+/// One view's result with the pictures the CLI draws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Probability of visibility under every aggregator.
+    pub probabilities: Probabilities,
+    /// The filtered (and, if enabled, masked) contrast `c` in threshold units.
+    pub filtered_contrast: Image,
+    /// The visibility map `P(x) = 1 − exp(−(|c|/α)^β)`.
+    pub visibility: Image,
+    /// The pooled map `P_loc(x) = 1 − exp(G_σ ∗ ln(1 − P))` whose maximum is `detect`.
+    pub pooled_visibility: Image,
+}
+
+impl CsfFilter {
+    /// One (light, observer distance) cell: CSF multiply, inverse FFT, optional masking,
+    /// psychometric function, aggregators. `masking` must come from this filter (or one of the
+    /// same plan and viewing) and the same view; pass `None` when masking is off.
+    pub fn evaluate(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        ws: &mut Workspace,
+    ) -> Result<Probabilities, MetricError> {
+        self.prepare(spectrum, footprint, masking, settings, ws)?;
+        let (w, h) = (self.plan().width(), self.plan().height());
+        let pool = GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree());
+        let pooled_max = pool.max_pooled(&ws.u, w, h, &mut ws.pool);
+        Ok(aggregate(&ws.u, footprint, pooled_max))
+    }
+
+    /// [`CsfFilter::evaluate`] that also returns the filtered contrast, the visibility map and
+    /// the pooled map (allocates three images; for pictures and the CLI).
+    pub fn evaluate_maps(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        ws: &mut Workspace,
+    ) -> Result<Evaluation, MetricError> {
+        self.prepare(spectrum, footprint, masking, settings, ws)?;
+        let (w, h) = (self.plan().width(), self.plan().height());
+        let pool = GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree());
+        let mut pooled = vec![0.0f32; w * h];
+        pool.pool(&ws.u, w, h, &mut ws.pool, &mut pooled);
+        let pooled_max = pooled.iter().copied().fold(0.0, f32::max);
+        let probabilities = aggregate(&ws.u, footprint, pooled_max);
+        let to_p = |u: &f32| (-(-f64::from(*u)).exp_m1()) as f32;
+        Ok(Evaluation {
+            probabilities,
+            filtered_contrast: Image::from_vec(w, h, ws.c.clone()).ok_or(MetricError::EmptyImage)?,
+            visibility: Image::from_vec(w, h, ws.u.iter().map(to_p).collect())
+                .ok_or(MetricError::EmptyImage)?,
+            pooled_visibility: Image::from_vec(w, h, pooled.iter().map(to_p).collect())
+                .ok_or(MetricError::EmptyImage)?,
+        })
+    }
+
+    /// Filtered contrast into `ws.c`, masked, and exponents `u` into `ws.u`.
+    fn prepare(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        ws: &mut Workspace,
+    ) -> Result<(), MetricError> {
+        settings.validate()?;
+        let (w, h) = (self.plan().width(), self.plan().height());
+        if (footprint.width(), footprint.height()) != (w, h) {
+            return Err(MetricError::SizeMismatch {
+                what: "footprint",
+                expected: (w, h),
+                found: (footprint.width(), footprint.height()),
+            });
+        }
+        self.filter(spectrum, ws)?;
+        if let Some(m) = masking {
+            if m.size() != (w, h) {
+                return Err(MetricError::SizeMismatch {
+                    what: "masking map",
+                    expected: (w, h),
+                    found: m.size(),
+                });
+            }
+            m.apply(&mut ws.c);
+        }
+        psychometric::exponents(&ws.c, settings.alpha as f32, settings.beta as f32, &mut ws.u);
+        Ok(())
+    }
+}
+
+/// One-call evaluation of one view for the CLI: contrast (with `L_a = L`, so the light level
+/// cancels), a plan padded for this viewing, the CSF filter, optional masking, all aggregators
+/// and the maps. The bake should use the planned API instead (see the module docs).
+pub fn evaluate(
+    reference_value: &Image,
+    reference_coverage: &Image,
+    lod_value: &Image,
+    lod_coverage: &Image,
+    viewing: &Viewing,
+    settings: &MetricSettings,
+) -> Result<Evaluation, MetricError> {
+    settings.validate()?;
+    viewing.validate()?;
+    let la = viewing.adaptation_luminance;
+    let c = faceting_contrast(reference_value, reference_coverage, lod_value, lod_coverage, la, la)?;
+    let footprint = Footprint::new(reference_coverage, lod_coverage)?;
+    let plan = SignalPlan::for_viewings(c.width, c.height, [viewing])?;
+    let mut ws = plan.workspace();
+    let spectrum = plan.forward(&c, &mut ws)?;
+    let filter = CsfFilter::new(&plan, viewing)?;
+    let masking = if settings.masking {
+        let rc = reference_contrast(reference_value, la, la)?;
+        let rs = plan.forward(&rc, &mut ws)?;
+        Some(MaskingMap::new(&filter, &rs, settings.masking_exponent, &mut ws)?)
+    } else {
+        None
+    };
+    filter.evaluate_maps(&spectrum, &footprint, masking.as_ref(), settings, &mut ws)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,701 @@
+//! Bake settings: the grid and every constant of SPEC §1–3, from a TOML file and/or command-line
+//! flags (flags win), validated into [`BakeSettings`].
+//!
+//! Layering, as ripgrep does it: preset defaults (`default` = SPEC's values, `preview` = a coarse
+//! grid that bakes in seconds) ← the TOML file ← the flags. Every key is optional at every layer;
+//! validation happens once, on the merged result, and its errors name the key (`grid.lights`).
+//! The keys, their defaults and the preset values are listed in `docs/bake.md`.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// Number of views on the rhombicuboctahedron (SPEC §1).
+pub const VIEW_COUNT: usize = 24;
+
+/// A configuration error; always names the file or the key at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The config file could not be read.
+    #[error("{path}: cannot read the config file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The config file is not valid TOML or has an unknown key or a wrongly typed value.
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (it names the key and the line).
+        message: String,
+    },
+    /// A key has an invalid value.
+    #[error("invalid `{key}`: {message}")]
+    Invalid {
+        /// The key (`section.name`, e.g. `grid.lights`; flags map onto the same keys).
+        key: &'static str,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn invalid(key: &'static str, message: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key,
+        message: message.into(),
+    }
+}
+
+/// A named set of defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// SPEC's defaults: 5 lights × 6 observer distances × 11 camera distances, H = 1080, 2×2 samples.
+    #[default]
+    Default,
+    /// A coarse grid that bakes in seconds: 3 × 3 × 5 cells, H = 360, 1 sample per pixel.
+    Preview,
+}
+
+impl Preset {
+    /// The settings of this preset (all of them valid).
+    pub fn settings(self) -> BakeSettings {
+        let spec = BakeSettings {
+            lights: vec![1.0, 10.0, 30.0, 100.0, 300.0],
+            observer_distances: vec![0.3, 0.5, 0.7, 1.0, 2.0, 3.0],
+            camera_distances: vec![
+                2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0,
+            ],
+            fov_y_deg: 60.0,
+            viewport_height: 1080,
+            samples: 2,
+            shading: Shading::Phong,
+            light: LightSetting::Headlight,
+            ambient: 0.0,
+            background: 0.18,
+            views: (0..VIEW_COUNT).collect(),
+            pixel_pitch: 0.000277,
+            eccentricity: 0.0,
+            alpha: 1.0,
+            beta: 3.5,
+            masking: false,
+            aggregator: Aggregator::Detect,
+            pooling_sigma_deg: 0.3,
+            view_aggregate: ViewAggregate::Mean,
+            per_view: false,
+        };
+        match self {
+            Preset::Default => spec,
+            Preset::Preview => BakeSettings {
+                lights: vec![1.0, 30.0, 300.0],
+                observer_distances: vec![0.3, 1.0, 3.0],
+                camera_distances: vec![2.0, 4.0, 8.0, 16.0, 32.0],
+                viewport_height: 360,
+                samples: 1,
+                ..spec
+            },
+        }
+    }
+}
+
+/// Shading model (SPEC §1), the same for the reference and every LOD.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Shading {
+    /// Geometric face normal.
+    Flat,
+    /// Lambert at the vertices, interpolated.
+    Gouraud,
+    /// Interpolated, renormalised vertex normals; Lambert per sample (the default).
+    Phong,
+}
+
+/// Per-view aggregator of the visibility map (SPEC §2.9).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Aggregator {
+    /// Local log-space Gaussian pooling (σ = 0.3°), then the maximum (the default).
+    Detect,
+    /// Mean of P over the footprint (the paper's per-image average).
+    Mean,
+    /// Unpooled maximum of P.
+    Max,
+    /// Probability summation `1 − Π(1 − P)` over the footprint.
+    Psum,
+}
+
+/// How the 24 per-view values become the table value (SPEC §2.10).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ViewAggregate {
+    /// Mean over the views: the average probability of visibility over the sphere (the default).
+    Mean,
+    /// Maximum over the views: the worst view.
+    Max,
+}
+
+/// The directional light (SPEC §1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum LightSetting {
+    /// Shines along the view direction (the default).
+    Headlight,
+    /// A fixed direction in camera space (x right, y up, z towards the viewer), towards the light.
+    Camera([f64; 3]),
+    /// A fixed direction in object space, towards the light.
+    Object([f64; 3]),
+}
+
+impl fmt::Display for LightSetting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LightSetting::Headlight => write!(f, "headlight"),
+            LightSetting::Camera([x, y, z]) => write!(f, "camera:{x},{y},{z}"),
+            LightSetting::Object([x, y, z]) => write!(f, "object:{x},{y},{z}"),
+        }
+    }
+}
+
+impl std::str::FromStr for LightSetting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let s = s.trim();
+        if s.eq_ignore_ascii_case("headlight") {
+            return Ok(LightSetting::Headlight);
+        }
+        let (space, rest) = s.split_once(':').ok_or_else(|| {
+            format!("`{s}` is not `headlight`, `camera:X,Y,Z` or `object:X,Y,Z`")
+        })?;
+        let parts: Vec<&str> = rest.split(',').collect();
+        if parts.len() != 3 {
+            return Err(format!("`{s}`: a direction needs three components X,Y,Z"));
+        }
+        let mut v = [0.0f64; 3];
+        for (slot, part) in v.iter_mut().zip(&parts) {
+            *slot = part
+                .trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{s}`: `{part}` is not a number"))?;
+        }
+        if !v.iter().all(|c| c.is_finite()) || v.iter().all(|c| *c == 0.0) {
+            return Err(format!(
+                "`{s}`: the direction must be finite and not zero"
+            ));
+        }
+        match space.trim().to_ascii_lowercase().as_str() {
+            "camera" => Ok(LightSetting::Camera(v)),
+            "object" => Ok(LightSetting::Object(v)),
+            other => Err(format!(
+                "`{other}` is not a light space (use `camera` or `object`)"
+            )),
+        }
+    }
+}
+
+/// The view subset to render: `"all"` or a list of view indices (0–23).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(untagged)]
+pub enum ViewsSpec {
+    /// `"all"` (any other string is an error at validation).
+    Word(String),
+    /// Explicit indices.
+    List(Vec<i64>),
+}
+
+impl std::str::FromStr for ViewsSpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim().eq_ignore_ascii_case("all") {
+            return Ok(ViewsSpec::Word("all".into()));
+        }
+        s.split(',')
+            .map(|p| {
+                p.trim()
+                    .parse::<i64>()
+                    .map_err(|_| format!("`{p}` is not a view index (0-23) or `all`"))
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(ViewsSpec::List)
+    }
+}
+
+/// `[grid]`: the three axes of the table (SPEC §3).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGrid {
+    /// Light levels L in cd/m².
+    pub lights: Option<Vec<f64>>,
+    /// Observer distances d in metres.
+    pub observer_distances: Option<Vec<f64>>,
+    /// Camera distances D in bounding radii.
+    pub camera_distances: Option<Vec<f64>>,
+}
+
+/// `[render]`: projection, sampling and shading (SPEC §1).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRender {
+    /// Reference vertical field of view in degrees.
+    pub fov_y: Option<f64>,
+    /// Reference viewport height H in pixels.
+    pub viewport_height: Option<i64>,
+    /// Samples per pixel per axis (s × s).
+    pub samples: Option<i64>,
+    /// Shading model.
+    pub shading: Option<Shading>,
+    /// `headlight`, `camera:X,Y,Z` or `object:X,Y,Z`.
+    pub light_direction: Option<String>,
+    /// Ambient term k_a.
+    pub ambient: Option<f64>,
+    /// Background value v_bg.
+    pub background: Option<f64>,
+    /// Views to render.
+    pub views: Option<ViewsSpec>,
+}
+
+/// `[metric]`: display and perceptual constants (SPEC §2).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMetric {
+    /// Display pixel pitch in metres.
+    pub pixel_pitch: Option<f64>,
+    /// Eccentricity in degrees.
+    pub eccentricity: Option<f64>,
+    /// Psychometric α.
+    pub alpha: Option<f64>,
+    /// Psychometric β.
+    pub beta: Option<f64>,
+    /// Texture masking on/off.
+    pub masking: Option<bool>,
+    /// Per-view aggregator.
+    pub aggregator: Option<Aggregator>,
+    /// σ of the `detect` pooling in degrees.
+    pub pooling_sigma: Option<f64>,
+}
+
+/// `[table]`: what the table keeps.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTable {
+    /// Mean or max over the views.
+    pub view_aggregate: Option<ViewAggregate>,
+    /// Keep the 24 per-view values too.
+    pub per_view: Option<bool>,
+}
+
+/// Unvalidated settings as read from a TOML file or built from flags; every key optional.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// `default` or `preview`.
+    pub preset: Option<Preset>,
+    /// `[grid]`.
+    #[serde(default)]
+    pub grid: RawGrid,
+    /// `[render]`.
+    #[serde(default)]
+    pub render: RawRender,
+    /// `[metric]`.
+    #[serde(default)]
+    pub metric: RawMetric,
+    /// `[table]`.
+    #[serde(default)]
+    pub table: RawTable,
+}
+
+macro_rules! overlay_fields {
+    ($dst:expr, $src:expr; $($f:ident),*) => {
+        $( if $src.$f.is_some() { $dst.$f = $src.$f.clone(); } )*
+    };
+}
+
+impl RawConfig {
+    /// Parses TOML text; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &Path) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::Toml {
+            path: origin.to_path_buf(),
+            message: e.to_string().trim_end().replace('\n', " "),
+        })
+    }
+
+    /// Reads and parses a TOML config file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// `self` with every key that `over` sets replaced by `over`'s value (flags over file).
+    pub fn overlay(mut self, over: &RawConfig) -> Self {
+        if over.preset.is_some() {
+            self.preset = over.preset;
+        }
+        overlay_fields!(self.grid, over.grid; lights, observer_distances, camera_distances);
+        overlay_fields!(self.render, over.render;
+            fov_y, viewport_height, samples, shading, light_direction, ambient, background, views);
+        overlay_fields!(self.metric, over.metric;
+            pixel_pitch, eccentricity, alpha, beta, masking, aggregator, pooling_sigma);
+        overlay_fields!(self.table, over.table; view_aggregate, per_view);
+        self
+    }
+
+    /// The validated settings: the preset's values with every set key applied.
+    pub fn resolve(&self) -> Result<BakeSettings, ConfigError> {
+        let mut s = self.preset.unwrap_or_default().settings();
+        if let Some(v) = &self.grid.lights {
+            s.lights = axis("grid.lights", v, 0.0, "cd/m²")?;
+        }
+        if let Some(v) = &self.grid.observer_distances {
+            s.observer_distances = axis("grid.observer_distances", v, 0.0, "m")?;
+        }
+        if let Some(v) = &self.grid.camera_distances {
+            s.camera_distances = axis("grid.camera_distances", v, 1.0, "bounding radii")?;
+        }
+        let r = &self.render;
+        if let Some(v) = r.fov_y {
+            if !(v.is_finite() && v > 0.0 && v < 180.0) {
+                return Err(invalid(
+                    "render.fov_y",
+                    format!("{v} is not an angle in (0, 180) degrees"),
+                ));
+            }
+            s.fov_y_deg = v;
+        }
+        if let Some(v) = r.viewport_height {
+            if !(16..=16384).contains(&v) {
+                return Err(invalid(
+                    "render.viewport_height",
+                    format!("{v} pixels is outside 16..=16384"),
+                ));
+            }
+            s.viewport_height = v as u32;
+        }
+        if let Some(v) = r.samples {
+            if !(1..=16).contains(&v) {
+                return Err(invalid(
+                    "render.samples",
+                    format!("{v} is outside 1..=16 (samples per pixel per axis)"),
+                ));
+            }
+            s.samples = v as u32;
+        }
+        if let Some(v) = r.shading {
+            s.shading = v;
+        }
+        if let Some(v) = &r.light_direction {
+            s.light = v.parse().map_err(|m| invalid("render.light_direction", m))?;
+        }
+        if let Some(v) = r.ambient {
+            s.ambient = non_negative("render.ambient", v)?;
+        }
+        if let Some(v) = r.background {
+            s.background = non_negative("render.background", v)?;
+        }
+        if let Some(v) = &r.views {
+            s.views = views(v)?;
+        }
+        let m = &self.metric;
+        if let Some(v) = m.pixel_pitch {
+            s.pixel_pitch = positive("metric.pixel_pitch", v)?;
+        }
+        if let Some(v) = m.eccentricity {
+            s.eccentricity = non_negative("metric.eccentricity", v)?;
+        }
+        if let Some(v) = m.alpha {
+            s.alpha = positive("metric.alpha", v)?;
+        }
+        if let Some(v) = m.beta {
+            s.beta = positive("metric.beta", v)?;
+        }
+        if let Some(v) = m.masking {
+            s.masking = v;
+        }
+        if let Some(v) = m.aggregator {
+            s.aggregator = v;
+        }
+        if let Some(v) = m.pooling_sigma {
+            s.pooling_sigma_deg = positive("metric.pooling_sigma", v)?;
+        }
+        if let Some(v) = self.table.view_aggregate {
+            s.view_aggregate = v;
+        }
+        if let Some(v) = self.table.per_view {
+            s.per_view = v;
+        }
+        if s.per_view && s.views.len() != VIEW_COUNT {
+            return Err(invalid(
+                "table.per_view",
+                format!(
+                    "per-view values need all {VIEW_COUNT} views, but render.views keeps {}",
+                    s.views.len()
+                ),
+            ));
+        }
+        Ok(s)
+    }
+}
+
+fn positive(key: &'static str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("{v} must be a finite number > 0")))
+    }
+}
+
+fn non_negative(key: &'static str, v: f64) -> Result<f64, ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("{v} must be a finite number ≥ 0")))
+    }
+}
+
+fn axis(key: &'static str, v: &[f64], above: f64, unit: &str) -> Result<Vec<f64>, ConfigError> {
+    if v.is_empty() {
+        return Err(invalid(key, "the axis needs at least one value"));
+    }
+    if v.len() > 256 {
+        return Err(invalid(key, format!("{} values is more than 256", v.len())));
+    }
+    for &x in v {
+        if !(x.is_finite() && x > above) {
+            return Err(invalid(
+                key,
+                format!("{x} must be a finite number > {above} ({unit})"),
+            ));
+        }
+    }
+    if let Some(w) = v.windows(2).find(|w| w[1] <= w[0]) {
+        return Err(invalid(
+            key,
+            format!(
+                "values must be strictly increasing, but {} is followed by {}",
+                w[0], w[1]
+            ),
+        ));
+    }
+    Ok(v.to_vec())
+}
+
+fn views(v: &ViewsSpec) -> Result<Vec<usize>, ConfigError> {
+    const KEY: &str = "render.views";
+    match v {
+        ViewsSpec::Word(w) if w.eq_ignore_ascii_case("all") => Ok((0..VIEW_COUNT).collect()),
+        ViewsSpec::Word(w) => Err(invalid(KEY, format!("`{w}` is not `all` or a list"))),
+        ViewsSpec::List(list) => {
+            if list.is_empty() {
+                return Err(invalid(KEY, "the list of views is empty"));
+            }
+            let mut out = Vec::with_capacity(list.len());
+            for &k in list {
+                if !(0..VIEW_COUNT as i64).contains(&k) {
+                    return Err(invalid(KEY, format!("view {k} is outside 0..=23")));
+                }
+                let k = k as usize;
+                if out.contains(&k) {
+                    return Err(invalid(KEY, format!("view {k} is listed twice")));
+                }
+                out.push(k);
+            }
+            out.sort_unstable();
+            Ok(out)
+        }
+    }
+}
+
+/// Validated bake settings: the grid and every constant of SPEC §1–3. All of it goes into the
+/// content hash (see [`crate::bake::hash`]); `--jobs`, paths and output options do not.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BakeSettings {
+    /// Light axis L (cd/m²), strictly increasing, > 0.
+    pub lights: Vec<f64>,
+    /// Observer distance axis d (m), strictly increasing, > 0.
+    pub observer_distances: Vec<f64>,
+    /// Camera distance axis D (bounding radii), strictly increasing, > 1.
+    pub camera_distances: Vec<f64>,
+    /// Reference vertical field of view (degrees).
+    pub fov_y_deg: f64,
+    /// Reference viewport height H (pixels).
+    pub viewport_height: u32,
+    /// Samples per pixel per axis.
+    pub samples: u32,
+    /// Shading model.
+    pub shading: Shading,
+    /// Light direction.
+    pub light: LightSetting,
+    /// Ambient term k_a.
+    pub ambient: f64,
+    /// Background value v_bg.
+    pub background: f64,
+    /// View indices rendered (sorted, unique, < 24).
+    pub views: Vec<usize>,
+    /// Display pixel pitch (m).
+    pub pixel_pitch: f64,
+    /// Eccentricity (degrees).
+    pub eccentricity: f64,
+    /// Psychometric α.
+    pub alpha: f64,
+    /// Psychometric β.
+    pub beta: f64,
+    /// Texture masking.
+    pub masking: bool,
+    /// Per-view aggregator.
+    pub aggregator: Aggregator,
+    /// σ of the `detect` pooling (degrees).
+    pub pooling_sigma_deg: f64,
+    /// Mean or max over views.
+    pub view_aggregate: ViewAggregate,
+    /// Keep all 24 per-view values.
+    pub per_view: bool,
+}
+
+impl Default for BakeSettings {
+    fn default() -> Self {
+        Preset::Default.settings()
+    }
+}
+
+impl BakeSettings {
+    /// Number of (light, observer distance, camera distance) cells.
+    pub fn cell_count(&self) -> usize {
+        self.lights.len() * self.observer_distances.len() * self.camera_distances.len()
+    }
+
+    /// The settings as TOML (the effective configuration, for `--print-config` and the docs).
+    pub fn to_toml(&self) -> String {
+        let views = if self.views.len() == VIEW_COUNT {
+            "\"all\"".to_string()
+        } else {
+            format!("{:?}", self.views)
+        };
+        format!(
+            "[grid]\nlights = {:?}\nobserver_distances = {:?}\ncamera_distances = {:?}\n\n\
+             [render]\nfov_y = {:?}\nviewport_height = {}\nsamples = {}\nshading = \"{}\"\n\
+             light_direction = \"{}\"\nambient = {:?}\nbackground = {:?}\nviews = {views}\n\n\
+             [metric]\npixel_pitch = {:?}\neccentricity = {:?}\nalpha = {:?}\nbeta = {:?}\n\
+             masking = {}\naggregator = \"{}\"\npooling_sigma = {:?}\n\n\
+             [table]\nview_aggregate = \"{}\"\nper_view = {}\n",
+            self.lights,
+            self.observer_distances,
+            self.camera_distances,
+            self.fov_y_deg,
+            self.viewport_height,
+            self.samples,
+            word(&self.shading),
+            self.light,
+            self.ambient,
+            self.background,
+            self.pixel_pitch,
+            self.eccentricity,
+            self.alpha,
+            self.beta,
+            self.masking,
+            word(&self.aggregator),
+            self.pooling_sigma_deg,
+            word(&self.view_aggregate),
+            self.per_view,
+        )
+    }
+}
+
+/// The serde name of a unit enum value (`phong`, `detect`, …).
+pub(crate) fn word<T: Serialize>(v: &T) -> String {
+    serde_json::to_string(v)
+        .unwrap_or_default()
+        .trim_matches('"')
+        .to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<BakeSettings, ConfigError> {
+        RawConfig::from_toml(text, Path::new("test.toml"))?.resolve()
+    }
+
+    #[test]
+    fn defaults_are_spec_values() {
+        let s = RawConfig::default().resolve().unwrap();
+        assert_eq!(s.cell_count(), 5 * 6 * 11);
+        assert_eq!(s.views.len(), 24);
+        assert_eq!((s.fov_y_deg, s.viewport_height, s.samples), (60.0, 1080, 2));
+        assert_eq!(s.background, 0.18);
+        assert_eq!(s.pixel_pitch, 0.000277);
+        assert_eq!((s.alpha, s.beta), (1.0, 3.5));
+        assert_eq!(s.aggregator, Aggregator::Detect);
+        assert_eq!(s.shading, Shading::Phong);
+        assert_eq!(s.light, LightSetting::Headlight);
+    }
+
+    #[test]
+    fn flags_win_over_file_and_preset_applies_first() {
+        let file = RawConfig::from_toml(
+            "preset = \"preview\"\n[grid]\nlights = [5, 50]\n[render]\nsamples = 3\n",
+            Path::new("f.toml"),
+        )
+        .unwrap();
+        let mut flags = RawConfig::default();
+        flags.render.samples = Some(4);
+        let s = file.overlay(&flags).resolve().unwrap();
+        assert_eq!(s.lights, vec![5.0, 50.0]); // file over preset
+        assert_eq!(s.samples, 4); // flag over file
+        assert_eq!(s.viewport_height, 360); // preview preset
+    }
+
+    #[test]
+    fn the_effective_config_round_trips_through_toml() {
+        let mut s = Preset::Preview.settings();
+        s.views = vec![1, 5];
+        s.light = LightSetting::Object([0.0, 1.0, 0.5]);
+        s.masking = true;
+        let back = parse(&s.to_toml()).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(parse(&BakeSettings::default().to_toml()).unwrap(), BakeSettings::default());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let cases = [
+            ("[grid]\nlights = [10, 5]\n", "grid.lights"),
+            ("[grid]\ncamera_distances = [1, 2]\n", "grid.camera_distances"),
+            ("[grid]\nobserver_distances = []\n", "grid.observer_distances"),
+            ("[render]\nsamples = 0\n", "render.samples"),
+            ("[render]\nfov_y = 190\n", "render.fov_y"),
+            ("[render]\nlight_direction = \"sideways\"\n", "render.light_direction"),
+            ("[render]\nviews = [0, 24]\n", "render.views"),
+            ("[render]\nviews = [3, 3]\n", "render.views"),
+            ("[metric]\nbeta = -1\n", "metric.beta"),
+            ("[render]\nviews = [0]\n[table]\nper_view = true\n", "table.per_view"),
+        ];
+        for (text, key) in cases {
+            let err = parse(text).unwrap_err().to_string();
+            assert!(err.contains(key), "{text:?} gave {err:?}, which does not name {key}");
+        }
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_types_are_toml_errors_naming_the_file_and_key() {
+        let err = parse("[grid]\nlight = [1]\n").unwrap_err().to_string();
+        assert!(err.contains("test.toml") && err.contains("light"), "{err}");
+        let err = parse("[render]\nshading = \"toon\"\n").unwrap_err().to_string();
+        assert!(err.contains("test.toml") && err.contains("toon"), "{err}");
+    }
+
+    #[test]
+    fn light_settings_parse() {
+        assert_eq!("headlight".parse(), Ok(LightSetting::Headlight));
+        assert_eq!(
+            "camera: 0, 1, 0".parse(),
+            Ok(LightSetting::Camera([0.0, 1.0, 0.0]))
+        );
+        assert!("object:0,0,0".parse::<LightSetting>().is_err());
+        assert!("object:1,2".parse::<LightSetting>().is_err());
+    }
+}

@@ -1,0 +1,192 @@
+//! The content hash stored in a table's header (SPEC §3): BLAKE3 over the table format version,
+//! this crate's version, every setting of the bake ([`BakeSettings`], canonical JSON), the
+//! description of the LOD chain (its sources, generated ratios, procedural parameters), and the
+//! bytes of every model file it reads — for a `.gltf`, also the external buffers and images its
+//! JSON names. File *paths* are not hashed: moving a model does not force a rebake, editing it
+//! does. `--jobs`, output paths and progress options are not hashed: they do not change the
+//! bytes of the table.
+
+use std::path::{Path, PathBuf};
+
+use super::config::BakeSettings;
+
+/// Domain separation for the key derivation (changing it invalidates every stored hash).
+const CONTEXT: &str = "facetlod bake content hash, version 1";
+
+/// Error reading a file that the hash covers.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot read ({role}): {source}")]
+pub struct HashError {
+    /// The file.
+    pub path: PathBuf,
+    /// What the file is (`model`, `LOD 2`, `buffer of model.gltf`, …).
+    pub role: String,
+    /// The cause.
+    pub source: std::io::Error,
+}
+
+/// Incremental content hash of one bake.
+pub struct ContentHasher {
+    inner: blake3::Hasher,
+}
+
+impl ContentHasher {
+    /// Starts a hash for `settings` and table format `format_version`.
+    pub fn new(format_version: u32, settings: &BakeSettings) -> Self {
+        let mut inner = blake3::Hasher::new_derive_key(CONTEXT);
+        inner.update(&format_version.to_le_bytes());
+        let mut h = Self { inner };
+        h.field(b"crate", env!("CARGO_PKG_VERSION").as_bytes());
+        // Serialising plain numbers, strings and enums cannot fail; the fallback keeps the hash
+        // well defined regardless.
+        let json = serde_json::to_vec(settings).unwrap_or_else(|_| format!("{settings:?}").into());
+        h.field(b"settings", &json);
+        h
+    }
+
+    /// Adds a tagged, length-prefixed field (so that concatenations cannot collide).
+    pub fn field(&mut self, tag: &[u8], bytes: &[u8]) {
+        self.inner.update(&(tag.len() as u64).to_le_bytes());
+        self.inner.update(tag);
+        self.inner.update(&(bytes.len() as u64).to_le_bytes());
+        self.inner.update(bytes);
+    }
+
+    /// Adds a model file's bytes; for a `.gltf`, also the files its `buffers` and `images` name
+    /// by relative URI (`data:` URIs are inside the JSON already).
+    pub fn file(&mut self, role: &str, path: &Path) -> Result<(), HashError> {
+        let bytes = std::fs::read(path).map_err(|source| HashError {
+            path: path.to_path_buf(),
+            role: role.to_string(),
+            source,
+        })?;
+        self.field(role.as_bytes(), &bytes);
+        let is_gltf = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+        if is_gltf {
+            let base = path.parent().unwrap_or_else(|| Path::new("."));
+            for uri in external_uris(&bytes) {
+                let dep = base.join(percent_decode(&uri));
+                let dep_role = format!("{role}: {uri}");
+                let dep_bytes = std::fs::read(&dep).map_err(|source| HashError {
+                    path: dep.clone(),
+                    role: format!("resource of {}", path.display()),
+                    source,
+                })?;
+                self.field(dep_role.as_bytes(), &dep_bytes);
+            }
+        }
+        Ok(())
+    }
+
+    /// The 32-byte hash.
+    pub fn finish(&self) -> [u8; 32] {
+        *self.inner.finalize().as_bytes()
+    }
+}
+
+/// Relative URIs of a glTF JSON's `buffers` and `images` (none when the JSON does not parse:
+/// the loader reports that error properly).
+fn external_uris(json: &[u8]) -> Vec<String> {
+    let Ok(value) = serde_json::from_slice::<serde_json::Value>(json) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for list in ["buffers", "images"] {
+        if let Some(items) = value.get(list).and_then(|v| v.as_array()) {
+            for item in items {
+                if let Some(uri) = item.get("uri").and_then(|u| u.as_str()) {
+                    if !uri.starts_with("data:") && !uri.contains("://") {
+                        out.push(uri.to_string());
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Decodes `%XX` escapes of a URI path (glTF URIs are RFC 3986).
+fn percent_decode(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            let hex = std::str::from_utf8(&bytes[i + 1..i + 3]).ok();
+            if let Some(v) = hex.and_then(|h| u8::from_str_radix(h, 16).ok()) {
+                out.push(v);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Hex form of a hash (for messages and `inspect`).
+pub fn hex(hash: &[u8; 32]) -> String {
+    hash.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::config::Preset;
+
+    #[test]
+    fn every_setting_and_byte_changes_the_hash() {
+        let base = BakeSettings::default();
+        let h0 = ContentHasher::new(1, &base).finish();
+        assert_eq!(h0, ContentHasher::new(1, &base).finish(), "deterministic");
+        assert_ne!(h0, ContentHasher::new(2, &base).finish(), "format version");
+        let mut s = base.clone();
+        s.beta = 3.6;
+        assert_ne!(h0, ContentHasher::new(1, &s).finish(), "a metric constant");
+        assert_ne!(
+            h0,
+            ContentHasher::new(1, &Preset::Preview.settings()).finish(),
+            "the grid"
+        );
+        let mut a = ContentHasher::new(1, &base);
+        a.field(b"model", b"abc");
+        let mut b = ContentHasher::new(1, &base);
+        b.field(b"model", b"abd");
+        assert_ne!(a.finish(), b.finish(), "file bytes");
+        // Length prefixes: ("ab", "c") and ("a", "bc") differ.
+        let mut c = ContentHasher::new(1, &base);
+        c.field(b"ab", b"c");
+        let mut d = ContentHasher::new(1, &base);
+        d.field(b"a", b"bc");
+        assert_ne!(c.finish(), d.finish());
+    }
+
+    #[test]
+    fn gltf_external_resources_are_covered() {
+        let dir = std::env::temp_dir().join(format!("facetlod-hash-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let gltf = dir.join("m.gltf");
+        std::fs::write(
+            &gltf,
+            r#"{"buffers":[{"uri":"my%20data.bin","byteLength":3}],"images":[{"uri":"data:x"}]}"#,
+        )
+        .unwrap();
+        std::fs::write(dir.join("my data.bin"), b"abc").unwrap();
+        let hash = |_: ()| {
+            let mut h = ContentHasher::new(1, &BakeSettings::default());
+            h.file("model", &gltf).unwrap();
+            h.finish()
+        };
+        let first = hash(());
+        std::fs::write(dir.join("my data.bin"), b"abd").unwrap();
+        assert_ne!(first, hash(()), "a changed .bin changes the hash");
+        std::fs::remove_file(dir.join("my data.bin")).unwrap();
+        let mut h = ContentHasher::new(1, &BakeSettings::default());
+        let err = h.file("model", &gltf).unwrap_err().to_string();
+        assert!(err.contains("my data.bin"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -1,0 +1,156 @@
+//! Atomic table writes: the bytes go to `<name>.tmp-<pid>` beside the target, are flushed to
+//! disk, and the file is renamed over the target. A bake that fails or is killed midway never
+//! leaves a partial table under the target name and never damages an existing one (a killed
+//! process may leave its `.tmp-<pid>` file behind; the next bake of the same target removes
+//! stale temporaries of its own name).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// An I/O error while writing a table, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {what}: {source}")]
+pub struct WriteError {
+    /// The file being written (the target, or its temporary).
+    pub path: PathBuf,
+    /// The step that failed.
+    pub what: &'static str,
+    /// The cause.
+    pub source: std::io::Error,
+}
+
+/// The temporary file name used while writing `target` from this process.
+pub fn temp_path(target: &Path) -> PathBuf {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "table".into());
+    target.with_file_name(format!("{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes `bytes` to `target` atomically (temporary file, `fsync`, rename). Creates the parent
+/// directory when missing.
+pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| WriteError {
+            path: dir.to_path_buf(),
+            what: "cannot create the output directory",
+            source,
+        })?;
+    }
+    remove_stale_temporaries(target);
+    let tmp = temp_path(target);
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp).map_err(|source| WriteError {
+            path: tmp.clone(),
+            what: "cannot create the temporary file",
+            source,
+        })?;
+        file.write_all(bytes)
+            .and_then(|()| file.sync_all())
+            .map_err(|source| WriteError {
+                path: tmp.clone(),
+                what: "cannot write the temporary file",
+                source,
+            })?;
+        drop(file);
+        std::fs::rename(&tmp, target).map_err(|source| WriteError {
+            path: target.to_path_buf(),
+            what: "cannot rename the temporary file into place",
+            source,
+        })
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Removes `<target>.tmp-<pid>` files whose process no longer runs (left by a killed bake).
+/// Best effort: errors are ignored, and on systems without `/proc` only our own pid is removed.
+fn remove_stale_temporaries(target: &Path) {
+    let (Some(dir), Some(name)) = (target.parent(), target.file_name()) else {
+        return;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let prefix = format!("{}.tmp-", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let proc_known = Path::new("/proc/self").exists();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file_name.strip_prefix(&prefix) else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        let dead = if pid == std::process::id() {
+            true
+        } else {
+            proc_known && !Path::new(&format!("/proc/{pid}")).exists()
+        };
+        if dead {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!(
+            "facetlod-write-test-{}-{name}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn writes_replace_and_leave_no_temporary() {
+        let dir = scratch("replace");
+        let target = dir.join("a.facetlod");
+        write_atomic(&target, b"first").unwrap();
+        write_atomic(&target, b"second").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"second");
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+        assert_eq!(names.len(), 1, "only the table remains");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_failed_write_keeps_the_old_file() {
+        let dir = scratch("fail");
+        let target = dir.join("b.facetlod");
+        write_atomic(&target, b"old").unwrap();
+        // A directory where the temporary file should go makes the write fail.
+        std::fs::create_dir_all(temp_path(&target)).unwrap();
+        std::fs::write(temp_path(&target).join("x"), b"block").unwrap();
+        assert!(write_atomic(&target, b"new").is_err());
+        assert_eq!(std::fs::read(&target).unwrap(), b"old");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_are_removed() {
+        let dir = scratch("stale");
+        let target = dir.join("c.facetlod");
+        // pid 0 never names a user process, and u32::MAX - 1 is above any pid_max.
+        let stale = dir.join(format!("c.facetlod.tmp-{}", u32::MAX - 1));
+        std::fs::write(&stale, b"partial").unwrap();
+        write_atomic(&target, b"ok").unwrap();
+        if Path::new("/proc/self").exists() {
+            assert!(!stale.exists());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -1,0 +1,259 @@
+//! `facetlod bake`: expand the inputs into jobs, bake each (continuing past failures), draw
+//! progress, print a summary per model and report every failure at the end.
+
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::BakeArgs;
+use crate::bake::batch::{self, BatchRequest, Layers};
+use crate::bake::config::RawConfig;
+use crate::bake::hash::hex;
+use crate::bake::{self, BakeOptions, BakeOutcome, BakeReport, Progress};
+
+pub(super) const EXAMPLES: &str = "\
+Examples:
+  facetlod bake                                   # built-in cylinder demo -> ./facetlod-demo.facetlod
+  facetlod bake bunny.glb -l bunny-0.5.glb -l bunny-0.25.glb --preset preview
+  facetlod bake bunny.glb --generate-lods 0.5,0.25,0.1,0.03 -o tables/bunny.facetlod
+  facetlod bake assets/models/ --output-dir tables/   # NAME-0.5.glb / NAME_LOD1.glb are LODs of NAME.glb
+  facetlod bake --manifest examples/manifest.toml --jobs 2
+  facetlod bake bunny.glb -l bunny-0.1.glb --config examples/bake.toml --samples 1
+  facetlod bake --preset preview --print-config > my-bake.toml";
+
+/// Progress as an `indicatif` bar (terminal), plain lines (pipes, logs) or nothing (`--quiet`).
+enum Reporter {
+    Bar(Mutex<Option<ProgressBar>>),
+    Plain {
+        total: AtomicU64,
+        done: AtomicU64,
+        last_decile: AtomicU64,
+        job: Mutex<String>,
+    },
+    Quiet,
+}
+
+impl Reporter {
+    fn new(quiet: bool) -> Self {
+        if quiet {
+            Reporter::Quiet
+        } else if std::io::stderr().is_terminal() {
+            Reporter::Bar(Mutex::new(None))
+        } else {
+            Reporter::Plain {
+                total: AtomicU64::new(0),
+                done: AtomicU64::new(0),
+                last_decile: AtomicU64::new(0),
+                job: Mutex::new(String::new()),
+            }
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl Progress for Reporter {
+    fn begin(&self, job: &str, total: u64) {
+        match self {
+            Reporter::Bar(bar) => {
+                let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+                let style = ProgressStyle::with_template(
+                    "{prefix:.bold} [{bar:30}] {percent:>3}% {msg} (ETA {eta})",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> ");
+                pb.set_style(style);
+                pb.set_prefix(job.to_string());
+                pb.enable_steady_tick(Duration::from_millis(200));
+                *lock(bar) = Some(pb);
+            }
+            Reporter::Plain {
+                total: t,
+                done,
+                last_decile,
+                job: j,
+            } => {
+                t.store(total.max(1), Ordering::Relaxed);
+                done.store(0, Ordering::Relaxed);
+                last_decile.store(0, Ordering::Relaxed);
+                *lock(j) = job.to_string();
+                eprintln!("{job}: baking ({total} pixel-views)");
+            }
+            Reporter::Quiet => {}
+        }
+    }
+
+    fn advance(&self, amount: u64, what: &str) {
+        match self {
+            Reporter::Bar(bar) => {
+                if let Some(pb) = lock(bar).as_ref() {
+                    pb.set_message(what.to_string());
+                    pb.inc(amount);
+                }
+            }
+            Reporter::Plain {
+                total,
+                done,
+                last_decile,
+                job,
+            } => {
+                let d = done.fetch_add(amount, Ordering::Relaxed) + amount;
+                let decile = d * 10 / total.load(Ordering::Relaxed).max(1);
+                if last_decile.fetch_max(decile, Ordering::Relaxed) < decile {
+                    eprintln!("{}: {:>3}% ({what})", lock(job), decile * 10);
+                }
+            }
+            Reporter::Quiet => {}
+        }
+    }
+
+    fn note(&self, message: &str) {
+        match self {
+            Reporter::Bar(bar) => match lock(bar).as_ref() {
+                Some(pb) => pb.println(format!("warning: {message}")),
+                None => eprintln!("warning: {message}"),
+            },
+            Reporter::Plain { .. } => eprintln!("warning: {message}"),
+            Reporter::Quiet => {}
+        }
+    }
+
+    fn end(&self) {
+        if let Reporter::Bar(bar) = self {
+            if let Some(pb) = lock(bar).take() {
+                pb.finish_and_clear();
+            }
+        }
+    }
+}
+
+fn secs(d: Duration) -> String {
+    format!("{:.2} s", d.as_secs_f64())
+}
+
+fn print_report(r: &BakeReport, jobs: usize) {
+    println!(
+        "{}: wrote {} ({} bytes; {} cells × {} LODs, {} views)",
+        r.name,
+        r.output.display(),
+        r.bytes,
+        r.cells,
+        r.lods.len(),
+        r.views
+    );
+    println!(
+        "  {:<4} {:<28} {:>10}  {:>17}",
+        "LOD", "name", "triangles", "visibility range"
+    );
+    for (i, l) in r.lods.iter().enumerate() {
+        println!(
+            "  {:<4} {:<28} {:>10}  {:>7.4} .. {:<7.4}",
+            i, l.name, l.triangles, l.min, l.max
+        );
+    }
+    let t = &r.timings;
+    println!(
+        "  time {} wall: load {}, rendering {}, metric {} (thread time on {jobs} thread{}), \
+         writing {}; {:.1} M rays",
+        secs(t.total),
+        secs(t.load),
+        secs(t.render),
+        secs(t.metric),
+        if jobs == 1 { "" } else { "s" },
+        secs(t.write),
+        r.rays as f64 / 1e6
+    );
+}
+
+pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
+    let file = match &a.config {
+        Some(path) => RawConfig::from_file(path)?,
+        None => RawConfig::default(),
+    };
+    let layers = Layers {
+        file,
+        flags: a.settings.to_raw(),
+    };
+    if a.print_config {
+        let s = layers.file.clone().overlay(&layers.flags).resolve()?;
+        print!("{}", s.to_toml());
+        return Ok(());
+    }
+    if let Some(r) = &a.generate_lods {
+        if let Some(bad) = r.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0)) {
+            anyhow::bail!("--generate-lods: ratio {bad} is not in (0, 1)");
+        }
+    }
+    let request = BatchRequest {
+        inputs: a.inputs.clone(),
+        lods: a.lods.clone(),
+        generate_lods: a.generate_lods.clone(),
+        reference: a.reference.clone(),
+        manifests: a.manifests.clone(),
+        output: a.output.clone(),
+        output_dir: a.output_dir.clone(),
+    };
+    let jobs = batch::expand(&request, &layers)?;
+    let threads = match a.jobs {
+        Some(0) | None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        Some(n) => n,
+    };
+    let opts = BakeOptions {
+        jobs: threads,
+        force: a.force,
+    };
+    let reporter = Reporter::new(a.quiet);
+    let total = jobs.len();
+    let mut failures: Vec<(String, String)> = Vec::new();
+    for job in jobs {
+        let job = match job {
+            Ok(j) => j,
+            Err((name, e)) => {
+                eprintln!("facetlod: {name}: {e}");
+                failures.push((name, e.to_string()));
+                continue;
+            }
+        };
+        match bake::bake(&job, &opts, &reporter) {
+            Ok(BakeOutcome::Skipped { output, hash }) => println!(
+                "{}: unchanged (content hash {}…), kept {} (--force rebakes)",
+                job.name,
+                &hex(&hash)[..16],
+                output.display()
+            ),
+            Ok(BakeOutcome::Baked(report)) => {
+                if a.quiet {
+                    println!("{}: wrote {}", report.name, report.output.display());
+                } else {
+                    print_report(&report, threads);
+                }
+            }
+            Err(e) => {
+                reporter.end();
+                eprintln!("facetlod: {}: {e}", job.name);
+                failures.push((job.name.clone(), e.to_string()));
+            }
+        }
+    }
+    if !failures.is_empty() {
+        if failures.len() > 1 {
+            eprintln!("failed:");
+            for (name, e) in &failures {
+                eprintln!("  {name}: {e}");
+            }
+        }
+        let names: Vec<&str> = failures.iter().map(|(n, _)| n.as_str()).collect();
+        anyhow::bail!(
+            "{} of {total} model{} failed: {}",
+            failures.len(),
+            if total == 1 { "" } else { "s" },
+            names.join(", ")
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,222 @@
+//! `facetlod inspect TABLE`: the header and settings in words, the axes, the LODs with their
+//! triangle counts and the probabilities as readable tables; `--json` for tools.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use facetlod_tables::{Aggregator, Shading, Table, ViewAggregation};
+use serde_json::json;
+
+use crate::bake::hash::hex;
+
+pub(super) const EXAMPLES: &str = "\
+Examples:
+  facetlod inspect bunny.facetlod
+  facetlod inspect bunny.facetlod --light 100 --observer 0.5   # only that (L, d) slice
+  facetlod inspect bunny.facetlod --json | jq '.lods'";
+
+/// `facetlod inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The table file.
+    pub table: PathBuf,
+    /// Print JSON (header, axes, LODs, probabilities[light][observer][camera][lod]).
+    #[arg(long)]
+    pub json: bool,
+    /// Show only the probabilities at the light level nearest to L (cd/m²).
+    #[arg(long, value_name = "L")]
+    pub light: Option<f64>,
+    /// Show only the probabilities at the observer distance nearest to d (m).
+    #[arg(long, value_name = "D")]
+    pub observer: Option<f64>,
+}
+
+fn shading(s: Shading) -> &'static str {
+    match s {
+        Shading::Flat => "flat",
+        Shading::Gouraud => "gouraud",
+        Shading::Phong => "phong",
+    }
+}
+
+fn aggregator(a: Aggregator) -> &'static str {
+    match a {
+        Aggregator::Detect => "detect",
+        Aggregator::Mean => "mean",
+        Aggregator::Max => "max",
+        Aggregator::Psum => "psum",
+    }
+}
+
+fn view_aggregation(v: ViewAggregation) -> &'static str {
+    match v {
+        ViewAggregation::Mean => "mean",
+        ViewAggregation::Max => "max",
+    }
+}
+
+fn nearest(axis: &[f32], v: Option<f64>) -> Vec<usize> {
+    match v {
+        None => (0..axis.len()).collect(),
+        Some(v) => {
+            let best = axis
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    (f64::from(*a.1) - v)
+                        .abs()
+                        .total_cmp(&(f64::from(*b.1) - v).abs())
+                })
+                .map_or(0, |(i, _)| i);
+            vec![best]
+        }
+    }
+}
+
+fn fmt_axis(a: &[f32]) -> String {
+    a.iter()
+        .map(|v| format!("{v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The table as JSON.
+pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
+    let light: Vec<f32> = table.light_axis().iter().collect();
+    let obs: Vec<f32> = table.observer_axis().iter().collect();
+    let cam: Vec<f32> = table.camera_axis().iter().collect();
+    let block = |view: Option<usize>| -> serde_json::Value {
+        (0..light.len())
+            .map(|l| {
+                (0..obs.len())
+                    .map(|o| {
+                        (0..cam.len())
+                            .map(|c| {
+                                (0..table.lod_count())
+                                    .map(|lod| {
+                                        table.probability(view, l, o, c, lod).unwrap_or(f32::NAN)
+                                    })
+                                    .collect::<Vec<_>>()
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+            .into()
+    };
+    let m = table.metadata();
+    let per_view: serde_json::Value = if table.has_per_view() {
+        (0..facetlod_tables::VIEW_COUNT)
+            .map(|v| block(Some(v)))
+            .collect::<Vec<_>>()
+            .into()
+    } else {
+        serde_json::Value::Null
+    };
+    json!({
+        "file": file.display().to_string(),
+        "bytes": table.as_bytes().len(),
+        "format_version": table.version(),
+        "content_hash": hex(table.content_hash()),
+        "projection": { "fov_y_deg": m.fov_y_deg, "viewport_height_px": m.viewport_height_px },
+        "pixel_pitch_m": m.pixel_pitch_m,
+        "shading": shading(m.shading),
+        "samples_per_axis": m.samples_per_axis,
+        "alpha": m.alpha,
+        "beta": m.beta,
+        "aggregator": aggregator(m.aggregator),
+        "view_aggregation": view_aggregation(m.view_aggregation),
+        "masking": m.masking,
+        "views_kept": table.view_count(),
+        "axes": { "light_cd_m2": light, "observer_m": obs, "camera_radii": cam },
+        "lods": table.triangle_counts().enumerate()
+            .map(|(i, t)| json!({"lod": i, "triangles": t})).collect::<Vec<_>>(),
+        "probabilities": block(None),
+        "per_view": per_view,
+    })
+}
+
+pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
+    let bytes = super::read_table_file(&a.table)?;
+    let table = Table::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&to_json(&table, &a.table))?);
+        return Ok(());
+    }
+    let m = table.metadata();
+    let light: Vec<f32> = table.light_axis().iter().collect();
+    let obs: Vec<f32> = table.observer_axis().iter().collect();
+    let cam: Vec<f32> = table.camera_axis().iter().collect();
+    println!(
+        "{}: facetlod table, format version {}, {} bytes, checksum ok",
+        a.table.display(),
+        table.version(),
+        bytes.len()
+    );
+    println!("  content hash      {}", hex(table.content_hash()));
+    println!(
+        "  projection        vertical FOV {}°, viewport height {} px (camera distances are at this projection)",
+        m.fov_y_deg, m.viewport_height_px
+    );
+    println!(
+        "  display           pixel pitch {} mm",
+        f64::from(m.pixel_pitch_m) * 1e3
+    );
+    println!(
+        "  rendering         {} shading, {}×{} samples per pixel",
+        shading(m.shading),
+        m.samples_per_axis,
+        m.samples_per_axis
+    );
+    println!(
+        "  metric            psychometric α = {}, β = {}; per-view aggregator {}; masking {}",
+        m.alpha,
+        m.beta,
+        aggregator(m.aggregator),
+        if m.masking { "on" } else { "off" }
+    );
+    println!(
+        "  views             {} over the views{}",
+        view_aggregation(m.view_aggregation),
+        if table.has_per_view() {
+            "; the 24 per-view values are kept too"
+        } else {
+            ""
+        }
+    );
+    println!("axes");
+    println!("  light L            (cd/m²)          {}", fmt_axis(&light));
+    println!("  observer distance d (m)             {}", fmt_axis(&obs));
+    println!("  camera distance D  (bounding radii) {}", fmt_axis(&cam));
+    println!("LODs ({})", table.lod_count());
+    let tris: Vec<u32> = table.triangle_counts().collect();
+    for (i, t) in tris.iter().enumerate() {
+        let pct = if tris[0] > 0 {
+            100.0 * f64::from(*t) / f64::from(tris[0])
+        } else {
+            0.0
+        };
+        println!("  LOD {i:<3} {t:>10} triangles ({pct:.1} % of LOD 0)");
+    }
+    println!("probability of visibility (rows: camera distance D; columns: LOD)");
+    for l in nearest(&light, a.light) {
+        for o in nearest(&obs, a.observer) {
+            println!("  L = {} cd/m², d = {} m", light[l], obs[o]);
+            let mut header = format!("    {:>8}", "D");
+            for lod in 0..table.lod_count() {
+                header.push_str(&format!(" {:>7}", format!("LOD {lod}")));
+            }
+            println!("{header}");
+            for (c, d) in cam.iter().enumerate() {
+                let mut row = format!("    {d:>8}");
+                for lod in 0..table.lod_count() {
+                    let p = table.probability(None, l, o, c, lod).unwrap_or(f32::NAN);
+                    row.push_str(&format!(" {p:>7.4}"));
+                }
+                println!("{row}");
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,114 @@
+//! From the visibility map to one probability of visibility per view (SPEC §2.9):
+//! `detect` (default: the maximum of the log-space Gaussian-pooled map), `mean` (over the
+//! footprint: the paper's per-image average, Qu & Meyer §3.4/§4), `max` (unpooled maximum over
+//! the image) and `psum` (probability summation over the footprint, `1 − Π(1 − P)`).
+//!
+//! All work on `u = (|c|/α)^β = −ln(1 − P)`: `max P = 1 − exp(−max u)`,
+//! `psum = 1 − exp(−Σ u)`, `detect = 1 − exp(−max G∗u)`; `mean` evaluates `1 − exp(−u)` per
+//! footprint pixel. Sums run in a fixed order in f64 (deterministic whatever the threads).
+
+use serde::{Deserialize, Serialize};
+
+use super::contrast::Footprint;
+use super::psychometric::exp_neg;
+
+/// How a visibility map becomes one probability (SPEC §2.9).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Aggregator {
+    /// Max over the image of `1 − exp(G_σ ∗ ln(1 − P))`, σ = 0.3° (the default).
+    #[default]
+    Detect,
+    /// Mean of `P` over the footprint (the paper's average probability of visibility).
+    Mean,
+    /// Unpooled maximum of `P` over the image.
+    Max,
+    /// `1 − Π(1 − P)` over the footprint.
+    Psum,
+}
+
+impl Aggregator {
+    /// All aggregators, in table order.
+    pub const ALL: [Aggregator; 4] = [
+        Aggregator::Detect,
+        Aggregator::Mean,
+        Aggregator::Max,
+        Aggregator::Psum,
+    ];
+
+    /// The lowercase name (`"detect"`, `"mean"`, `"max"`, `"psum"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Aggregator::Detect => "detect",
+            Aggregator::Mean => "mean",
+            Aggregator::Max => "max",
+            Aggregator::Psum => "psum",
+        }
+    }
+}
+
+impl std::str::FromStr for Aggregator {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Aggregator::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| format!("unknown aggregator {s:?} (detect, mean, max, psum)"))
+    }
+}
+
+/// The probability of visibility of one view under every aggregator, each in [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Probabilities {
+    /// [`Aggregator::Detect`].
+    pub detect: f64,
+    /// [`Aggregator::Mean`].
+    pub mean: f64,
+    /// [`Aggregator::Max`].
+    pub max: f64,
+    /// [`Aggregator::Psum`].
+    pub psum: f64,
+}
+
+impl Probabilities {
+    /// The value of one aggregator.
+    pub fn get(&self, a: Aggregator) -> f64 {
+        match a {
+            Aggregator::Detect => self.detect,
+            Aggregator::Mean => self.mean,
+            Aggregator::Max => self.max,
+            Aggregator::Psum => self.psum,
+        }
+    }
+}
+
+/// `1 − exp(−x)` in f64, accurate for small x.
+fn p_of(x: f64) -> f64 {
+    -(-x.max(0.0)).exp_m1()
+}
+
+/// Aggregates the exponent map `u` (image size) given the footprint and `max G∗u`.
+pub fn aggregate(u: &[f32], footprint: &Footprint, pooled_max: f32) -> Probabilities {
+    const CHUNK: usize = 4096; // f32 partial sums per chunk, added in order in f64
+    let mut sum_p = 0.0f64;
+    let mut sum_u = 0.0f64;
+    let mut max_u = 0.0f32;
+    for (uc, mc) in u.chunks(CHUNK).zip(footprint.mask().chunks(CHUNK)) {
+        let (mut sp, mut su) = (0.0f32, 0.0f32);
+        for (&u, &m) in uc.iter().zip(mc) {
+            let inside = f32::from(u8::from(m));
+            sp += inside * (1.0 - exp_neg(u));
+            su += inside * u;
+            max_u = max_u.max(u);
+        }
+        sum_p += f64::from(sp);
+        sum_u += f64::from(su);
+    }
+    let n = footprint.count();
+    Probabilities {
+        detect: p_of(f64::from(pooled_max)),
+        mean: if n > 0 { sum_p / n as f64 } else { 0.0 },
+        max: p_of(f64::from(max_u)),
+        psum: p_of(sum_u),
+    }
+}

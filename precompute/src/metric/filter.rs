@@ -1,0 +1,578 @@
+//! CSF filtering in the frequency domain (SPEC §2.5–2.6; Daly 1993's VDP filtering stage):
+//! `c = IFFT(S · FFT(C))` with `C` zero-padded by at least `ceil(ppd/2)` pixels (half a degree)
+//! on every side to a 2-3-5-smooth size, and cropped back. `c` is in threshold units.
+//!
+//! Plan once, run many:
+//! - [`SignalPlan`]: FFT plans for one (image size, padded size); cheap to clone, `Send + Sync`.
+//! - [`Spectrum`]: the forward transform of one zero-padded contrast image, kept *transposed*
+//!   (`data[kx · PH + ky]`, `kx ∈ 0..=PW/2`) so the column transforms run on contiguous memory.
+//!   One spectrum serves every (light, observer distance) cell.
+//! - [`CsfFilter`]: the CSF weights `S(ρ, θ)/(PW·PH)` on that grid for one viewing condition
+//!   (the inverse FFT's `1/(PW·PH)` is folded in); `Send + Sync`, shareable across threads.
+//! - [`Workspace`]: per-thread scratch (FFT scratch, the product spectrum, the cropped filtered
+//!   contrast, the pooling buffers); nothing is allocated per pixel or per evaluation.
+//!
+//! Bin → frequency (SPEC §2.5): bin `k` of an `M`-point axis is `k/M` cycles/pixel for
+//! `k ≤ M/2` and `(k − M)/M` above; `ρ = ppd·√(fx² + fy²)` cycles/degree, `θ = atan2(fy, fx)`
+//! (`cos 4θ = 1 − 8 fx² fy² / (fx² + fy²)²`).
+
+use std::sync::Arc;
+
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
+
+use super::contrast::check_image;
+use super::csf::{Csf, CsfParams};
+use super::pooling::PoolScratch;
+use super::viewing::Viewing;
+use super::MetricError;
+use crate::image::Image;
+
+/// `ceil(ppd / 2)`: the minimum zero padding (pixels per side) of SPEC §2.6 for `ppd`.
+pub fn min_padding(pixels_per_degree: f64) -> usize {
+    (pixels_per_degree / 2.0).ceil().max(0.0) as usize
+}
+
+/// The smallest integer ≥ `n` whose only prime factors are 2, 3 and 5 (SPEC §2.6).
+pub fn smooth_size(n: usize) -> usize {
+    let mut m = n.max(1);
+    loop {
+        let mut k = m;
+        for p in [2, 3, 5] {
+            while k % p == 0 {
+                k /= p;
+            }
+        }
+        if k == 1 {
+            return m;
+        }
+        m += 1;
+    }
+}
+
+struct PlanInner {
+    width: usize,
+    height: usize,
+    padded_width: usize,
+    padded_height: usize,
+    offset_x: usize,
+    offset_y: usize,
+    r2c: Arc<dyn RealToComplex<f32>>,
+    c2r: Arc<dyn ComplexToReal<f32>>,
+    col_forward: Arc<dyn Fft<f32>>,
+    col_inverse: Arc<dyn Fft<f32>>,
+    scratch_len: usize,
+}
+
+/// FFT plans for `width × height` images zero-padded to `padded_width × padded_height`.
+/// Cloning shares the plans.
+#[derive(Clone)]
+pub struct SignalPlan {
+    inner: Arc<PlanInner>,
+}
+
+impl std::fmt::Debug for SignalPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SignalPlan")
+            .field("width", &self.width())
+            .field("height", &self.height())
+            .field("padded_width", &self.padded_width())
+            .field("padded_height", &self.padded_height())
+            .finish()
+    }
+}
+
+impl SignalPlan {
+    /// Plans for `width × height` images padded by at least `min_pad` pixels on every side to
+    /// the next 2-3-5-smooth size; the image sits in the middle of the padded frame.
+    pub fn new(width: usize, height: usize, min_pad: usize) -> Result<Self, MetricError> {
+        if width == 0 || height == 0 {
+            return Err(MetricError::EmptyImage);
+        }
+        let pw = smooth_size(width + 2 * min_pad);
+        let ph = smooth_size(height + 2 * min_pad);
+        let mut real = RealFftPlanner::<f32>::new();
+        let mut cplx = FftPlanner::<f32>::new();
+        let r2c = real.plan_fft_forward(pw);
+        let c2r = real.plan_fft_inverse(pw);
+        let col_forward = cplx.plan_fft_forward(ph);
+        let col_inverse = cplx.plan_fft_inverse(ph);
+        let scratch_len = r2c
+            .get_scratch_len()
+            .max(c2r.get_scratch_len())
+            .max(col_forward.get_inplace_scratch_len())
+            .max(col_inverse.get_inplace_scratch_len());
+        Ok(Self {
+            inner: Arc::new(PlanInner {
+                width,
+                height,
+                padded_width: pw,
+                padded_height: ph,
+                offset_x: (pw - width) / 2,
+                offset_y: (ph - height) / 2,
+                r2c,
+                c2r,
+                col_forward,
+                col_inverse,
+                scratch_len,
+            }),
+        })
+    }
+
+    /// Plans with the padding SPEC §2.6 needs for every viewing in `viewings`
+    /// (`ceil(ppd_max / 2)`): one plan for all observer distances of a bake.
+    pub fn for_viewings<'a>(
+        width: usize,
+        height: usize,
+        viewings: impl IntoIterator<Item = &'a Viewing>,
+    ) -> Result<Self, MetricError> {
+        let mut ppd_max: f64 = 0.0;
+        for v in viewings {
+            v.validate()?;
+            ppd_max = ppd_max.max(v.pixels_per_degree());
+        }
+        Self::new(width, height, min_padding(ppd_max))
+    }
+
+    /// Image width.
+    pub fn width(&self) -> usize {
+        self.inner.width
+    }
+    /// Image height.
+    pub fn height(&self) -> usize {
+        self.inner.height
+    }
+    /// Padded width `PW` (2-3-5-smooth).
+    pub fn padded_width(&self) -> usize {
+        self.inner.padded_width
+    }
+    /// Padded height `PH` (2-3-5-smooth).
+    pub fn padded_height(&self) -> usize {
+        self.inner.padded_height
+    }
+    /// The smallest zero padding on any side, in pixels.
+    pub fn padding(&self) -> usize {
+        let p = &self.inner;
+        p.offset_x.min(p.offset_y)
+    }
+    /// `PW/2 + 1`, the number of `kx` bins kept by the real transform.
+    pub fn half_width(&self) -> usize {
+        self.inner.padded_width / 2 + 1
+    }
+
+    fn dims(&self) -> (usize, usize, usize, usize) {
+        let p = &self.inner;
+        (p.width, p.height, p.padded_width, p.padded_height)
+    }
+
+    /// Fresh per-thread scratch for this plan (allocates once).
+    pub fn workspace(&self) -> Workspace {
+        let (w, h, pw, ph) = self.dims();
+        let hw = pw / 2 + 1;
+        Workspace {
+            dims: (w, h, pw, ph),
+            product: vec![Complex::new(0.0, 0.0); hw * ph],
+            rows: vec![Complex::new(0.0, 0.0); hw * h],
+            real_row: vec![0.0; pw],
+            scratch: vec![Complex::new(0.0, 0.0); self.inner.scratch_len],
+            c: vec![0.0; w * h],
+            u: vec![0.0; w * h],
+            pool: PoolScratch::default(),
+        }
+    }
+
+    /// An all-zero spectrum of this plan's size (to reuse with [`SignalPlan::forward_into`]).
+    pub fn zero_spectrum(&self) -> Spectrum {
+        let (w, h, pw, ph) = self.dims();
+        Spectrum {
+            dims: (w, h, pw, ph),
+            data: vec![Complex::new(0.0, 0.0); (pw / 2 + 1) * ph],
+        }
+    }
+
+    /// The forward transform of the zero-padded contrast image `contrast` (finite values,
+    /// this plan's image size).
+    pub fn forward(&self, contrast: &Image, ws: &mut Workspace) -> Result<Spectrum, MetricError> {
+        let mut s = self.zero_spectrum();
+        self.forward_into(contrast, &mut s, ws)?;
+        Ok(s)
+    }
+
+    /// [`SignalPlan::forward`] into an existing spectrum (no allocation).
+    pub fn forward_into(
+        &self,
+        contrast: &Image,
+        spectrum: &mut Spectrum,
+        ws: &mut Workspace,
+    ) -> Result<(), MetricError> {
+        let (w, h, pw, ph) = self.dims();
+        check_image(contrast, "contrast", w, h)?;
+        check_dims("workspace", self.dims(), ws.dims)?;
+        check_dims("spectrum", self.dims(), spectrum.dims)?;
+        let p = &self.inner;
+        let hw = pw / 2 + 1;
+        for j in 0..h {
+            ws.real_row.fill(0.0);
+            ws.real_row[p.offset_x..p.offset_x + w].copy_from_slice(contrast.row(j));
+            p.r2c
+                .process_with_scratch(
+                    &mut ws.real_row,
+                    &mut ws.rows[j * hw..(j + 1) * hw],
+                    &mut ws.scratch,
+                )
+                .map_err(fft_err)?;
+        }
+        spectrum.data.fill(Complex::new(0.0, 0.0));
+        // spectrum[kx·PH + oy + j] = rows[j·hw + kx]: the zero rows stay zero.
+        transpose_into(&ws.rows, hw, h, &mut spectrum.data, ph, p.offset_y);
+        p.col_forward
+            .process_with_scratch(&mut spectrum.data, &mut ws.scratch);
+        Ok(())
+    }
+}
+
+fn fft_err(e: realfft::FftError) -> MetricError {
+    MetricError::Fft(e.to_string())
+}
+
+type Dims = (usize, usize, usize, usize);
+
+fn check_dims(what: &'static str, expected: Dims, found: Dims) -> Result<(), MetricError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(MetricError::PlanMismatch {
+            what,
+            expected,
+            found,
+        })
+    }
+}
+
+/// `dst[i·dst_stride + offset + j] = src[j·w + i]` for the `w × h` row-major `src`, in tiles.
+fn transpose_into<T: Copy>(src: &[T], w: usize, h: usize, dst: &mut [T], dst_stride: usize, offset: usize) {
+    const T: usize = 16;
+    for jb in (0..h).step_by(T) {
+        for ib in (0..w).step_by(T) {
+            for i in ib..(ib + T).min(w) {
+                let d = &mut dst[i * dst_stride + offset..];
+                for j in jb..(jb + T).min(h) {
+                    d[j] = src[j * w + i];
+                }
+            }
+        }
+    }
+}
+
+/// `dst[j·w + i] = src[i·src_stride + offset + j]`: the inverse of [`transpose_into`].
+fn transpose_from<T: Copy>(src: &[T], src_stride: usize, offset: usize, dst: &mut [T], w: usize, h: usize) {
+    const T: usize = 16;
+    for ib in (0..w).step_by(T) {
+        for jb in (0..h).step_by(T) {
+            for i in ib..(ib + T).min(w) {
+                let s = &src[i * src_stride + offset..];
+                for j in jb..(jb + T).min(h) {
+                    dst[j * w + i] = s[j];
+                }
+            }
+        }
+    }
+}
+
+/// The forward transform of one zero-padded contrast image, transposed (`data[kx·PH + ky]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spectrum {
+    dims: Dims,
+    data: Vec<Complex<f32>>,
+}
+
+impl Spectrum {
+    /// Padded width and height of the transform.
+    pub fn padded_size(&self) -> (usize, usize) {
+        (self.dims.2, self.dims.3)
+    }
+
+    /// The half spectrum, transposed: `data()[kx · PH + ky]`, `kx ∈ 0..=PW/2`, `ky ∈ 0..PH`.
+    pub fn data(&self) -> &[Complex<f32>] {
+        &self.data
+    }
+
+    /// `|FFT(C)|` at bin `(kx, ky)` for any `kx ∈ 0..PW` (the other half by Hermitian symmetry).
+    pub fn magnitude(&self, kx: usize, ky: usize) -> f32 {
+        let (_, _, pw, ph) = self.dims;
+        let (kx, ky) = if kx <= pw / 2 {
+            (kx, ky)
+        } else {
+            (pw - kx, (ph - ky) % ph)
+        };
+        self.data[kx * ph + ky].norm()
+    }
+}
+
+/// Per-thread scratch for one [`SignalPlan`] size.
+pub struct Workspace {
+    dims: Dims,
+    product: Vec<Complex<f32>>,
+    rows: Vec<Complex<f32>>,
+    real_row: Vec<f32>,
+    scratch: Vec<Complex<f32>>,
+    pub(crate) c: Vec<f32>,
+    pub(crate) u: Vec<f32>,
+    pub(crate) pool: PoolScratch,
+}
+
+impl Workspace {
+    /// The filtered contrast left by the last [`CsfFilter::filter`] / evaluation
+    /// (row-major, image size, masking applied if it was used).
+    pub fn filtered_contrast(&self) -> &[f32] {
+        &self.c
+    }
+}
+
+/// Daly's CSF on one plan's frequency grid for one viewing condition (SPEC §2.4–2.6).
+#[derive(Clone)]
+pub struct CsfFilter {
+    plan: SignalPlan,
+    viewing: Viewing,
+    ppd: f64,
+    image_area_deg2: f64,
+    weights: Vec<f32>,
+}
+
+impl std::fmt::Debug for CsfFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsfFilter")
+            .field("plan", &self.plan)
+            .field("viewing", &self.viewing)
+            .field("ppd", &self.ppd)
+            .field("image_area_deg2", &self.image_area_deg2)
+            .finish()
+    }
+}
+
+impl CsfFilter {
+    /// The CSF weights for `viewing` on `plan`'s grid; `i² = (W/ppd)·(H/ppd)` from the
+    /// unpadded image size (SPEC §2.4). Errors if the padding is below `ceil(ppd/2)`.
+    pub fn new(plan: &SignalPlan, viewing: &Viewing) -> Result<Self, MetricError> {
+        viewing.validate()?;
+        let ppd = viewing.pixels_per_degree();
+        if plan.padding() < min_padding(ppd) {
+            return Err(MetricError::InsufficientPadding {
+                padding: plan.padding(),
+                needed: min_padding(ppd),
+            });
+        }
+        let (w, h, pw, ph) = plan.dims();
+        let image_area_deg2 = (w as f64 / ppd) * (h as f64 / ppd);
+        let csf = Csf::new(&CsfParams {
+            adaptation_luminance: viewing.adaptation_luminance,
+            image_area_deg2,
+            distance_m: viewing.observer_distance_m,
+            eccentricity_deg: viewing.eccentricity_deg,
+        });
+        let hw = pw / 2 + 1;
+        let norm = 1.0 / (pw as f64 * ph as f64); // inverse FFT normalisation, folded in
+        let mut weights = vec![0.0f32; hw * ph];
+        for kx in 0..hw {
+            let fx = kx as f64 / pw as f64;
+            let col = &mut weights[kx * ph..(kx + 1) * ph];
+            for ky in 0..=ph / 2 {
+                let fy = ky as f64 / ph as f64;
+                let f2 = fx * fx + fy * fy;
+                let cos4 = if f2 > 0.0 {
+                    1.0 - 8.0 * fx * fx * fy * fy / (f2 * f2)
+                } else {
+                    1.0
+                };
+                let s = (csf.sensitivity_cos4(ppd * f2.sqrt(), cos4) * norm) as f32;
+                col[ky] = s;
+                col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
+            }
+        }
+        Ok(Self {
+            plan: plan.clone(),
+            viewing: *viewing,
+            ppd,
+            image_area_deg2,
+            weights,
+        })
+    }
+
+    /// The viewing condition.
+    pub fn viewing(&self) -> &Viewing {
+        &self.viewing
+    }
+    /// Pixels per degree.
+    pub fn pixels_per_degree(&self) -> f64 {
+        self.ppd
+    }
+    /// The image area `i²` in square degrees used by the CSF.
+    pub fn image_area_deg2(&self) -> f64 {
+        self.image_area_deg2
+    }
+    /// The plan this filter was built for.
+    pub fn plan(&self) -> &SignalPlan {
+        &self.plan
+    }
+    /// The CSF `S` (without the FFT normalisation) at bin `(kx, ky)`, `kx ≤ PW/2`.
+    pub fn sensitivity_at(&self, kx: usize, ky: usize) -> f32 {
+        let (_, _, pw, ph) = self.plan.dims();
+        self.weights[kx * ph + ky] * (pw * ph) as f32
+    }
+
+    /// `c = IFFT(S·FFT(C))`, cropped: returns the filtered contrast (row-major, image size,
+    /// threshold units), stored in `ws`.
+    pub fn filter<'w>(
+        &self,
+        spectrum: &Spectrum,
+        ws: &'w mut Workspace,
+    ) -> Result<&'w [f32], MetricError> {
+        let dims = self.plan.dims();
+        check_dims("spectrum", dims, spectrum.dims)?;
+        check_dims("workspace", dims, ws.dims)?;
+        let (w, h, pw, ph) = dims;
+        let p = &self.plan.inner;
+        let hw = pw / 2 + 1;
+        for ((o, s), &g) in ws.product.iter_mut().zip(&spectrum.data).zip(&self.weights) {
+            *o = Complex::new(s.re * g, s.im * g);
+        }
+        p.col_inverse
+            .process_with_scratch(&mut ws.product, &mut ws.scratch);
+        transpose_from(&ws.product, ph, p.offset_y, &mut ws.rows, hw, h);
+        for j in 0..h {
+            let row = &mut ws.rows[j * hw..(j + 1) * hw];
+            row[0].im = 0.0; // real up to round-off; realfft rejects a non-zero imaginary DC
+            if pw % 2 == 0 {
+                row[hw - 1].im = 0.0; // likewise the Nyquist bin
+            }
+            p.c2r
+                .process_with_scratch(row, &mut ws.real_row, &mut ws.scratch)
+                .map_err(fft_err)?;
+            ws.c[j * w..(j + 1) * w].copy_from_slice(&ws.real_row[p.offset_x..p.offset_x + w]);
+        }
+        Ok(&ws.c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smooth_sizes() {
+        assert_eq!(smooth_size(1), 1);
+        assert_eq!(smooth_size(7), 8);
+        assert_eq!(smooth_size(1025), 1080);
+        assert_eq!(smooth_size(1214), 1215);
+        assert_eq!(smooth_size(97), 100);
+        assert_eq!(min_padding(31.4), 16);
+    }
+
+    /// Naive O(N⁴) f64 DFT filtering of the zero-padded image with the filter's own weights
+    /// taken from an independent CSF evaluation per bin (atan2 for θ, signed frequencies).
+    fn naive_filter(img: &Image, plan: &SignalPlan, viewing: &Viewing) -> Vec<f64> {
+        let (w, h, pw, ph) = plan.dims();
+        let (ox, oy) = (plan.inner.offset_x, plan.inner.offset_y);
+        let ppd = viewing.pixels_per_degree();
+        let params = CsfParams {
+            adaptation_luminance: viewing.adaptation_luminance,
+            image_area_deg2: (w as f64 / ppd) * (h as f64 / ppd),
+            distance_m: viewing.observer_distance_m,
+            eccentricity_deg: viewing.eccentricity_deg,
+        };
+        let tau = std::f64::consts::TAU;
+        let mut spec = vec![(0.0f64, 0.0f64); pw * ph];
+        for ky in 0..ph {
+            for kx in 0..pw {
+                let (mut re, mut im) = (0.0, 0.0);
+                for y in 0..h {
+                    for x in 0..w {
+                        let v = f64::from(img.data[y * w + x]);
+                        let ph_ = -tau
+                            * ((kx * (x + ox)) as f64 / pw as f64 + (ky * (y + oy)) as f64 / ph as f64);
+                        re += v * ph_.cos();
+                        im += v * ph_.sin();
+                    }
+                }
+                let sf = |k: usize, m: usize| {
+                    if k <= m / 2 {
+                        k as f64 / m as f64
+                    } else {
+                        (k as f64 - m as f64) / m as f64
+                    }
+                };
+                let (fx, fy) = (sf(kx, pw), sf(ky, ph));
+                let s = super::super::csf::sensitivity(
+                    ppd * (fx * fx + fy * fy).sqrt(),
+                    fy.atan2(fx),
+                    &params,
+                );
+                spec[ky * pw + kx] = (re * s, im * s);
+            }
+        }
+        let mut out = vec![0.0; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0.0;
+                for ky in 0..ph {
+                    for kx in 0..pw {
+                        let (re, im) = spec[ky * pw + kx];
+                        let a = tau
+                            * ((kx * (x + ox)) as f64 / pw as f64 + (ky * (y + oy)) as f64 / ph as f64);
+                        acc += re * a.cos() - im * a.sin();
+                    }
+                }
+                out[y * w + x] = acc / (pw * ph) as f64;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn fft_filter_matches_naive_dft() {
+        // Viewing from 0.15 m: ppd ≈ 9.5, so a 3-pixel pad suffices and the DFT stays small.
+        // Sizes pick even and odd padded sizes (14+2·5 → 24, 11+2·5 → 21 → 24/25…).
+        let viewing = Viewing::new(0.15, 40.0);
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for (w, h) in [(14, 11), (9, 13)] {
+            let data = (0..w * h)
+                .map(|_| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    (seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+                })
+                .collect();
+            let img = Image::from_vec(w, h, data).unwrap();
+            let plan = SignalPlan::for_viewings(w, h, [&viewing]).unwrap();
+            let mut ws = plan.workspace();
+            let spec = plan.forward(&img, &mut ws).unwrap();
+            let filt = CsfFilter::new(&plan, &viewing).unwrap();
+            let got = filt.filter(&spec, &mut ws).unwrap().to_vec();
+            let want = naive_filter(&img, &plan, &viewing);
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let err = got
+                .iter()
+                .zip(&want)
+                .fold(0.0f64, |m, (&g, &n)| m.max((f64::from(g) - n).abs()));
+            // 1e-6 relative to the largest |c|: f32 FFT round-off is ~1e-7 at these sizes.
+            assert!(err <= 1e-6 * scale, "{w}×{h} (padded {:?}): err {err}, scale {scale}",
+                (plan.padded_width(), plan.padded_height()));
+        }
+    }
+
+    #[test]
+    fn mismatched_sizes_are_errors() {
+        let v = Viewing::new(0.15, 40.0);
+        let a = SignalPlan::for_viewings(10, 10, [&v]).unwrap();
+        let b = SignalPlan::for_viewings(12, 10, [&v]).unwrap();
+        let mut wa = a.workspace();
+        let sa = a.forward(&Image::filled(10, 10, 0.1), &mut wa).unwrap();
+        let fb = CsfFilter::new(&b, &v).unwrap();
+        assert!(fb.filter(&sa, &mut wa).is_err());
+        assert!(a.forward(&Image::filled(12, 10, 0.1), &mut wa).is_err());
+        // Too little padding for a farther observer.
+        assert!(CsfFilter::new(&a, &Viewing::new(3.0, 40.0)).is_err());
+    }
+}

@@ -1,0 +1,335 @@
+//! Local log-space pooling of the visibility map (SPEC §2.9): `P_loc = 1 − exp(G_σ ∗ ln(1 − P))`
+//! with `G_σ` a normalised Gaussian of σ = 0.3° (`0.3·ppd` pixels), zero outside the image. Since
+//! `ln(1 − P) = −u` with `u = (|c|/α)^β`, this is `P_loc = 1 − exp(−G_σ ∗ u)`.
+//!
+//! The Gaussian is Deriche's 4th-order recursive approximation (R. Deriche, "Recursively
+//! implementing the Gaussian and its derivatives", INRIA RR-1893, 1993), in the parallel form of
+//! two second-order sections per direction (well conditioned in f32), normalised to unit DC gain
+//! (Farnebäck & Westin 2006's correction), run causally and anti-causally and summed: with zero
+//! initial states this is exactly zero extension outside the image. Cost: 16 multiply-adds per
+//! pixel per axis, independent of σ. Columns are filtered row by row (vectorised across the row),
+//! then the image is transposed and filtered again.
+//!
+//! Error bound: the normalised 1-D kernel differs from the sampled normalised Gaussian by at most
+//! 4.6e-4 of its peak and by 5.6e-4 in L1 norm for every σ ≥ 2 px (measured over σ = 2…57);
+//! in 2-D the L1 error of the separable kernel is ≤ 1.2e-3, so
+//! `|G̃∗u − G∗u| ≤ 1.2e-3 · max u` everywhere, and the pooled probability errs by at most
+//! `1.2e-3 · max u · exp(−G∗u)` (≤ 4.4e-4 where `max u ≤ 1`). Below σ = 2 px an exact truncated
+//! sampled Gaussian (radius ⌈5σ⌉) is used; σ = 0 disables pooling.
+
+/// Deriche 1993, 4th order: `h(x) = (a0 cos(w0 x/σ) + a1 sin(w0 x/σ)) e^{−b0 x/σ}
+/// + (c0 cos(w1 x/σ) + c1 sin(w1 x/σ)) e^{−b1 x/σ}` for x ≥ 0.
+const DERICHE: [(f64, f64, f64, f64); 2] = [
+    // (cos coefficient, sin coefficient, decay b, frequency w) — Deriche 1993, Gaussian fit
+    (1.6797, 3.7342, 1.7831, 0.6318),
+    (-0.6803, -0.2598, 1.7228, 1.9970),
+];
+
+/// Below this σ (pixels) the exact sampled kernel is used instead of the recursion.
+pub const IIR_MIN_SIGMA: f64 = 2.0;
+
+/// One second-order section: causal `y[n] = b0 x[n] + b1 x[n−1] + a1 y[n−1] + a2 y[n−2]`,
+/// anti-causal `y[n] = c1 x[n+1] + c2 x[n+2] + a1 y[n+1] + a2 y[n+2]`.
+#[derive(Clone, Copy, Debug)]
+struct Section {
+    b0: f32,
+    b1: f32,
+    c1: f32,
+    c2: f32,
+    a1: f32,
+    a2: f32,
+}
+
+#[derive(Clone, Debug)]
+enum Kind {
+    Identity,
+    Fir(Vec<f32>),
+    Iir([Section; 2]),
+}
+
+/// A Gaussian of σ pixels, planned once (coefficients only; cheap).
+#[derive(Clone, Debug)]
+pub struct GaussianPool {
+    sigma: f64,
+    kind: Kind,
+}
+
+/// Per-thread buffers for [`GaussianPool`].
+#[derive(Clone, Debug, Default)]
+pub struct PoolScratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+    rows: Vec<f32>,
+}
+
+impl GaussianPool {
+    /// Plans a Gaussian of standard deviation `sigma_px` pixels (0 or less: no pooling).
+    pub fn new(sigma_px: f64) -> Self {
+        let kind = if !(sigma_px > 0.0) || !sigma_px.is_finite() {
+            Kind::Identity
+        } else if sigma_px < IIR_MIN_SIGMA {
+            let r = (5.0 * sigma_px).ceil() as i64;
+            let k: Vec<f64> = (-r..=r)
+                .map(|n| (-((n * n) as f64) / (2.0 * sigma_px * sigma_px)).exp())
+                .collect();
+            let s: f64 = k.iter().sum();
+            Kind::Fir(k.iter().map(|&v| (v / s) as f32).collect())
+        } else {
+            Kind::Iir(deriche_sections(sigma_px))
+        };
+        Self {
+            sigma: sigma_px,
+            kind,
+        }
+    }
+
+    /// σ in pixels.
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// `max_x (G_σ ∗ u)(x)` over the `w × h` image `u` (row-major), zero outside.
+    pub fn max_pooled(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch) -> f32 {
+        if let Kind::Identity = self.kind {
+            return u.iter().copied().fold(0.0, f32::max);
+        }
+        self.run(u, w, h, s);
+        s.a.iter().copied().fold(0.0, f32::max)
+    }
+
+    /// `G_σ ∗ u` into `out` (row-major `w × h`, negative round-off clamped to 0).
+    pub fn pool(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch, out: &mut [f32]) {
+        if let Kind::Identity = self.kind {
+            out.copy_from_slice(u);
+            return;
+        }
+        self.run(u, w, h, s);
+        // s.a holds the result transposed (h wide, w tall).
+        transpose(&s.a, out, h, w);
+        for v in out.iter_mut() {
+            *v = v.max(0.0);
+        }
+    }
+
+    /// Leaves the pooled image, transposed (`h` wide, `w` tall), in `s.a`.
+    fn run(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch) {
+        let n = w * h;
+        s.a.resize(n, 0.0);
+        s.b.resize(n, 0.0);
+        s.rows.resize(5 * w.max(h), 0.0);
+        self.columns(u, &mut s.a, w, h, &mut s.rows);
+        transpose(&s.a, &mut s.b, w, h);
+        self.columns(&s.b, &mut s.a, h, w, &mut s.rows);
+    }
+
+    /// Filters every column of the `w × h` image `src` into `dst`.
+    fn columns(&self, src: &[f32], dst: &mut [f32], w: usize, h: usize, rows: &mut [f32]) {
+        match &self.kind {
+            Kind::Identity => dst.copy_from_slice(src),
+            Kind::Fir(k) => {
+                let r = k.len() / 2;
+                for j in 0..h {
+                    let out = &mut dst[j * w..(j + 1) * w];
+                    out.fill(0.0);
+                    for (t, &kt) in k.iter().enumerate() {
+                        let jj = j as isize + t as isize - r as isize;
+                        if jj < 0 || jj >= h as isize {
+                            continue;
+                        }
+                        let jj = jj as usize;
+                        for (o, &x) in out.iter_mut().zip(&src[jj * w..(jj + 1) * w]) {
+                            *o += kt * x;
+                        }
+                    }
+                }
+            }
+            Kind::Iir(sec) => iir_columns(src, dst, w, h, sec, rows),
+        }
+    }
+}
+
+fn iir_columns(src: &[f32], dst: &mut [f32], w: usize, h: usize, sec: &[Section; 2], rows: &mut [f32]) {
+    let (zero, rest) = rows.split_at_mut(w);
+    let (p1, rest) = rest.split_at_mut(w);
+    let (q1, rest) = rest.split_at_mut(w);
+    let (p2, rest) = rest.split_at_mut(w);
+    let q2 = &mut rest[..w];
+    zero.fill(0.0);
+    let [s1, s2] = *sec;
+    // Causal pass: y+[j] from x[j], x[j−1], y+[j−1] (p), y+[j−2] (q).
+    for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
+        v.fill(0.0);
+    }
+    for j in 0..h {
+        let x = &src[j * w..(j + 1) * w];
+        let xm: &[f32] = if j > 0 { &src[(j - 1) * w..j * w] } else { zero };
+        let out = &mut dst[j * w..(j + 1) * w];
+        for i in 0..w {
+            let n1 = s1.b0 * x[i] + s1.b1 * xm[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+            let n2 = s2.b0 * x[i] + s2.b1 * xm[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+            q1[i] = p1[i];
+            p1[i] = n1;
+            q2[i] = p2[i];
+            p2[i] = n2;
+            out[i] = n1 + n2;
+        }
+    }
+    // Anti-causal pass: y−[j] from x[j+1], x[j+2], y−[j+1], y−[j+2]; added to the output.
+    for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
+        v.fill(0.0);
+    }
+    for j in (0..h).rev() {
+        let x1: &[f32] = if j + 1 < h { &src[(j + 1) * w..(j + 2) * w] } else { zero };
+        let x2: &[f32] = if j + 2 < h { &src[(j + 2) * w..(j + 3) * w] } else { zero };
+        let out = &mut dst[j * w..(j + 1) * w];
+        for i in 0..w {
+            let n1 = s1.c1 * x1[i] + s1.c2 * x2[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+            let n2 = s2.c1 * x1[i] + s2.c2 * x2[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+            q1[i] = p1[i];
+            p1[i] = n1;
+            q2[i] = p2[i];
+            p2[i] = n2;
+            out[i] += n1 + n2;
+        }
+    }
+}
+
+/// Out-of-place transpose of the `w × h` row-major `src` into `dst` (`h × w`), in 32×32 tiles.
+pub(crate) fn transpose<T: Copy>(src: &[T], dst: &mut [T], w: usize, h: usize) {
+    const T: usize = 32;
+    for jb in (0..h).step_by(T) {
+        for ib in (0..w).step_by(T) {
+            for j in jb..(jb + T).min(h) {
+                for i in ib..(ib + T).min(w) {
+                    dst[i * h + j] = src[j * w + i];
+                }
+            }
+        }
+    }
+}
+
+/// Second-order sections of Deriche's 4th-order Gaussian at σ pixels, normalised to DC gain 1.
+fn deriche_sections(sigma: f64) -> [Section; 2] {
+    // Each term a cos(wn/σ)+b sin(wn/σ) times e^{−bn/σ} is 2·Re(α λ^n) with
+    // λ = e^{(−b + i w)/σ}, α = (a − i b)/2.
+    let mut raw = [(0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0); 2];
+    let mut total = 0.0;
+    for (k, &(ca, sa, decay, freq)) in DERICHE.iter().enumerate() {
+        let mag = (-decay / sigma).exp();
+        let (lr, li) = (mag * (freq / sigma).cos(), mag * (freq / sigma).sin());
+        let (ar, ai) = (ca / 2.0, -sa / 2.0);
+        // causal numerator: b0 = 2 Re α, b1 = −2 Re(α λ̄)
+        let b0 = 2.0 * ar;
+        let b1 = -2.0 * (ar * lr + ai * li);
+        // β = α λ; anticausal: c1 = 2 Re β, c2 = −2 Re(β λ̄)
+        let (br, bi) = (ar * lr - ai * li, ar * li + ai * lr);
+        let c1 = 2.0 * br;
+        let c2 = -2.0 * (br * lr + bi * li);
+        let a1 = 2.0 * lr;
+        let a2 = -(mag * mag);
+        // DC gains: causal (b0 + b1)/(1 − a1 − a2), anti-causal (c1 + c2)/(1 − a1 − a2).
+        total += (b0 + b1 + c1 + c2) / (1.0 - a1 - a2);
+        raw[k] = (b0, b1, c1, c2, a1, a2);
+    }
+    raw.map(|(b0, b1, c1, c2, a1, a2)| Section {
+        b0: (b0 / total) as f32,
+        b1: (b1 / total) as f32,
+        c1: (c1 / total) as f32,
+        c2: (c2 / total) as f32,
+        a1: a1 as f32,
+        a2: a2 as f32,
+    })
+}
+
+/// Direct Gaussian-weighted sum `Σ_y G_σ(x − y) u(y)` in f64 (normalised over the whole
+/// lattice, zero outside the image): the O(N²·σ²) reference the fast paths are tested against.
+pub fn naive_pool(u: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f64> {
+    let r = (8.0 * sigma).ceil() as i64 + 1;
+    let g: Vec<f64> = (-r..=r)
+        .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f64 = g.iter().sum();
+    let g: Vec<f64> = g.iter().map(|v| v / s).collect();
+    let mut out = vec![0.0; w * h];
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            let mut acc = 0.0;
+            for dy in -r..=r {
+                let yy = y + dy;
+                if yy < 0 || yy >= h as i64 {
+                    continue;
+                }
+                for dx in -r..=r {
+                    let xx = x + dx;
+                    if xx < 0 || xx >= w as i64 {
+                        continue;
+                    }
+                    acc += g[(dy + r) as usize]
+                        * g[(dx + r) as usize]
+                        * f64::from(u[(yy * w as i64 + xx) as usize]);
+                }
+            }
+            out[(y * w as i64 + x) as usize] = acc;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rng(seed: u64) -> impl FnMut() -> f32 {
+        let mut s = seed;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
+    #[test]
+    fn recursive_gaussian_matches_naive_within_bound() {
+        for (w, h, sigma) in [(23, 17, 2.5), (40, 31, 6.0), (37, 29, 1.3), (30, 30, 9.0)] {
+            let mut r = rng(w as u64 * 31 + h as u64);
+            // Sparse non-negative map (like a visibility exponent) plus a bright spot at a border.
+            let mut u: Vec<f32> = (0..w * h).map(|_| (r() - 0.7).max(0.0) * 3.0).collect();
+            u[w - 1] = 2.0;
+            let want = naive_pool(&u, w, h, sigma);
+            let pool = GaussianPool::new(sigma);
+            let mut s = PoolScratch::default();
+            let mut got = vec![0.0; w * h];
+            pool.pool(&u, w, h, &mut s, &mut got);
+            let umax = u.iter().copied().fold(0.0, f32::max) as f64;
+            // The documented bound 1.2e-3·max u (plus f32 round-off, 1e-5·max u).
+            let err = got
+                .iter()
+                .zip(&want)
+                .map(|(&g, &n)| (f64::from(g) - n).abs())
+                .fold(0.0, f64::max);
+            assert!(err <= 1.21e-3 * umax, "σ={sigma}: error {err} vs max u {umax}");
+            let gmax = f64::from(pool.max_pooled(&u, w, h, &mut s));
+            let nmax = want.iter().copied().fold(0.0, f64::max);
+            assert!((gmax - nmax).abs() <= 1.21e-3 * umax);
+        }
+    }
+
+    #[test]
+    fn constant_interior_and_unit_mass() {
+        // A single impulse in the middle of a large image: the pooled image sums to 1 (unit DC
+        // gain, up to the f32 round-off of the recursion: 1e-4).
+        let (w, h) = (101, 101);
+        let mut u = vec![0.0f32; w * h];
+        u[50 * w + 50] = 1.0;
+        let pool = GaussianPool::new(8.0);
+        let mut out = vec![0.0; w * h];
+        pool.pool(&u, w, h, &mut PoolScratch::default(), &mut out);
+        let sum: f64 = out.iter().map(|&v| f64::from(v)).sum();
+        assert!((sum - 1.0).abs() < 1e-4, "sum {sum}");
+        // Peak of a 2-D Gaussian: 1/(2πσ²).
+        let peak = f64::from(out[50 * w + 50]);
+        let want = 1.0 / (2.0 * std::f64::consts::PI * 64.0);
+        assert!((peak / want - 1.0).abs() < 2e-3, "peak {peak} want {want}");
+    }
+}

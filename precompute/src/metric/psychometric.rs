@@ -1,0 +1,89 @@
+//! The psychometric function (Qu & Meyer eq. 3; Nachmias 1981; SPEC §2.8):
+//! `P(c) = 1 − exp(−(|c|/α)^β)`, α = 1 (threshold, in threshold units), β = 3.5 (slope).
+//!
+//! The metric works with the exponent `u = (|c|/α)^β = −ln(1 − P)`: log-space pooling
+//! (SPEC §2.9) and probability summation are sums of `u`, so only the footprint `mean` needs an
+//! exponential per pixel ([`exp_neg`], a vectorisable f32 exponential accurate to ~2 ulp).
+
+use serde::{Deserialize, Serialize};
+
+/// Default threshold α (SPEC §2.8).
+pub const DEFAULT_ALPHA: f64 = 1.0;
+/// Default slope β (SPEC §2.8, Nachmias 1981).
+pub const DEFAULT_BETA: f64 = 3.5;
+
+/// `P(c) = 1 − exp(−(|c|/α)^β)` in f64 (reference form).
+pub fn probability(c: f64, alpha: f64, beta: f64) -> f64 {
+    -(-(c.abs() / alpha).powf(beta)).exp_m1()
+}
+
+/// Writes `u = (|c|/α)^β` for every element (`β = 3.5` has a fast exact path: `t³·√t`).
+pub fn exponents(c: &[f32], alpha: f32, beta: f32, u: &mut [f32]) {
+    let inv = 1.0 / alpha;
+    if beta == 3.5 {
+        for (u, &c) in u.iter_mut().zip(c) {
+            let t = c.abs() * inv;
+            *u = t * t * t * t.sqrt(); // SPEC §2.8: t^3.5
+        }
+    } else if beta == 2.0 {
+        for (u, &c) in u.iter_mut().zip(c) {
+            let t = c.abs() * inv;
+            *u = t * t;
+        }
+    } else {
+        for (u, &c) in u.iter_mut().zip(c) {
+            *u = (c.abs() * inv).powf(beta);
+        }
+    }
+}
+
+const LOG2E: f32 = std::f32::consts::LOG2_E;
+const LN2_HI: f32 = 0.693_145_75; // Cody–Waite split of ln 2 (hi has 16 significant bits)
+const LN2_LO: f32 = 1.428_606_8e-6;
+const ROUND_MAGIC: f32 = 12_582_912.0; // 1.5·2^23: adding and subtracting rounds to an integer
+
+/// `exp(−u)` for `u ≥ 0` in f32 (branch-free, vectorisable): range reduction `−u = n·ln2 + r`,
+/// `|r| ≤ ln2/2`, degree-6 Taylor polynomial (truncation `r⁷/7! < 1.2e-7` relative), scaled by
+/// `2^n` through the exponent bits. Clamped at `u = 87` (`exp(−87) ≈ 1.6e-38`), exactly 1 at 0.
+#[inline(always)]
+pub fn exp_neg(u: f32) -> f32 {
+    let x = (-u).clamp(-87.0, 0.0);
+    let n = (x * LOG2E + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let bits = ((n as i32 + 127) as u32) << 23;
+    p * f32::from_bits(bits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_exp_matches_std() {
+        // 4e-7 relative: the polynomial's 1.2e-7 plus f32 rounding of the reduction (~2 ulp).
+        let mut u = 0.0f32;
+        while u < 80.0 {
+            let want = (-f64::from(u)).exp();
+            let got = f64::from(exp_neg(u));
+            assert!((got / want - 1.0).abs() < 4e-7, "exp(-{u}) = {got}, want {want}");
+            u += 0.0137;
+        }
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(1e30) >= 0.0 && exp_neg(1e30) < 1e-37);
+    }
+
+    #[test]
+    fn threshold_is_one_minus_one_over_e() {
+        assert!((probability(1.0, 1.0, 3.5) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+        assert!((probability(-2.0, 2.0, 3.5) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+        let mut u = [0.0f32; 3];
+        exponents(&[1.0, -2.0, 0.5], 1.0, 3.5, &mut u);
+        assert!((u[1] - 2f32.powf(3.5)).abs() < 1e-5 && (u[2] - 0.5f32.powf(3.5)).abs() < 1e-7);
+        exponents(&[1.0, -2.0, 0.5], 1.0, 3.0, &mut u);
+        assert!((u[1] - 8.0).abs() < 1e-5);
+    }
+}

@@ -1,0 +1,85 @@
+//! Hysteresis (SPEC §4): switch to a coarser LOD only when its probability is ≤ τ − margin, and back to a
+//! finer one as soon as the current one exceeds τ.
+
+use crate::selector::{nan_selection, select_with, Query, Selection, Selector};
+
+/// Per-object selection state: 4 bytes, `Copy`, no allocation. Start with [`Hysteresis::new`].
+///
+/// `margin` is in probability units (the same units as the threshold τ): after the object moved to a
+/// finer LOD because the current one exceeded τ, a coarser LOD is taken again only once its probability
+/// has dropped to τ − margin or below. A query whose probabilities jitter by less than `margin` around a
+/// switch point therefore switches at most once.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Hysteresis {
+    lod: u16,
+    valid: bool,
+}
+
+impl Hysteresis {
+    /// No LOD chosen yet: the first [`select`](Self::select) makes a plain selection.
+    pub const fn new() -> Self {
+        Self { lod: 0, valid: false }
+    }
+
+    /// The LOD chosen last, if any.
+    pub fn current(&self) -> Option<usize> {
+        self.valid.then_some(usize::from(self.lod))
+    }
+
+    /// Forgets the chosen LOD (e.g. when the object is teleported or the table changes).
+    pub fn reset(&mut self) {
+        *self = Self::new();
+    }
+
+    fn set(&mut self, s: Selection) -> Selection {
+        self.lod = u16::try_from(s.lod).unwrap_or(u16::MAX);
+        self.valid = true;
+        s
+    }
+
+    /// Selects with hysteresis and remembers the result.
+    ///
+    /// * No state yet: [`Selector::select`] with `threshold`.
+    /// * Current LOD's probability > `threshold` (or `threshold` NaN): the coarsest finer LOD with
+    ///   probability ≤ `threshold`, else LOD 0.
+    /// * Otherwise: the coarsest coarser LOD with probability ≤ `threshold − margin` if there is one,
+    ///   else stay.
+    ///
+    /// `margin` NaN or negative counts as 0 (plain selection, except that it never moves to a finer LOD
+    /// that is not needed). A NaN query coordinate selects LOD 0. A stored LOD past the table's last (a
+    /// state used with another table) counts as the last.
+    pub fn select(
+        &mut self,
+        selector: &Selector<'_>,
+        query: &Query,
+        threshold: f32,
+        margin: f32,
+    ) -> Selection {
+        let Some(c) = selector.corners(query) else { return self.set(nan_selection()) };
+        let table = selector.table();
+        if !self.valid {
+            return self.set(select_with(table, &c, threshold));
+        }
+        let margin = if margin > 0.0 { margin } else { 0.0 };
+        let cur = usize::from(self.lod).min(table.lod_count().saturating_sub(1));
+        let p_cur = c.value(table, cur);
+        let at = |lod: usize, probability: f32| Selection { lod, probability, outside_grid: c.outside };
+        if !(p_cur <= threshold) {
+            for lod in (1..cur).rev() {
+                let p = c.value(table, lod);
+                if p <= threshold {
+                    return self.set(at(lod, p));
+                }
+            }
+            return self.set(at(0, c.value(table, 0)));
+        }
+        let coarser_limit = threshold - margin;
+        for lod in (cur + 1..table.lod_count()).rev() {
+            let p = c.value(table, lod);
+            if p <= coarser_limit {
+                return self.set(at(lod, p));
+            }
+        }
+        self.set(at(cur, p_cur))
+    }
+}
