@@ -64,7 +64,9 @@ impl Hysteresis {
         let cur = usize::from(self.lod).min(table.lod_count().saturating_sub(1));
         let p_cur = c.value(table, cur);
         let at = |lod: usize, probability: f32| Selection { lod, probability, outside_grid: c.outside };
-        if !(p_cur <= threshold) {
+        // Exceeds τ, or τ is NaN (`p_cur <= NaN` is false).
+        let keeps = p_cur <= threshold;
+        if !keeps {
             for lod in (1..cur).rev() {
                 let p = c.value(table, lod);
                 if p <= threshold {

@@ -30,7 +30,9 @@ impl Projection {
         if self.scale_sq.is_nan() {
             return f32::NAN;
         }
-        if !(d > 1.0) || d == f32::INFINITY {
+        // D ≤ 1, or NaN (`NaN > 1` is false), or +∞: unchanged.
+        let convertible = d > 1.0 && d < f32::INFINITY;
+        if !convertible {
             return d;
         }
         // (D − 1)(D + 1) rather than D² − 1: no cancellation near D = 1.

@@ -414,3 +414,6 @@ pub fn load_bytes(
 }
 
 pub use self::reader::Document;
+
+#[cfg(test)]
+pub(crate) mod tests;

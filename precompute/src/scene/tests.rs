@@ -1,0 +1,543 @@
+//! Loader tests: every feature and every kind of bad input, built in code with
+//! [`super::gltf_writer`], plus the shared real models.
+
+use std::path::PathBuf;
+
+use glam::{Mat3, Mat4, Quat, Vec3};
+use serde_json::json;
+
+use super::gltf_writer::{component, unit_cube, GltfWriter};
+use super::normals::angle_weighted_normals;
+use super::*;
+
+/// Path of a shared model; `None` (with a notice) when absent outside CI; panics under
+/// `CI=true` when absent (the rule of `facetlod_e2e::shared_model`).
+pub(crate) fn shared_model(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/models")).join(name);
+    if p.exists() {
+        Some(p)
+    } else if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("CI=true but the shared model {} is missing", p.display());
+    } else {
+        eprintln!("skipping: shared model {} is absent", p.display());
+        None
+    }
+}
+
+fn cube_writer() -> GltfWriter {
+    let (p, n, idx) = unit_cube();
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({"name": "cube"}));
+    w
+}
+
+fn load_w(w: &GltfWriter) -> Result<LoadedModel, SceneError> {
+    load_bytes(&w.to_gltf_embedded(), "test.gltf", None)
+}
+
+fn tmp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("facetlod-scene-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+#[test]
+fn cube_embedded_glb_and_external_agree() {
+    let w = cube_writer();
+    let a = load_w(&w).expect("embedded");
+    let b = load_bytes(&w.to_glb(), "cube.glb", None).expect("glb");
+    let dir = tmp_dir("ext");
+    let (json, bin) = w.to_gltf_external("cube%20data.bin");
+    std::fs::write(dir.join("cube.gltf"), json).unwrap();
+    std::fs::write(dir.join("cube data.bin"), bin).unwrap();
+    let c = load(dir.join("cube.gltf")).expect("external");
+    assert_eq!(a.model.triangle_count(), 12);
+    assert_eq!(a.model.positions, b.model.positions);
+    assert_eq!(a.model.triangles, c.model.triangles);
+    assert_eq!(c.model.name, "cube");
+    assert_eq!(a.stats.file_normals, 24);
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    let (centre, r) = a.model.bounding_sphere();
+    assert!(centre.length() < 1e-7);
+    assert!((r - 0.75f32.sqrt()).abs() < 1e-6);
+    // Every triangle's winding agrees with its (flat, outward) file normal.
+    for t in &a.model.triangles {
+        let [p0, p1, p2] = t.map(|v| a.model.positions[v as usize]);
+        let g = (p1 - p0).cross(p2 - p0);
+        assert!(g.dot(a.model.normals[t[0] as usize]) > 0.0);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn node_hierarchy_transforms_positions_and_normals() {
+    let (p, n, idx) = unit_cube();
+    let mut w = GltfWriter::new();
+    let pos = w.positions(&p);
+    let flat: Vec<f32> = n.iter().flatten().copied().collect();
+    let nrm = w.floats(&flat, "VEC3");
+    let ind = w.indices(&idx);
+    let mesh = w.mesh(vec![json!({"attributes": {"POSITION": pos, "NORMAL": nrm}, "indices": ind})]);
+    let q = Quat::from_rotation_z(0.7);
+    let child = w.node(json!({"mesh": mesh, "scale": [2.0, 1.0, 0.5],
+        "rotation": q.to_array()}));
+    let parent_m = Mat4::from_translation(Vec3::new(3.0, -1.0, 2.0));
+    let parent = w.node(json!({"children": [child],
+        "matrix": parent_m.to_cols_array()}));
+    w.add_root(parent);
+    let m = load_w(&w).unwrap().model;
+    // Independent composition: T_parent · R · S.
+    let world = parent_m * Mat4::from_quat(q) * Mat4::from_scale(Vec3::new(2.0, 1.0, 0.5));
+    let nm = Mat3::from_mat4(world).inverse().transpose();
+    assert_eq!(m.positions.len(), 24);
+    for (k, src) in p.iter().enumerate() {
+        let want = world.transform_point3(Vec3::from(*src));
+        // f32 matrix products: a few ulps of coordinates ≈ 3.
+        assert!(m.positions[k].distance(want) < 1e-5);
+        let wn = (nm * Vec3::from(n[k])).normalize();
+        assert!(m.normals[k].distance(wn) < 1e-5);
+    }
+}
+
+#[test]
+fn mirrored_node_keeps_winding_consistent_with_normals() {
+    let (p, n, idx) = unit_cube();
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({"scale": [-1.0, 1.0, 1.0]}));
+    let m = load_w(&w).unwrap().model;
+    for t in &m.triangles {
+        let [p0, p1, p2] = t.map(|v| m.positions[v as usize]);
+        let g = (p1 - p0).cross(p2 - p0);
+        // Normals transformed by the inverse transpose stay outward; the winding was flipped
+        // so the geometric normal agrees.
+        let nv = m.normals[t[0] as usize];
+        assert!(g.dot(nv) > 0.0, "triangle {t:?}");
+        assert!(nv.dot(p0) > 0.0, "outward");
+    }
+}
+
+#[test]
+fn quantized_attributes_are_dequantized() {
+    // KHR_mesh_quantization: positions as normalised i16, a second primitive with plain u16
+    // positions, normals as normalised i8.
+    let mut w = GltfWriter::new();
+    w.json_mut()["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    w.json_mut()["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    let qp: [[i16; 3]; 3] = [[0, 0, 0], [32767, 0, 0], [0, -32767, 16384]];
+    let mut bytes = Vec::new();
+    for v in qp {
+        for c in v {
+            bytes.extend(c.to_le_bytes());
+        }
+        bytes.extend([0, 0]); // pad each element to 8 bytes (4-byte alignment)
+    }
+    let view = w.push_view(&bytes, Some(8));
+    let pos = w.push_accessor(view, component::I16, 3, "VEC3", true);
+    let nb: Vec<u8> = [[0i8, 0, 127, 0], [0, 0, 127, 0], [0, 0, 127, 0]]
+        .iter()
+        .flatten()
+        .map(|&c| c as u8)
+        .collect();
+    let nview = w.push_view(&nb, Some(4));
+    let nrm = w.push_accessor(nview, component::I8, 3, "VEC3", true);
+    let ub: Vec<u8> = [[10u16, 0, 0, 0], [12, 0, 0, 0], [10, 3, 0, 0]]
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let uview = w.push_view(&ub, Some(8));
+    let upos = w.push_accessor(uview, component::U16, 3, "VEC3", false);
+    let mesh = w.mesh(vec![
+        json!({"attributes": {"POSITION": pos, "NORMAL": nrm}}),
+        json!({"attributes": {"POSITION": upos}}),
+    ]);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    let m = load_w(&w).expect("quantized").model;
+    assert_eq!(m.triangle_count(), 2);
+    assert_eq!(m.positions[1], Vec3::new(1.0, 0.0, 0.0));
+    assert_eq!(m.positions[2], Vec3::new(0.0, -1.0, 16384.0 / 32767.0));
+    assert_eq!(m.positions[5], Vec3::new(10.0, 3.0, 0.0));
+    assert_eq!(m.normals[0], Vec3::Z);
+}
+
+#[test]
+fn strips_fans_and_non_indexed_and_skipped_modes() {
+    let mut w = GltfWriter::new();
+    // A flat strip of 4 vertices (2 triangles) and a fan of 5 (3 triangles) in z = 0.
+    let strip = w.positions(&[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+    let fan = w.positions(&[
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ]);
+    let tri = w.positions(&[[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]);
+    let mesh = w.mesh(vec![
+        json!({"attributes": {"POSITION": strip}, "mode": 5}),
+        json!({"attributes": {"POSITION": fan}, "mode": 6}),
+        json!({"attributes": {"POSITION": tri}}),
+        json!({"attributes": {"POSITION": tri}, "mode": 1}),
+        json!({"attributes": {"POSITION": tri}, "mode": 0}),
+    ]);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    let l = load_w(&w).unwrap();
+    assert_eq!(l.model.triangle_count(), 2 + 3 + 1);
+    assert_eq!(l.stats.skipped_primitives, 2);
+    assert_eq!(
+        l.warnings.iter().filter(|w| w.contains("skipped")).count(),
+        2,
+        "{:?}",
+        l.warnings
+    );
+    assert!(l.warnings.iter().all(|w| w.starts_with("test.gltf: mesh 0 primitive")));
+    // All converted triangles face the same way (strip odd triangles swapped, fan consistent).
+    let m = &l.model;
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|v| m.positions[v as usize]);
+        let g = (b - a).cross(c - a);
+        assert!(g.z.abs() > 0.0 && g.x == 0.0 && g.y == 0.0);
+        // The strip starts clockwise seen from +z (0,0)->(0,1)->(1,0); the fan and the
+        // triangle counter-clockwise.
+        let first_is_strip = t[0] < 4;
+        assert_eq!(g.z < 0.0, first_is_strip, "triangle {t:?}");
+    }
+}
+
+#[test]
+fn computed_normals_weld_seams_and_match_spec() {
+    // A tetrahedron-like open mesh with one vertex duplicated (UV seam): no NORMAL.
+    let p = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, 0.0], // duplicate of 0
+    ];
+    let idx = [0, 2, 1, 4, 1, 3, 0, 3, 2];
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, None, &idx, json!({}));
+    let l = load_w(&w).unwrap();
+    let m = &l.model;
+    assert_eq!(l.stats.computed_normals, 5);
+    assert_eq!(m.normals[0], m.normals[4]);
+    let expect = angle_weighted_normals(&m.positions, &m.triangles);
+    assert_eq!(m.normals, expect);
+    // The corner at the origin touches three faces with right angles: the normal is the
+    // (negative) diagonal.
+    assert!(m.normals[0].distance(-Vec3::ONE.normalize()) < 1e-5);
+}
+
+fn png_bytes(w: u32, h: u32, rgb: &[u8]) -> Vec<u8> {
+    let img = ::image::RgbImage::from_raw(w, h, rgb.to_vec()).expect("image size");
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, ::image::ImageFormat::Png).expect("png");
+    out.into_inner()
+}
+
+fn textured_writer(image_bytes: &[u8], factor: [f32; 4]) -> GltfWriter {
+    let mut w = GltfWriter::new();
+    let pos = w.positions(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let uv = w.floats(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0], "VEC2");
+    let view = w.push_view(image_bytes, None);
+    let j = w.json_mut();
+    j["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    j["samplers"] = json!([{"wrapS": 33071, "wrapT": 33648}]);
+    j["textures"] = json!([{"source": 0, "sampler": 0}]);
+    j["materials"] = json!([{"pbrMetallicRoughness": {
+        "baseColorFactor": factor, "baseColorTexture": {"index": 0}}}]);
+    let mesh = w.mesh(vec![json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "material": 0})]);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    w
+}
+
+#[test]
+fn base_colour_texture_is_linear_luminance_with_wrap_modes() {
+    let rgb = [255u8, 0, 0, 0, 255, 0, 0, 0, 255, 128, 128, 128];
+    let w = textured_writer(&png_bytes(2, 2, &rgb), [1.0, 1.0, 1.0, 1.0]);
+    let l = load_w(&w).unwrap();
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    let mat = &l.model.materials[0];
+    let t = mat.texture.as_ref().expect("texture");
+    assert_eq!((t.width, t.height), (2, 2));
+    assert_eq!((t.wrap_s, t.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
+    // Independent: sRGB 128 → ((128/255 + 0.055)/1.055)^2.4 = 0.21586.
+    let grey = ((128.0f32 / 255.0 + 0.055) / 1.055).powf(2.4);
+    let want = [0.2126, 0.7152, 0.0722, grey];
+    for (a, b) in t.texels.iter().zip(want) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    assert_eq!(mat.base_luminance, 1.0);
+    assert_eq!(l.model.uvs.len(), 3);
+
+    // A coloured factor: base_luminance × texel is lum(factor ⊙ rgb) (SPEC §1).
+    let f = [0.5, 0.25, 1.0, 1.0];
+    let l = load_w(&textured_writer(&png_bytes(2, 2, &rgb), f)).unwrap();
+    let mat = &l.model.materials[0];
+    let t = mat.texture.as_ref().unwrap();
+    let lf = 0.2126 * 0.5 + 0.7152 * 0.25 + 0.0722;
+    assert!((mat.base_luminance - lf).abs() < 1e-6);
+    assert!((mat.base_luminance * t.texels[0] - 0.2126 * 0.5).abs() < 1e-6);
+    assert!((mat.base_luminance * t.texels[1] - 0.7152 * 0.25).abs() < 1e-6);
+}
+
+#[test]
+fn texture_sampling_is_bilinear_and_wraps() {
+    let mut t = Texture::new(2, 1, vec![0.0, 1.0]);
+    // Texel centres at u = 0.25 and 0.75; halfway is the mean.
+    assert_eq!(t.sample(glam::Vec2::new(0.25, 0.5)), 0.0);
+    assert_eq!(t.sample(glam::Vec2::new(0.5, 0.5)), 0.5);
+    // Repeat: u = 1.0 is halfway between the last and the first texel.
+    assert_eq!(t.sample(glam::Vec2::new(1.0, 0.5)), 0.5);
+    t.wrap_s = Wrap::ClampToEdge;
+    assert_eq!(t.sample(glam::Vec2::new(1.0, 0.5)), 1.0);
+    assert_eq!(Wrap::MirroredRepeat.wrap_index(-1, 4), 0);
+    assert_eq!(Wrap::MirroredRepeat.wrap_index(4, 4), 3);
+    assert_eq!(Wrap::Repeat.wrap_index(-1, 4), 3);
+}
+
+#[test]
+fn undecodable_or_missing_texture_falls_back_to_factor() {
+    let l = load_w(&textured_writer(b"\x89PNG\r\n\x1a\nnot really", [0.5; 4])).unwrap();
+    assert!(l.model.materials[0].texture.is_none());
+    assert!((l.model.materials[0].base_luminance - 0.5).abs() < 1e-6);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("base colour texture 0") && w.contains("factor")),
+        "{:?}",
+        l.warnings
+    );
+    // A missing external image file: also a warning, not an error.
+    let mut w = textured_writer(&[0u8; 4], [1.0; 4]);
+    w.json_mut()["images"] = json!([{"uri": "missing.png"}]);
+    let dir = tmp_dir("img");
+    std::fs::write(dir.join("m.gltf"), w.to_gltf_embedded()).unwrap();
+    let l = load(dir.join("m.gltf")).unwrap();
+    assert!(l.model.materials[0].texture.is_none());
+    assert!(l.warnings.iter().any(|w| w.contains("missing.png")), "{:?}", l.warnings);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn unsupported_required_extension_is_refused_by_name() {
+    let mut w = cube_writer();
+    w.json_mut()["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+    let e = load_w(&w).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("KHR_draco_mesh_compression") && msg.contains("test.gltf"), "{msg}");
+    w.json_mut()["extensionsRequired"] = json!(["EXT_meshopt_compression"]);
+    assert!(matches!(load_w(&w), Err(SceneError::UnsupportedExtension { extension, .. })
+        if extension == "EXT_meshopt_compression"));
+}
+
+fn err_text(r: Result<LoadedModel, SceneError>) -> String {
+    match r {
+        Ok(l) => panic!("expected an error, loaded {} triangles", l.model.triangle_count()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn truncated_and_corrupt_files_are_errors_not_panics() {
+    let glb = cube_writer().to_glb();
+    for len in 0..glb.len() {
+        // Every prefix: an error (or, where only trailing padding is lost, a load) — no panic.
+        let _ = load_bytes(&glb[..len], "cut.glb", None);
+    }
+    assert!(err_text(load_bytes(&glb[..100], "cut.glb", None)).contains("cut.glb"));
+    assert!(err_text(load_bytes(&glb[..5], "cut.glb", None)).contains("truncated"));
+    // Seeded byte flips (xorshift64): never a panic.
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    for _ in 0..300 {
+        let mut b = glb.clone();
+        for _ in 0..4 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let i = (s % b.len() as u64) as usize;
+            b[i] ^= (s >> 32) as u8 | 1;
+        }
+        let _ = load_bytes(&b, "flip.glb", None);
+    }
+    let j = err_text(load_bytes(b"{\"asset\": {\"version\": \"2.0\"", "bad.gltf", None));
+    assert!(j.contains("bad.gltf") && j.contains("JSON"), "{j}");
+    let j = err_text(load_bytes(b"", "empty.gltf", None));
+    assert!(j.contains("empty.gltf"), "{j}");
+}
+
+#[test]
+fn missing_or_short_buffers_name_the_buffer() {
+    let w = cube_writer();
+    let (json, _) = w.to_gltf_external("gone.bin");
+    let dir = tmp_dir("buf");
+    std::fs::write(dir.join("a.gltf"), &json).unwrap();
+    let e = err_text(load(dir.join("a.gltf")));
+    assert!(e.contains("buffer 0") && e.contains("gone.bin"), "{e}");
+    std::fs::write(dir.join("gone.bin"), [0u8; 10]).unwrap();
+    let e = err_text(load(dir.join("a.gltf")));
+    assert!(e.contains("buffer 0") && e.contains("byteLength"), "{e}");
+    // From bytes without a folder: external references are refused by name.
+    let e = err_text(load_bytes(&json, "a.gltf", None));
+    assert!(e.contains("gone.bin"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+    // A GLB whose buffer has no BIN chunk.
+    let mut w = cube_writer();
+    let mut glb_json = w.json_mut().clone();
+    glb_json["buffers"] = json!([{"byteLength": 64}]);
+    let e = err_text(load_bytes(glb_json.to_string().as_bytes(), "x.gltf", None));
+    assert!(e.contains("buffer 0"), "{e}");
+}
+
+#[test]
+fn bad_indices_accessors_and_references_are_named() {
+    let (p, n, mut idx) = unit_cube();
+    idx[7] = 99;
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({}));
+    let e = err_text(load_w(&w));
+    assert!(e.contains("mesh 0 primitive 0 indices") && e.contains("99"), "{e}");
+
+    let mut w = cube_writer();
+    w.json_mut()["accessors"][0]["count"] = json!(1000);
+    let e = err_text(load_w(&w));
+    assert!(e.contains("attribute POSITION") && e.contains("overrun"), "{e}");
+
+    let mut w = cube_writer();
+    w.json_mut()["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(42);
+    assert!(err_text(load_w(&w)).contains("accessor 42"));
+
+    let mut w = cube_writer();
+    w.json_mut()["nodes"][0]["mesh"] = json!(7);
+    assert!(err_text(load_w(&w)).contains("mesh 7"));
+
+    let mut w = cube_writer();
+    w.json_mut()["nodes"][0]["children"] = json!([0]);
+    assert!(err_text(load_w(&w)).contains("cycle"));
+
+    let mut w = cube_writer();
+    w.json_mut()["bufferViews"][0]["byteLength"] = json!(1 << 20);
+    assert!(err_text(load_w(&w)).contains("buffer view 0"));
+
+    let mut w = cube_writer();
+    w.json_mut()["scene"] = json!(3);
+    assert!(err_text(load_w(&w)).contains("default scene 3"));
+}
+
+#[test]
+fn non_finite_positions_are_an_error() {
+    let (mut p, n, idx) = unit_cube();
+    p[5][1] = f32::NAN;
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({}));
+    let e = err_text(load_w(&w));
+    assert!(e.contains("POSITION") && e.contains("vertex 5"), "{e}");
+    p[5][1] = f32::INFINITY;
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({}));
+    assert!(err_text(load_w(&w)).contains("not finite"));
+}
+
+#[test]
+fn zero_area_triangles_are_dropped_and_counted() {
+    let (p, n, mut idx) = unit_cube();
+    idx.extend([0, 0, 1, 2, 2, 2]);
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({}));
+    let l = load_w(&w).unwrap();
+    assert_eq!(l.model.triangle_count(), 12);
+    assert_eq!(l.stats.zero_area_dropped, 2);
+    assert!(l.warnings.iter().any(|w| w.contains("dropped 2 zero-area")));
+}
+
+#[test]
+fn empty_meshes_and_no_triangles() {
+    let mut w = cube_writer();
+    let empty = w.mesh(vec![]);
+    let node = w.node(json!({"mesh": empty}));
+    w.add_root(node);
+    let l = load_w(&w).unwrap();
+    assert!(l.warnings.iter().any(|w| w.contains("mesh 1: no primitives")));
+
+    let mut w = GltfWriter::new();
+    let empty = w.mesh(vec![]);
+    let node = w.node(json!({"mesh": empty}));
+    w.add_root(node);
+    assert!(matches!(load_w(&w), Err(SceneError::NoTriangles { .. })));
+    // Only degenerate triangles: no triangles either.
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&[[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], None, &[0, 1, 2], json!({}));
+    let e = err_text(load_w(&w));
+    assert!(e.contains("test.gltf") && e.contains("no triangles"), "{e}");
+    // Only lines.
+    let mut w = GltfWriter::new();
+    let pos = w.positions(&[[0.0; 3], [1.0, 0.0, 0.0]]);
+    let mesh = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "mode": 1})]);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    assert!(matches!(load_w(&w), Err(SceneError::NoTriangles { .. })));
+}
+
+#[test]
+fn several_materials_are_kept_per_triangle() {
+    let mut w = GltfWriter::new();
+    let a = w.positions(&[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let b = w.positions(&[[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]);
+    w.json_mut()["materials"] = json!([
+        {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 1.0, 0.0, 1.0]}},
+    ]);
+    let mesh = w.mesh(vec![
+        json!({"attributes": {"POSITION": a}, "material": 0}),
+        json!({"attributes": {"POSITION": b}}),
+    ]);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    let m = load_w(&w).unwrap().model;
+    assert_eq!(m.triangle_materials, vec![0, 1]);
+    assert!((m.materials[0].base_luminance - 0.7152).abs() < 1e-6);
+    assert_eq!(m.materials[1], Material::default());
+    assert!(m.check().is_ok());
+}
+
+#[test]
+fn shared_models_load_with_their_readme_counts() {
+    // (file, triangles, textured, normals from the file)
+    let cases = [
+        ("stanford-bunny.glb", 69_451, false, false),
+        ("spot.glb", 5_856, true, false),
+        ("fandisk.glb", 12_946, false, false),
+        ("teapot.glb", 6_320, false, false),
+        ("suzanne.glb", 968, false, true),
+    ];
+    for (name, tris, textured, normals) in cases {
+        let Some(path) = shared_model(name) else {
+            return;
+        };
+        let l = load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let m = &l.model;
+        assert_eq!(m.triangle_count(), tris, "{name}");
+        assert!(m.check().is_ok(), "{name}");
+        assert_eq!(m.materials.iter().any(|x| x.texture.is_some()), textured, "{name}");
+        assert_eq!(l.stats.file_normals > 0, normals, "{name}");
+        if textured {
+            assert_eq!(m.uvs.len(), m.positions.len());
+            let t = m.materials[0].texture.as_ref().unwrap();
+            assert!(t.width > 0 && t.texels.iter().all(|x| (0.0..=1.0).contains(x)));
+        }
+        for n in &m.normals {
+            assert!((n.length() - 1.0).abs() < 1e-4, "{name}: normal {n:?}");
+        }
+    }
+    let Some(path) = shared_model("suzanne.glb") else {
+        return;
+    };
+    let m = load(path).unwrap().model;
+    let (lo, hi) = m.aabb().unwrap();
+    assert!(
+        (lo.cmpgt(Vec3::ZERO) | hi.cmplt(Vec3::ZERO)).any(),
+        "README: Suzanne's bbox does not contain the origin"
+    );
+    let (c, r) = m.bounding_sphere();
+    assert!(c.length() > 0.0 && r > 0.0);
+}
