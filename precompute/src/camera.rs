@@ -158,21 +158,11 @@ impl Bounds {
 /// a rhombicuboctahedron: all sign and cyclic permutations of `(1, 1, 1+√2)`, normalised
 /// (SPEC §1; Qu & Meyer §2).
 ///
-/// Order (fixed; tables that keep per-view values use it): the coordinate holding `1+√2` is
-/// z for views 0–7, x for views 8–15 and y for views 16–23 (the cyclic permutations
-/// `(1, 1, c)`, `(c, 1, 1)`, `(1, c, 1)`); within each block the signs of (x, y, z) follow
-/// the binary count of the view index mod 8, bit 0 negating x, bit 1 y, bit 2 z.
+/// The order is the table format's canonical one, [`facetlod_tables::VIEW_DIRECTIONS`]: view
+/// `k·8 + s` has its large component on axis `k` (0 = x, 1 = y, 2 = z) and bits 0, 1, 2 of `s`
+/// negate x, y, z. Per-view table values use the same index.
 pub fn view_directions() -> [Vec3; 24] {
-    let c = 1.0 + std::f32::consts::SQRT_2;
-    let bases = [Vec3::new(1.0, 1.0, c), Vec3::new(c, 1.0, 1.0), Vec3::new(1.0, c, 1.0)];
-    let mut out = [Vec3::ZERO; 24];
-    for (k, slot) in out.iter_mut().enumerate() {
-        let b = bases[k / 8];
-        let bits = k % 8;
-        let sign = |bit: usize| if bits & (1 << bit) != 0 { -1.0 } else { 1.0 };
-        *slot = Vec3::new(sign(0) * b.x, sign(1) * b.y, sign(2) * b.z).normalize();
-    }
-    out
+    facetlod_tables::VIEW_DIRECTIONS.map(Vec3::from)
 }
 
 /// Side `N` in pixels of the square window rendered at camera distance `D` (bounding radii):
@@ -319,6 +309,20 @@ mod tests {
                 .filter(|e| (d.distance(**e) - edge).abs() < 1e-5)
                 .count();
             assert_eq!(n, 4);
+        }
+        // The canonical order of the table format: large component on axis k = index / 8,
+        // bits of index % 8 negate x, y, z.
+        for (i, d) in v.iter().enumerate() {
+            let big = [d.x.abs(), d.y.abs(), d.z.abs()]
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(k, _)| k);
+            assert_eq!(big, Some(i / 8));
+            let neg = [d.x < 0.0, d.y < 0.0, d.z < 0.0];
+            for (bit, &n) in neg.iter().enumerate() {
+                assert_eq!(n, (i % 8) & (1 << bit) != 0, "view {i}");
+            }
         }
         // Symmetric set: the mean is the origin.
         let mean: Vec3 = v.iter().copied().sum::<Vec3>() / 24.0;

@@ -313,9 +313,8 @@ fn scene_nodes(doc: &Document) -> Result<Vec<(usize, Option<usize>)>, SceneError
     Ok(out)
 }
 
-fn stats_warnings(path: &Path, loaded: LoadedModel, warnings: &mut Vec<String>) -> Model {
+fn take_warnings(loaded: LoadedModel, warnings: &mut Vec<String>) -> Model {
     warnings.extend(loaded.warnings);
-    let _ = path;
     loaded.model
 }
 
@@ -405,7 +404,7 @@ impl LodChain {
     ) -> Result<(Option<Model>, Option<LodOrigin>), LodError> {
         match reference {
             Some(p) => {
-                let m = stats_warnings(p, scene::load(p)?, warnings);
+                let m = take_warnings(scene::load(p)?, warnings);
                 Ok((
                     Some(m),
                     Some(LodOrigin::File {
@@ -430,7 +429,7 @@ impl LodChain {
         let mut origins = Vec::new();
         for f in files {
             let p = f.as_ref();
-            lods.push(stats_warnings(p, scene::load(p)?, &mut warnings));
+            lods.push(take_warnings(scene::load(p)?, &mut warnings));
             origins.push(LodOrigin::File {
                 path: p.to_path_buf(),
             });
@@ -506,8 +505,7 @@ impl LodChain {
                     let c = g
                         .keys()
                         .copied()
-                        .filter(|&l| l <= level)
-                        .next_back()
+                        .rfind(|&l| l <= level)
                         .or_else(|| g.keys().next().copied())
                         .unwrap_or(level);
                     (k, c)
@@ -668,13 +666,13 @@ impl LodChain {
         options: &SimplifyOptions,
         lod0_normals_computed: bool,
     ) -> Result<Self, LodError> {
-        if let Some(r) = ratios.iter().find(|r| !(**r > 0.0 && **r <= 1.0)) {
+        if let Some(r) = ratios.iter().find(|r| r.is_nan() || **r <= 0.0 || **r > 1.0) {
             return Err(invalid(
                 format!("simplification of {:?}", lod0.name),
                 format!("triangle ratio {r} is not in (0, 1]"),
             ));
         }
-        if !(options.target_error > 0.0) {
+        if options.target_error.is_nan() || options.target_error <= 0.0 {
             return Err(invalid(
                 format!("simplification of {:?}", lod0.name),
                 format!("target_error {} must be positive", options.target_error),

@@ -15,7 +15,12 @@
 //!   `rayon` over bands of rows. Every pixel's result depends only on its own samples, summed
 //!   in a fixed order, so images are identical whatever the thread count.
 
+pub mod analytic;
 mod packet;
+#[cfg(test)]
+mod paper_checks;
+#[cfg(test)]
+mod tests;
 
 use std::time::{Duration, Instant};
 
@@ -244,6 +249,7 @@ pub struct Renderer {
     source: Vec<u32>,
     materials: Vec<Material>,
     has_uvs: bool,
+    triangles: usize,
     dropped: usize,
     build_time: Duration,
 }
@@ -420,6 +426,7 @@ impl Renderer {
             source,
             materials,
             has_uvs,
+            triangles: tris.len(),
             dropped,
             build_time,
         })
@@ -427,7 +434,7 @@ impl Renderer {
 
     /// Number of triangles traced (the model's, less the dropped zero-area ones).
     pub fn triangle_count(&self) -> usize {
-        self.rt.len()
+        self.triangles
     }
 
     /// Number of zero-area triangles dropped when building.

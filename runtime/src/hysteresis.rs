@@ -18,7 +18,10 @@ pub struct Hysteresis {
 impl Hysteresis {
     /// No LOD chosen yet: the first [`select`](Self::select) makes a plain selection.
     pub const fn new() -> Self {
-        Self { lod: 0, valid: false }
+        Self {
+            lod: 0,
+            valid: false,
+        }
     }
 
     /// The LOD chosen last, if any.
@@ -55,29 +58,35 @@ impl Hysteresis {
         threshold: f32,
         margin: f32,
     ) -> Selection {
-        let Some(c) = selector.corners(query) else { return self.set(nan_selection()) };
+        let Some(c) = selector.corners(query) else {
+            return self.set(nan_selection());
+        };
         let table = selector.table();
         if !self.valid {
-            return self.set(select_with(table, &c, threshold));
+            return self.set(select_with(&c, threshold));
         }
         let margin = if margin > 0.0 { margin } else { 0.0 };
         let cur = usize::from(self.lod).min(table.lod_count().saturating_sub(1));
-        let p_cur = c.value(table, cur);
-        let at = |lod: usize, probability: f32| Selection { lod, probability, outside_grid: c.outside };
+        let p_cur = c.value(cur);
+        let at = |lod: usize, probability: f32| Selection {
+            lod,
+            probability,
+            outside_grid: c.outside,
+        };
         // Exceeds τ, or τ is NaN (`p_cur <= NaN` is false).
         let keeps = p_cur <= threshold;
         if !keeps {
             for lod in (1..cur).rev() {
-                let p = c.value(table, lod);
+                let p = c.value(lod);
                 if p <= threshold {
                     return self.set(at(lod, p));
                 }
             }
-            return self.set(at(0, c.value(table, 0)));
+            return self.set(at(0, c.value(0)));
         }
         let coarser_limit = threshold - margin;
         for lod in (cur + 1..table.lod_count()).rev() {
-            let p = c.value(table, lod);
+            let p = c.value(lod);
             if p <= coarser_limit {
                 return self.set(at(lod, p));
             }

@@ -44,13 +44,13 @@ mod hysteresis;
 mod projection;
 mod selector;
 
+/// The error of [`Selector::open`]: why bytes are not a valid table (`Copy`, `Display`,
+/// `core::error::Error`).
+pub use facetlod_tables::TableError as Error;
 pub use facetlod_tables::{
     view_directions, Aggregator, Axis, Metadata, Shading, Table, ViewAggregation, VIEW_COUNT,
     VIEW_DIRECTIONS,
 };
-/// The error of [`Selector::open`]: why bytes are not a valid table (`Copy`, `Display`,
-/// `core::error::Error`).
-pub use facetlod_tables::TableError as Error;
 pub use hysteresis::Hysteresis;
 pub use projection::{camera_distance_in_radii, Projection};
 pub use selector::{Estimate, Query, Selection, Selector};

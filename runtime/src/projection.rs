@@ -72,7 +72,13 @@ impl Selector<'_> {
             && viewport_height_px > 0.0
             && viewport_height_px.is_finite();
         let scale = libm::tanf(fov_y_rad * 0.5) / tan_ref * h_ref / viewport_height_px;
-        Projection { scale_sq: if valid && scale.is_finite() { scale * scale } else { f32::NAN } }
+        Projection {
+            scale_sq: if valid && scale.is_finite() {
+                scale * scale
+            } else {
+                f32::NAN
+            },
+        }
     }
 
     /// `D_ref` for a camera at `D` bounding radii with another FOV or viewport height
@@ -83,7 +89,8 @@ impl Selector<'_> {
         fov_y_rad: f32,
         viewport_height_px: f32,
     ) -> f32 {
-        self.projection(fov_y_rad, viewport_height_px).reference_distance(camera_distance)
+        self.projection(fov_y_rad, viewport_height_px)
+            .reference_distance(camera_distance)
     }
 
     /// `D_ref` for an object at `world_distance` (camera to bounding-sphere centre) with world bounding

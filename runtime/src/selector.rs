@@ -1,11 +1,7 @@
 //! Interpolated probabilities and LOD selection (SPEC §4): multilinear interpolation over
 //! (ln L, d, ln D), clamped at the axis ends, and the coarsest-LOD-under-threshold rule.
 
-use facetlod_tables::{Axis, Table, TableError, VIEW_COUNT, VIEW_DIRECTIONS};
-
-/// How many leading values of the light and camera axes have their logarithm cached in a [`Selector`]
-/// (the SPEC default grid has 5 and 11; longer axes compute the rest on the fly).
-const LN_CACHE: usize = 32;
+use facetlod_tables::{Axis, Table, TableError, VIEW_COUNT};
 
 /// A query: where, how bright and how far (SPEC §4).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,7 +22,12 @@ pub struct Query {
 impl Query {
     /// A query without a view direction.
     pub const fn new(light: f32, observer_distance: f32, camera_distance: f32) -> Self {
-        Self { light, observer_distance, camera_distance, view_direction: None }
+        Self {
+            light,
+            observer_distance,
+            camera_distance,
+            view_direction: None,
+        }
     }
     /// The same query with a view direction (object space, centre → camera).
     pub const fn with_view_direction(mut self, direction: [f32; 3]) -> Self {
@@ -64,67 +65,140 @@ struct Bracket {
     outside: bool,
 }
 
-/// The 8 corner offsets and weights of one query, ready to be applied to any LOD.
+/// Most LODs whose values [`Corners::values`] computes in one pass (more fall back to one LOD at a time).
+const MAX_BATCH_LODS: usize = 16;
+
+/// The 8 corners of one query: each corner's run of `n_lods` stored values and its weight (already
+/// divided by 65535), ready to be applied to any LOD.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Corners {
-    offsets: [usize; 8],
+pub(crate) struct Corners<'a> {
+    runs: [&'a [u8]; 8],
     weights: [f32; 8],
+    lods: usize,
     pub(crate) outside: bool,
 }
 
-impl Corners {
-    /// Interpolated probability of `lod` (`lod < lod_count`), in [0, 1].
-    #[inline]
-    pub(crate) fn value(&self, table: &Table<'_>, lod: usize) -> f32 {
-        let mut acc = 0.0f32;
-        for (off, w) in self.offsets.iter().zip(&self.weights) {
-            // Offsets come from an opened table's own dimensions, so `raw` never misses; a miss would
-            // read as 1 (visible), the safe side.
-            let v = table.raw(off + lod).unwrap_or(u16::MAX);
-            acc += w * f32::from(v);
-        }
-        (acc * (1.0 / 65535.0)).clamp(0.0, 1.0)
+#[inline]
+fn u16_at(run: &[u8], lod: usize) -> f32 {
+    // Runs come from an opened table's own dimensions, so they always hold `lods` values; a miss would
+    // read as 1 (visible), the safe side.
+    match run.get(2 * lod..2 * lod + 2) {
+        Some(&[a, b]) => f32::from(u16::from_le_bytes([a, b])),
+        _ => 65535.0,
     }
 }
 
-/// A selector over one opened table. Holds the [`Table`] (borrowed bytes) and a few cached values;
-/// it never allocates. Create one per table, share it between objects that use the same table.
+impl Corners<'_> {
+    /// Interpolated probability of `lod` (`lod < lod_count`), in [0, 1].
+    #[inline]
+    pub(crate) fn value(&self, lod: usize) -> f32 {
+        let mut acc = 0.0f32;
+        for (run, w) in self.runs.iter().zip(&self.weights) {
+            acc += w * u16_at(run, lod);
+        }
+        acc.clamp(0.0, 1.0)
+    }
+
+    /// All LODs' interpolated probabilities into `out` when there are at most [`MAX_BATCH_LODS`]; returns
+    /// whether it did. One vectorisable pass over the 8 contiguous runs.
+    #[inline]
+    pub(crate) fn values(&self, out: &mut [f32; MAX_BATCH_LODS]) -> bool {
+        let Some(out) = out.get_mut(..self.lods) else { return false };
+        out.fill(0.0);
+        for (run, &w) in self.runs.iter().zip(&self.weights) {
+            for (acc, pair) in out.iter_mut().zip(run.chunks_exact(2)) {
+                if let &[a, b] = pair {
+                    *acc += w * f32::from(u16::from_le_bytes([a, b]));
+                }
+            }
+        }
+        for v in out.iter_mut() {
+            *v = v.clamp(0.0, 1.0);
+        }
+        true
+    }
+}
+
+/// The first [`AXIS_CACHE`] keys of an axis (ln of the value on a logarithmic axis, the value itself on
+/// a linear one). `len` is the axis length when it fits, else 0 (the axis is then searched in place).
+#[derive(Clone, Copy, Debug)]
+struct Keys {
+    k: [f32; AXIS_CACHE],
+    /// `1 / (k[i+1] − k[i])` (0 where the keys are equal), so a bracket needs no division.
+    inv: [f32; AXIS_CACHE],
+    len: usize,
+}
+
+/// Axes up to this many points are searched in a cache inside the [`Selector`] (the SPEC default grid
+/// has 5, 6 and 11).
+const AXIS_CACHE: usize = 32;
+
+impl Keys {
+    fn new(axis: Axis<'_>, log: bool) -> Self {
+        let mut k = [0.0; AXIS_CACHE];
+        for (slot, v) in k.iter_mut().zip(axis.iter()) {
+            *slot = if log { libm::logf(v) } else { v };
+        }
+        let mut inv = [0.0; AXIS_CACHE];
+        for (slot, pair) in inv.iter_mut().zip(k.windows(2)) {
+            if let &[a, b] = pair {
+                let den = b - a;
+                *slot = if den > 0.0 { 1.0 / den } else { 0.0 };
+            }
+        }
+        Self { k, inv, len: if axis.len() <= AXIS_CACHE { axis.len() } else { 0 } }
+    }
+
+    /// Bracket of key `x` (not NaN; ±∞ allowed). Branch-free search: count the keys ≤ x.
+    #[inline]
+    fn bracket(&self, x: f32) -> Bracket {
+        let keys = self.k.get(..self.len).unwrap_or(&[]);
+        let count: usize = keys.iter().map(|&k| usize::from(k <= x)).sum();
+        let n = keys.len();
+        let first = keys.first().copied().unwrap_or(x);
+        let last = keys.last().copied().unwrap_or(x);
+        if count == 0 || n <= 1 {
+            return Bracket { i0: 0, i1: 0, t: 0.0, outside: x != first };
+        }
+        if count >= n {
+            return Bracket { i0: n - 1, i1: n - 1, t: 0.0, outside: x > last };
+        }
+        let (i0, i1) = (count - 1, count);
+        let k0 = keys.get(i0).copied().unwrap_or(first);
+        let inv = self.inv.get(i0).copied().unwrap_or(0.0);
+        let t = ((x - k0) * inv).clamp(0.0, 1.0);
+        Bracket { i0, i1, t, outside: false }
+    }
+}
+
+/// A selector over one opened table. Holds the [`Table`] (borrowed bytes) and a few cached values
+/// (the axes' keys, the reference projection); it never allocates. Create one per table and share it
+/// between the objects that use that table.
 #[derive(Clone, Copy, Debug)]
 pub struct Selector<'a> {
     table: Table<'a>,
-    ln_light: [f32; LN_CACHE],
-    ln_camera: [f32; LN_CACHE],
+    light: Keys,
+    observer: Keys,
+    camera: Keys,
     /// tan(fov_y/2) of the table's reference projection.
     tan_half_fov: f32,
     /// The table's reference viewport height H in pixels.
     viewport_height: f32,
 }
 
-fn ln_cache(axis: Axis<'_>) -> [f32; LN_CACHE] {
-    let mut out = [0.0; LN_CACHE];
-    for (slot, v) in out.iter_mut().zip(axis.iter()) {
-        *slot = libm::logf(v);
-    }
-    out
-}
-
-/// Finds the bracket of `x` on `axis`. `ln` is `Some(cache)` for a logarithmic axis. `x` is not NaN.
-#[inline]
-fn bracket(axis: Axis<'_>, ln: Option<&[f32; LN_CACHE]>, x: f32) -> Bracket {
+/// Bracket of `x` (not NaN) on an axis too long for the cache, searched in place. `log`: interpolate
+/// in ln.
+fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32) -> Bracket {
     let n = axis.len();
     let first = axis.get(0).unwrap_or(x);
     let last = axis.get(n.saturating_sub(1)).unwrap_or(x);
-    let low = Bracket { i0: 0, i1: 0, t: 0.0, outside: x < first };
-    if n <= 1 {
-        return Bracket { outside: x != first, ..low };
-    }
-    if x <= first {
-        return low;
+    if x <= first || n <= 1 {
+        return Bracket { i0: 0, i1: 0, t: 0.0, outside: x != first };
     }
     if x >= last {
         return Bracket { i0: n - 1, i1: n - 1, t: 0.0, outside: x > last };
     }
-    // Largest i with axis[i] <= x (binary search; axis[0] <= x < axis[n-1] here).
+    // Largest i with axis[i] <= x (axis[0] < x < axis[n-1] here).
     let (mut lo, mut hi) = (0usize, n - 1);
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;
@@ -136,15 +210,10 @@ fn bracket(axis: Axis<'_>, ln: Option<&[f32; LN_CACHE]>, x: f32) -> Bracket {
     }
     let a0 = axis.get(lo).unwrap_or(first);
     let a1 = axis.get(hi).unwrap_or(last);
-    let t = match ln {
-        None => (x - a0) / (a1 - a0),
-        Some(cache) => {
-            let l = |i: usize, a: f32| cache.get(i).copied().unwrap_or_else(|| libm::logf(a));
-            let (l0, l1) = if hi < LN_CACHE { (l(lo, a0), l(hi, a1)) } else { (libm::logf(a0), libm::logf(a1)) };
-            (libm::logf(x) - l0) / (l1 - l0)
-        }
-    };
-    Bracket { i0: lo, i1: hi, t: t.clamp(0.0, 1.0), outside: false }
+    let f = |v: f32| if log { libm::logf(v) } else { v };
+    let den = f(a1) - f(a0);
+    let t = if den > 0.0 { ((f(x) - f(a0)) / den).clamp(0.0, 1.0) } else { 0.0 };
+    Bracket { i0: lo, i1: hi, t, outside: false }
 }
 
 impl<'a> Selector<'a> {
@@ -158,8 +227,9 @@ impl<'a> Selector<'a> {
         let m = table.metadata();
         Self {
             table,
-            ln_light: ln_cache(table.light_axis()),
-            ln_camera: ln_cache(table.camera_axis()),
+            light: Keys::new(table.light_axis(), true),
+            observer: Keys::new(table.observer_axis(), false),
+            camera: Keys::new(table.camera_axis(), true),
             tan_half_fov: libm::tanf(m.fov_y_deg.to_radians() * 0.5),
             viewport_height: m.viewport_height_px as f32,
         }
@@ -180,54 +250,75 @@ impl<'a> Selector<'a> {
         (self.tan_half_fov, self.viewport_height)
     }
 
-    /// The probability block for a view direction: nearest of the 24 views (largest dot product), or the
-    /// aggregate (block 0) without per-view data or a usable direction.
+    /// The probability block for a view direction: the nearest of the 24 views, or the aggregate
+    /// (block 0) without per-view data or a usable direction.
+    ///
+    /// Nearest in closed form: a view's dot product with `d` is `S·(|dx|+|dy|+|dz|) + (B−S)·|d_k|` when
+    /// its signs match `d`'s (and smaller otherwise), so the nearest view has `d`'s signs and its large
+    /// component on the axis of `d`'s largest |component| (first of equals).
     #[inline]
     fn block(&self, direction: Option<[f32; 3]>) -> usize {
-        let Some(d) = direction else { return 0 };
-        if !self.table.has_per_view() || !d.iter().all(|c| c.is_finite()) || d == [0.0; 3] {
+        let Some([x, y, z]) = direction else { return 0 };
+        if !(self.table.has_per_view() && x.is_finite() && y.is_finite() && z.is_finite()) {
             return 0;
         }
-        let mut best = 0;
-        let mut best_dot = f32::NEG_INFINITY;
-        for (k, v) in VIEW_DIRECTIONS.iter().enumerate() {
-            let dot = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
-            if dot > best_dot {
-                best_dot = dot;
-                best = k;
-            }
+        let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+        if ax == 0.0 && ay == 0.0 && az == 0.0 {
+            return 0;
         }
-        // Directions are finite, so some dot beats −∞; `best < VIEW_COUNT`.
-        1 + best.min(VIEW_COUNT - 1)
+        let k = if ax >= ay && ax >= az {
+            0
+        } else if ay >= az {
+            1
+        } else {
+            2
+        };
+        let s = usize::from(x < 0.0) | usize::from(y < 0.0) << 1 | usize::from(z < 0.0) << 2;
+        1 + (k * 8 + s).min(VIEW_COUNT - 1)
     }
 
-    /// Corner offsets and weights for `query`, or `None` when a coordinate is NaN.
+    /// Bracket on a logarithmic axis: x ≤ 0 (and −∞) clamps low, +∞ clamps high.
     #[inline]
-    pub(crate) fn corners(&self, query: &Query) -> Option<Corners> {
+    fn log_bracket(keys: &Keys, axis: Axis<'_>, x: f32) -> Bracket {
+        if keys.len == 0 {
+            return bracket_in_place(axis, true, x);
+        }
+        let key = if x > 0.0 { libm::logf(x) } else { f32::NEG_INFINITY };
+        keys.bracket(key)
+    }
+
+    /// Corner runs and weights for `query`, or `None` when a coordinate is NaN.
+    #[inline]
+    pub(crate) fn corners(&self, query: &Query) -> Option<Corners<'a>> {
         if query.light.is_nan() || query.observer_distance.is_nan() || query.camera_distance.is_nan() {
             return None;
         }
         let t = &self.table;
-        let bl = bracket(t.light_axis(), Some(&self.ln_light), query.light);
-        let bo = bracket(t.observer_axis(), None, query.observer_distance);
-        let bc = bracket(t.camera_axis(), Some(&self.ln_camera), query.camera_distance);
+        let bl = Self::log_bracket(&self.light, t.light_axis(), query.light);
+        let bo = if self.observer.len == 0 {
+            bracket_in_place(t.observer_axis(), false, query.observer_distance)
+        } else {
+            self.observer.bracket(query.observer_distance)
+        };
+        let bc = Self::log_bracket(&self.camera, t.camera_axis(), query.camera_distance);
         let (no, nc, nlod) = (t.observer_axis().len(), t.camera_axis().len(), t.lod_count());
         let base = self.block(query.view_direction) * t.block_len();
-        let mut offsets = [0usize; 8];
+        let mut runs: [&'a [u8]; 8] = [&[]; 8];
         let mut weights = [0.0f32; 8];
         let mut k = 0;
         for (l, wl) in [(bl.i0, 1.0 - bl.t), (bl.i1, bl.t)] {
             for (o, wo) in [(bo.i0, 1.0 - bo.t), (bo.i1, bo.t)] {
+                let wlo = wl * wo * (1.0 / 65535.0);
                 for (c, wc) in [(bc.i0, 1.0 - bc.t), (bc.i1, bc.t)] {
-                    if let (Some(off), Some(w)) = (offsets.get_mut(k), weights.get_mut(k)) {
-                        *off = base + ((l * no + o) * nc + c) * nlod;
-                        *w = wl * wo * wc;
+                    if let (Some(run), Some(w)) = (runs.get_mut(k), weights.get_mut(k)) {
+                        *run = t.raw_bytes(base + ((l * no + o) * nc + c) * nlod, nlod).unwrap_or(&[]);
+                        *w = wlo * wc;
                     }
                     k += 1;
                 }
             }
         }
-        Some(Corners { offsets, weights, outside: bl.outside || bo.outside || bc.outside })
+        Some(Corners { runs, weights, lods: nlod, outside: bl.outside || bo.outside || bc.outside })
     }
 
     /// The interpolated probability that LOD `lod`'s faceting is visible for `query`.
@@ -240,7 +331,7 @@ impl<'a> Selector<'a> {
             return None;
         }
         Some(match self.corners(query) {
-            Some(c) => Estimate { probability: c.value(&self.table, lod), outside_grid: c.outside },
+            Some(c) => Estimate { probability: c.value(lod), outside_grid: c.outside },
             None => Estimate { probability: 1.0, outside_grid: true },
         })
     }
@@ -253,23 +344,39 @@ impl<'a> Selector<'a> {
     /// with probability 1 and `outside_grid`.
     pub fn select(&self, query: &Query, threshold: f32) -> Selection {
         let Some(c) = self.corners(query) else { return nan_selection() };
-        select_with(&self.table, &c, threshold)
+        select_with(&c, threshold)
     }
 }
 
 /// The answer to a query with a NaN: the finest LOD, visibility unknown (reported as 1).
 pub(crate) fn nan_selection() -> Selection {
-    Selection { lod: 0, probability: 1.0, outside_grid: true }
+    Selection {
+        lod: 0,
+        probability: 1.0,
+        outside_grid: true,
+    }
 }
 
 /// Coarsest LOD with value ≤ threshold, else LOD 0.
 #[inline]
-pub(crate) fn select_with(table: &Table<'_>, c: &Corners, threshold: f32) -> Selection {
-    for lod in (1..table.lod_count()).rev() {
-        let p = c.value(table, lod);
+pub(crate) fn select_with(c: &Corners<'_>, threshold: f32) -> Selection {
+    let at = |lod: usize, probability: f32| Selection { lod, probability, outside_grid: c.outside };
+    let mut all = [0.0f32; MAX_BATCH_LODS];
+    if c.values(&mut all) {
+        let n = c.lods.min(MAX_BATCH_LODS);
+        for lod in (1..n).rev() {
+            let p = all.get(lod).copied().unwrap_or(1.0);
+            if p <= threshold {
+                return at(lod, p);
+            }
+        }
+        return at(0, all.first().copied().unwrap_or(1.0));
+    }
+    for lod in (1..c.lods).rev() {
+        let p = c.value(lod);
         if p <= threshold {
-            return Selection { lod, probability: p, outside_grid: c.outside };
+            return at(lod, p);
         }
     }
-    Selection { lod: 0, probability: c.value(table, 0), outside_grid: c.outside }
+    at(0, c.value(0))
 }

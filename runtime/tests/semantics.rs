@@ -14,8 +14,18 @@ fn random_table(seed: u64) -> (Vec<u8>, Vec<f64>) {
     let mut rng = Rng(seed);
     let n = DIMS.0 * DIMS.1 * DIMS.2 * DIMS.3;
     let vals: Vec<f64> = (0..n).map(|_| rng.unit()).collect();
-    let bytes = table_from(&LIGHT, &OBSERVER, &CAMERA, DIMS.3, &|l, o, c, lod| vals[idx(DIMS, l, o, c, lod)], None);
-    let q = vals.iter().map(|p| (p * 65535.0).round() / 65535.0).collect();
+    let bytes = table_from(
+        &LIGHT,
+        &OBSERVER,
+        &CAMERA,
+        DIMS.3,
+        &|l, o, c, lod| vals[idx(DIMS, l, o, c, lod)],
+        None,
+    );
+    let q = vals
+        .iter()
+        .map(|p| (p * 65535.0).round() / 65535.0)
+        .collect();
     (bytes, q)
 }
 
@@ -26,7 +36,11 @@ fn reference(vals: &[f64], lod: usize, light: f64, obs: f64, cam: f64) -> f64 {
         let x = x.clamp(axis[0], axis[axis.len() - 1]);
         for i in 0..axis.len() - 1 {
             if x <= axis[i + 1] {
-                return (i, i + 1, (f(x) - f(axis[i])) / (f(axis[i + 1]) - f(axis[i])));
+                return (
+                    i,
+                    i + 1,
+                    (f(x) - f(axis[i])) / (f(axis[i + 1]) - f(axis[i])),
+                );
             }
         }
         (axis.len() - 1, axis.len() - 1, 0.0)
@@ -57,7 +71,10 @@ fn exact_values_at_grid_points() {
                     let e = s.probability(lod, &q).unwrap();
                     // Grid points give weight exactly 1 on one corner: only the u16/65535 rounding in f32.
                     let want = vals[idx(DIMS, l, o, c, lod)];
-                    assert!((f64::from(e.probability) - want).abs() < 1e-7, "{l} {o} {c} {lod}");
+                    assert!(
+                        (f64::from(e.probability) - want).abs() < 1e-7,
+                        "{l} {o} {c} {lod}"
+                    );
                     assert!(!e.outside_grid);
                 }
             }
@@ -85,9 +102,18 @@ fn interpolation_between_grid_points_matches_an_independent_computation() {
         let c = (2f64.ln() + rng.unit() * (64f64.ln() - 2f64.ln())).exp();
         let q = Query::new(l as f32, o as f32, c as f32);
         for lod in 0..DIMS.3 {
-            let want = reference(&vals, lod, f64::from(q.light), f64::from(q.observer_distance), f64::from(q.camera_distance));
+            let want = reference(
+                &vals,
+                lod,
+                f64::from(q.light),
+                f64::from(q.observer_distance),
+                f64::from(q.camera_distance),
+            );
             let got = s.probability(lod, &q).unwrap();
-            assert!((f64::from(got.probability) - want).abs() < 1e-5, "{q:?} lod {lod}: {got:?} vs {want}");
+            assert!(
+                (f64::from(got.probability) - want).abs() < 1e-5,
+                "{q:?} lod {lod}: {got:?} vs {want}"
+            );
             assert!(!got.outside_grid);
         }
     }
@@ -112,14 +138,25 @@ fn clamping_outside_the_grid_and_bad_values() {
     for (q, (l, o, c)) in cases {
         for lod in 0..DIMS.3 {
             let e = s.probability(lod, &q).unwrap();
-            assert!((f64::from(e.probability) - at(l, o, c, lod)).abs() < 1e-7, "{q:?}");
+            assert!(
+                (f64::from(e.probability) - at(l, o, c, lod)).abs() < 1e-7,
+                "{q:?}"
+            );
             assert!(e.outside_grid, "{q:?}");
         }
     }
     // Exactly at the axis ends is inside.
-    assert!(!s.probability(0, &Query::new(300.0, 3.0, 64.0)).unwrap().outside_grid);
+    assert!(
+        !s.probability(0, &Query::new(300.0, 3.0, 64.0))
+            .unwrap()
+            .outside_grid
+    );
     // NaN anywhere: probability 1, outside, and selection falls back to LOD 0.
-    for q in [Query::new(f32::NAN, 0.5, 4.0), Query::new(10.0, f32::NAN, 4.0), Query::new(10.0, 0.5, f32::NAN)] {
+    for q in [
+        Query::new(f32::NAN, 0.5, 4.0),
+        Query::new(10.0, f32::NAN, 4.0),
+        Query::new(10.0, 0.5, f32::NAN),
+    ] {
         let e = s.probability(1, &q).unwrap();
         assert_eq!((e.probability, e.outside_grid), (1.0, true));
         let sel = s.select(&q, 1.0);
@@ -152,7 +189,14 @@ fn selection_is_the_coarsest_lod_under_the_threshold() {
     let sel = s.select(&q, 0.25);
     assert!((sel.probability - 0.2).abs() < 1e-5);
     // With no LOD at zero, threshold 0 still returns LOD 0 (with its probability).
-    let bytes = table_from(&[10.0], &[0.5], &[4.0], 3, &|_, _, _, lod| 0.1 + 0.1 * lod as f64, None);
+    let bytes = table_from(
+        &[10.0],
+        &[0.5],
+        &[4.0],
+        3,
+        &|_, _, _, lod| 0.1 + 0.1 * lod as f64,
+        None,
+    );
     let s = Selector::open(&bytes).unwrap();
     let sel = s.select(&q, 0.0);
     assert_eq!(sel.lod, 0);
@@ -168,23 +212,34 @@ fn fov_conversion_keeps_the_projected_size_and_the_answer() {
     let s = Selector::open(&bytes).unwrap();
     let (fov_ref, h_ref) = (60f64.to_radians(), 1080.0);
     let r_px = |d: f64, fov: f64, h: f64| (h / 2.0) / (fov / 2.0).tan() / (d * d - 1.0).sqrt(); // SPEC §1
-    // Same projection: identity (to f32 rounding).
+                                                                                                // Same projection: identity (to f32 rounding).
     for d in [1.5f32, 2.0, 5.0, 40.0, 100.0] {
         let r = s.reference_camera_distance(d, 60f32.to_radians(), 1080.0);
         assert!((r - d).abs() <= 2e-6 * d, "{d} -> {r}");
     }
-    for (fov_deg, h) in [(90.0f32, 720.0f32), (30.0, 2160.0), (75.0, 1080.0), (60.0, 1440.0)] {
+    for (fov_deg, h) in [
+        (90.0f32, 720.0f32),
+        (30.0, 2160.0),
+        (75.0, 1080.0),
+        (60.0, 1440.0),
+    ] {
         let proj = s.projection(fov_deg.to_radians(), h);
         for d in [1.2f32, 2.5, 7.0, 30.0, 200.0] {
             let d_ref = proj.reference_distance(d);
             let a = r_px(f64::from(d), f64::from(fov_deg).to_radians(), f64::from(h));
             let b = r_px(f64::from(d_ref), fov_ref, h_ref);
             // Same projected radius, to f32 precision.
-            assert!((a - b).abs() / a < 1e-5, "fov {fov_deg} h {h} d {d}: {a} px vs {b} px");
+            assert!(
+                (a - b).abs() / a < 1e-5,
+                "fov {fov_deg} h {h} d {d}: {a} px vs {b} px"
+            );
             // The same projected size gives the same answer.
             let q_ref = Query::new(30.0, 0.7, d_ref);
             for t in [0.1f32, 0.3, 0.6] {
-                assert_eq!(s.select(&q_ref, t), s.select(&Query::new(30.0, 0.7, proj.reference_distance(d)), t));
+                assert_eq!(
+                    s.select(&q_ref, t),
+                    s.select(&Query::new(30.0, 0.7, proj.reference_distance(d)), t)
+                );
             }
         }
     }
@@ -193,13 +248,23 @@ fn fov_conversion_keeps_the_projected_size_and_the_answer() {
     let d90 = 4.0f64;
     let k = (45f64.to_radians().tan() / 30f64.to_radians().tan()) * (1080.0 / 1080.0);
     let d60 = (1.0 + (d90 * d90 - 1.0) * k * k).sqrt();
-    let a = s.select(&Query::new(100.0, 0.5, s.reference_camera_distance(d90 as f32, 90f32.to_radians(), 1080.0)), 0.3);
+    let a = s.select(
+        &Query::new(
+            100.0,
+            0.5,
+            s.reference_camera_distance(d90 as f32, 90f32.to_radians(), 1080.0),
+        ),
+        0.3,
+    );
     let b = s.select(&Query::new(100.0, 0.5, d60 as f32), 0.3);
     assert_eq!(a.lod, b.lod);
     assert!((a.probability - b.probability).abs() < 1e-5);
     // World helper: distance / radius, then the conversion.
     let w = s.camera_distance(12.0, 2.0, 50f32.to_radians(), 900.0);
-    assert_eq!(w, s.reference_camera_distance(6.0, 50f32.to_radians(), 900.0));
+    assert_eq!(
+        w,
+        s.reference_camera_distance(6.0, 50f32.to_radians(), 900.0)
+    );
     assert_eq!(camera_distance_in_radii(12.0, 2.0), 6.0);
     // Bad values: documented results, no panic.
     assert!(camera_distance_in_radii(1.0, 0.0).is_nan());
@@ -210,7 +275,10 @@ fn fov_conversion_keeps_the_projected_size_and_the_answer() {
     assert!(s.reference_camera_distance(5.0, 1.0, 0.0).is_nan());
     assert!(s.reference_camera_distance(5.0, 1.0, f32::NAN).is_nan());
     assert_eq!(s.reference_camera_distance(0.5, 1.0, 1080.0), 0.5); // inside the sphere: unchanged
-    assert_eq!(s.reference_camera_distance(f32::INFINITY, 1.0, 1080.0), f32::INFINITY);
+    assert_eq!(
+        s.reference_camera_distance(f32::INFINITY, 1.0, 1080.0),
+        f32::INFINITY
+    );
     assert_eq!(s.select(&Query::new(100.0, 0.5, f32::NAN), 0.3).lod, 0);
 }
 
@@ -230,29 +298,71 @@ fn per_view_selects_the_nearest_view() {
     for (v, dir) in VIEW_DIRECTIONS.iter().enumerate() {
         // Scaled and slightly perturbed: still nearest to view v (neighbours are ≥ 0.5 rad apart).
         let d = [dir[0] * 7.0 + 0.1, dir[1] * 7.0 - 0.2, dir[2] * 7.0 + 0.15];
-        let p = s.probability(1, &q.with_view_direction(d)).unwrap().probability;
-        assert!((f64::from(p) - v as f64 / 23.0).abs() < 1e-5, "view {v}: {p}");
+        let p = s
+            .probability(1, &q.with_view_direction(d))
+            .unwrap()
+            .probability;
+        assert!(
+            (f64::from(p) - v as f64 / 23.0).abs() < 1e-5,
+            "view {v}: {p}"
+        );
     }
     // No direction, zero, NaN or infinite direction: the aggregate.
-    for d in [None, Some([0.0; 3]), Some([f32::NAN, 1.0, 0.0]), Some([f32::INFINITY, 0.0, 0.0])] {
-        let q = Query { view_direction: d, ..q };
-        assert!((s.probability(1, &q).unwrap().probability - 0.9).abs() < 1e-5, "{d:?}");
+    for d in [
+        None,
+        Some([0.0; 3]),
+        Some([f32::NAN, 1.0, 0.0]),
+        Some([f32::INFINITY, 0.0, 0.0]),
+    ] {
+        let q = Query {
+            view_direction: d,
+            ..q
+        };
+        assert!(
+            (s.probability(1, &q).unwrap().probability - 0.9).abs() < 1e-5,
+            "{d:?}"
+        );
     }
     // A table without per-view data ignores the direction.
-    let plain = table_from(&[10.0], &[0.5], &[2.0], 2, &|_, _, _, lod| lod as f64 * 0.5, None);
+    let plain = table_from(
+        &[10.0],
+        &[0.5],
+        &[2.0],
+        2,
+        &|_, _, _, lod| lod as f64 * 0.5,
+        None,
+    );
     let s = Selector::open(&plain).unwrap();
-    assert!((s.probability(1, &q.with_view_direction([1.0, 0.0, 0.0])).unwrap().probability - 0.5).abs() < 1e-5);
+    assert!(
+        (s.probability(1, &q.with_view_direction([1.0, 0.0, 0.0]))
+            .unwrap()
+            .probability
+            - 0.5)
+            .abs()
+            < 1e-5
+    );
 }
 
 #[test]
 fn hysteresis_holds_under_jitter_and_switches_once_on_a_real_crossing() {
     // LOD 1's probability falls linearly in ln D from 0.8 at D = 2 to 0.0 at D = 32 (LOD 0 is 0).
     let cam = [2.0, 32.0];
-    let bytes = table_from(&[100.0], &[0.5], &cam, 2, &|_, _, c, lod| if lod == 0 { 0.0 } else { 0.8 - 0.8 * c as f64 }, None);
+    let bytes = table_from(
+        &[100.0],
+        &[0.5],
+        &cam,
+        2,
+        &|_, _, c, lod| if lod == 0 { 0.0 } else { 0.8 - 0.8 * c as f64 },
+        None,
+    );
     let s = Selector::open(&bytes).unwrap();
     let (tau, margin) = (0.4f32, 0.05f32);
     // P(LOD 1) = 0.4 at D = 8 (the geometric middle). Jitter ±3% in D moves P by about ±0.009 < margin.
-    let p_at = |d: f32| s.probability(1, &Query::new(100.0, 0.5, d)).unwrap().probability;
+    let p_at = |d: f32| {
+        s.probability(1, &Query::new(100.0, 0.5, d))
+            .unwrap()
+            .probability
+    };
     assert!((p_at(8.0) - 0.4).abs() < 1e-4);
     let mut rng = Rng(5);
     let mut h = Hysteresis::new();
@@ -275,8 +385,14 @@ fn hysteresis_holds_under_jitter_and_switches_once_on_a_real_crossing() {
         // Never a LOD whose probability exceeds τ.
         assert!(s.probability(held, &q).unwrap().probability <= tau);
     }
-    assert!(plain_switches > 1000, "the jitter really crosses the switch point ({plain_switches})");
-    assert!(held_switches <= 1, "hysteresis flip-flopped {held_switches} times");
+    assert!(
+        plain_switches > 1000,
+        "the jitter really crosses the switch point ({plain_switches})"
+    );
+    assert!(
+        held_switches <= 1,
+        "hysteresis flip-flopped {held_switches} times"
+    );
 
     // A real crossing: approach from far (coarse) to near and back, switching exactly once each way.
     let mut h = Hysteresis::new();
@@ -287,7 +403,9 @@ fn hysteresis_holds_under_jitter_and_switches_once_on_a_real_crossing() {
         let q = Query::new(100.0, 0.5, d + 0.02 * (rng.unit() as f32 - 0.5));
         lods.push(h.select(&s, &q, tau, margin).lod);
     }
-    let switches: Vec<usize> = (1..lods.len()).filter(|&i| lods[i] != lods[i - 1]).collect();
+    let switches: Vec<usize> = (1..lods.len())
+        .filter(|&i| lods[i] != lods[i - 1])
+        .collect();
     assert_eq!(lods[0], 1);
     assert_eq!(*lods.last().unwrap(), 1);
     assert_eq!(switches.len(), 2, "{switches:?}");
@@ -295,7 +413,10 @@ fn hysteresis_holds_under_jitter_and_switches_once_on_a_real_crossing() {
     let d_finer = path[switches[0]];
     let d_coarser = path[switches[1]];
     assert!(d_finer < 8.0 && d_finer > 7.5, "{d_finer}");
-    assert!(p_at(d_coarser) <= tau - margin + 1e-3 && d_coarser > 9.5, "{d_coarser}");
+    assert!(
+        p_at(d_coarser) <= tau - margin + 1e-3 && d_coarser > 9.5,
+        "{d_coarser}"
+    );
 
     // State: 4 bytes, reset, and bad margins count as 0.
     assert!(core::mem::size_of::<Hysteresis>() <= 4);
@@ -304,6 +425,10 @@ fn hysteresis_holds_under_jitter_and_switches_once_on_a_real_crossing() {
     assert_eq!(h.current(), None);
     let q = Query::new(100.0, 0.5, 20.0);
     assert_eq!(h.select(&s, &q, tau, f32::NAN).lod, 1);
-    assert_eq!(h.select(&s, &Query::new(100.0, 0.5, f32::NAN), tau, 0.1).lod, 0);
+    assert_eq!(
+        h.select(&s, &Query::new(100.0, 0.5, f32::NAN), tau, 0.1)
+            .lod,
+        0
+    );
     assert_eq!(h.current(), Some(0));
 }

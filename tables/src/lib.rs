@@ -10,8 +10,8 @@
 //!
 //! * [`Table::open`] validates a table (size, magic, version, whole-file xxh3-64 checksum, dimensions,
 //!   metadata, axes) and then reads it in place; it never allocates and never panics.
-//! * [`write_table`] (feature `std`) builds the bytes from a [`TableInput`] and refuses invalid input
-//!   with a [`WriteError`].
+//! * `write_table` (feature `std`) builds the bytes from a `TableInput` and refuses invalid input
+//!   with a `WriteError`.
 //!
 //! ```
 //! # #[cfg(feature = "std")] {

@@ -2,7 +2,7 @@
 
 use core::fmt;
 
-use zerocopy::FromBytes;
+use zerocopy::{FromBytes, IntoBytes};
 
 use crate::layout::{
     checksum, sections, Floats, Halves, RawHeader, Sections, Words, CHECKSUM_SIZE, FLAG_PER_VIEW,
@@ -174,7 +174,8 @@ impl<'a> Table<'a> {
         if usize::from(header.header_size.get()) != HEADER_SIZE {
             return Err(TableError::BadHeaderSize);
         }
-        let size = usize::try_from(header.file_size.get()).map_err(|_| TableError::InvalidLayout)?;
+        let size =
+            usize::try_from(header.file_size.get()).map_err(|_| TableError::InvalidLayout)?;
         if bytes.len() < size {
             return Err(TableError::Truncated);
         }
@@ -185,7 +186,9 @@ impl<'a> Table<'a> {
             .checked_sub(CHECKSUM_SIZE)
             .filter(|&n| n >= HEADER_SIZE)
             .ok_or(TableError::InvalidLayout)?;
-        let (body, trailer) = bytes.split_at_checked(body_len).ok_or(TableError::Truncated)?;
+        let (body, trailer) = bytes
+            .split_at_checked(body_len)
+            .ok_or(TableError::Truncated)?;
         let stored: [u8; CHECKSUM_SIZE] = trailer.try_into().map_err(|_| TableError::Truncated)?;
         if checksum(body) != u64::from_le_bytes(stored) {
             return Err(TableError::ChecksumMismatch);
@@ -221,21 +224,32 @@ impl<'a> Table<'a> {
         decode_metadata(header).ok_or(TableError::InvalidMetadata)?;
 
         let floats = |from, to| {
-            section(from, to).and_then(|b| Floats::ref_from_bytes(b).map_err(|_| TableError::InvalidLayout))
+            section(from, to)
+                .and_then(|b| Floats::ref_from_bytes(b).map_err(|_| TableError::InvalidLayout))
         };
         let light = floats(s.light, s.observer)?;
         let observer = floats(s.observer, s.camera)?;
         let camera = floats(s.camera, s.triangles)?;
         let triangles = Words::ref_from_bytes(section(s.triangles, s.probabilities)?)
             .map_err(|_| TableError::InvalidLayout)?;
-        let probabilities =
-            Halves::ref_from_bytes(section(s.probabilities, s.probabilities + 2 * s.probability_count)?)
-                .map_err(|_| TableError::InvalidLayout)?;
+        let probabilities = Halves::ref_from_bytes(section(
+            s.probabilities,
+            s.probabilities + 2 * s.probability_count,
+        )?)
+        .map_err(|_| TableError::InvalidLayout)?;
         // Domains: ln L needs L > 0; d is a distance, > 0; sqrt(D² − 1) needs D > 1 (SPEC §1, §4).
         if !(axis_ok(light, 0.0) && axis_ok(observer, 0.0) && axis_ok(camera, 1.0)) {
             return Err(TableError::InvalidAxis);
         }
-        Ok(Self { bytes, header, light, observer, camera, triangles, probabilities })
+        Ok(Self {
+            bytes,
+            header,
+            light,
+            observer,
+            camera,
+            triangles,
+            probabilities,
+        })
     }
 
     /// The whole table, as passed to [`Table::open`].
@@ -263,12 +277,16 @@ impl<'a> Table<'a> {
     /// The observer-distance axis d in metres (each > 0).
     #[inline]
     pub fn observer_axis(&self) -> Axis<'a> {
-        Axis { values: self.observer }
+        Axis {
+            values: self.observer,
+        }
     }
     /// The camera-distance axis D in bounding radii at the reference projection (each > 1).
     #[inline]
     pub fn camera_axis(&self) -> Axis<'a> {
-        Axis { values: self.camera }
+        Axis {
+            values: self.camera,
+        }
     }
     /// Triangle count of LOD `lod`, or `None` past the last LOD.
     pub fn triangle_count(&self, lod: usize) -> Option<u32> {
@@ -312,9 +330,20 @@ impl<'a> Table<'a> {
     }
     /// Flat index of a value: `block · block_len() + ((light · n_obs + obs) · n_cam + cam) · n_lods + lod`,
     /// where block 0 is the view aggregate and block `1 + v` is view `v`. `None` when out of range.
-    pub fn index(&self, block: usize, light: usize, obs: usize, cam: usize, lod: usize) -> Option<usize> {
-        let (nl, no, nc, nlod) =
-            (self.light.len(), self.observer.len(), self.camera.len(), self.lod_count());
+    pub fn index(
+        &self,
+        block: usize,
+        light: usize,
+        obs: usize,
+        cam: usize,
+        lod: usize,
+    ) -> Option<usize> {
+        let (nl, no, nc, nlod) = (
+            self.light.len(),
+            self.observer.len(),
+            self.camera.len(),
+            self.lod_count(),
+        );
         if light >= nl || obs >= no || cam >= nc || lod >= nlod || block >= self.view_blocks() {
             return None;
         }
@@ -333,6 +362,14 @@ impl<'a> Table<'a> {
     #[inline]
     pub fn raw(&self, flat_index: usize) -> Option<u16> {
         self.probabilities.get(flat_index).map(|v| v.get())
+    }
+    /// The bytes of `count` consecutive stored values from a flat [`index`](Self::index) on: `2 · count`
+    /// bytes, each value a little-endian u16. `None` when the run leaves the table. This is how the runtime
+    /// reads one grid cell's values for all LODs at once.
+    #[inline]
+    pub fn raw_bytes(&self, flat_index: usize, count: usize) -> Option<&'a [u8]> {
+        let end = flat_index.checked_add(count)?;
+        self.probabilities.get(flat_index..end).map(|v| v.as_bytes())
     }
     /// The stored u16 at a grid point: `view` `None` is the view aggregate, `Some(v)` view `v` of
     /// [`VIEW_DIRECTIONS`](crate::VIEW_DIRECTIONS) (`None` if the table has no per-view data).
@@ -360,6 +397,7 @@ impl<'a> Table<'a> {
         cam: usize,
         lod: usize,
     ) -> Option<f32> {
-        self.probability_u16(view, light, obs, cam, lod).map(|v| f32::from(v) / 65535.0)
+        self.probability_u16(view, light, obs, cam, lod)
+            .map(|v| f32::from(v) / 65535.0)
     }
 }

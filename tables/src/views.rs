@@ -62,7 +62,10 @@ mod tests {
             for axis in 0..3 {
                 let mag = if axis == k { a / n } else { 1.0 / n };
                 let sign = if (s >> axis) & 1 == 1 { -1.0 } else { 1.0 };
-                assert!((f64::from(v[axis]) - sign * mag).abs() < 6e-8, "view {i} axis {axis}");
+                assert!(
+                    (f64::from(v[axis]) - sign * mag).abs() < 6e-8,
+                    "view {i} axis {axis}"
+                );
             }
             let len: f64 = v.iter().map(|c| f64::from(*c).powi(2)).sum();
             assert!((len - 1.0).abs() < 2e-7);
@@ -70,7 +73,9 @@ mod tests {
         // All 24 distinct: the smallest angle between two vertices is well above zero.
         for i in 0..VIEW_COUNT {
             for j in 0..i {
-                let d: f32 = (0..3).map(|a| VIEW_DIRECTIONS[i][a] * VIEW_DIRECTIONS[j][a]).sum();
+                let d: f32 = (0..3)
+                    .map(|a| VIEW_DIRECTIONS[i][a] * VIEW_DIRECTIONS[j][a])
+                    .sum();
                 assert!(d < 0.9, "views {i} and {j} too close");
             }
         }

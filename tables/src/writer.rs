@@ -6,7 +6,9 @@ use std::vec::Vec;
 use zerocopy::little_endian::{F32, U16, U32};
 use zerocopy::IntoBytes;
 
-use crate::layout::{checksum, sections, RawHeader, FLAG_PER_VIEW, FORMAT_VERSION, HEADER_SIZE, MAGIC};
+use crate::layout::{
+    checksum, sections, RawHeader, FLAG_PER_VIEW, FORMAT_VERSION, HEADER_SIZE, MAGIC,
+};
 use crate::meta::Metadata;
 use crate::views::VIEW_COUNT;
 
@@ -92,7 +94,11 @@ impl fmt::Display for WriteError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::AxisLength { axis, len } => {
-                write!(f, "{axis} axis has {len} points (need 1 to {})", crate::MAX_AXIS_LEN)
+                write!(
+                    f,
+                    "{axis} axis has {len} points (need 1 to {})",
+                    crate::MAX_AXIS_LEN
+                )
             }
             Self::NonFiniteAxis { axis, index } => {
                 write!(f, "{axis} axis value {index} is not finite")
@@ -102,13 +108,24 @@ impl fmt::Display for WriteError {
                 "{axis} axis value {index} is out of its domain (L > 0, d > 0, D > 1)"
             ),
             Self::NonIncreasingAxis { axis, index } => {
-                write!(f, "{axis} axis value {index} is not greater than the value before it")
+                write!(
+                    f,
+                    "{axis} axis value {index} is not greater than the value before it"
+                )
             }
             Self::LodCount(n) => write!(f, "{n} LODs (need 1 to {})", crate::MAX_LODS),
-            Self::ProbabilityCount { per_view, expected, found } => write!(
+            Self::ProbabilityCount {
+                per_view,
+                expected,
+                found,
+            } => write!(
                 f,
                 "{} has {found} values, expected {expected}",
-                if *per_view { "per-view probabilities" } else { "probabilities" }
+                if *per_view {
+                    "per-view probabilities"
+                } else {
+                    "probabilities"
+                }
             ),
             Self::ProbabilityOutOfRange { view, index, value } => match view {
                 None => write!(f, "probability {index} = {value} is not in [0, 1]"),
@@ -147,7 +164,10 @@ pub struct TableInput {
 
 fn axis_f32(values: &[f64], axis: AxisName, lower_exclusive: f32) -> Result<Vec<f32>, WriteError> {
     if values.is_empty() || values.len() > crate::MAX_AXIS_LEN as usize {
-        return Err(WriteError::AxisLength { axis, len: values.len() });
+        return Err(WriteError::AxisLength {
+            axis,
+            len: values.len(),
+        });
     }
     let mut out = Vec::with_capacity(values.len());
     let mut prev: Option<f32> = None;
@@ -197,8 +217,14 @@ pub fn write_table(input: &TableInput) -> Result<Vec<u8>, WriteError> {
     let per_view = input.per_view.is_some();
     let blocks: u32 = if per_view { 1 + VIEW_COUNT as u32 } else { 1 };
     let n32 = |n: usize| u32::try_from(n).map_err(|_| WriteError::TooLarge);
-    let s = sections(n32(lods)?, n32(light.len())?, n32(observer.len())?, n32(camera.len())?, blocks)
-        .ok_or(WriteError::TooLarge)?;
+    let s = sections(
+        n32(lods)?,
+        n32(light.len())?,
+        n32(observer.len())?,
+        n32(camera.len())?,
+        blocks,
+    )
+    .ok_or(WriteError::TooLarge)?;
     let block_len = light.len() * observer.len() * camera.len() * lods;
     if input.probabilities.len() != block_len {
         return Err(WriteError::ProbabilityCount {

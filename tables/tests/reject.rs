@@ -24,7 +24,11 @@ fn every_truncation_is_rejected() {
         let b = small(per_view);
         assert!(Table::open(&b).is_ok());
         for len in 0..b.len() {
-            assert_eq!(Table::open(&b[..len]).unwrap_err(), TableError::Truncated, "len {len}");
+            assert_eq!(
+                Table::open(&b[..len]).unwrap_err(),
+                TableError::Truncated,
+                "len {len}"
+            );
         }
         // And one byte too many.
         let mut longer = b.clone();
@@ -43,7 +47,10 @@ fn every_single_byte_change_is_rejected() {
             let orig = b[pos];
             for delta in 1..=255u8 {
                 m[pos] = orig.wrapping_add(delta);
-                assert!(Table::open(&m).is_err(), "byte {pos} changed by {delta} accepted");
+                assert!(
+                    Table::open(&m).is_err(),
+                    "byte {pos} changed by {delta} accepted"
+                );
             }
             m[pos] = orig;
         }

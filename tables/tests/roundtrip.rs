@@ -58,11 +58,25 @@ fn check_round_trip(inp: &TableInput) {
     let bytes = write_table(inp).unwrap();
     assert_eq!(bytes.len() % 8, 0, "checksum is 8-aligned");
     let t = Table::open(&bytes).unwrap();
-    let (nl, no, nc, nlod) = (inp.light.len(), inp.observer.len(), inp.camera.len(), inp.triangle_counts.len());
+    let (nl, no, nc, nlod) = (
+        inp.light.len(),
+        inp.observer.len(),
+        inp.camera.len(),
+        inp.triangle_counts.len(),
+    );
     assert_eq!(t.lod_count(), nlod);
-    assert_eq!(t.light_axis().iter().collect::<Vec<_>>(), inp.light.iter().map(|&v| v as f32).collect::<Vec<_>>());
-    assert_eq!(t.observer_axis().iter().collect::<Vec<_>>(), inp.observer.iter().map(|&v| v as f32).collect::<Vec<_>>());
-    assert_eq!(t.camera_axis().iter().collect::<Vec<_>>(), inp.camera.iter().map(|&v| v as f32).collect::<Vec<_>>());
+    assert_eq!(
+        t.light_axis().iter().collect::<Vec<_>>(),
+        inp.light.iter().map(|&v| v as f32).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        t.observer_axis().iter().collect::<Vec<_>>(),
+        inp.observer.iter().map(|&v| v as f32).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        t.camera_axis().iter().collect::<Vec<_>>(),
+        inp.camera.iter().map(|&v| v as f32).collect::<Vec<_>>()
+    );
     assert_eq!(t.triangle_counts().collect::<Vec<_>>(), inp.triangle_counts);
     assert_eq!(t.metadata(), inp.metadata);
     assert_eq!(t.content_hash(), &inp.metadata.content_hash);
@@ -139,7 +153,10 @@ fn header_layout_matches_the_format_document() {
     assert_eq!(u16::from_le_bytes([b[10], b[11]]), 128);
     assert_eq!(u32_at(12), 0);
     assert_eq!(u32_at(16) as usize, b.len());
-    assert_eq!((u32_at(20), u32_at(24), u32_at(28), u32_at(32), u32_at(36)), (5, 2, 3, 4, 1));
+    assert_eq!(
+        (u32_at(20), u32_at(24), u32_at(28), u32_at(32), u32_at(36)),
+        (5, 2, 3, 4, 1)
+    );
     assert_eq!(f32_at(40), 45.0);
     assert_eq!(u32_at(44), 1440);
     assert_eq!(f32_at(48), 0.0002);
@@ -167,42 +184,159 @@ fn writer_refuses_invalid_input() {
         f(&mut i);
         write_table(&i).unwrap_err()
     };
-    assert_eq!(bad(&|i| i.light.clear()), WriteError::AxisLength { axis: AxisName::Light, len: 0 });
-    assert_eq!(bad(&|i| i.observer[1] = f64::NAN), WriteError::NonFiniteAxis { axis: AxisName::Observer, index: 1 });
-    assert_eq!(bad(&|i| i.camera[2] = f64::INFINITY), WriteError::NonFiniteAxis { axis: AxisName::Camera, index: 2 });
+    assert_eq!(
+        bad(&|i| i.light.clear()),
+        WriteError::AxisLength {
+            axis: AxisName::Light,
+            len: 0
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.observer[1] = f64::NAN),
+        WriteError::NonFiniteAxis {
+            axis: AxisName::Observer,
+            index: 1
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.camera[2] = f64::INFINITY),
+        WriteError::NonFiniteAxis {
+            axis: AxisName::Camera,
+            index: 2
+        }
+    );
     // 1e300 overflows f32: non-finite after conversion.
-    assert_eq!(bad(&|i| i.light[1] = 1e300), WriteError::NonFiniteAxis { axis: AxisName::Light, index: 1 });
-    assert_eq!(bad(&|i| i.light[0] = 0.0), WriteError::AxisOutOfDomain { axis: AxisName::Light, index: 0 });
-    assert_eq!(bad(&|i| i.observer[0] = -1.0), WriteError::AxisOutOfDomain { axis: AxisName::Observer, index: 0 });
-    assert_eq!(bad(&|i| i.camera[0] = 1.0), WriteError::AxisOutOfDomain { axis: AxisName::Camera, index: 0 });
-    assert_eq!(bad(&|i| i.camera[2] = i.camera[1]), WriteError::NonIncreasingAxis { axis: AxisName::Camera, index: 2 });
-    assert_eq!(bad(&|i| i.light = vec![3.0, 1.0]), WriteError::NonIncreasingAxis { axis: AxisName::Light, index: 1 });
+    assert_eq!(
+        bad(&|i| i.light[1] = 1e300),
+        WriteError::NonFiniteAxis {
+            axis: AxisName::Light,
+            index: 1
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.light[0] = 0.0),
+        WriteError::AxisOutOfDomain {
+            axis: AxisName::Light,
+            index: 0
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.observer[0] = -1.0),
+        WriteError::AxisOutOfDomain {
+            axis: AxisName::Observer,
+            index: 0
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.camera[0] = 1.0),
+        WriteError::AxisOutOfDomain {
+            axis: AxisName::Camera,
+            index: 0
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.camera[2] = i.camera[1]),
+        WriteError::NonIncreasingAxis {
+            axis: AxisName::Camera,
+            index: 2
+        }
+    );
+    assert_eq!(
+        bad(&|i| i.light = vec![3.0, 1.0]),
+        WriteError::NonIncreasingAxis {
+            axis: AxisName::Light,
+            index: 1
+        }
+    );
     // Distinct in f64, equal in f32.
-    assert_eq!(bad(&|i| i.observer = vec![0.5, 0.5 + 1e-12]), WriteError::NonIncreasingAxis { axis: AxisName::Observer, index: 1 });
+    assert_eq!(
+        bad(&|i| i.observer = vec![0.5, 0.5 + 1e-12]),
+        WriteError::NonIncreasingAxis {
+            axis: AxisName::Observer,
+            index: 1
+        }
+    );
     assert_eq!(bad(&|i| i.triangle_counts.clear()), WriteError::LodCount(0));
     assert_eq!(
         bad(&|i| i.probabilities.pop().map(drop).unwrap_or(())),
-        WriteError::ProbabilityCount { per_view: false, expected: 24, found: 23 }
+        WriteError::ProbabilityCount {
+            per_view: false,
+            expected: 24,
+            found: 23
+        }
     );
     assert_eq!(
         bad(&|i| i.per_view = Some(vec![0.0; 5])),
-        WriteError::ProbabilityCount { per_view: true, expected: 24 * 24, found: 5 }
+        WriteError::ProbabilityCount {
+            per_view: true,
+            expected: 24 * 24,
+            found: 5
+        }
     );
-    assert!(matches!(bad(&|i| i.probabilities[3] = 1.0 + 1e-9), WriteError::ProbabilityOutOfRange { view: None, index: 3, .. }));
-    assert!(matches!(bad(&|i| i.probabilities[4] = -0.1), WriteError::ProbabilityOutOfRange { view: None, index: 4, .. }));
-    assert!(matches!(bad(&|i| i.probabilities[5] = f64::NAN), WriteError::ProbabilityOutOfRange { view: None, index: 5, .. }));
     assert!(matches!(
-        bad(&|i| { let mut pv = vec![0.5; 24 * 24]; pv[24 * 7 + 2] = 2.0; i.per_view = Some(pv) }),
-        WriteError::ProbabilityOutOfRange { view: Some(7), index: 2, .. }
+        bad(&|i| i.probabilities[3] = 1.0 + 1e-9),
+        WriteError::ProbabilityOutOfRange {
+            view: None,
+            index: 3,
+            ..
+        }
     ));
-    assert_eq!(bad(&|i| i.metadata.fov_y_deg = 180.0), WriteError::InvalidMetadata("fov_y_deg"));
-    assert_eq!(bad(&|i| i.metadata.viewport_height_px = 0), WriteError::InvalidMetadata("viewport_height_px"));
-    assert_eq!(bad(&|i| i.metadata.pixel_pitch_m = f32::NAN), WriteError::InvalidMetadata("pixel_pitch_m"));
-    assert_eq!(bad(&|i| i.metadata.alpha = 0.0), WriteError::InvalidMetadata("alpha"));
-    assert_eq!(bad(&|i| i.metadata.beta = -1.0), WriteError::InvalidMetadata("beta"));
-    assert_eq!(bad(&|i| i.metadata.samples_per_axis = 0), WriteError::InvalidMetadata("samples_per_axis"));
+    assert!(matches!(
+        bad(&|i| i.probabilities[4] = -0.1),
+        WriteError::ProbabilityOutOfRange {
+            view: None,
+            index: 4,
+            ..
+        }
+    ));
+    assert!(matches!(
+        bad(&|i| i.probabilities[5] = f64::NAN),
+        WriteError::ProbabilityOutOfRange {
+            view: None,
+            index: 5,
+            ..
+        }
+    ));
+    assert!(matches!(
+        bad(&|i| {
+            let mut pv = vec![0.5; 24 * 24];
+            pv[24 * 7 + 2] = 2.0;
+            i.per_view = Some(pv)
+        }),
+        WriteError::ProbabilityOutOfRange {
+            view: Some(7),
+            index: 2,
+            ..
+        }
+    ));
+    assert_eq!(
+        bad(&|i| i.metadata.fov_y_deg = 180.0),
+        WriteError::InvalidMetadata("fov_y_deg")
+    );
+    assert_eq!(
+        bad(&|i| i.metadata.viewport_height_px = 0),
+        WriteError::InvalidMetadata("viewport_height_px")
+    );
+    assert_eq!(
+        bad(&|i| i.metadata.pixel_pitch_m = f32::NAN),
+        WriteError::InvalidMetadata("pixel_pitch_m")
+    );
+    assert_eq!(
+        bad(&|i| i.metadata.alpha = 0.0),
+        WriteError::InvalidMetadata("alpha")
+    );
+    assert_eq!(
+        bad(&|i| i.metadata.beta = -1.0),
+        WriteError::InvalidMetadata("beta")
+    );
+    assert_eq!(
+        bad(&|i| i.metadata.samples_per_axis = 0),
+        WriteError::InvalidMetadata("samples_per_axis")
+    );
     // Messages name the part.
-    assert!(bad(&|i| i.camera[0] = 0.5).to_string().contains("camera distance"));
+    assert!(bad(&|i| i.camera[0] = 0.5)
+        .to_string()
+        .contains("camera distance"));
 }
 
 #[test]
@@ -210,5 +344,7 @@ fn error_display_and_error_trait() {
     fn is_error<E: core::error::Error + Copy>(_: E) {}
     is_error(TableError::Truncated);
     assert!(TableError::UnsupportedVersion(7).to_string().contains('7'));
-    assert!(TableError::ChecksumMismatch.to_string().contains("checksum"));
+    assert!(TableError::ChecksumMismatch
+        .to_string()
+        .contains("checksum"));
 }

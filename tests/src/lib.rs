@@ -46,3 +46,14 @@ pub fn shared_model(name: &str) -> Option<PathBuf> {
     );
     None
 }
+
+/// A fresh, empty scratch directory for one test (under the system temp dir, unique per
+/// process and name). Tests remove it when they pass; a failing test leaves it for inspection.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("facetlod-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        panic!("cannot create the scratch directory {}: {e}", dir.display());
+    }
+    dir
+}

@@ -3,8 +3,8 @@
 //! error as one line and sets the exit code, so tests can call [`run`] directly.
 
 mod bake;
-mod inspect;
-mod select;
+pub mod inspect;
+pub mod select;
 mod signal;
 mod tune;
 

@@ -1,12 +1,145 @@
-//! `facetlod select` (in progress).
-use clap::Args;
+//! `facetlod select TABLE --light L --observer d --distance D --threshold T`: the chosen LOD and
+//! its probability, computed by the `facetlod-runtime` crate itself (so it is exactly what a
+//! renderer linking the runtime gets).
 
-pub(super) const EXAMPLES: &str = "";
+use std::path::PathBuf;
+
+use clap::Args;
+use facetlod_runtime::{Query, Selector};
+
+pub(super) const EXAMPLES: &str = "\
+Examples:
+  facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 12 --threshold 0.25
+  facetlod select bunny.facetlod --light 30 --observer 0.7 --distance 8 --fov 90 --viewport 1440 --threshold 0.1
+  facetlod select bunny.facetlod --light 100 --observer 0.5 --world-distance 30 --radius 1.5 --threshold 0.25
+  facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 6 --threshold 0.25 --json";
 
 /// `facetlod select`.
 #[derive(Debug, Args)]
-pub struct SelectArgs {}
+pub struct SelectArgs {
+    /// The table file.
+    pub table: PathBuf,
+    /// Light level L in cd/m² (display luminance of a white surface lit head-on).
+    #[arg(long, value_name = "L")]
+    pub light: f32,
+    /// Observer distance d in metres (eye to screen).
+    #[arg(long, value_name = "M")]
+    pub observer: f32,
+    /// Camera distance D in bounding radii (at the table's projection unless --fov/--viewport).
+    #[arg(long, value_name = "D", required_unless_present = "world_distance")]
+    pub distance: Option<f32>,
+    /// Camera-to-centre distance in world units (with --radius) instead of --distance.
+    #[arg(long, value_name = "W", requires = "radius", conflicts_with = "distance")]
+    pub world_distance: Option<f32>,
+    /// The object's world bounding radius (with --world-distance).
+    #[arg(long, value_name = "R", requires = "world_distance")]
+    pub radius: Option<f32>,
+    /// The renderer's vertical field of view in degrees (default: the table's).
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f32>,
+    /// The renderer's viewport height in pixels (default: the table's).
+    #[arg(long, value_name = "PX")]
+    pub viewport: Option<f32>,
+    /// Visibility threshold τ: the coarsest LOD with probability ≤ τ is chosen.
+    #[arg(long, short, value_name = "T")]
+    pub threshold: f32,
+    /// Object-space direction centre → camera (per-view tables select on the nearest view).
+    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', num_args = 3)]
+    pub view_dir: Option<Vec<f32>>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub(super) fn run(_a: SelectArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not yet")
+/// The runtime's answer and the numbers that led to it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SelectOutput {
+    /// Chosen LOD.
+    pub lod: usize,
+    /// Its probability.
+    pub probability: f32,
+    /// Whether the query was clamped to the grid.
+    pub outside_grid: bool,
+    /// Camera distance at the table's projection.
+    pub reference_camera_distance: f32,
+    /// Triangles of the chosen LOD.
+    pub triangles: u32,
+    /// The interpolated probability of every LOD.
+    pub probabilities: Vec<f32>,
+}
+
+/// Runs the query through the runtime crate.
+pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
+    let selector = Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let m = selector.table().metadata();
+    let fov = a.fov.unwrap_or(m.fov_y_deg).to_radians();
+    let h = a.viewport.unwrap_or(m.viewport_height_px as f32);
+    let projection = selector.projection(fov, h);
+    let d_ref = match (a.distance, a.world_distance, a.radius) {
+        (Some(d), _, _) => projection.reference_distance(d),
+        (None, Some(w), Some(r)) => projection.reference_distance_world(w, r),
+        _ => anyhow::bail!("give --distance, or --world-distance with --radius"),
+    };
+    if d_ref.is_nan() {
+        anyhow::bail!(
+            "the camera distance is not a number for this projection (check --fov in (0, 180), \
+             --viewport > 0, --radius > 0)"
+        );
+    }
+    let mut q = Query::new(a.light, a.observer, d_ref);
+    if let Some(v) = &a.view_dir {
+        if let [x, y, z] = v[..] {
+            q = q.with_view_direction([x, y, z]);
+        }
+    }
+    let sel = selector.select(&q, a.threshold);
+    let probabilities = (0..selector.lod_count())
+        .map(|lod| selector.probability(lod, &q).map_or(f32::NAN, |e| e.probability))
+        .collect();
+    Ok(SelectOutput {
+        lod: sel.lod,
+        probability: sel.probability,
+        outside_grid: sel.outside_grid,
+        reference_camera_distance: d_ref,
+        triangles: selector.table().triangle_count(sel.lod).unwrap_or(0),
+        probabilities,
+    })
+}
+
+pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
+    for (name, v) in [("--light", a.light), ("--observer", a.observer), ("--threshold", a.threshold)] {
+        if v.is_nan() {
+            anyhow::bail!("{name} is not a number");
+        }
+    }
+    let bytes = super::read_table_file(&a.table)?;
+    let out = query(&bytes, &a)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "LOD {} ({} triangles), probability of visibility {:.4} (threshold {}){}",
+        out.lod,
+        out.triangles,
+        out.probability,
+        a.threshold,
+        if out.outside_grid {
+            "; the query was outside the table's grid and clamped to its edge"
+        } else {
+            ""
+        }
+    );
+    let all: Vec<String> = out
+        .probabilities
+        .iter()
+        .enumerate()
+        .map(|(i, p)| format!("LOD {i}: {p:.4}"))
+        .collect();
+    println!(
+        "  at D = {:.3} bounding radii (table projection): {}",
+        out.reference_camera_distance,
+        all.join(", ")
+    );
+    Ok(())
 }

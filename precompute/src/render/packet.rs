@@ -1,4 +1,13 @@
-//! Ray packets of 4 × 4 neighbouring samples (coherent primary rays share one origin).
+//! Packet traversal of the obvhs BVH2 for coherent primary rays (Wald et al. 2001's "any ray
+//! hits the box" packets): 4 × 4 neighbouring samples share one origin, so a node's slab
+//! offsets `bounds − origin` and a triangle's `v0 − origin` and `ng·(v0 − origin)` are computed
+//! once per packet and only the per-ray products run across the 16 lanes (plain arrays that
+//! the compiler vectorises; no `target-cpu` needed).
+//!
+//! Each lane's result is that of obvhs's single-ray `RtTriangle::intersect` (Möller–Trumbore,
+//! the same arithmetic and the same `-0.0` edge rule) with the closest hit kept; ties in `t`
+//! go to the lower BVH slot, so the hit does not depend on traversal order or on which other
+//! rays share the packet.
 
 use glam::Vec3A;
 
@@ -11,12 +20,17 @@ pub(crate) const LANES_Y: usize = 4;
 /// Rays per packet.
 pub(crate) const LANES: usize = LANES_X * LANES_Y;
 
+type F = [f32; LANES];
+
+/// Traversal stack entries (a depth-first BVH2 traversal needs at most depth + 1).
+const STACK: usize = 96;
+
 /// Up to [`LANES`] rays from one origin; unused lanes are inactive.
 pub(crate) struct Packet {
     pub origin: Vec3A,
-    pub dx: [f32; LANES],
-    pub dy: [f32; LANES],
-    pub dz: [f32; LANES],
+    pub dx: F,
+    pub dy: F,
+    pub dz: F,
     pub active: u32,
 }
 
@@ -43,13 +57,177 @@ impl Packet {
     }
 }
 
-/// Closest hits of the packet's active rays (inactive lanes are left as they are).
+/// obvhs's `safe_inverse`: `1/x`, with `±1/ε` for |x| ≤ ε.
+#[inline(always)]
+fn safe_inverse(x: f32) -> f32 {
+    if x.abs() <= f32::EPSILON {
+        x.signum() / f32::EPSILON
+    } else {
+        1.0 / x
+    }
+}
+
+/// Lanes whose ray enters the box `[lo, hi]` (given relative to the origin) before its
+/// current `tmax`; also the smallest entry distance over those lanes.
+#[inline(always)]
+fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32) {
+    let mut enter = [0.0f32; LANES];
+    let mut ok = [false; LANES];
+    for l in 0..LANES {
+        let (x0, x1) = (lo.x * ix[l], hi.x * ix[l]);
+        let (y0, y1) = (lo.y * iy[l], hi.y * iy[l]);
+        let (z0, z1) = (lo.z * iz[l], hi.z * iz[l]);
+        let tn = x0.min(x1).max(y0.min(y1)).max(z0.min(z1)).max(0.0);
+        let tf = x0.max(x1).min(y0.max(y1)).min(z0.max(z1)).min(tmax[l]);
+        ok[l] = tn <= tf;
+        enter[l] = if ok[l] { tn } else { f32::INFINITY };
+    }
+    let mut mask = 0u32;
+    let mut tmin = f32::INFINITY;
+    for l in 0..LANES {
+        mask |= (ok[l] as u32) << l;
+        tmin = tmin.min(enter[l]);
+    }
+    (mask, tmin)
+}
+
+/// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]).
 pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
-    for (lane, o) in out.iter_mut().enumerate() {
-        if p.active & (1 << lane) != 0 {
-            *o = r.trace_single(p.origin, p.dir(lane));
+    if r.bvh.max_depth + 2 > STACK {
+        // Deeper than the fixed stack: obvhs's own traversal, one ray at a time.
+        for (lane, o) in out.iter_mut().enumerate() {
+            *o = if p.active & (1 << lane) != 0 {
+                r.trace_single(p.origin, p.dir(lane))
+            } else {
+                Hit::MISS
+            };
+        }
+        return;
+    }
+    let mut ix = [0.0f32; LANES];
+    let mut iy = [0.0f32; LANES];
+    let mut iz = [0.0f32; LANES];
+    let mut tmax = [f32::NEG_INFINITY; LANES];
+    let mut slot = [u32::MAX; LANES];
+    let mut hu = [0.0f32; LANES];
+    let mut hv = [0.0f32; LANES];
+    for l in 0..LANES {
+        ix[l] = safe_inverse(p.dx[l]);
+        iy[l] = safe_inverse(p.dy[l]);
+        iz[l] = safe_inverse(p.dz[l]);
+        if p.active & (1 << l) != 0 {
+            tmax[l] = f32::INFINITY;
+        }
+    }
+    let nodes = &r.bvh.nodes;
+    let o = p.origin;
+    if p.active != 0 && !nodes.is_empty() {
+        let mut stack: [(u32, f32); STACK] = [(0, 0.0); STACK];
+        let mut sp = 0usize;
+        let root = &nodes[0];
+        let (m, t0) = box_mask(root.aabb.min - o, root.aabb.max - o, &ix, &iy, &iz, &tmax);
+        if m != 0 {
+            stack[0] = (0, t0);
+            sp = 1;
+        }
+        while sp > 0 {
+            sp -= 1;
+            let (ni, tenter) = stack[sp];
+            // Skip a node every ray has since found a hit in front of.
+            let mut far = f32::NEG_INFINITY;
+            for &t in &tmax {
+                far = far.max(t);
+            }
+            if tenter > far {
+                continue;
+            }
+            let node = &nodes[ni as usize];
+            if node.prim_count > 0 {
+                let start = node.first_index as usize;
+                let end = start + node.prim_count as usize;
+                for s in start..end {
+                    intersect(r, s, o, p, &mut tmax, &mut slot, &mut hu, &mut hv);
+                }
+                continue;
+            }
+            let li = node.first_index as usize;
+            let (a, b) = (&nodes[li], &nodes[li + 1]);
+            let (ma, ta) = box_mask(a.aabb.min - o, a.aabb.max - o, &ix, &iy, &iz, &tmax);
+            let (mb, tb) = box_mask(b.aabb.min - o, b.aabb.max - o, &ix, &iy, &iz, &tmax);
+            // Push the farther child first so the nearer one is visited next.
+            let mut push = |idx: usize, t: f32, sp: &mut usize| {
+                if *sp < stack.len() {
+                    stack[*sp] = (idx as u32, t);
+                    *sp += 1;
+                }
+            };
+            match (ma != 0, mb != 0) {
+                (true, true) => {
+                    if ta <= tb {
+                        push(li + 1, tb, &mut sp);
+                        push(li, ta, &mut sp);
+                    } else {
+                        push(li, ta, &mut sp);
+                        push(li + 1, tb, &mut sp);
+                    }
+                }
+                (true, false) => push(li, ta, &mut sp),
+                (false, true) => push(li + 1, tb, &mut sp),
+                (false, false) => {}
+            }
+        }
+    }
+    for l in 0..LANES {
+        out[l] = if slot[l] != u32::MAX {
+            Hit {
+                slot: slot[l],
+                t: tmax[l],
+                u: hu[l],
+                v: hv[l],
+            }
         } else {
-            *o = Hit::MISS;
+            Hit::MISS
+        };
+    }
+}
+
+/// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn intersect(
+    r: &Renderer,
+    s: usize,
+    o: Vec3A,
+    p: &Packet,
+    tmax: &mut F,
+    slot: &mut [u32; LANES],
+    hu: &mut F,
+    hv: &mut F,
+) {
+    let tri = &r.rt[s];
+    let c = tri.v0 - o;
+    let (e1, e2, ng) = (tri.e1, tri.e2, tri.ng);
+    let ngc = ng.dot(c);
+    let s32 = s as u32;
+    for l in 0..LANES {
+        let (dx, dy, dz) = (p.dx[l], p.dy[l], p.dz[l]);
+        // r = d × c
+        let rx = dy * c.z - dz * c.y;
+        let ry = dz * c.x - dx * c.z;
+        let rz = dx * c.y - dy * c.x;
+        let inv_det = 1.0 / (ng.x * dx + ng.y * dy + ng.z * dz);
+        let u = (rx * e2.x + ry * e2.y + rz * e2.z) * inv_det;
+        let v = (rx * e1.x + ry * e1.y + rz * e1.z) * inv_det;
+        let w = 1.0 - u - v;
+        let inside = (u.to_bits() | v.to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+        let t = ngc * inv_det;
+        let closer = t < tmax[l] || (t == tmax[l] && s32 < slot[l]);
+        let take = inside && inv_det != 0.0 && t >= 0.0 && closer;
+        if take {
+            tmax[l] = t;
+            slot[l] = s32;
+            hu[l] = u;
+            hv[l] = v;
         }
     }
 }

@@ -192,16 +192,12 @@ impl Model {
     }
 
     /// Bounding sphere per SPEC §1 "Views": centre = the middle of the axis-aligned bounding box,
-    /// radius = the largest distance from it to a vertex. `(Vec3::ZERO, 0.0)` without vertices.
-    /// (`camera::Bounds` is built from the same two numbers.)
+    /// radius = the largest distance from it to a vertex (the vertices triangles reference).
+    /// `(Vec3::ZERO, 0.0)` without vertices. Computed by [`crate::camera::Bounds::of_model`],
+    /// the type the cameras use.
     pub fn bounding_sphere(&self) -> (Vec3, f32) {
-        let Some((lo, hi)) = self.aabb() else {
-            return (Vec3::ZERO, 0.0);
-        };
-        let centre = 0.5 * (lo + hi);
-        let mut r2 = 0.0f32;
-        self.for_each_used_position(|p| r2 = r2.max(p.distance_squared(centre)));
-        (centre, r2.sqrt())
+        let b = crate::camera::Bounds::of_model(self);
+        (b.center, b.radius)
     }
 
     fn for_each_used_position(&self, mut f: impl FnMut(Vec3)) {

@@ -255,6 +255,7 @@ fn local_transform(node: &json::Node) -> Mat4 {
     let s = node.scale.map(Vec3::from).unwrap_or(Vec3::ONE);
     let r = node
         .rotation
+        .as_ref()
         .map(|q| Quat::from_array(q.0).normalize())
         .unwrap_or(Quat::IDENTITY);
     Mat4::from_scale_rotation_translation(s, r, t)
@@ -819,7 +820,7 @@ impl Builder<'_> {
         let indices: Vec<u32> = match prim.indices {
             Some(i) => {
                 let idx = doc.read_indices(i.value(), &format!("{part} indices"))?;
-                if let Some((k, &bad)) = idx.iter().enumerate().find(|(_, &v)| v as usize >= nv) {
+                if let Some((k, &bad)) = idx.iter().enumerate().find(|(_, v)| **v as usize >= nv) {
                     return Err(doc.invalid(
                         format!("{part} indices"),
                         format!("index {k} is {bad}, past the {nv} vertices"),

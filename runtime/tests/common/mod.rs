@@ -92,5 +92,12 @@ pub fn default_grid(lods: usize, per_view: bool) -> Vec<u8> {
     let g = move |view: usize, l: usize, o: usize, c: usize, lod: usize| -> f64 {
         (f(l, o, c, lod) * (0.5 + view as f64 / 46.0)).min(1.0)
     };
-    table_from(&LIGHT, &OBSERVER, &CAMERA, lods, &f, if per_view { Some(&g) } else { None })
+    table_from(
+        &LIGHT,
+        &OBSERVER,
+        &CAMERA,
+        lods,
+        &f,
+        if per_view { Some(&g) } else { None },
+    )
 }

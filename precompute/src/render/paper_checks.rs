@@ -1,0 +1,279 @@
+//! Qu & Meyer's claims about the faceting signal (§2.1 Eqs. 1–2, §2.3, Figure 1), checked
+//! quantitatively on rendered images (SPEC §5).
+//!
+//! Setup (Figure 1): an open cylinder around Y, seen from +Z with the headlight, so the light is
+//! perpendicular to the axis and `I = n·l = cos θ` with θ the normal's angle from the light.
+//! A narrow projection (fov_y 20°) at D = 8 keeps perspective mild; the analytic cylinder is
+//! rendered at the same samples ([`super::analytic`]).
+
+use glam::Vec3;
+
+use super::analytic::{self, Cylinder};
+use super::*;
+use crate::camera::{Bounds, Camera, Projection};
+use crate::procedural;
+
+const PROJ: Projection = Projection {
+    fov_y_deg: 20.0,
+    viewport_height: 1080,
+};
+const D: f64 = 8.0;
+
+/// One flat facet's faceting signal measured on the middle scanline.
+#[derive(Debug)]
+struct Facet {
+    /// Signed angle of the facet normal from the light (θ_k), radians.
+    theta: f64,
+    /// Least-squares slope of `flat − exact` in intensity per object unit of x, times the
+    /// facet's x-width: the measured step amplitude (Eq. 1's `|dI/dx|·Δx`).
+    amplitude: f64,
+    /// Eq. 1 evaluated at the facet: `|dI/dx|(x_k) · w_k`.
+    eq1: f64,
+    /// Interior pixels used.
+    pixels: usize,
+}
+
+fn cylinder_camera(model: &Model) -> Camera {
+    Camera::new(&Bounds::of_model(model), Vec3::Z, D, &PROJ).unwrap()
+}
+
+/// The middle two rows of the window (the scanline of Figure 1).
+fn scanline_rows(cam: &Camera) -> std::ops::Range<usize> {
+    cam.window / 2 - 1..cam.window / 2 + 1
+}
+
+/// Measures every front facet of an open `segments`-gon cylinder of radius `r` (flat shading).
+fn facets(r: f64, segments: u32) -> Vec<Facet> {
+    let model = procedural::cylinder_with(r as f32, 1.0, segments, false);
+    let cam = cylinder_camera(&model);
+    let n = cam.window;
+    let settings = RenderSettings {
+        shading: Shading::Flat,
+        ..RenderSettings::default()
+    };
+    let rows = scanline_rows(&cam);
+    let flat = Renderer::new(&model)
+        .unwrap()
+        .render_region(&cam, &settings, 0..n, rows.clone())
+        .unwrap();
+    let exact = Cylinder {
+        radius: r,
+        half_height: 1.0,
+    };
+    let ideal = analytic::render(&exact, &cam, &settings, 0..n, rows).unwrap();
+    let half = n as f64 / 2.0;
+    let step = 2.0 * std::f64::consts::PI / f64::from(segments);
+    let mut out = Vec::new();
+    for k in 0..segments {
+        let (pa, pb) = (f64::from(k) * step, f64::from(k + 1) * step);
+        let mid = 0.5 * (pa + pb);
+        // Facet normal (cos φ, 0, sin φ); the headlight is +Z; front facets have sin φ > 0.
+        if mid.sin() <= 0.0 {
+            continue;
+        }
+        let theta = mid.cos().atan2(mid.sin()); // signed angle from +Z towards +X
+        let vert = |phi: f64| Vec3::new((r * phi.cos()) as f32, 0.0, (r * phi.sin()) as f32);
+        let xa = cam.project(vert(pa)).unwrap().0 + half;
+        let xb = cam.project(vert(pb)).unwrap().0 + half;
+        let (xa, xb) = (xa.min(xb), xa.max(xb));
+        // Pixels wholly inside the facet: [i, i + 1] ⊂ [xa, xb].
+        let (i0, i1) = (xa.ceil() as usize, xb.floor() as usize);
+        if i1 < i0 + 8 {
+            continue;
+        }
+        // Object x per pixel from the facet's endpoints (perspective is nearly affine on a
+        // facet this far away).
+        let (wa, wb) = (r * pa.cos(), r * pb.cos());
+        let w = (wa - wb).abs();
+        let obj_per_px = w / (xb - xa);
+        // Least-squares slope over the interior pixels of both rows.
+        let (mut sx, mut sy, mut sxx, mut sxy, mut m) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for row in 0..2 {
+            for i in i0..i1 {
+                let s = f64::from(flat.value.get(i, row).unwrap())
+                    - f64::from(ideal.value.get(i, row).unwrap());
+                let x = (i as f64 + 0.5) * obj_per_px;
+                sx += x;
+                sy += s;
+                sxx += x * x;
+                sxy += x * s;
+                m += 1.0;
+            }
+        }
+        let slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+        // Eq. 1: dI/dx = −x / (r·sqrt(r² − x²)) at the facet's x_k = r·sin θ_k.
+        let xk = r * theta.sin();
+        let eq1 = (xk / (r * (r * r - xk * xk).sqrt())).abs() * w;
+        out.push(Facet {
+            theta,
+            amplitude: slope.abs() * w,
+            eq1,
+            pixels: (i1 - i0) * 2,
+        });
+    }
+    out
+}
+
+#[test]
+fn eq1_flat_faceting_amplitude_grows_towards_the_silhouette() {
+    // Per facet, the measured step amplitude |dS/dx|·w (S = flat − exact, slope fitted by least
+    // squares over the facet's interior pixels) must equal Eq. 1, |dI/dx|(x_k)·w_k, which for a
+    // regular N-gon is exactly 2·sin θ_k·sin(π/N). Tolerance 2 %: the fitted slope is the mean
+    // slope of cos θ over the facet, which differs from the slope at x_k by the curvature of
+    // I(x) across the facet (≲ 1 % for facets of ≥ 8 px here), plus the residual perspective
+    // non-linearity of x across a facet (< 0.5 % at D = 8, fov 20°).
+    let f = facets(1.0, 16);
+    assert!(f.len() >= 6, "{f:?}");
+    for facet in &f {
+        let rel = facet.amplitude / facet.eq1 - 1.0;
+        assert!(rel.abs() < 0.02, "{facet:?}: {rel}");
+        let exact = 2.0 * facet.theta.sin().abs() * (std::f64::consts::PI / 16.0).sin();
+        assert!((facet.eq1 / exact - 1.0).abs() < 1e-9);
+    }
+    // Growth towards the silhouette on each side: amplitude increases with |θ|.
+    for side in [1.0, -1.0] {
+        let mut s: Vec<&Facet> = f.iter().filter(|x| x.theta * side > 0.0).collect();
+        s.sort_by(|a, b| a.theta.abs().total_cmp(&b.theta.abs()));
+        assert!(s.len() >= 3);
+        for pair in s.windows(2) {
+            assert!(pair[1].amplitude > pair[0].amplitude * 1.2, "{pair:?}");
+        }
+    }
+}
+
+/// Fitted K in `amplitude = K · |sin θ|` over a cylinder's measured facets.
+fn amplitude_per_sin(r: f64, segments: u32) -> f64 {
+    let f = facets(r, segments);
+    assert!(f.len() >= 6);
+    let (num, den) = f.iter().fold((0.0, 0.0), |(n, d), x| {
+        let s = x.theta.sin().abs();
+        (n + x.amplitude * s, d + s * s)
+    });
+    num / den
+}
+
+#[test]
+fn eq2_flat_faceting_amplitude_shrinks_with_radius_at_fixed_facet_width() {
+    // At a fixed facet width w (segments ∝ radius, SPEC §5) Eq. 1 gives an amplitude
+    // 2·sin θ·sin(π/N) ≈ w·sin θ / r: it falls as 1/r, the decrease Eq. 2 describes. At a
+    // fixed segment count it does not depend on r. Fitting amplitude = K·|sin θ| per cylinder,
+    // K must be 2·sin(π/N) within 2 % (the per-facet tolerance of the Eq. 1 test).
+    let cases = [(1.0, 16), (2.0, 32), (4.0, 64)];
+    let k: Vec<f64> = cases
+        .iter()
+        .map(|&(r, n)| {
+            let k = amplitude_per_sin(r, n);
+            let want = 2.0 * (std::f64::consts::PI / f64::from(n)).sin();
+            assert!((k / want - 1.0).abs() < 0.02, "r = {r}, N = {n}: K = {k}, Eq. 1: {want}");
+            k
+        })
+        .collect();
+    // Same edge length 2·r·sin(π/N) ≈ 0.39 for all three; amplitude halves per doubling of r.
+    assert!((k[0] / k[1] / 2.0 - 1.0).abs() < 0.03, "{k:?}");
+    assert!((k[1] / k[2] / 2.0 - 1.0).abs() < 0.03, "{k:?}");
+    // Fixed segment count: no dependence on the radius.
+    let k2 = amplitude_per_sin(2.0, 16);
+    assert!((k2 / k[0] - 1.0).abs() < 0.02, "{k2} vs {}", k[0]);
+}
+
+/// Sum of squared differences over pixels where both images are fully covered (or, with
+/// `all`, over every pixel).
+fn energy(a: &Render, b: &Render, all: bool) -> f64 {
+    a.value
+        .data
+        .iter()
+        .zip(&b.value.data)
+        .zip(a.coverage.data.iter().zip(&b.coverage.data))
+        .filter(|(_, (ca, cb))| all || (**ca == 1.0 && **cb == 1.0))
+        .map(|((x, y), _)| (f64::from(*x) - f64::from(*y)).powi(2))
+        .sum()
+}
+
+#[test]
+fn section_2_3_faceting_energy_orders_flat_gouraud_phong() {
+    // SPEC §5: each model's LOD against the reference rendered with the same model (as the
+    // table does), and against the analytic surface (as the paper's Figure 2 does).
+    let reference = procedural::cylinder(256, false);
+    let lod = procedural::cylinder(16, false);
+    let cam = cylinder_camera(&reference);
+    let n = cam.window;
+    let rows = n / 2 - 4..n / 2 + 4;
+    let (rr, rl) = (Renderer::new(&reference).unwrap(), Renderer::new(&lod).unwrap());
+    let exact = Cylinder {
+        radius: 1.0,
+        half_height: 1.0,
+    };
+    let mut vs_ref = Vec::new();
+    let mut vs_exact = Vec::new();
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let s = RenderSettings {
+            shading,
+            ..RenderSettings::default()
+        };
+        let a = rr.render_region(&cam, &s, 0..n, rows.clone()).unwrap();
+        let b = rl.render_region(&cam, &s, 0..n, rows.clone()).unwrap();
+        let ideal = analytic::render(&exact, &cam, &s, 0..n, rows.clone()).unwrap();
+        vs_ref.push(energy(&a, &b, true));
+        vs_exact.push(energy(&b, &ideal, false));
+    }
+    assert!(vs_ref[0] > 2.0 * vs_ref[1] && vs_ref[1] > 2.0 * vs_ref[2], "{vs_ref:?}");
+    assert!(vs_exact[0] > 2.0 * vs_exact[1] && vs_exact[1] > 2.0 * vs_exact[2], "{vs_exact:?}");
+
+    // The same on spheres (icosphere 2 against icosphere 5), full window.
+    let reference = procedural::icosphere(5);
+    let lod = procedural::icosphere(2);
+    let cam = Camera::new(
+        &Bounds::of_model(&reference),
+        Vec3::new(0.3, 0.5, 0.8),
+        8.0,
+        &Projection::default(),
+    )
+    .unwrap();
+    let (rr, rl) = (Renderer::new(&reference).unwrap(), Renderer::new(&lod).unwrap());
+    let mut e = Vec::new();
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let s = RenderSettings {
+            shading,
+            ..RenderSettings::default()
+        };
+        e.push(energy(&rr.render(&cam, &s).unwrap(), &rl.render(&cam, &s).unwrap(), true));
+    }
+    assert!(e[0] > e[1] && e[1] > e[2], "{e:?}");
+}
+
+#[test]
+fn figure1_profiles_follow_the_analytic_cylinder() {
+    // Figure 1's curves: along the scanline, Phong on 16 segments stays within 1.5 % of
+    // I(x) = sqrt(r² − x²)/r over |x| < 0.9 r; flat deviates by up to its step amplitude
+    // 2·sin θ·sin(π/16) (≈ 0.35 at the outermost facet tested); Gouraud in between.
+    let model = procedural::cylinder(16, false);
+    let cam = cylinder_camera(&model);
+    let n = cam.window;
+    let r = Renderer::new(&model).unwrap();
+    let rows = scanline_rows(&cam);
+    let exact = Cylinder {
+        radius: 1.0,
+        half_height: 1.0,
+    };
+    let s = RenderSettings::default();
+    let ideal = analytic::render(&exact, &cam, &s, 0..n, rows.clone()).unwrap();
+    let mut max_dev = Vec::new();
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let img = r
+            .render_region(&cam, &RenderSettings { shading, ..s }, 0..n, rows.clone())
+            .unwrap();
+        let mut dev = 0.0f32;
+        for i in 0..n {
+            // |x| < 0.9 r in object units: the exact profile there is > 0.43.
+            let want = ideal.value.get(i, 0).unwrap();
+            if ideal.coverage.get(i, 0) != Some(1.0) || want < 0.44 {
+                continue;
+            }
+            dev = dev.max((img.value.get(i, 0).unwrap() - want).abs());
+        }
+        max_dev.push(dev);
+    }
+    assert!(max_dev[2] < 0.015, "{max_dev:?}");
+    assert!(max_dev[0] > max_dev[1] && max_dev[1] > max_dev[2], "{max_dev:?}");
+    assert!(max_dev[0] < 0.36, "{max_dev:?}");
+}

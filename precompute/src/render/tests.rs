@@ -1,0 +1,339 @@
+//! Unit tests of the renderer: traversal vs obvhs, sampling, shading rules, errors.
+
+use std::sync::Arc;
+
+use glam::{DVec3, Vec2, Vec3, Vec3A};
+
+use super::analytic::{self, Sphere};
+use super::*;
+use crate::camera::{view_directions, Bounds, Camera, Projection};
+use crate::procedural;
+
+/// splitmix64, for seeded test rays.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+fn camera_for(model: &Model, view: Vec3, d: f64) -> Camera {
+    Camera::new(&Bounds::of_model(model), view, d, &Projection::default()).unwrap()
+}
+
+#[test]
+fn packets_agree_with_obvhs_single_ray_traversal() {
+    let mut rng = Rng(7);
+    for model in [procedural::icosphere(3), procedural::cylinder(24, true)] {
+        let r = Renderer::new(&model).unwrap();
+        for view in view_directions().iter().step_by(5) {
+            let cam = camera_for(&model, *view, 3.0);
+            let o = Vec3A::from(cam.position);
+            let mut p = packet::Packet::empty(o);
+            let half = cam.window as f64 / 2.0;
+            for lane in 0..packet::LANES {
+                let (x, y) = (
+                    (rng.next() as f64 * 2.0 - 1.0) * half,
+                    (rng.next() as f64 * 2.0 - 1.0) * half,
+                );
+                p.set(lane, cam.ray_direction(x, y).into());
+            }
+            let mut out = [Hit::MISS; packet::LANES];
+            packet::trace(&r, &p, &mut out);
+            for (lane, h) in out.iter().enumerate() {
+                let single = r.trace_single(o, p.dir(lane));
+                assert_eq!(h.slot == u32::MAX, single.slot == u32::MAX, "{}", model.name);
+                if h.slot != u32::MAX {
+                    // Same closest distance; the slot may differ only on an exact tie.
+                    assert!((h.t - single.t).abs() <= 1e-5 * single.t.abs());
+                    if h.slot != single.slot {
+                        assert_eq!(h.t, single.t);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn barycentrics_weight_vertices_one_and_two() {
+    let model = procedural::icosphere(1);
+    let r = Renderer::new(&model).unwrap();
+    let cam = camera_for(&model, Vec3::new(0.3, 0.2, 1.0), 4.0);
+    let o = Vec3A::from(cam.position);
+    let mut p = packet::Packet::empty(o);
+    for lane in 0..packet::LANES {
+        let x = (lane % 4) as f64 * 20.0 - 30.0;
+        let y = (lane / 4) as f64 * 20.0 - 30.0;
+        p.set(lane, cam.ray_direction(x, y).into());
+    }
+    let mut out = [Hit::MISS; packet::LANES];
+    packet::trace(&r, &p, &mut out);
+    for (lane, h) in out.iter().enumerate() {
+        assert_ne!(h.slot, u32::MAX);
+        let t = model.triangles[r.source_triangle(h.slot as usize).unwrap() as usize];
+        let [p0, p1, p2] = t.map(|i| model.positions[i as usize]);
+        let bary = (1.0 - h.u - h.v) * p0 + h.u * p1 + h.v * p2;
+        let along = Vec3::from(o) + h.t * Vec3::from(p.dir(lane));
+        assert!(bary.distance(along) < 1e-5, "{bary} vs {along}");
+    }
+}
+
+#[test]
+fn coverage_of_a_sphere_is_its_projected_disc() {
+    // The silhouette of a sphere seen from D radii projects to a circle of radius r_px
+    // (SPEC §1), so the coverage sums to π·r_px². A 64 × 128 UV sphere is inscribed in the
+    // unit sphere: its silhouette radius is smaller by at most 1 − cos(π/128) (≈ 3e-4), area
+    // by twice that; the ±0.3 % tolerance adds the pixel-boundary sampling error
+    // (≈ perimeter / (area · s · N) ≈ 0.1 % at s = 2, r_px = 118).
+    let model = procedural::uv_sphere(64, 128);
+    let r = Renderer::new(&model).unwrap();
+    let d = 8.0;
+    let cam = camera_for(&model, Vec3::new(0.2, 0.9, 0.4), d);
+    let out = r.render(&cam, &RenderSettings::default()).unwrap();
+    let covered: f64 = out.coverage.data.iter().map(|&c| f64::from(c)).sum();
+    let r_px = Projection::default().projected_radius_px(d);
+    let disc = std::f64::consts::PI * r_px * r_px;
+    assert!((covered / disc - 1.0).abs() < 3e-3, "{covered} vs {disc}");
+    assert_eq!(out.rays, (cam.window * cam.window * 4) as u64);
+    assert_eq!(out.hits as f64, covered * 4.0);
+    // Corners are background.
+    assert_eq!(out.value.get(0, 0), Some(0.18));
+    assert_eq!(out.coverage.get(0, 0), Some(0.0));
+}
+
+#[test]
+fn phong_sphere_matches_analytic_lambert_away_from_the_silhouette() {
+    // Paper check (Qu & Meyer §2.3: Phong shading "almost equivalent to the ideal signal").
+    // Away from the silhouette (exact normal within 60° of the view ray) the Phong render of a
+    // 48 × 96 UV sphere is compared with the exact sphere at the same samples. Errors come
+    // from (a) hitting the inscribed facet instead of the sphere, a radial offset up to
+    // 1 − cos(π/96) ≈ 5e-4 that moves the hit point sideways by at most that × tan 60°, and
+    // (b) interpolating normals across a facet of angular size h = π/48, error ≈ h²/8 ≈ 5e-4
+    // rad; both change n·l by ≲ 1e-3. We allow 3e-3 max and 5e-4 mean (measured: see
+    // docs/rendering.md).
+    let model = procedural::uv_sphere(48, 96);
+    let r = Renderer::new(&model).unwrap();
+    let settings = RenderSettings {
+        light: Light::Object([0.3, 0.8, 0.5]),
+        ..RenderSettings::default()
+    };
+    let cam = camera_for(&model, Vec3::new(1.0, 0.4, 0.7), 6.0);
+    let n = cam.window;
+    let got = r.render(&cam, &settings).unwrap();
+    let sphere = Sphere {
+        center: DVec3::ZERO,
+        radius: 1.0,
+    };
+    let want = analytic::render(&sphere, &cam, &settings, 0..n, 0..n).unwrap();
+    let (mut max_err, mut sum, mut count) = (0.0f32, 0.0f64, 0usize);
+    let o = cam.position.as_dvec3();
+    for j in 0..n {
+        for i in 0..n {
+            let x = i as f64 + 0.5 - n as f64 / 2.0;
+            let y = j as f64 + 0.5 - n as f64 / 2.0;
+            let d = cam.ray_direction(x, y).as_dvec3().normalize();
+            use analytic::Surface;
+            let Some((_, nrm)) = sphere.hit(o, d) else { continue };
+            if -nrm.dot(d) < 0.5 || got.coverage.get(i, j) != Some(1.0) {
+                continue;
+            }
+            let e = (got.value.get(i, j).unwrap() - want.value.get(i, j).unwrap()).abs();
+            max_err = max_err.max(e);
+            sum += f64::from(e);
+            count += 1;
+        }
+    }
+    let mean = sum / count as f64;
+    assert!(count > 10_000);
+    assert!(max_err < 3e-3 && mean < 5e-4, "max {max_err}, mean {mean}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count_or_the_region() {
+    let model = procedural::icosphere(3);
+    let r = Renderer::new(&model).unwrap();
+    let cam = camera_for(&model, view_directions()[3], 12.0);
+    let settings = RenderSettings {
+        shading: Shading::Flat,
+        samples_per_axis: 3,
+        ..RenderSettings::default()
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| r.render(&cam, &settings).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    let three = run(3);
+    assert_eq!(one, two);
+    assert_eq!(one, three);
+    // A region is the same pixels as the full window.
+    let n = cam.window;
+    let part = r.render_region(&cam, &settings, 5..n - 7, 9..n - 3).unwrap();
+    for j in 0..part.value.height {
+        for i in 0..part.value.width {
+            assert_eq!(part.value.get(i, j), one.value.get(i + 5, j + 9));
+            assert_eq!(part.coverage.get(i, j), one.coverage.get(i + 5, j + 9));
+        }
+    }
+}
+
+fn single_triangle() -> Model {
+    Model {
+        name: "tri".into(),
+        positions: vec![
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ],
+        normals: vec![Vec3::Z; 3],
+        uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.5, 1.0)],
+        triangles: vec![[0, 1, 2]],
+        ..Model::default()
+    }
+}
+
+#[test]
+fn faces_are_two_sided_and_lights_follow_their_frames() {
+    let m = single_triangle();
+    let r = Renderer::new(&m).unwrap();
+    let b = Bounds::of_model(&m);
+    let p = Projection::default();
+    let light = Light::Object([0.0, 0.6, 0.8]);
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let settings = RenderSettings {
+            shading,
+            light,
+            samples_per_axis: 1,
+            ambient: 0.1,
+            ..RenderSettings::default()
+        };
+        let front = Camera::new(&b, Vec3::Z, 20.0, &p).unwrap();
+        let back = Camera::new(&b, -Vec3::Z, 20.0, &p).unwrap();
+        let c = front.window / 2;
+        let vf = r.render(&front, &settings).unwrap().value.get(c, c).unwrap();
+        let vb = r.render(&back, &settings).unwrap().value.get(c, c).unwrap();
+        // Front: n = +Z, n·l = 0.8. Back: the normal is flipped to −Z, n·l = −0.8 → 0.
+        assert!((vf - 0.9).abs() < 1e-6, "{shading:?}: {vf}");
+        assert!((vb - 0.1).abs() < 1e-6, "{shading:?}: {vb}");
+        // The headlight lights both sides fully; so does its camera-space spelling.
+        for light in [Light::Headlight, Light::Camera([0.0, 0.0, 2.0])] {
+            let s = RenderSettings { light, ..settings };
+            for cam in [&front, &back] {
+                let v = r.render(cam, &s).unwrap().value.get(c, c).unwrap();
+                assert!((v - 1.1).abs() < 1e-5, "{shading:?} {light:?}: {v}");
+            }
+        }
+    }
+    // A zero light vector is an error, not a NaN image.
+    let bad = RenderSettings {
+        light: Light::Object([0.0; 3]),
+        ..RenderSettings::default()
+    };
+    let cam = Camera::new(&b, Vec3::Z, 20.0, &p).unwrap();
+    assert!(matches!(r.render(&cam, &bad), Err(RenderError::Settings(_))));
+    let bad = RenderSettings {
+        samples_per_axis: 0,
+        ..RenderSettings::default()
+    };
+    assert!(r.render(&cam, &bad).is_err());
+}
+
+#[test]
+fn textures_are_bilinear_with_repeat_wrap() {
+    let tex = Texture {
+        width: 2,
+        height: 2,
+        texels: vec![0.0, 1.0, 0.5, 0.25],
+    };
+    // Texel centres.
+    assert_eq!(sample_bilinear(&tex, Vec2::new(0.25, 0.25)), 0.0);
+    assert_eq!(sample_bilinear(&tex, Vec2::new(0.75, 0.25)), 1.0);
+    assert_eq!(sample_bilinear(&tex, Vec2::new(0.25, 0.75)), 0.5);
+    // Midway between the two top texels.
+    assert!((sample_bilinear(&tex, Vec2::new(0.5, 0.25)) - 0.5).abs() < 1e-6);
+    // u = 0 is midway between texel 1 (wrapped from the right) and texel 0.
+    assert!((sample_bilinear(&tex, Vec2::new(0.0, 0.25)) - 0.5).abs() < 1e-6);
+    // Repeat: shifting by whole periods changes nothing.
+    let a = sample_bilinear(&tex, Vec2::new(0.3, 0.6));
+    let b = sample_bilinear(&tex, Vec2::new(-1.7, 3.6));
+    assert!((a - b).abs() < 1e-5);
+
+    // In a render, a = base luminance × texture(uv).
+    let mut m = single_triangle();
+    m.materials = vec![Material {
+        base_luminance: 0.5,
+        texture: Some(Arc::new(Texture {
+            width: 1,
+            height: 1,
+            texels: vec![0.4],
+        })),
+    }];
+    let r = Renderer::new(&m).unwrap();
+    let cam = Camera::new(&Bounds::of_model(&m), Vec3::Z, 20.0, &Projection::default()).unwrap();
+    let c = cam.window / 2;
+    let v = r
+        .render(&cam, &RenderSettings::default())
+        .unwrap()
+        .value
+        .get(c, c)
+        .unwrap();
+    assert!((v - 0.2).abs() < 1e-6, "{v}");
+}
+
+#[test]
+fn bad_models_are_errors_naming_the_part() {
+    let good = single_triangle();
+    let mut m = good.clone();
+    m.triangles[0][2] = 7;
+    let e = Renderer::new(&m).err().unwrap();
+    assert!(matches!(e, RenderError::IndexOutOfRange { index: 7, .. }));
+    assert!(e.to_string().contains("'tri'"));
+    let mut m = good.clone();
+    m.positions[1].y = f32::NAN;
+    assert!(matches!(
+        Renderer::new(&m),
+        Err(RenderError::NonFinite { vertex: 1, .. })
+    ));
+    let mut m = good.clone();
+    m.normals.pop();
+    assert!(matches!(
+        Renderer::new(&m),
+        Err(RenderError::AttributeLength { attribute: "normals", .. })
+    ));
+    let mut m = good.clone();
+    m.triangle_materials = vec![3];
+    assert!(matches!(
+        Renderer::new(&m),
+        Err(RenderError::MaterialOutOfRange { material: 3, .. })
+    ));
+    let mut m = good.clone();
+    m.positions[2] = m.positions[0];
+    assert!(matches!(
+        Renderer::new(&m),
+        Err(RenderError::NoTriangles { dropped: 1, .. })
+    ));
+    let mut m = good.clone();
+    m.materials = vec![Material {
+        base_luminance: 1.0,
+        texture: Some(Arc::new(Texture {
+            width: 2,
+            height: 2,
+            texels: vec![1.0],
+        })),
+    }];
+    assert!(matches!(Renderer::new(&m), Err(RenderError::BadTexture { .. })));
+    // Degenerate triangles are dropped and counted, the rest render.
+    let mut m = good;
+    m.triangles.push([0, 0, 1]);
+    let r = Renderer::new(&m).unwrap();
+    assert_eq!((r.triangle_count(), r.dropped_triangles()), (1, 1));
+}

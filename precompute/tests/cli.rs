@@ -1,0 +1,319 @@
+//! The `facetlod` binary as a person or a build script runs it: `--help` with examples
+//! everywhere, one-line errors with a non-zero exit status, batch bakes that continue past a
+//! failing model, the README's `facetlod bake` demo, `select --json` equal to the runtime,
+//! identical bytes whatever `--jobs`, and a bake killed midway leaving the old table intact.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+use facetlod_runtime::{Query, Selector};
+
+const BIN: &str = env!("CARGO_BIN_EXE_facetlod");
+
+/// Settings that bake the demo in well under a second even in the dev profile.
+const TINY: &[&str] = &[
+    "--preset",
+    "preview",
+    "--viewport-height",
+    "96",
+    "--views",
+    "0,8,16",
+    "--camera-distances",
+    "2,4,8",
+    "--lights",
+    "10,100",
+    "--observer-distances",
+    "0.5,2",
+    "--quiet",
+];
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("facetlod-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn run(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run facetlod")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The error line: the last line of stderr, which must be the only `error:` line.
+fn error_line(o: &Output) -> String {
+    assert!(!o.status.success(), "expected a failure, got success: {}", stdout(o));
+    let err = stderr(o);
+    let errors: Vec<&str> = err.lines().filter(|l| l.contains("error:")).collect();
+    assert_eq!(errors.len(), 1, "exactly one error line: {err}");
+    errors[0].to_string()
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= c.len() {
+                out.push(A[((n >> (18 - 6 * i)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// A UV sphere as a self-contained `.gltf` (positions + u32 indices in a data: URI; no
+/// normals, so the loader computes them).
+fn write_sphere(path: &Path, stacks: u32, slices: u32) {
+    let m = facetlod::procedural::uv_sphere(stacks, slices);
+    let mut buf = Vec::new();
+    for p in &m.positions {
+        for c in p.to_array() {
+            buf.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let pos_len = buf.len();
+    for t in &m.triangles {
+        for i in t {
+            buf.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in &m.positions {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":{},"type":"VEC3","min":{:?},"max":{:?}}},
+{{"bufferView":1,"componentType":5125,"count":{},"type":"SCALAR"}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{pos_len}}},{{"buffer":0,"byteOffset":{pos_len},"byteLength":{}}}],
+"buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{}"}}]}}"#,
+        m.positions.len(),
+        lo,
+        hi,
+        m.triangles.len() * 3,
+        buf.len() - pos_len,
+        buf.len(),
+        base64(&buf)
+    );
+    std::fs::write(path, json).expect("write gltf");
+}
+
+#[test]
+fn help_has_examples_everywhere() {
+    let dir = scratch("help");
+    for sub in [&[][..], &["bake"], &["inspect"], &["select"], &["tune"], &["signal"]] {
+        let mut args: Vec<&str> = sub.to_vec();
+        args.push("--help");
+        let o = run(&dir, &args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert!(stdout(&o).contains("Examples:"), "{args:?} has no examples");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_is_one_clear_line_and_a_failure_status() {
+    let dir = scratch("errors");
+    let e = error_line(&run(&dir, &["bake", "missing.glb", "--quiet"]));
+    assert!(e.contains("missing.glb") && e.contains("no such file"), "{e}");
+
+    std::fs::write(dir.join("bad.toml"), "[grid]\nlights = [10, 5]\n").unwrap();
+    let e = error_line(&run(&dir, &["bake", "--config", "bad.toml"]));
+    assert!(e.contains("grid.lights") && e.contains("increasing"), "{e}");
+
+    std::fs::write(dir.join("typo.toml"), "[render]\nsampels = 2\n").unwrap();
+    let e = error_line(&run(&dir, &["bake", "--config", "typo.toml"]));
+    assert!(e.contains("typo.toml") && e.contains("sampels"), "{e}");
+
+    let e = error_line(&run(&dir, &["bake", "--camera-distances", "0.5,2"]));
+    assert!(e.contains("grid.camera_distances"), "{e}");
+
+    let e = error_line(&run(&dir, &["bake", "--views", "0,24"]));
+    assert!(e.contains("render.views"), "{e}");
+
+    let e = error_line(&run(&dir, &["bake", "--shading", "toon"]));
+    assert!(e.contains("toon"), "{e}");
+
+    std::fs::write(dir.join("junk.facetlod"), b"not a table at all").unwrap();
+    for cmd in ["inspect", "tune"] {
+        let mut args = vec![cmd, "junk.facetlod"];
+        if cmd == "tune" {
+            args.extend(["--threshold", "0.2"]);
+        }
+        let e = error_line(&run(&dir, &args));
+        assert!(e.contains("junk.facetlod"), "{cmd}: {e}");
+    }
+    let e = error_line(&run(
+        &dir,
+        &["select", "nope.facetlod", "--light", "1", "--observer", "1", "--distance", "3", "--threshold", "0.1"],
+    ));
+    assert!(e.contains("nope.facetlod"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn batch_continues_past_a_failing_model_and_fails_at_the_end() {
+    let dir = scratch("batch");
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    write_sphere(&models.join("ball.gltf"), 24, 48);
+    write_sphere(&models.join("ball-0.25.gltf"), 6, 12);
+    std::fs::write(models.join("broken.gltf"), "{ this is not json").unwrap();
+    let mut args = vec!["bake", "models", "--output-dir", "out"];
+    args.extend_from_slice(TINY);
+    let o = run(&dir, &args);
+    let e = error_line(&o);
+    assert!(e.contains("1 of 2 models failed") && e.contains("broken"), "{e}");
+    assert!(stderr(&o).contains("broken.gltf"), "the failure names the file: {}", stderr(&o));
+    let table = std::fs::read(dir.join("out").join("ball.facetlod")).expect("ball was baked");
+    let t = facetlod_tables::Table::open(&table).expect("valid table");
+    assert_eq!(t.lod_count(), 2, "ball-0.25.gltf was taken as ball's LOD 1");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn demo_bake_select_inspect_tune_and_jobs_determinism() {
+    let dir = scratch("demo");
+    // The README's first command (with a tiny grid): no model bakes the built-in demo into
+    // the current directory and says where.
+    let mut args = vec!["bake", "--jobs", "2"];
+    args.extend_from_slice(TINY);
+    let o = run(&dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("facetlod-demo.facetlod"), "{}", stdout(&o));
+    let bytes = std::fs::read(dir.join("facetlod-demo.facetlod")).expect("demo table");
+
+    // --jobs 1 writes the same bytes.
+    let mut args = vec!["bake", "-o", "j1.facetlod", "--jobs", "1"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    assert_eq!(std::fs::read(dir.join("j1.facetlod")).unwrap(), bytes);
+
+    // Unchanged: skipped.
+    let mut args = vec!["bake", "-o", "j1.facetlod"];
+    args.extend_from_slice(TINY);
+    let o = run(&dir, &args);
+    assert!(o.status.success() && stdout(&o).contains("unchanged"), "{}", stdout(&o));
+
+    // select --json is the runtime's answer.
+    let selector = Selector::open(&bytes).expect("opens");
+    for (light, obs, d, t) in [(10.0f32, 0.5f32, 2.0f32, 0.1f32), (100.0, 2.0, 5.0, 0.3), (50.0, 1.0, 8.0, 0.9), (3.0, 0.1, 40.0, 0.01)] {
+        let (ls, os, ds, ts) = (light.to_string(), obs.to_string(), d.to_string(), t.to_string());
+        let o = run(
+            &dir,
+            &["select", "facetlod-demo.facetlod", "--light", &ls, "--observer", &os, "--distance", &ds, "--threshold", &ts, "--json"],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        let rt = selector.select(&Query::new(light, obs, d), t);
+        assert_eq!(v["lod"].as_u64(), Some(rt.lod as u64));
+        assert_eq!(v["probability"].as_f64().map(|p| p as f32), Some(rt.probability));
+        assert_eq!(v["outside_grid"].as_bool(), Some(rt.outside_grid));
+    }
+
+    // inspect in words and JSON.
+    let o = run(&dir, &["inspect", "facetlod-demo.facetlod"]);
+    assert!(o.status.success() && stdout(&o).contains("LOD 4"), "{}", stdout(&o));
+    let o = run(&dir, &["inspect", "facetlod-demo.facetlod", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["lods"].as_array().map(Vec::len), Some(5));
+    assert_eq!(v["axes"]["camera_radii"].as_array().map(Vec::len), Some(3));
+
+    // tune with a plot and a budget.
+    let o = run(
+        &dir,
+        &["tune", "facetlod-demo.facetlod", "--threshold", "0.1,0.5", "--budget", "200", "--plot", "tune.png", "--json"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let avg = |i: usize| v["thresholds"][i]["average_triangles"].as_f64().unwrap_or(f64::NAN);
+    assert!(avg(1) <= avg(0), "a higher threshold draws no more triangles");
+    if let Some(r) = v["budget"]["result"].as_object() {
+        assert!(r["average_triangles"].as_f64().unwrap_or(f64::MAX) <= 200.0);
+    }
+    assert!(std::fs::metadata(dir.join("tune.png")).map(|m| m.len() > 1000).unwrap_or(false));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bake_killed_midway_leaves_the_old_table_intact() {
+    let dir = scratch("kill");
+    let mut args = vec!["bake", "-o", "t.facetlod"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let old = std::fs::read(dir.join("t.facetlod")).expect("old table");
+    // A slow bake of other settings (so it is not skipped) into the same table, killed once it
+    // has started its grid loop: SPEC's full default grid.
+    let mut child = Command::new(BIN)
+        .args(["bake", "-o", "t.facetlod", "--viewport-height", "1080", "--samples", "2", "--jobs", "1"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let err = child.stderr.take().expect("stderr");
+    let mut lines = BufReader::new(err).lines();
+    let mut saw_progress = false;
+    for line in lines.by_ref() {
+        let line = line.unwrap_or_default();
+        if line.contains("baking") {
+            saw_progress = true;
+            break;
+        }
+    }
+    // The bake is now in its grid loop (the table is written only at the very end).
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    child.kill().expect("kill");
+    let status = child.wait().expect("wait");
+    assert!(saw_progress, "the bake reported progress before it was killed");
+    assert!(!status.success(), "the bake was killed, not finished");
+    assert_eq!(std::fs::read(dir.join("t.facetlod")).unwrap(), old, "old table damaged");
+    facetlod_tables::Table::open(&old).expect("still valid");
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["t.facetlod".to_string()], "no partial file is left");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn signal_writes_every_picture() {
+    let dir = scratch("signal");
+    write_sphere(&dir.join("ball.gltf"), 24, 48);
+    write_sphere(&dir.join("ball-lod.gltf"), 6, 12);
+    let o = run(
+        &dir,
+        &["signal", "ball.gltf", "--lod", "ball-lod.gltf", "--view", "2", "--distance", "3", "--viewport-height", "128", "--out-dir", "sig"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("probability of visibility"), "{}", stdout(&o));
+    for f in [
+        "reference.png", "lod.png", "signal.png", "spectrum.png", "filtered.png", "visibility.png",
+        "reference.exr", "reference-coverage.exr", "lod.exr", "lod-coverage.exr", "signal.exr", "visibility.exr",
+    ] {
+        assert!(dir.join("sig").join(f).is_file(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

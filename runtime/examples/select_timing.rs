@@ -1,0 +1,76 @@
+//! Minimum-of-batches timing of `select` (robust against a loaded machine, where criterion's median
+//! includes time the process spent preempted): `cargo run --release -p facetlod-runtime --example
+//! select_timing`. Each batch runs 1,024 calls over 1,024 different queries; the minimum over 20,000
+//! batches is the unpreempted cost.
+#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use facetlod_runtime::{Hysteresis, Query, Selector, Table, VIEW_DIRECTIONS};
+
+fn queries(with_direction: bool) -> Vec<Query> {
+    let mut rng = common::Rng(42);
+    (0..1024)
+        .map(|i| {
+            let q = Query::new(
+                (0.8 * (400f64 / 0.8).powf(rng.unit())) as f32,
+                (0.25 + rng.unit() * 3.0) as f32,
+                (1.8 * (70f64 / 1.8).powf(rng.unit())) as f32,
+            );
+            if with_direction {
+                let d = VIEW_DIRECTIONS[i % 24];
+                q.with_view_direction([d[0] + 0.1, d[1] - 0.05, d[2] * 1.3])
+            } else {
+                q
+            }
+        })
+        .collect()
+}
+
+fn min_ns(batches: usize, per_batch: usize, mut f: impl FnMut(usize)) -> (f64, f64) {
+    let mut times: Vec<f64> = (0..batches)
+        .map(|_| {
+            let t = Instant::now();
+            for i in 0..per_batch {
+                f(i);
+            }
+            t.elapsed().as_secs_f64() * 1e9 / per_batch as f64
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    (times[0], times[times.len() / 2])
+}
+
+fn main() {
+    let plain = common::default_grid(5, false);
+    let per_view = common::default_grid(5, true);
+    let four_kb = common::default_grid(6, false);
+    let a = Selector::open(&plain).unwrap();
+    let b = Selector::open(&per_view).unwrap();
+    let qs = queries(false);
+    let qd = queries(true);
+    let mut states = [Hysteresis::new(); 1024];
+    let report = |name: &str, (min, med): (f64, f64)| println!("{name:<40} min {min:7.1} ns   median {med:7.1} ns");
+    report("select plain (5 LODs, default grid)", min_ns(20_000, 1024, |i| {
+        black_box(a.select(black_box(&qs[i]), 0.3));
+    }));
+    report("select with hysteresis", min_ns(20_000, 1024, |i| {
+        black_box(states[i].select(&a, black_box(&qs[i]), 0.3, 0.05));
+    }));
+    report("select per-view", min_ns(20_000, 1024, |i| {
+        black_box(b.select(black_box(&qd[i]), 0.3));
+    }));
+    report("probability (one LOD)", min_ns(20_000, 1024, |i| {
+        black_box(a.probability(3, black_box(&qs[i])));
+    }));
+    report(&format!("Table::open + checksum ({} B)", four_kb.len()), min_ns(2_000, 64, |_| {
+        black_box(Table::open(black_box(&four_kb)).is_ok());
+    }));
+    report(&format!("Selector::open ({} B)", four_kb.len()), min_ns(2_000, 64, |_| {
+        black_box(Selector::open(black_box(&four_kb)).is_ok());
+    }));
+}

@@ -1,0 +1,115 @@
+//! The Stanford bunny with its four shared LODs (`../shared/models/stanford-bunny{,-0.5,-0.25,
+//! -0.1,-0.03}.glb`, made by gltfpack) baked end to end on the preview grid: the table opens
+//! with the runtime crate and `facetlod select` answers exactly what the runtime answers; the
+//! bytes do not depend on `--jobs`; an unchanged bake is skipped, a changed setting or
+//! `--force` rebakes.
+
+use std::path::PathBuf;
+
+use facetlod::bake::config::{BakeSettings, Preset};
+use facetlod::bake::{bake, BakeJob, BakeOptions, BakeOutcome, ChainSource, LodSource, NoProgress};
+use facetlod::cli::select::{query, SelectArgs};
+use facetlod_e2e::{scratch_dir, shared_model};
+use facetlod_runtime::{Query, Selector};
+
+fn bunny_chain() -> Option<(PathBuf, Vec<PathBuf>)> {
+    let model = shared_model("stanford-bunny.glb")?;
+    let mut lods = Vec::new();
+    for r in ["0.5", "0.25", "0.1", "0.03"] {
+        lods.push(shared_model(&format!("stanford-bunny-{r}.glb"))?);
+    }
+    Some((model, lods))
+}
+
+/// The preview grid (3 × 3 × 5 cells, H = 360, 1 sample), on 8 of the 24 views to keep the
+/// three bakes of this test inside CI's time.
+fn settings() -> BakeSettings {
+    BakeSettings {
+        views: vec![0, 3, 6, 9, 12, 15, 18, 21],
+        ..Preset::Preview.settings()
+    }
+}
+
+fn job(model: PathBuf, lods: Vec<PathBuf>, output: PathBuf, settings: BakeSettings) -> BakeJob {
+    BakeJob {
+        name: "bunny".into(),
+        source: ChainSource::Files {
+            model,
+            lods: LodSource::Files(lods),
+            reference: None,
+        },
+        output,
+        settings,
+    }
+}
+
+#[test]
+fn bunny_preview_bake_select_determinism_and_skip() {
+    let Some((model, lods)) = bunny_chain() else {
+        return;
+    };
+    let dir = scratch_dir("bunny");
+    let out2 = dir.join("bunny-j2.facetlod");
+    let j = job(model.clone(), lods.clone(), out2.clone(), settings());
+    let opts = |jobs, force| BakeOptions { jobs, force };
+    let report = match bake(&j, &opts(2, false), &NoProgress).expect("bake") {
+        BakeOutcome::Baked(r) => r,
+        BakeOutcome::Skipped { .. } => panic!("a fresh output cannot be skipped"),
+    };
+    println!("{report:#?}");
+    let tris: Vec<u32> = report.lods.iter().map(|l| l.triangles).collect();
+    assert_eq!(tris[0], 69_451, "the bunny's triangle count (shared/models/README.md)");
+    assert!(tris.windows(2).all(|w| w[1] < w[0]), "LODs get coarser: {tris:?}");
+    assert_eq!(report.lods[0].max, 0.0, "LOD 0 is the reference");
+    assert!(report.lods[4].max > report.lods[1].max, "LOD 4 is more visible than LOD 1");
+
+    // The runtime opens it, and `select` is the runtime's answer.
+    let bytes = std::fs::read(&out2).expect("table written");
+    let selector = Selector::open(&bytes).expect("the runtime opens the table");
+    assert_eq!(selector.lod_count(), 5);
+    let mut distinct = std::collections::BTreeSet::new();
+    for &light in &[1.0f32, 20.0, 300.0] {
+        for &obs in &[0.3f32, 0.8, 3.0] {
+            for &d in &[2.0f32, 3.0, 6.0, 11.0, 32.0, 100.0] {
+                for &t in &[0.05f32, 0.25, 0.5] {
+                    let args = SelectArgs {
+                        table: out2.clone(),
+                        light,
+                        observer: obs,
+                        distance: Some(d),
+                        world_distance: None,
+                        radius: None,
+                        fov: None,
+                        viewport: None,
+                        threshold: t,
+                        view_dir: None,
+                        json: true,
+                    };
+                    let cli = query(&bytes, &args).expect("select");
+                    let rt = selector.select(&Query::new(light, obs, d), t);
+                    assert_eq!((cli.lod, cli.probability, cli.outside_grid), (rt.lod, rt.probability, rt.outside_grid));
+                    distinct.insert(rt.lod);
+                }
+            }
+        }
+    }
+    assert!(distinct.len() >= 3, "the queries exercise several LODs: {distinct:?}");
+
+    // Determinism: one thread gives the same bytes.
+    let out1 = dir.join("bunny-j1.facetlod");
+    let j1 = job(model.clone(), lods.clone(), out1.clone(), settings());
+    assert!(matches!(bake(&j1, &opts(1, false), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
+    assert_eq!(std::fs::read(&out1).expect("written"), bytes, "--jobs 1 and --jobs 2 differ");
+
+    // Skip when unchanged; --force rebakes to the same bytes.
+    assert!(matches!(bake(&j, &opts(2, false), &NoProgress).expect("bake"), BakeOutcome::Skipped { .. }));
+    assert!(matches!(bake(&j1, &opts(2, true), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
+    assert_eq!(std::fs::read(&out1).expect("written"), bytes);
+    // A changed setting changes the hash, so the table is rebaked.
+    let mut changed = settings();
+    changed.camera_distances = vec![2.0, 8.0];
+    let jc = job(model, lods, out2.clone(), changed);
+    assert!(matches!(bake(&jc, &opts(2, false), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
+    assert_ne!(std::fs::read(&out2).expect("written"), bytes);
+    let _ = std::fs::remove_dir_all(&dir);
+}
