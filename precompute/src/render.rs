@@ -6,7 +6,8 @@
 //!   so a reference and an LOD are sampled identically.
 //! * A sample's value is `v = a · (max(n·l, 0) + k_a)` (SPEC §1; Qu & Meyer §2.1's `I = n·l`
 //!   plus an ambient term), with `a` the material's linear luminance times its texture
-//!   (bilinear, repeat wrap); misses take the background value.
+//!   ([`Texture::sample`](crate::scene::Texture::sample): bilinear, glTF wrap modes, repeat by
+//!   default); misses take the background value.
 //! * Shading models (Qu & Meyer §2.3): `flat` (geometric normal), `gouraud` (Lambert at the
 //!   vertices, interpolated), `phong` (interpolated, renormalised normals). Faces are two-sided:
 //!   where the geometric normal faces away from the ray the shading normals are negated.
@@ -31,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::image::Image;
-use crate::scene::{Material, Model, Texture};
+use crate::scene::{Material, Model};
 
 /// Errors from building a renderer or rendering.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -603,7 +604,7 @@ impl Renderer {
         let mut a = m.base_luminance;
         if let (Some(tex), true) = (&m.texture, self.has_uvs) {
             let uv = w * tri.uv[0] + u * tri.uv[1] + v * tri.uv[2];
-            a *= sample_bilinear(tex, uv);
+            a *= tex.sample(uv);
         }
         a * (lambert + ctx.settings.ambient)
     }
@@ -651,23 +652,4 @@ struct Frame {
 
 fn light_direction(settings: &RenderSettings, camera: &Camera) -> Result<Vec3, RenderError> {
     settings.light.direction(camera)
-}
-
-/// Bilinear lookup with repeat wrap; glTF UV (0, 0) is the top-left corner of texel row 0.
-pub fn sample_bilinear(tex: &Texture, uv: Vec2) -> f32 {
-    let (w, h) = (tex.width as usize, tex.height as usize);
-    if w == 0 || h == 0 || tex.texels.len() != w * h || !uv.is_finite() {
-        return 1.0;
-    }
-    let x = uv.x as f64 * w as f64 - 0.5;
-    let y = uv.y as f64 * h as f64 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-    let wrap = |i: f64, n: usize| (i as i64).rem_euclid(n as i64) as usize;
-    let (xa, xb) = (wrap(x0, w), wrap(x0 + 1.0, w));
-    let (ya, yb) = (wrap(y0, h), wrap(y0 + 1.0, h));
-    let t = |x: usize, y: usize| tex.texels[y * w + x];
-    let top = t(xa, ya) * (1.0 - fx) + t(xb, ya) * fx;
-    let bottom = t(xa, yb) * (1.0 - fx) + t(xb, yb) * fx;
-    top * (1.0 - fy) + bottom * fy
 }

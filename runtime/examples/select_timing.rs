@@ -54,23 +54,43 @@ fn main() {
     let qs = queries(false);
     let qd = queries(true);
     let mut states = [Hysteresis::new(); 1024];
-    let report = |name: &str, (min, med): (f64, f64)| println!("{name:<40} min {min:7.1} ns   median {med:7.1} ns");
-    report("select plain (5 LODs, default grid)", min_ns(20_000, 1024, |i| {
-        black_box(a.select(black_box(&qs[i]), 0.3));
-    }));
-    report("select with hysteresis", min_ns(20_000, 1024, |i| {
-        black_box(states[i].select(&a, black_box(&qs[i]), 0.3, 0.05));
-    }));
-    report("select per-view", min_ns(20_000, 1024, |i| {
-        black_box(b.select(black_box(&qd[i]), 0.3));
-    }));
-    report("probability (one LOD)", min_ns(20_000, 1024, |i| {
-        black_box(a.probability(3, black_box(&qs[i])));
-    }));
-    report(&format!("Table::open + checksum ({} B)", four_kb.len()), min_ns(2_000, 64, |_| {
-        black_box(Table::open(black_box(&four_kb)).is_ok());
-    }));
-    report(&format!("Selector::open ({} B)", four_kb.len()), min_ns(2_000, 64, |_| {
-        black_box(Selector::open(black_box(&four_kb)).is_ok());
-    }));
+    let report = |name: &str, (min, med): (f64, f64)| {
+        println!("{name:<40} min {min:7.1} ns   median {med:7.1} ns")
+    };
+    report(
+        "select plain (5 LODs, default grid)",
+        min_ns(20_000, 1024, |i| {
+            black_box(a.select(black_box(&qs[i]), 0.3));
+        }),
+    );
+    report(
+        "select with hysteresis",
+        min_ns(20_000, 1024, |i| {
+            black_box(states[i].select(&a, black_box(&qs[i]), 0.3, 0.05));
+        }),
+    );
+    report(
+        "select per-view",
+        min_ns(20_000, 1024, |i| {
+            black_box(b.select(black_box(&qd[i]), 0.3));
+        }),
+    );
+    report(
+        "probability (one LOD)",
+        min_ns(20_000, 1024, |i| {
+            black_box(a.probability(3, black_box(&qs[i])));
+        }),
+    );
+    report(
+        &format!("Table::open + checksum ({} B)", four_kb.len()),
+        min_ns(2_000, 64, |_| {
+            black_box(Table::open(black_box(&four_kb)).is_ok());
+        }),
+    );
+    report(
+        &format!("Selector::open ({} B)", four_kb.len()),
+        min_ns(2_000, 64, |_| {
+            black_box(Selector::open(black_box(&four_kb)).is_ok());
+        }),
+    );
 }

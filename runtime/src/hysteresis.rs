@@ -63,11 +63,11 @@ impl Hysteresis {
         };
         let table = selector.table();
         if !self.valid {
-            return self.set(select_with(&c, threshold));
+            return self.set(select_with(table, &c, threshold));
         }
         let margin = if margin > 0.0 { margin } else { 0.0 };
         let cur = usize::from(self.lod).min(table.lod_count().saturating_sub(1));
-        let p_cur = c.value(cur);
+        let p_cur = c.value(table, cur);
         let at = |lod: usize, probability: f32| Selection {
             lod,
             probability,
@@ -77,16 +77,16 @@ impl Hysteresis {
         let keeps = p_cur <= threshold;
         if !keeps {
             for lod in (1..cur).rev() {
-                let p = c.value(lod);
+                let p = c.value(table, lod);
                 if p <= threshold {
                     return self.set(at(lod, p));
                 }
             }
-            return self.set(at(0, c.value(0)));
+            return self.set(at(0, c.value(table, 0)));
         }
         let coarser_limit = threshold - margin;
         for lod in (cur + 1..table.lod_count()).rev() {
-            let p = c.value(lod);
+            let p = c.value(table, lod);
             if p <= coarser_limit {
                 return self.set(at(lod, p));
             }

@@ -65,57 +65,27 @@ struct Bracket {
     outside: bool,
 }
 
-/// Most LODs whose values [`Corners::values`] computes in one pass (more fall back to one LOD at a time).
-const MAX_BATCH_LODS: usize = 16;
-
-/// The 8 corners of one query: each corner's run of `n_lods` stored values and its weight (already
-/// divided by 65535), ready to be applied to any LOD.
+/// The 8 corner offsets (flat index of the corner's LOD 0) and weights (already divided by 65535) of
+/// one query, ready to be applied to any LOD.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Corners<'a> {
-    runs: [&'a [u8]; 8],
+pub(crate) struct Corners {
+    offsets: [usize; 8],
     weights: [f32; 8],
-    lods: usize,
+    pub(crate) lods: usize,
     pub(crate) outside: bool,
 }
 
-#[inline]
-fn u16_at(run: &[u8], lod: usize) -> f32 {
-    // Runs come from an opened table's own dimensions, so they always hold `lods` values; a miss would
-    // read as 1 (visible), the safe side.
-    match run.get(2 * lod..2 * lod + 2) {
-        Some(&[a, b]) => f32::from(u16::from_le_bytes([a, b])),
-        _ => 65535.0,
-    }
-}
-
-impl Corners<'_> {
+impl Corners {
     /// Interpolated probability of `lod` (`lod < lod_count`), in [0, 1].
     #[inline]
-    pub(crate) fn value(&self, lod: usize) -> f32 {
+    pub(crate) fn value(&self, table: &Table<'_>, lod: usize) -> f32 {
         let mut acc = 0.0f32;
-        for (run, w) in self.runs.iter().zip(&self.weights) {
-            acc += w * u16_at(run, lod);
+        for (off, w) in self.offsets.iter().zip(&self.weights) {
+            // Offsets come from an opened table's own dimensions, so `raw` never misses; a miss would
+            // read as 1 (visible), the safe side.
+            acc += w * f32::from(table.raw(off + lod).unwrap_or(u16::MAX));
         }
         acc.clamp(0.0, 1.0)
-    }
-
-    /// All LODs' interpolated probabilities into `out` when there are at most [`MAX_BATCH_LODS`]; returns
-    /// whether it did. One vectorisable pass over the 8 contiguous runs.
-    #[inline]
-    pub(crate) fn values(&self, out: &mut [f32; MAX_BATCH_LODS]) -> bool {
-        let Some(out) = out.get_mut(..self.lods) else { return false };
-        out.fill(0.0);
-        for (run, &w) in self.runs.iter().zip(&self.weights) {
-            for (acc, pair) in out.iter_mut().zip(run.chunks_exact(2)) {
-                if let &[a, b] = pair {
-                    *acc += w * f32::from(u16::from_le_bytes([a, b]));
-                }
-            }
-        }
-        for v in out.iter_mut() {
-            *v = v.clamp(0.0, 1.0);
-        }
-        true
     }
 }
 
@@ -135,7 +105,8 @@ const AXIS_CACHE: usize = 32;
 
 impl Keys {
     fn new(axis: Axis<'_>, log: bool) -> Self {
-        let mut k = [0.0; AXIS_CACHE];
+        // Unused slots hold +∞ so a fixed-length count of "keys ≤ x" ignores them (x < +∞ there).
+        let mut k = [f32::INFINITY; AXIS_CACHE];
         for (slot, v) in k.iter_mut().zip(axis.iter()) {
             *slot = if log { libm::logf(v) } else { v };
         }
@@ -146,28 +117,65 @@ impl Keys {
                 *slot = if den > 0.0 { 1.0 / den } else { 0.0 };
             }
         }
-        Self { k, inv, len: if axis.len() <= AXIS_CACHE { axis.len() } else { 0 } }
+        Self {
+            k,
+            inv,
+            len: if axis.len() <= AXIS_CACHE {
+                axis.len()
+            } else {
+                0
+            },
+        }
     }
 
-    /// Bracket of key `x` (not NaN; ±∞ allowed). Branch-free search: count the keys ≤ x.
+    /// Bracket of key `x` (not NaN; ±∞ allowed).
     #[inline]
     fn bracket(&self, x: f32) -> Bracket {
         let keys = self.k.get(..self.len).unwrap_or(&[]);
-        let count: usize = keys.iter().map(|&k| usize::from(k <= x)).sum();
         let n = keys.len();
+        // Number of keys ≤ x: a branch-free binary search (the loop count depends only on n, the step
+        // is a conditional move), so random queries cost no mispredicted branches.
+        let mut base = 0usize;
+        let mut size = n;
+        while size > 1 {
+            let half = size / 2;
+            let mid = base + half;
+            base = if keys.get(mid).is_some_and(|&k| k <= x) {
+                mid
+            } else {
+                base
+            };
+            size -= half;
+        }
+        let count = base + usize::from(keys.get(base).is_some_and(|&k| k <= x));
         let first = keys.first().copied().unwrap_or(x);
         let last = keys.last().copied().unwrap_or(x);
         if count == 0 || n <= 1 {
-            return Bracket { i0: 0, i1: 0, t: 0.0, outside: x != first };
+            return Bracket {
+                i0: 0,
+                i1: 0,
+                t: 0.0,
+                outside: x != first,
+            };
         }
         if count >= n {
-            return Bracket { i0: n - 1, i1: n - 1, t: 0.0, outside: x > last };
+            return Bracket {
+                i0: n - 1,
+                i1: n - 1,
+                t: 0.0,
+                outside: x > last,
+            };
         }
         let (i0, i1) = (count - 1, count);
         let k0 = keys.get(i0).copied().unwrap_or(first);
         let inv = self.inv.get(i0).copied().unwrap_or(0.0);
         let t = ((x - k0) * inv).clamp(0.0, 1.0);
-        Bracket { i0, i1, t, outside: false }
+        Bracket {
+            i0,
+            i1,
+            t,
+            outside: false,
+        }
     }
 }
 
@@ -193,10 +201,20 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32) -> Bracket {
     let first = axis.get(0).unwrap_or(x);
     let last = axis.get(n.saturating_sub(1)).unwrap_or(x);
     if x <= first || n <= 1 {
-        return Bracket { i0: 0, i1: 0, t: 0.0, outside: x != first };
+        return Bracket {
+            i0: 0,
+            i1: 0,
+            t: 0.0,
+            outside: x != first,
+        };
     }
     if x >= last {
-        return Bracket { i0: n - 1, i1: n - 1, t: 0.0, outside: x > last };
+        return Bracket {
+            i0: n - 1,
+            i1: n - 1,
+            t: 0.0,
+            outside: x > last,
+        };
     }
     // Largest i with axis[i] <= x (axis[0] < x < axis[n-1] here).
     let (mut lo, mut hi) = (0usize, n - 1);
@@ -212,8 +230,17 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32) -> Bracket {
     let a1 = axis.get(hi).unwrap_or(last);
     let f = |v: f32| if log { libm::logf(v) } else { v };
     let den = f(a1) - f(a0);
-    let t = if den > 0.0 { ((f(x) - f(a0)) / den).clamp(0.0, 1.0) } else { 0.0 };
-    Bracket { i0: lo, i1: hi, t, outside: false }
+    let t = if den > 0.0 {
+        ((f(x) - f(a0)) / den).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    Bracket {
+        i0: lo,
+        i1: hi,
+        t,
+        outside: false,
+    }
 }
 
 impl<'a> Selector<'a> {
@@ -283,14 +310,21 @@ impl<'a> Selector<'a> {
         if keys.len == 0 {
             return bracket_in_place(axis, true, x);
         }
-        let key = if x > 0.0 { libm::logf(x) } else { f32::NEG_INFINITY };
+        let key = if x > 0.0 {
+            libm::logf(x)
+        } else {
+            f32::NEG_INFINITY
+        };
         keys.bracket(key)
     }
 
     /// Corner runs and weights for `query`, or `None` when a coordinate is NaN.
     #[inline]
-    pub(crate) fn corners(&self, query: &Query) -> Option<Corners<'a>> {
-        if query.light.is_nan() || query.observer_distance.is_nan() || query.camera_distance.is_nan() {
+    pub(crate) fn corners(&self, query: &Query) -> Option<Corners> {
+        if query.light.is_nan()
+            || query.observer_distance.is_nan()
+            || query.camera_distance.is_nan()
+        {
             return None;
         }
         let t = &self.table;
@@ -301,24 +335,33 @@ impl<'a> Selector<'a> {
             self.observer.bracket(query.observer_distance)
         };
         let bc = Self::log_bracket(&self.camera, t.camera_axis(), query.camera_distance);
-        let (no, nc, nlod) = (t.observer_axis().len(), t.camera_axis().len(), t.lod_count());
+        let (no, nc, nlod) = (
+            t.observer_axis().len(),
+            t.camera_axis().len(),
+            t.lod_count(),
+        );
         let base = self.block(query.view_direction) * t.block_len();
-        let mut runs: [&'a [u8]; 8] = [&[]; 8];
+        let mut offsets = [0usize; 8];
         let mut weights = [0.0f32; 8];
         let mut k = 0;
         for (l, wl) in [(bl.i0, 1.0 - bl.t), (bl.i1, bl.t)] {
             for (o, wo) in [(bo.i0, 1.0 - bo.t), (bo.i1, bo.t)] {
                 let wlo = wl * wo * (1.0 / 65535.0);
                 for (c, wc) in [(bc.i0, 1.0 - bc.t), (bc.i1, bc.t)] {
-                    if let (Some(run), Some(w)) = (runs.get_mut(k), weights.get_mut(k)) {
-                        *run = t.raw_bytes(base + ((l * no + o) * nc + c) * nlod, nlod).unwrap_or(&[]);
+                    if let (Some(off), Some(w)) = (offsets.get_mut(k), weights.get_mut(k)) {
+                        *off = base + ((l * no + o) * nc + c) * nlod;
                         *w = wlo * wc;
                     }
                     k += 1;
                 }
             }
         }
-        Some(Corners { runs, weights, lods: nlod, outside: bl.outside || bo.outside || bc.outside })
+        Some(Corners {
+            offsets,
+            weights,
+            lods: nlod,
+            outside: bl.outside || bo.outside || bc.outside,
+        })
     }
 
     /// The interpolated probability that LOD `lod`'s faceting is visible for `query`.
@@ -331,8 +374,14 @@ impl<'a> Selector<'a> {
             return None;
         }
         Some(match self.corners(query) {
-            Some(c) => Estimate { probability: c.value(lod), outside_grid: c.outside },
-            None => Estimate { probability: 1.0, outside_grid: true },
+            Some(c) => Estimate {
+                probability: c.value(&self.table, lod),
+                outside_grid: c.outside,
+            },
+            None => Estimate {
+                probability: 1.0,
+                outside_grid: true,
+            },
         })
     }
 
@@ -343,8 +392,10 @@ impl<'a> Selector<'a> {
     /// LOD (so the coarsest is chosen); NaN accepts none (LOD 0). A NaN query coordinate selects LOD 0
     /// with probability 1 and `outside_grid`.
     pub fn select(&self, query: &Query, threshold: f32) -> Selection {
-        let Some(c) = self.corners(query) else { return nan_selection() };
-        select_with(&c, threshold)
+        let Some(c) = self.corners(query) else {
+            return nan_selection();
+        };
+        select_with(&self.table, &c, threshold)
     }
 }
 
@@ -359,24 +410,17 @@ pub(crate) fn nan_selection() -> Selection {
 
 /// Coarsest LOD with value ≤ threshold, else LOD 0.
 #[inline]
-pub(crate) fn select_with(c: &Corners<'_>, threshold: f32) -> Selection {
-    let at = |lod: usize, probability: f32| Selection { lod, probability, outside_grid: c.outside };
-    let mut all = [0.0f32; MAX_BATCH_LODS];
-    if c.values(&mut all) {
-        let n = c.lods.min(MAX_BATCH_LODS);
-        for lod in (1..n).rev() {
-            let p = all.get(lod).copied().unwrap_or(1.0);
-            if p <= threshold {
-                return at(lod, p);
-            }
-        }
-        return at(0, all.first().copied().unwrap_or(1.0));
-    }
+pub(crate) fn select_with(table: &Table<'_>, c: &Corners, threshold: f32) -> Selection {
+    let at = |lod: usize, probability: f32| Selection {
+        lod,
+        probability,
+        outside_grid: c.outside,
+    };
     for lod in (1..c.lods).rev() {
-        let p = c.value(lod);
+        let p = c.value(table, lod);
         if p <= threshold {
             return at(lod, p);
         }
     }
-    at(0, c.value(0))
+    at(0, c.value(table, 0))
 }

@@ -307,6 +307,27 @@ fn per_view_selects_the_nearest_view() {
             "view {v}: {p}"
         );
     }
+    // Random directions: the view chosen is the brute-force nearest (largest dot product).
+    let mut rng = Rng(21);
+    for _ in 0..5000 {
+        let d = [
+            rng.unit() as f32 * 2.0 - 1.0,
+            rng.unit() as f32 * 2.0 - 1.0,
+            rng.unit() as f32 * 2.0 - 1.0,
+        ];
+        let dot = |v: &[f32; 3]| v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
+        let best = (0..24)
+            .max_by(|&a, &b| dot(&VIEW_DIRECTIONS[a]).total_cmp(&dot(&VIEW_DIRECTIONS[b])))
+            .unwrap();
+        let p = s
+            .probability(1, &q.with_view_direction(d))
+            .unwrap()
+            .probability;
+        assert!(
+            (f64::from(p) - best as f64 / 23.0).abs() < 1e-5,
+            "{d:?}: view {best}, got {p}"
+        );
+    }
     // No direction, zero, NaN or infinite direction: the aggregate.
     for d in [
         None,

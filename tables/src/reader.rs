@@ -369,7 +369,9 @@ impl<'a> Table<'a> {
     #[inline]
     pub fn raw_bytes(&self, flat_index: usize, count: usize) -> Option<&'a [u8]> {
         let end = flat_index.checked_add(count)?;
-        self.probabilities.get(flat_index..end).map(|v| v.as_bytes())
+        self.probabilities
+            .get(flat_index..end)
+            .map(|v| v.as_bytes())
     }
     /// The stored u16 at a grid point: `view` `None` is the view aggregate, `Some(v)` view `v` of
     /// [`VIEW_DIRECTIONS`](crate::VIEW_DIRECTIONS) (`None` if the table has no per-view data).

@@ -211,7 +211,7 @@ impl CsfFilter {
         pool.pool(&ws.u, w, h, &mut ws.pool, &mut pooled);
         let pooled_max = pooled.iter().copied().fold(0.0, f32::max);
         let probabilities = aggregate(&ws.u, footprint, pooled_max);
-        let to_p = |u: &f32| (-(-f64::from(*u)).exp_m1()) as f32;
+        let to_p = |u: &f32| (-(-f64::from(u.max(0.0))).exp_m1()) as f32;
         Ok(Evaluation {
             probabilities,
             filtered_contrast: Image::from_vec(w, h, ws.c.clone()).ok_or(MetricError::EmptyImage)?,

@@ -97,7 +97,8 @@ impl GaussianPool {
         s.a.iter().copied().fold(0.0, f32::max)
     }
 
-    /// `G_σ ∗ u` into `out` (row-major `w × h`, negative round-off clamped to 0).
+    /// `G_σ ∗ u` into `out` (row-major `w × h`; the recursive kernel's tiny negative lobes can
+    /// leave values down to −4.6e-4·max u where `u` is 0 nearby).
     pub fn pool(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch, out: &mut [f32]) {
         if let Kind::Identity = self.kind {
             out.copy_from_slice(u);
@@ -106,9 +107,6 @@ impl GaussianPool {
         self.run(u, w, h, s);
         // s.a holds the result transposed (h wide, w tall).
         transpose(&s.a, out, h, w);
-        for v in out.iter_mut() {
-            *v = v.max(0.0);
-        }
     }
 
     /// Leaves the pooled image, transposed (`h` wide, `w` tall), in `s.a`.
@@ -318,7 +316,7 @@ mod tests {
     #[test]
     fn constant_interior_and_unit_mass() {
         // A single impulse in the middle of a large image: the pooled image sums to 1 (unit DC
-        // gain, up to the f32 round-off of the recursion: 1e-4).
+        // gain; the recursive kernel's tails beyond the image, ±6σ, hold 2.6e-5 per axis).
         let (w, h) = (101, 101);
         let mut u = vec![0.0f32; w * h];
         u[50 * w + 50] = 1.0;

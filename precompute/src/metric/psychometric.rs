@@ -5,8 +5,6 @@
 //! (SPEC §2.9) and probability summation are sums of `u`, so only the footprint `mean` needs an
 //! exponential per pixel ([`exp_neg`], a vectorisable f32 exponential accurate to ~2 ulp).
 
-use serde::{Deserialize, Serialize};
-
 /// Default threshold α (SPEC §2.8).
 pub const DEFAULT_ALPHA: f64 = 1.0;
 /// Default slope β (SPEC §2.8, Nachmias 1981).

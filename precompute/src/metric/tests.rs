@@ -1,1 +1,269 @@
+//! End-to-end tests of the metric: threshold grating, paper Figure 3, the paper's §2.2/§2.5
+//! claims, pooling against direct evaluation, formula cases, symmetry and error handling.
 
+use super::pooling::{naive_pool, GaussianPool, PoolScratch};
+use super::*;
+
+fn sine_image(w: usize, h: usize, amplitude: f64, cycles_per_px: f64, theta: f64) -> Image {
+    let (c, s) = (theta.cos(), theta.sin());
+    let mut data = Vec::with_capacity(w * h);
+    for j in 0..h {
+        for i in 0..w {
+            let x = (i as f64 - w as f64 / 2.0) * c + (j as f64 - h as f64 / 2.0) * s;
+            data.push((amplitude * (std::f64::consts::TAU * cycles_per_px * x).cos()) as f32);
+        }
+    }
+    Image::from_vec(w, h, data).unwrap()
+}
+
+fn run_contrast(c: &Image, viewing: &Viewing, settings: &MetricSettings) -> Evaluation {
+    let plan = SignalPlan::for_viewings(c.width, c.height, [viewing]).unwrap();
+    let mut ws = plan.workspace();
+    let spec = plan.forward(c, &mut ws).unwrap();
+    let f = CsfFilter::new(&plan, viewing).unwrap();
+    let fp = Footprint::full(c.width, c.height);
+    f.evaluate_maps(&spec, &fp, None, settings, &mut ws).unwrap()
+}
+
+#[test]
+fn threshold_grating_peaks_at_one() {
+    // A 4 cpd vertical grating at 0.5 m (ppd ≈ 31.5) of contrast 1/S(ρ) on a 384² image.
+    // Discretisation: the image window spreads the grating's line spectrum over ±2/384 cycles/px
+    // (±0.16 cpd) where S varies by < 0.5%; the peak sampled at pixel centres is within
+    // 1 − cos(π·ρ/ppd) ≈ 0 of the continuous one because x = 0 is a pixel position. Tolerance 1%
+    // on |c| (and so β·1% ≈ 3.5% relative on −ln(1 − P)).
+    let viewing = Viewing::new(0.5, 100.0);
+    let ppd = viewing.pixels_per_degree();
+    let (w, h) = (384, 384);
+    let rho = 4.0;
+    let plan = SignalPlan::for_viewings(w, h, [&viewing]).unwrap();
+    let f = CsfFilter::new(&plan, &viewing).unwrap();
+    let params = CsfParams {
+        adaptation_luminance: 100.0,
+        image_area_deg2: f.image_area_deg2(),
+        distance_m: 0.5,
+        eccentricity_deg: 0.0,
+    };
+    let s = csf::sensitivity(rho, 0.0, &params);
+    let c = sine_image(w, h, 1.0 / s, rho / ppd, 0.0);
+    let mut ws = plan.workspace();
+    let spec = plan.forward(&c, &mut ws).unwrap();
+    let e = f
+        .evaluate_maps(&spec, &Footprint::full(w, h), None, &MetricSettings::default(), &mut ws)
+        .unwrap();
+    // The image centre (w/2, h/2) is a peak of the cosine.
+    let centre = (h / 2) * w + w / 2;
+    let c0 = e.filtered_contrast.data[centre];
+    assert!((c0 - 1.0).abs() < 0.01, "|c| at the peak = {c0}");
+    let p0 = f64::from(e.visibility.data[centre]);
+    let want = 1.0 - (-1.0f64).exp();
+    assert!((p0 - want).abs() < 0.015, "P at the peak = {p0}, want {want}");
+    // Half a period away (a trough) the magnitude is the same.
+    let half = (ppd / rho / 2.0).round() as usize;
+    let c1 = e.filtered_contrast.data[centre + half];
+    assert!((c1 + 1.0).abs() < 0.02, "trough {c1}");
+}
+
+/// The Figure 3 setting documented in docs/metric.md: a 260² sine patch, 13 periods of 20 px
+/// (3.15 cpd at 1 m), contrast 0.85 %, at 100 cd/m²; the average (`mean`) probability.
+pub(crate) fn figure3_patch() -> Image {
+    sine_image(260, 260, 0.0085, 1.0 / 20.0, 0.0)
+}
+
+#[test]
+fn figure3_visibility_falls_with_distance() {
+    let patch = figure3_patch();
+    let settings = MetricSettings::default();
+    let mut means = Vec::new();
+    let mut visible_share = Vec::new();
+    for d in [1.0, 2.0, 3.0] {
+        let e = run_contrast(&patch, &Viewing::new(d, 100.0), &settings);
+        means.push(e.probabilities.mean);
+        let n = e.visibility.data.iter().filter(|&&p| p > 0.5).count();
+        visible_share.push(n as f64 / e.visibility.len() as f64);
+    }
+    eprintln!("Figure 3 means {means:?}, share of P > 0.5: {visible_share:?}");
+    // Paper: 0.71, 0.52, 0.41. Ours (docs/metric.md), to 0.005 (implementation changes beyond that
+    // must update the docs).
+    for (got, want) in means.iter().zip([0.687, 0.595, 0.382]) {
+        assert!((got - want).abs() < 0.005, "means {means:?}");
+    }
+    assert!(means[0] > means[1] && means[1] > means[2]);
+    // The bright bands (peaks and troughs) narrow.
+    assert!(visible_share[0] > visible_share[1] && visible_share[1] > visible_share[2]);
+}
+
+/// A small faceting-like signal: an 8-segment flat-shaded disc's intensity steps, scaled by
+/// `gain` (the full-strength steps are far above threshold, where every probability saturates).
+fn faceted_contrast(n: usize, gain: f64) -> Image {
+    let mut data = vec![0.0f32; n * n];
+    let r = n as f64 * 0.4;
+    for j in 0..n {
+        for i in 0..n {
+            let x = i as f64 + 0.5 - n as f64 / 2.0;
+            let y = j as f64 + 0.5 - n as f64 / 2.0;
+            let rr = (x * x + y * y).sqrt();
+            if rr < r {
+                let smooth = (1.0 - (rr / r).powi(2)).sqrt();
+                let a = y.atan2(x);
+                let seg = std::f64::consts::TAU / 8.0;
+                let ac = ((a / seg).floor() + 0.5) * seg;
+                let flat = smooth * (a - ac).cos().max(0.0);
+                data[j * n + i] = (gain * 3.0 * (smooth.cbrt() - flat.max(1e-6).cbrt())) as f32;
+            }
+        }
+    }
+    Image::from_vec(n, n, data).unwrap()
+}
+
+#[test]
+fn brighter_is_more_visible_and_farther_is_less() {
+    let c = faceted_contrast(96, 0.02);
+    let s = MetricSettings::default();
+    let at = |d: f64, l: f64| run_contrast(&c, &Viewing::new(d, l), &s).probabilities;
+    let dim = at(0.5, 1.0);
+    let mid = at(0.5, 10.0);
+    let bright = at(0.5, 100.0);
+    assert!(dim.detect < mid.detect && mid.detect < bright.detect, "{dim:?} {mid:?} {bright:?}");
+    assert!(dim.mean < mid.mean && mid.mean < bright.mean);
+    let near = at(0.3, 100.0);
+    let far = at(2.0, 100.0);
+    assert!(near.detect > bright.detect && bright.detect > far.detect, "{near:?} {far:?}");
+    assert!(near.mean > far.mean);
+}
+
+#[test]
+fn detect_equals_naive_pooling_of_the_map() {
+    let c = faceted_contrast(48, 0.05);
+    let viewing = Viewing::new(0.3, 100.0); // σ = 0.3·18.9 ≈ 5.7 px
+    let s = MetricSettings::default();
+    let e = run_contrast(&c, &viewing, &s);
+    let u: Vec<f32> = e
+        .filtered_contrast
+        .data
+        .iter()
+        .map(|&c| c.abs().powf(3.5))
+        .collect();
+    let sigma = 0.3 * viewing.pixels_per_degree();
+    let naive = naive_pool(&u, 48, 48, sigma);
+    let nmax = naive.iter().copied().fold(0.0, f64::max);
+    let want = 1.0 - (-nmax).exp();
+    let umax = u.iter().copied().fold(0.0, f32::max) as f64;
+    // pooling.rs's bound: 1.2e-3·max u on the exponent, ×exp(−x) ≤ 1 on P (+ f32 slack).
+    assert!(
+        (e.probabilities.detect - want).abs() <= 1.2e-3 * umax + 1e-5,
+        "detect {} naive {want}",
+        e.probabilities.detect
+    );
+    assert!(e.probabilities.detect <= e.probabilities.max + 1e-6);
+}
+
+#[test]
+fn single_pixel_and_one_degree_region() {
+    let ppd = 31.5;
+    let sigma = 0.3 * ppd;
+    let (w, h) = (121, 121);
+    let pool = GaussianPool::new(sigma);
+    let mut s = PoolScratch::default();
+    // One pixel of P = 0.9 in the middle: P_loc = 1 − (1 − P)^{G(0)}, G(0) = 1/(Σ g)².
+    let p0: f64 = 0.9;
+    let mut u = vec![0.0f32; w * h];
+    u[60 * w + 60] = (-(1.0 - p0).ln()) as f32;
+    let fp = Footprint::full(w, h);
+    let r = aggregate(&u, &fp, pool.max_pooled(&u, w, h, &mut s));
+    let g1: f64 = (-60..=60)
+        .map(|n: i32| (-(f64::from(n * n)) / (2.0 * sigma * sigma)).exp())
+        .sum();
+    let want = 1.0 - (1.0 - p0).powf(1.0 / (g1 * g1));
+    // Recursive-Gaussian peak error ≤ 4.6e-4 relative per axis (pooling.rs), ×2 axes.
+    assert!((r.detect / want - 1.0).abs() < 1.5e-3, "{} vs {want}", r.detect);
+    assert!((r.max - p0).abs() < 1e-6);
+    assert!((r.psum - p0).abs() < 1e-6);
+    assert!((r.mean - p0 / (w * h) as f64).abs() < 1e-9);
+    // A disc of 1° diameter with P = 0.5: at its centre the Gaussian mass inside is
+    // 1 − exp(−r²/(2σ²)) = 1 − exp(−0.25/0.18), so P_loc = 1 − 0.5^0.7506.
+    let rad = 0.5 * ppd;
+    let p1: f64 = 0.5;
+    for (k, v) in u.iter_mut().enumerate() {
+        let (x, y) = ((k % w) as f64 - 60.0, (k / w) as f64 - 60.0);
+        *v = if x * x + y * y <= rad * rad {
+            (-(1.0 - p1).ln()) as f32
+        } else {
+            0.0
+        };
+    }
+    let r = aggregate(&u, &fp, pool.max_pooled(&u, w, h, &mut s));
+    let mass = 1.0 - (-0.25f64 / 0.18).exp();
+    let want = 1.0 - (1.0 - p1).powf(mass);
+    // Pixelating a disc of radius 15.75 px changes the enclosed Gaussian mass by ~1%.
+    assert!((r.detect / want - 1.0).abs() < 0.01, "{} vs {want}", r.detect);
+    assert!((r.max - p1).abs() < 1e-6);
+}
+
+#[test]
+fn identical_images_give_zero_and_swapping_is_symmetric() {
+    let n = 40;
+    let cov = Image::from_vec(
+        n,
+        n,
+        (0..n * n)
+            .map(|k| if (k % n) > 8 && (k % n) < 30 { 1.0 } else { 0.0 })
+            .collect(),
+    )
+    .unwrap();
+    let reference = Image::from_vec(
+        n,
+        n,
+        (0..n * n)
+            .map(|k| if cov.data[k] > 0.0 { 0.2 + 0.01 * (k % 17) as f32 } else { 0.18 })
+            .collect(),
+    )
+    .unwrap();
+    let mut lod = reference.clone();
+    for (k, v) in lod.data.iter_mut().enumerate() {
+        if k % 5 == 0 && cov.data[k] > 0.0 {
+            *v *= 1.1;
+        }
+    }
+    let v = Viewing::new(0.3, 100.0);
+    let s = MetricSettings::default();
+    let same = evaluate(&reference, &cov, &reference, &cov, &v, &s).unwrap();
+    assert!(same.visibility.data.iter().all(|&p| p == 0.0));
+    assert_eq!(same.probabilities, Probabilities::default());
+    let a = evaluate(&reference, &cov, &lod, &cov, &v, &s).unwrap();
+    let b = evaluate(&lod, &cov, &reference, &cov, &v, &s).unwrap();
+    assert!(a.probabilities.detect > 0.0);
+    assert_eq!(a.probabilities, b.probabilities); // FFT(−C) = −FFT(C) exactly
+    assert_eq!(a.visibility, b.visibility);
+    // Masking (SPEC §2.7) only ever lowers visibility.
+    let m = MetricSettings {
+        masking: true,
+        ..s
+    };
+    let am = evaluate(&reference, &cov, &lod, &cov, &v, &m).unwrap();
+    assert!(am.probabilities.detect <= a.probabilities.detect);
+    assert!(am.probabilities.mean <= a.probabilities.mean);
+}
+
+#[test]
+fn non_finite_input_is_an_error() {
+    let ok = Image::filled(16, 16, 0.5);
+    let v = Viewing::default();
+    let s = MetricSettings::default();
+    for bad_value in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut bad = ok.clone();
+        bad.data[37] = bad_value;
+        for k in 0..4 {
+            let mut imgs = [&ok, &ok, &ok, &ok];
+            imgs[k] = &bad;
+            let r = evaluate(imgs[0], imgs[1], imgs[2], imgs[3], &v, &s);
+            assert!(matches!(r, Err(MetricError::NonFinite { x: 5, y: 2, .. })), "{k}: {r:?}");
+        }
+    }
+    let bad_settings = MetricSettings {
+        beta: f64::NAN,
+        ..s
+    };
+    assert!(evaluate(&ok, &ok, &ok, &ok, &v, &bad_settings).is_err());
+    assert!(evaluate(&ok, &ok, &ok, &ok, &Viewing::new(0.0, 10.0), &s).is_err());
+}

@@ -8,6 +8,7 @@ use super::analytic::{self, Sphere};
 use super::*;
 use crate::camera::{view_directions, Bounds, Camera, Projection};
 use crate::procedural;
+use crate::scene::Texture;
 
 /// splitmix64, for seeded test rays.
 struct Rng(u64);
@@ -248,34 +249,12 @@ fn faces_are_two_sided_and_lights_follow_their_frames() {
 }
 
 #[test]
-fn textures_are_bilinear_with_repeat_wrap() {
-    let tex = Texture {
-        width: 2,
-        height: 2,
-        texels: vec![0.0, 1.0, 0.5, 0.25],
-    };
-    // Texel centres.
-    assert_eq!(sample_bilinear(&tex, Vec2::new(0.25, 0.25)), 0.0);
-    assert_eq!(sample_bilinear(&tex, Vec2::new(0.75, 0.25)), 1.0);
-    assert_eq!(sample_bilinear(&tex, Vec2::new(0.25, 0.75)), 0.5);
-    // Midway between the two top texels.
-    assert!((sample_bilinear(&tex, Vec2::new(0.5, 0.25)) - 0.5).abs() < 1e-6);
-    // u = 0 is midway between texel 1 (wrapped from the right) and texel 0.
-    assert!((sample_bilinear(&tex, Vec2::new(0.0, 0.25)) - 0.5).abs() < 1e-6);
-    // Repeat: shifting by whole periods changes nothing.
-    let a = sample_bilinear(&tex, Vec2::new(0.3, 0.6));
-    let b = sample_bilinear(&tex, Vec2::new(-1.7, 3.6));
-    assert!((a - b).abs() < 1e-5);
-
+fn textures_multiply_the_base_luminance_bilinearly() {
     // In a render, a = base luminance × texture(uv).
     let mut m = single_triangle();
     m.materials = vec![Material {
         base_luminance: 0.5,
-        texture: Some(Arc::new(Texture {
-            width: 1,
-            height: 1,
-            texels: vec![0.4],
-        })),
+        texture: Some(Arc::new(Texture::new(2, 1, vec![0.4, 0.8]))),
     }];
     let r = Renderer::new(&m).unwrap();
     let cam = Camera::new(&Bounds::of_model(&m), Vec3::Z, 20.0, &Projection::default()).unwrap();
@@ -286,7 +265,11 @@ fn textures_are_bilinear_with_repeat_wrap() {
         .value
         .get(c, c)
         .unwrap();
-    assert!((v - 0.2).abs() < 1e-6, "{v}");
+    // The centre pixel's samples sit at uv ≈ (0.5, 0.5): midway between the two texel
+    // centres (u = 0.25, 0.75), so the texture term is 0.6 and a = 0.5 × 0.6. (Their centroid
+    // is half a pixel, 0.015 object units, right of the principal point: u = (1 + x)/2 on this
+    // triangle moves by 0.008, the texture term by 0.006, v by 0.003; hence 5e-3.)
+    assert!((v - 0.3).abs() < 5e-3, "{v}");
 }
 
 #[test]
@@ -324,11 +307,7 @@ fn bad_models_are_errors_naming_the_part() {
     let mut m = good.clone();
     m.materials = vec![Material {
         base_luminance: 1.0,
-        texture: Some(Arc::new(Texture {
-            width: 2,
-            height: 2,
-            texels: vec![1.0],
-        })),
+        texture: Some(Arc::new(Texture::new(2, 2, vec![1.0]))),
     }];
     assert!(matches!(Renderer::new(&m), Err(RenderError::BadTexture { .. })));
     // Degenerate triangles are dropped and counted, the rest render.
