@@ -26,7 +26,7 @@ use crate::scene::{self, Document, LoadedModel, Model, SceneError};
 /// Largest accepted bounding-sphere deviation of an LOD from the reference, as a fraction of the
 /// reference radius: `(|c_lod − c_ref| + |r_lod − r_ref|) / r_ref`. Measured on the shared
 /// gltfpack chains (bunny, spot, fandisk down to 3 % of the triangles) the deviation stays
-/// below 0.012 (see `docs/models.md`); 0.05 (5 %) leaves room for aggressive simplification
+/// below 0.006 (see `docs/models.md`); 0.05 (5 %) leaves room for aggressive simplification
 /// while still flagging LODs exported in other units, shifted pivots or missing parts.
 pub const BOUNDS_TOLERANCE: f32 = 0.05;
 
@@ -512,7 +512,12 @@ impl LodChain {
                 })
                 .collect();
             let mut drawn = Vec::new();
-            let name = format!("{} LOD{level}", Path::new(doc.file()).file_stem().map_or_else(|| doc.file().into(), |s| s.to_string_lossy()));
+            let name = format!(
+                "{} LOD{level}",
+                Path::new(doc.file())
+                    .file_stem()
+                    .map_or_else(|| doc.file().into(), |s| s.to_string_lossy())
+            );
             let loaded = doc.build(&name, &mut |n, node_name| match node_group.get(&n) {
                 Some((key, l)) => {
                     if chosen.get(key) == Some(l) {
@@ -560,10 +565,12 @@ impl LodChain {
             else {
                 continue;
             };
-            let list = ext
-                .get("ids")
-                .and_then(|v| v.as_array())
-                .ok_or_else(|| invalid(doc.file(), format!("node {n}: MSFT_lod without an `ids` array")))?;
+            let list = ext.get("ids").and_then(|v| v.as_array()).ok_or_else(|| {
+                invalid(
+                    doc.file(),
+                    format!("node {n}: MSFT_lod without an `ids` array"),
+                )
+            })?;
             let mut v = Vec::new();
             for id in list {
                 let i = id
@@ -571,7 +578,10 @@ impl LodChain {
                     .map(|i| i as usize)
                     .filter(|&i| i < json.nodes.len())
                     .ok_or_else(|| {
-                        invalid(doc.file(), format!("node {n}: MSFT_lod id {id} is not a node index"))
+                        invalid(
+                            doc.file(),
+                            format!("node {n}: MSFT_lod id {id} is not a node index"),
+                        )
                     })?;
                 v.push(i);
             }
@@ -595,17 +605,20 @@ impl LodChain {
             ));
         }
         let nlevels = 1 + counts.iter().max().copied().unwrap_or(0);
-        let stem = Path::new(doc.file())
-            .file_stem()
-            .map_or_else(|| doc.file().to_owned(), |s| s.to_string_lossy().into_owned());
+        let stem = Path::new(doc.file()).file_stem().map_or_else(
+            || doc.file().to_owned(),
+            |s| s.to_string_lossy().into_owned(),
+        );
         let mut lods = Vec::new();
         let mut origins = Vec::new();
         for level in 0..nlevels {
-            let loaded = doc.build(&format!("{stem} MSFT_lod {level}"), &mut |n, _| {
-                match ids.get(&n) {
-                    Some(v) if level > 0 && !v.is_empty() => Visit::Replace(v[(level - 1).min(v.len() - 1)]),
-                    _ => Visit::Include,
+            let loaded = doc.build(&format!("{stem} MSFT_lod {level}"), &mut |n, _| match ids
+                .get(&n)
+            {
+                Some(v) if level > 0 && !v.is_empty() => {
+                    Visit::Replace(v[(level - 1).min(v.len() - 1)])
                 }
+                _ => Visit::Include,
             })?;
             warnings.extend(loaded.warnings);
             lods.push(loaded.model);
@@ -654,7 +667,15 @@ impl LodChain {
         ratios: &[f32],
         options: &SimplifyOptions,
     ) -> Result<Self, LodError> {
-        Self::generate_inner(reference, None, lod0, LodOrigin::Given, ratios, options, false)
+        Self::generate_inner(
+            reference,
+            None,
+            lod0,
+            LodOrigin::Given,
+            ratios,
+            options,
+            false,
+        )
     }
 
     fn generate_inner(
@@ -666,7 +687,10 @@ impl LodChain {
         options: &SimplifyOptions,
         lod0_normals_computed: bool,
     ) -> Result<Self, LodError> {
-        if let Some(r) = ratios.iter().find(|r| r.is_nan() || **r <= 0.0 || **r > 1.0) {
+        if let Some(r) = ratios
+            .iter()
+            .find(|r| r.is_nan() || **r <= 0.0 || **r > 1.0)
+        {
             return Err(invalid(
                 format!("simplification of {:?}", lod0.name),
                 format!("triangle ratio {r} is not in (0, 1]"),
@@ -762,7 +786,10 @@ mod tests {
                 let p = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
                 m.positions.push(p);
                 m.normals.push(p);
-                m.uvs.push(glam::Vec2::new(i as f32 / n as f32, j as f32 / rings as f32));
+                m.uvs.push(glam::Vec2::new(
+                    i as f32 / n as f32,
+                    j as f32 / rings as f32,
+                ));
             }
         }
         let row = n + 1;
@@ -819,8 +846,16 @@ mod tests {
         assert!((chain.info[1].bounds_deviation - 0.01 / r).abs() < 1e-5);
         assert!((chain.info[2].bounds_deviation - 0.2 / r).abs() < 1e-5);
         assert_eq!(chain.warnings.len(), 1, "{:?}", chain.warnings);
-        assert!(chain.warnings[0].starts_with("LOD 2 "), "{}", chain.warnings[0]);
-        assert!(chain.warnings[0].contains("23.1 %"), "{}", chain.warnings[0]);
+        assert!(
+            chain.warnings[0].starts_with("LOD 2 "),
+            "{}",
+            chain.warnings[0]
+        );
+        assert!(
+            chain.warnings[0].contains("23.1 %"),
+            "{}",
+            chain.warnings[0]
+        );
         // A separate reference: deviations are measured against it.
         let chain = LodChain::from_models(
             Some(cube_model(1.2, Vec3::ZERO)),
@@ -848,7 +883,11 @@ mod tests {
             // meshopt stops within a few collapses of the target on a closed smooth mesh; the
             // seam (duplicated vertices at u = 0/1) only collapses along itself.
             assert!((got - want).abs() <= 0.1 * want, "LOD {k}: {got} vs {want}");
-            let LodOrigin::Generated { relative_error, absolute_error, .. } = chain.info[k].origin
+            let LodOrigin::Generated {
+                relative_error,
+                absolute_error,
+                ..
+            } = chain.info[k].origin
             else {
                 panic!("origin")
             };
@@ -885,8 +924,12 @@ mod tests {
         let ind = w.indices(&idx);
         let ind1 = w.indices(&idx[..30]); // LOD1: 10 triangles (coarser stand-in)
         let _ = &n;
-        let m0 = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "indices": ind})]);
-        let m1 = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "indices": ind1})]);
+        let m0 = w.mesh(vec![
+            json!({"attributes": {"POSITION": pos}, "indices": ind}),
+        ]);
+        let m1 = w.mesh(vec![
+            json!({"attributes": {"POSITION": pos}, "indices": ind1}),
+        ]);
         let a0 = w.node(json!({"name": "Box_LOD0", "mesh": m0}));
         let a1 = w.node(json!({"name": "Box_LOD1", "mesh": m1}));
         let b0 = w.node(json!({"name": "Lid_LOD0", "mesh": m0, "translation": [0.0, 0.2, 0.0]}));
@@ -899,13 +942,21 @@ mod tests {
         let LodOrigin::NamedNodes { level, nodes, .. } = &chain.info[1].origin else {
             panic!()
         };
-        assert_eq!((*level, nodes.clone()), (1, vec!["Box_LOD1".to_string(), "Lid_LOD0".to_string()]));
-        assert!(chain.warnings.iter().any(|w| w.contains("different level sets")));
+        assert_eq!(
+            (*level, nodes.clone()),
+            (1, vec!["Box_LOD1".to_string(), "Lid_LOD0".to_string()])
+        );
+        assert!(chain
+            .warnings
+            .iter()
+            .any(|w| w.contains("different level sets")));
         // A file without such names is an error naming it.
         let mut w = GltfWriter::new();
         w.add_triangle_mesh(&p, None, &idx, json!({"name": "plain"}));
         let path2 = tmp_file("plain", &w.to_gltf_embedded());
-        let e = LodChain::from_named_nodes(&path2, None).unwrap_err().to_string();
+        let e = LodChain::from_named_nodes(&path2, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("plain.gltf") && e.contains("_LOD"), "{e}");
         std::fs::remove_dir_all(path.parent().unwrap()).ok();
         std::fs::remove_dir_all(path2.parent().unwrap()).ok();
@@ -919,9 +970,15 @@ mod tests {
         let ind = w.indices(&idx);
         let ind1 = w.indices(&idx[..18]);
         let ind2 = w.indices(&idx[..6]);
-        let m0 = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "indices": ind})]);
-        let m1 = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "indices": ind1})]);
-        let m2 = w.mesh(vec![json!({"attributes": {"POSITION": pos}, "indices": ind2})]);
+        let m0 = w.mesh(vec![
+            json!({"attributes": {"POSITION": pos}, "indices": ind}),
+        ]);
+        let m1 = w.mesh(vec![
+            json!({"attributes": {"POSITION": pos}, "indices": ind1}),
+        ]);
+        let m2 = w.mesh(vec![
+            json!({"attributes": {"POSITION": pos}, "indices": ind2}),
+        ]);
         // Nodes 0 and 1 are the coarse levels (outside the scene); node 2 is LOD 0 under a
         // translated parent (node 3).
         let l1 = w.node(json!({"mesh": m1}));
@@ -943,7 +1000,9 @@ mod tests {
         // Bad ids are errors naming the node.
         w.json_mut()["nodes"][l0]["extensions"]["MSFT_lod"]["ids"] = json!([1, 99]);
         let path2 = tmp_file("msft-bad", &w.to_gltf_embedded());
-        let e = LodChain::from_msft_lod(&path2, None).unwrap_err().to_string();
+        let e = LodChain::from_msft_lod(&path2, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("node 2") && e.contains("99"), "{e}");
         std::fs::remove_dir_all(path.parent().unwrap()).ok();
         std::fs::remove_dir_all(path2.parent().unwrap()).ok();
@@ -968,14 +1027,20 @@ mod tests {
         );
         let t: LodSource =
             toml::from_str("kind = \"simplify\"\nfile = \"x.glb\"\nratios = [0.5]").unwrap();
-        assert!(matches!(t, LodSource::Simplify { options, .. } if options == SimplifyOptions::default()));
+        assert!(
+            matches!(t, LodSource::Simplify { options, .. } if options == SimplifyOptions::default())
+        );
     }
 
     #[test]
     fn shared_chains_from_files_are_aligned_and_coarser() {
         for stem in ["stanford-bunny", "spot", "fandisk"] {
             let names: Vec<String> = std::iter::once(format!("{stem}.glb"))
-                .chain(["0.5", "0.25", "0.1", "0.03"].iter().map(|r| format!("{stem}-{r}.glb")))
+                .chain(
+                    ["0.5", "0.25", "0.1", "0.03"]
+                        .iter()
+                        .map(|r| format!("{stem}-{r}.glb")),
+                )
                 .collect();
             let mut paths = Vec::new();
             for n in &names {
@@ -990,7 +1055,10 @@ mod tests {
             let dev: Vec<f32> = chain.info.iter().map(|i| i.bounds_deviation).collect();
             eprintln!("{stem}: triangles {counts:?}, bounds deviation {dev:?}");
             assert!(
-                chain.warnings.iter().all(|w| !w.contains("bounding sphere")),
+                chain
+                    .warnings
+                    .iter()
+                    .all(|w| !w.contains("bounding sphere")),
                 "{stem}: {:?}",
                 chain.warnings
             );
@@ -1002,9 +1070,15 @@ mod tests {
         let Some(p) = shared_model("stanford-bunny.glb") else {
             return;
         };
-        let chain =
-            LodChain::load(&LodSource::Simplify { file: p, ratios: vec![0.5, 0.25, 0.1], options: SimplifyOptions::default() }, None)
-                .unwrap();
+        let chain = LodChain::load(
+            &LodSource::Simplify {
+                file: p,
+                ratios: vec![0.5, 0.25, 0.1],
+                options: SimplifyOptions::default(),
+            },
+            None,
+        )
+        .unwrap();
         let n0 = chain.info[0].triangles as f64;
         assert_eq!(n0, 69_451.0);
         for (k, ratio) in [(1, 0.5), (2, 0.25), (3, 0.1)] {
@@ -1014,11 +1088,49 @@ mod tests {
             assert!((got / (ratio * n0) - 1.0).abs() < 0.05, "LOD {k}: {got}");
             assert!(chain.info[k].bounds_deviation < BOUNDS_TOLERANCE);
             // Normals were computed for the bunny (no NORMAL): Auto recomputes them.
-            assert!(chain.lods[k].normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
+            assert!(chain.lods[k]
+                .normals
+                .iter()
+                .all(|n| (n.length() - 1.0).abs() < 1e-4));
         }
         eprintln!(
             "bunny generated: {:?}",
-            chain.info.iter().map(|i| (i.triangles, i.origin.clone())).collect::<Vec<_>>()
+            chain
+                .info
+                .iter()
+                .map(|i| (i.triangles, i.origin.clone()))
+                .collect::<Vec<_>>()
         );
+    }
+
+    /// Edges used by exactly one triangle, over positions welded by exact position.
+    fn open_edges(m: &Model) -> usize {
+        let (remap, _) = crate::scene::normals::weld_by_position(&m.positions);
+        let mut count: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                let (a, b) = (remap[t[k] as usize], remap[t[(k + 1) % 3] as usize]);
+                *count.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        count.values().filter(|&&c| c == 1).count()
+    }
+
+    #[test]
+    fn spot_simplification_keeps_uv_seams_closed() {
+        let Some(p) = shared_model("spot.glb") else {
+            return;
+        };
+        let chain =
+            LodChain::simplified(&p, &[0.5, 0.25], &SimplifyOptions::default(), None).unwrap();
+        let open0 = open_edges(&chain.lods[0]);
+        for k in 1..chain.len() {
+            // Spot is closed once welded: the seams (duplicated vertices with other UVs) must
+            // not open into cracks, and UVs must survive on every kept vertex.
+            assert!(open_edges(&chain.lods[k]) <= open0, "LOD {k}");
+            assert_eq!(chain.lods[k].uvs.len(), chain.lods[k].positions.len());
+            assert!(chain.lods[k].materials[0].texture.is_some());
+        }
+        assert!(chain.info[2].triangles < chain.info[1].triangles);
     }
 }

@@ -250,6 +250,8 @@ pub struct Renderer {
     source: Vec<u32>,
     materials: Vec<Material>,
     has_uvs: bool,
+    /// Depth of the BVH (root = 1), measured after the build.
+    depth: usize,
     triangles: usize,
     dropped: usize,
     build_time: Duration,
@@ -420,6 +422,7 @@ impl Renderer {
             });
             source.push(t as u32);
         }
+        let depth = bvh_depth(&bvh);
         Ok(Renderer {
             bvh,
             rt,
@@ -427,6 +430,7 @@ impl Renderer {
             source,
             materials,
             has_uvs,
+            depth,
             triangles: tris.len(),
             dropped,
             build_time,
@@ -524,11 +528,12 @@ impl Renderer {
         let s = ctx.s;
         let rows = vband.len() / width;
         let inv_s = 1.0 / s as f64;
-        let mut vsum = vec![0.0f32; vband.len()];
-        let mut hsum = vec![0u32; vband.len()];
-        let mut hits = 0u64;
         let sample_cols = width * s;
         let sample_rows = rows * s;
+        // Per-sample values and hits, then a per-pixel sum in a fixed order (sub-row, then
+        // sub-column), so a pixel does not depend on how samples were grouped into packets.
+        let mut sval = vec![0.0f32; sample_cols * sample_rows];
+        let mut shit = vec![false; sample_cols * sample_rows];
         let mut out = [Hit::MISS; packet::LANES];
         let mut sy = 0;
         while sy < sample_rows {
@@ -549,17 +554,14 @@ impl Renderer {
                 }
                 packet::trace(self, &rays, &mut out);
                 for b in 0..rows_here {
-                    let prow = (sy + b) / s;
                     for a in 0..cols_here {
-                        let lane = b * packet::LANES_X + a;
-                        let px = prow * width + (sx + a) / s;
-                        let h = out[lane];
+                        let h = out[b * packet::LANES_X + a];
+                        let k = (sy + b) * sample_cols + sx + a;
                         if h.slot != u32::MAX {
-                            vsum[px] += self.shade(ctx, &h, rays.dir(lane));
-                            hsum[px] += 1;
-                            hits += 1;
+                            sval[k] = self.shade(ctx, &h, rays.dir(b * packet::LANES_X + a));
+                            shit[k] = true;
                         } else {
-                            vsum[px] += ctx.settings.background;
+                            sval[k] = ctx.settings.background;
                         }
                     }
                 }
@@ -568,9 +570,21 @@ impl Renderer {
             sy += rows_here;
         }
         let inv = 1.0 / (s * s) as f32;
-        for i in 0..vband.len() {
-            vband[i] = vsum[i] * inv;
-            cband[i] = hsum[i] as f32 * inv;
+        let mut hits = 0u64;
+        for pr in 0..rows {
+            for pc in 0..width {
+                let (mut v, mut h) = (0.0f32, 0u32);
+                for b in 0..s {
+                    let row = (pr * s + b) * sample_cols + pc * s;
+                    for a in 0..s {
+                        v += sval[row + a];
+                        h += u32::from(shit[row + a]);
+                    }
+                }
+                vband[pr * width + pc] = v * inv;
+                cband[pr * width + pc] = h as f32 * inv;
+                hits += u64::from(h);
+            }
         }
         hits
     }
@@ -630,6 +644,22 @@ impl Renderer {
             Hit::MISS
         }
     }
+}
+
+/// The number of levels of a BVH2 (1 for a lone root leaf).
+fn bvh_depth(bvh: &Bvh2) -> usize {
+    let mut deepest = 0;
+    let mut todo = vec![(0usize, 1usize)];
+    while let Some((i, d)) = todo.pop() {
+        let Some(node) = bvh.nodes.get(i) else { continue };
+        deepest = deepest.max(d);
+        if node.prim_count == 0 {
+            let c = node.first_index as usize;
+            todo.push((c, d + 1));
+            todo.push((c + 1, d + 1));
+        }
+    }
+    deepest
 }
 
 /// Pixel rows per parallel work item.

@@ -364,8 +364,8 @@ impl<'a> Table<'a> {
         self.probabilities.get(flat_index).map(|v| v.get())
     }
     /// The bytes of `count` consecutive stored values from a flat [`index`](Self::index) on: `2 · count`
-    /// bytes, each value a little-endian u16. `None` when the run leaves the table. This is how the runtime
-    /// reads one grid cell's values for all LODs at once.
+    /// bytes, each value a little-endian u16. `None` when the run leaves the table. With `count = lod_count()`
+    /// and the flat index of a cell's LOD 0, this is one grid cell's values for all LODs.
     #[inline]
     pub fn raw_bytes(&self, flat_index: usize, count: usize) -> Option<&'a [u8]> {
         let end = flat_index.checked_add(count)?;

@@ -348,7 +348,7 @@ pub fn manifest_jobs(
     })?;
     let manifest: Manifest = toml::from_str(&text).map_err(|e| BatchError::Manifest {
         path: path.to_path_buf(),
-        message: e.to_string().trim_end().replace('\n', " "),
+        message: super::config::toml_message(&e, &text),
     })?;
     if manifest.model.is_empty() {
         return Err(BatchError::Manifest {

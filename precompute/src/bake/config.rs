@@ -317,7 +317,7 @@ impl RawConfig {
     pub fn from_toml(text: &str, origin: &Path) -> Result<Self, ConfigError> {
         toml::from_str(text).map_err(|e| ConfigError::Toml {
             path: origin.to_path_buf(),
-            message: e.to_string().trim_end().replace('\n', " "),
+            message: toml_message(&e, text),
         })
     }
 
@@ -437,6 +437,21 @@ impl RawConfig {
             ));
         }
         Ok(s)
+    }
+}
+
+/// A TOML error as one line: `line N: message` (the message names the key).
+pub(crate) fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let message = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let line = text
+                .get(..span.start)
+                .map_or(0, |t| t.matches('\n').count())
+                + 1;
+            format!("line {line}: {message}")
+        }
+        None => message,
     }
 }
 

@@ -214,7 +214,9 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         let job = match job {
             Ok(j) => j,
             Err((name, e)) => {
-                eprintln!("facetlod: {name}: {e}");
+                if total > 1 {
+                    eprintln!("facetlod: {name}: {e}");
+                }
                 failures.push((name, e.to_string()));
                 continue;
             }
@@ -235,9 +237,17 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             }
             Err(e) => {
                 reporter.end();
-                eprintln!("facetlod: {}: {e}", job.name);
+                if total > 1 {
+                    eprintln!("facetlod: {}: {e}", job.name);
+                }
                 failures.push((job.name.clone(), e.to_string()));
             }
+        }
+    }
+    if total == 1 {
+        if let Some((_, e)) = failures.pop() {
+            // One model: its own error is the one line (it names the file).
+            anyhow::bail!("{e}");
         }
     }
     if !failures.is_empty() {

@@ -275,8 +275,9 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
         for t in lines {
             plot.hlines.push((f64::from(t), format!("τ = {t}")));
         }
-        plot.save_png(path)?;
-        println!("plot written to {}", path.display());
+        plot.save_png(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        eprintln!("plot written to {}", path.display());
     }
     Ok(())
 }

@@ -5,9 +5,10 @@
 //! the compiler vectorises; no `target-cpu` needed).
 //!
 //! Each lane's result is that of obvhs's single-ray `RtTriangle::intersect` (Möller–Trumbore,
-//! the same arithmetic and the same `-0.0` edge rule) with the closest hit kept; ties in `t`
-//! go to the lower BVH slot, so the hit does not depend on traversal order or on which other
-//! rays share the packet.
+//! the same arithmetic) with the closest hit kept, except that the edge test has a tolerance of
+//! 1e-6 in barycentric units so rays cannot slip through shared edges; ties in `t` go to the
+//! lower BVH slot, so the hit does not depend on traversal order or on which other rays share
+//! the packet.
 
 use glam::Vec3A;
 
@@ -23,7 +24,10 @@ pub(crate) const LANES: usize = LANES_X * LANES_Y;
 type F = [f32; LANES];
 
 /// Traversal stack entries (a depth-first BVH2 traversal needs at most depth + 1).
-const STACK: usize = 96;
+const STACK: usize = 256;
+
+/// Barycentric tolerance of the triangle test (see [`intersect`]).
+const EDGE_EPS: f32 = 1e-6;
 
 /// Up to [`LANES`] rays from one origin; unused lanes are inactive.
 pub(crate) struct Packet {
@@ -93,7 +97,7 @@ fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32
 
 /// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]).
 pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
-    if r.bvh.max_depth + 2 > STACK {
+    if r.depth + 2 > STACK {
         // Deeper than the fixed stack: obvhs's own traversal, one ray at a time.
         for (lane, o) in out.iter_mut().enumerate() {
             *o = if p.active & (1 << lane) != 0 {
@@ -219,7 +223,11 @@ fn intersect(
         let u = (rx * e2.x + ry * e2.y + rz * e2.z) * inv_det;
         let v = (rx * e1.x + ry * e1.y + rz * e1.z) * inv_det;
         let w = 1.0 - u - v;
-        let inside = (u.to_bits() | v.to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+        // Watertight in practice: Möller–Trumbore's rounding can let a ray through the shared
+        // edge or vertex of two triangles (both tests fail by an ulp) onto the back of the
+        // object; a tolerance of EDGE_EPS in barycentric units closes those cracks (a ray
+        // within it of an edge hits both triangles at the same t and the lower slot wins).
+        let inside = u >= -EDGE_EPS && v >= -EDGE_EPS && w >= -EDGE_EPS;
         let t = ngc * inv_det;
         let closer = t < tmax[l] || (t == tmax[l] && s32 < slot[l]);
         let take = inside && inv_det != 0.0 && t >= 0.0 && closer;

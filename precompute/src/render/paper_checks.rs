@@ -73,12 +73,26 @@ fn facets(r: f64, segments: u32) -> Vec<Facet> {
         }
         let theta = mid.cos().atan2(mid.sin()); // signed angle from +Z towards +X
         let vert = |phi: f64| Vec3::new((r * phi.cos()) as f32, 0.0, (r * phi.sin()) as f32);
+        // Only facets whose both edges are in front of the perspective silhouette (the true
+        // surface's rays through the facet then hit the arc between the two edges).
+        let visible = |phi: f64| {
+            let radial = Vec3::new(phi.cos() as f32, 0.0, phi.sin() as f32);
+            (cam.position - vert(phi)).dot(radial) > 0.0
+        };
+        if !visible(pa) || !visible(pb) {
+            continue;
+        }
         let xa = cam.project(vert(pa)).unwrap().0 + half;
         let xb = cam.project(vert(pb)).unwrap().0 + half;
         let (xa, xb) = (xa.min(xb), xa.max(xb));
         // Pixels wholly inside the facet: [i, i + 1] ⊂ [xa, xb].
         let (i0, i1) = (xa.ceil() as usize, xb.floor() as usize);
-        if i1 < i0 + 8 {
+        let covered = (i0..i1).all(|i| {
+            (0..2).all(|row| {
+                flat.coverage.get(i, row) == Some(1.0) && ideal.coverage.get(i, row) == Some(1.0)
+            })
+        });
+        if i1 < i0 + 8 || !covered {
             continue;
         }
         // Object x per pixel from the facet's endpoints (perspective is nearly affine on a
@@ -277,3 +291,4 @@ fn figure1_profiles_follow_the_analytic_cylinder() {
     assert!(max_dev[0] > max_dev[1] && max_dev[1] > max_dev[2], "{max_dev:?}");
     assert!(max_dev[0] < 0.36, "{max_dev:?}");
 }
+

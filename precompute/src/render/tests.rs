@@ -47,6 +47,8 @@ fn packets_agree_with_obvhs_single_ray_traversal() {
             packet::trace(&r, &p, &mut out);
             for (lane, h) in out.iter().enumerate() {
                 let single = r.trace_single(o, p.dir(lane));
+                // The packet test closes edge cracks (tolerance 1e-6): on these random rays
+                // it must agree with obvhs on hit or miss.
                 assert_eq!(h.slot == u32::MAX, single.slot == u32::MAX, "{}", model.name);
                 if h.slot != u32::MAX {
                     // Same closest distance; the slot may differ only on an exact tie.

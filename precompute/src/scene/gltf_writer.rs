@@ -98,7 +98,7 @@ impl GltfWriter {
 
     /// Appends bytes (4-aligned) as a new buffer view; returns its index.
     pub fn push_view(&mut self, bytes: &[u8], byte_stride: Option<usize>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let offset = self.bin.len();
@@ -181,7 +181,11 @@ impl GltfWriter {
 
     /// Adds a mesh from primitive JSON objects; returns its index.
     pub fn mesh(&mut self, primitives: Vec<Value>) -> usize {
-        push_to(&mut self.json, "meshes", json!({ "primitives": primitives }))
+        push_to(
+            &mut self.json,
+            "meshes",
+            json!({ "primitives": primitives }),
+        )
     }
 
     /// Adds a node (any JSON object: `mesh`, `children`, `matrix`, `name`, …); returns its index.
@@ -258,11 +262,11 @@ impl GltfWriter {
     /// Binary glTF (`.glb`): header, JSON chunk (space-padded), BIN chunk (zero-padded).
     pub fn to_glb(&self) -> Vec<u8> {
         let mut json = self.finalised_json(None).to_string().into_bytes();
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let has_bin = !bin.is_empty();

@@ -13,9 +13,9 @@
 //! contract the renderer, the LOD stage and the bake share — see `docs/architecture.md`;
 //! `docs/models.md` records the loading choices.
 
-pub mod reader;
 pub mod gltf_writer;
 pub mod normals;
+pub mod reader;
 
 use std::path::Path;
 use std::sync::Arc;
@@ -265,21 +265,30 @@ impl Model {
         Ok(())
     }
 
-    /// Drops vertices no triangle references (keeping the order of the rest).
+    /// Drops vertices no triangle references, keeping the order of the rest (triangles with
+    /// out-of-range indices are left untouched; [`Model::check`] reports them).
     pub fn compact(&mut self) {
         let n = self.positions.len();
         let mut remap = vec![u32::MAX; n];
+        for t in &self.triangles {
+            for &v in t {
+                if let Some(r) = remap.get_mut(v as usize) {
+                    *r = 0;
+                }
+            }
+        }
         let mut next = 0u32;
+        for r in remap.iter_mut() {
+            if *r == 0 {
+                *r = next;
+                next += 1;
+            }
+        }
         for t in &mut self.triangles {
             for v in t.iter_mut() {
-                let Some(r) = remap.get_mut(*v as usize) else {
-                    continue;
-                };
-                if *r == u32::MAX {
-                    *r = next;
-                    next += 1;
+                if let Some(&r) = remap.get(*v as usize) {
+                    *v = r;
                 }
-                *v = *r;
             }
         }
         fn apply<T: Copy + Default>(v: &mut Vec<T>, remap: &[u32], count: usize) {

@@ -331,7 +331,11 @@ impl Document {
                 extension: ext.clone(),
             });
         }
-        if root.extensions_used.iter().any(|e| e == "KHR_texture_transform") {
+        if root
+            .extensions_used
+            .iter()
+            .any(|e| e == "KHR_texture_transform")
+        {
             warnings.push(format!(
                 "{file}: KHR_texture_transform is not applied (texture coordinates used as stored)"
             ));
@@ -386,8 +390,9 @@ impl Document {
         } else if uri.contains(':') {
             return Err(self.invalid(what, format!("unsupported URI scheme in {uri:?}")));
         } else {
-            let decoded = percent_decode(uri)
-                .ok_or_else(|| self.invalid(what, format!("malformed percent-encoding in {uri:?}")))?;
+            let decoded = percent_decode(uri).ok_or_else(|| {
+                self.invalid(what, format!("malformed percent-encoding in {uri:?}"))
+            })?;
             let Some(base) = &self.base else {
                 return Err(self.invalid(
                     what,
@@ -450,9 +455,14 @@ impl Document {
         let nc = type_components(ty);
         let csize = component_size(ct);
         let esize = nc * csize;
-        let count = usize::try_from(acc.count.0)
-            .map_err(|_| self.invalid(&part, "count too large"))?;
-        let mut out = vec![0.0f32; count.checked_mul(nc).ok_or_else(|| self.invalid(&part, "count too large"))?];
+        let count =
+            usize::try_from(acc.count.0).map_err(|_| self.invalid(&part, "count too large"))?;
+        let mut out = vec![
+            0.0f32;
+            count
+                .checked_mul(nc)
+                .ok_or_else(|| self.invalid(&part, "count too large"))?
+        ];
         match acc.buffer_view {
             Some(view) => {
                 let (data, stride) = self.view_bytes(view.value(), &part)?;
@@ -542,7 +552,10 @@ impl Document {
         let buffer = self.buffers.get(view.buffer.value()).ok_or_else(|| {
             self.invalid(
                 part,
-                format!("buffer view {index} names buffer {} out of range", view.buffer.value()),
+                format!(
+                    "buffer view {index} names buffer {} out of range",
+                    view.buffer.value()
+                ),
             )
         })?;
         let off = view.byte_offset.map_or(0, |o| o.0 as usize);
@@ -578,14 +591,21 @@ impl Document {
         }
         let (v, nc) = self.read_accessor(index, part)?;
         if nc != 1 {
-            return Err(self.invalid(format!("{part} (accessor {index})"), "indices must be SCALAR"));
+            return Err(self.invalid(
+                format!("{part} (accessor {index})"),
+                "indices must be SCALAR",
+            ));
         }
         // u32 indices above 2^24 do not survive the f32 detour exactly; they are also beyond
         // any vertex count this tool handles (16.7 M vertices per primitive).
         Ok(v.into_iter().map(|x| x as u32).collect())
     }
 
-    fn read_vec<const N: usize>(&self, index: usize, part: &str) -> Result<Vec<[f32; N]>, SceneError> {
+    fn read_vec<const N: usize>(
+        &self,
+        index: usize,
+        part: &str,
+    ) -> Result<Vec<[f32; N]>, SceneError> {
         let (v, nc) = self.read_accessor(index, part)?;
         if nc != N {
             return Err(self.invalid(
@@ -602,12 +622,9 @@ impl Document {
     /// lists as a child, with a warning).
     pub fn scene_roots(&self, warnings: &mut Vec<String>) -> Result<Vec<usize>, SceneError> {
         let scene = match self.root.scene {
-            Some(s) => Some(
-                self.root
-                    .scenes
-                    .get(s.value())
-                    .ok_or_else(|| self.invalid("scene", format!("default scene {} out of range", s.value())))?,
-            ),
+            Some(s) => Some(self.root.scenes.get(s.value()).ok_or_else(|| {
+                self.invalid("scene", format!("default scene {} out of range", s.value()))
+            })?),
             None => self.root.scenes.first(),
         };
         match scene {
@@ -621,11 +638,10 @@ impl Document {
                         }
                     }
                 }
-                warnings.push(format!(
-                    "{}: no scenes; drawing every root node",
-                    self.file
-                ));
-                Ok((0..self.root.nodes.len()).filter(|&i| !is_child[i]).collect())
+                warnings.push(format!("{}: no scenes; drawing every root node", self.file));
+                Ok((0..self.root.nodes.len())
+                    .filter(|&i| !is_child[i])
+                    .collect())
             }
         }
     }
@@ -683,16 +699,15 @@ impl Document {
         };
         let format = image::guess_format(&bytes).map_err(|e| format!("{what}: {e}"))?;
         if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
-            return Err(format!("{what}: {format:?} is not a glTF base colour format (PNG, JPEG)"));
+            return Err(format!(
+                "{what}: {format:?} is not a glTF base colour format (PNG, JPEG)"
+            ));
         }
         let decoded = image::load_from_memory_with_format(&bytes, format)
             .map_err(|e| format!("{what}: cannot decode: {e}"))?;
         let rgb = decoded.to_rgb32f();
         let (width, height) = rgb.dimensions();
-        let rgb = rgb
-            .pixels()
-            .map(|p| p.0.map(srgb_to_linear))
-            .collect();
+        let rgb = rgb.pixels().map(|p| p.0.map(srgb_to_linear)).collect();
         Ok(LinearImage { width, height, rgb })
     }
 }
@@ -804,7 +819,9 @@ impl Builder<'_> {
             Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
         ) {
             self.stats.skipped_primitives += 1;
-            self.warn(format!("{part}: {mode:?} skipped (triangles only, SPEC §1)"));
+            self.warn(format!(
+                "{part}: {mode:?} skipped (triangles only, SPEC §1)"
+            ));
             return Ok(());
         }
         let Some(pos_acc) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {
@@ -815,7 +832,8 @@ impl Builder<'_> {
         if prim.targets.as_ref().is_some_and(|t| !t.is_empty()) {
             self.warn(format!("{part}: morph targets ignored (base mesh drawn)"));
         }
-        let positions = doc.read_vec::<3>(pos_acc.value(), &format!("{part} attribute POSITION"))?;
+        let positions =
+            doc.read_vec::<3>(pos_acc.value(), &format!("{part} attribute POSITION"))?;
         let nv = positions.len();
         let indices: Vec<u32> = match prim.indices {
             Some(i) => {
@@ -833,7 +851,7 @@ impl Builder<'_> {
         let mut tris: Vec<[u32; 3]> = Vec::new();
         match mode {
             Mode::Triangles => {
-                if indices.len() % 3 != 0 {
+                if !indices.len().is_multiple_of(3) {
                     self.warn(format!(
                         "{part}: {} indices is not a multiple of 3; the last {} ignored",
                         indices.len(),
@@ -883,14 +901,15 @@ impl Builder<'_> {
         };
         let tex_info = gm.and_then(|m| m.pbr_metallic_roughness.base_color_texture.as_ref());
         let uv_set = tex_info.map_or(0, |t| t.tex_coord);
-        let uvs: Option<Vec<[f32; 2]>> =
-            match prim.attributes.get(&Checked::Valid(Semantic::TexCoords(uv_set))) {
-                Some(a) => Some(doc.read_vec::<2>(
-                    a.value(),
-                    &format!("{part} attribute TEXCOORD_{uv_set}"),
-                )?),
-                None => None,
-            };
+        let uvs: Option<Vec<[f32; 2]>> = match prim
+            .attributes
+            .get(&Checked::Valid(Semantic::TexCoords(uv_set)))
+        {
+            Some(a) => {
+                Some(doc.read_vec::<2>(a.value(), &format!("{part} attribute TEXCOORD_{uv_set}"))?)
+            }
+            None => None,
+        };
         let uvs = match uvs {
             Some(u) if u.len() != nv => {
                 return Err(doc.invalid(
@@ -1058,7 +1077,13 @@ impl Builder<'_> {
         // SPEC §1: computed normals where NORMAL is absent (or unusable), over welded positions.
         if self.has_normal.iter().any(|h| !h) {
             let computed = angle_weighted_normals(&self.model.positions, &self.model.triangles);
-            for ((n, c), h) in self.model.normals.iter_mut().zip(computed).zip(&self.has_normal) {
+            for ((n, c), h) in self
+                .model
+                .normals
+                .iter_mut()
+                .zip(computed)
+                .zip(&self.has_normal)
+            {
                 if !h {
                     *n = c;
                 }

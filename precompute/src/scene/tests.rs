@@ -77,7 +77,9 @@ fn node_hierarchy_transforms_positions_and_normals() {
     let flat: Vec<f32> = n.iter().flatten().copied().collect();
     let nrm = w.floats(&flat, "VEC3");
     let ind = w.indices(&idx);
-    let mesh = w.mesh(vec![json!({"attributes": {"POSITION": pos, "NORMAL": nrm}, "indices": ind})]);
+    let mesh = w.mesh(vec![
+        json!({"attributes": {"POSITION": pos, "NORMAL": nrm}, "indices": ind}),
+    ]);
     let q = Quat::from_rotation_z(0.7);
     let child = w.node(json!({"mesh": mesh, "scale": [2.0, 1.0, 0.5],
         "rotation": q.to_array()}));
@@ -165,7 +167,12 @@ fn quantized_attributes_are_dequantized() {
 fn strips_fans_and_non_indexed_and_skipped_modes() {
     let mut w = GltfWriter::new();
     // A flat strip of 4 vertices (2 triangles) and a fan of 5 (3 triangles) in z = 0.
-    let strip = w.positions(&[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+    let strip = w.positions(&[
+        [0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+    ]);
     let fan = w.positions(&[
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
@@ -192,7 +199,10 @@ fn strips_fans_and_non_indexed_and_skipped_modes() {
         "{:?}",
         l.warnings
     );
-    assert!(l.warnings.iter().all(|w| w.starts_with("test.gltf: mesh 0 primitive")));
+    assert!(l
+        .warnings
+        .iter()
+        .all(|w| w.starts_with("test.gltf: mesh 0 primitive")));
     // All converted triangles face the same way (strip odd triangles swapped, fan consistent).
     let m = &l.model;
     for t in &m.triangles {
@@ -233,7 +243,8 @@ fn computed_normals_weld_seams_and_match_spec() {
 fn png_bytes(w: u32, h: u32, rgb: &[u8]) -> Vec<u8> {
     let img = ::image::RgbImage::from_raw(w, h, rgb.to_vec()).expect("image size");
     let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, ::image::ImageFormat::Png).expect("png");
+    img.write_to(&mut out, ::image::ImageFormat::Png)
+        .expect("png");
     out.into_inner()
 }
 
@@ -248,7 +259,9 @@ fn textured_writer(image_bytes: &[u8], factor: [f32; 4]) -> GltfWriter {
     j["textures"] = json!([{"source": 0, "sampler": 0}]);
     j["materials"] = json!([{"pbrMetallicRoughness": {
         "baseColorFactor": factor, "baseColorTexture": {"index": 0}}}]);
-    let mesh = w.mesh(vec![json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "material": 0})]);
+    let mesh = w.mesh(vec![
+        json!({"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "material": 0}),
+    ]);
     let node = w.node(json!({"mesh": mesh}));
     w.add_root(node);
     w
@@ -263,7 +276,10 @@ fn base_colour_texture_is_linear_luminance_with_wrap_modes() {
     let mat = &l.model.materials[0];
     let t = mat.texture.as_ref().expect("texture");
     assert_eq!((t.width, t.height), (2, 2));
-    assert_eq!((t.wrap_s, t.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
+    assert_eq!(
+        (t.wrap_s, t.wrap_t),
+        (Wrap::ClampToEdge, Wrap::MirroredRepeat)
+    );
     // Independent: sRGB 128 → ((128/255 + 0.055)/1.055)^2.4 = 0.21586.
     let grey = ((128.0f32 / 255.0 + 0.055) / 1.055).powf(2.4);
     let want = [0.2126, 0.7152, 0.0722, grey];
@@ -305,7 +321,9 @@ fn undecodable_or_missing_texture_falls_back_to_factor() {
     assert!(l.model.materials[0].texture.is_none());
     assert!((l.model.materials[0].base_luminance - 0.5).abs() < 1e-6);
     assert!(
-        l.warnings.iter().any(|w| w.contains("base colour texture 0") && w.contains("factor")),
+        l.warnings
+            .iter()
+            .any(|w| w.contains("base colour texture 0") && w.contains("factor")),
         "{:?}",
         l.warnings
     );
@@ -316,7 +334,11 @@ fn undecodable_or_missing_texture_falls_back_to_factor() {
     std::fs::write(dir.join("m.gltf"), w.to_gltf_embedded()).unwrap();
     let l = load(dir.join("m.gltf")).unwrap();
     assert!(l.model.materials[0].texture.is_none());
-    assert!(l.warnings.iter().any(|w| w.contains("missing.png")), "{:?}", l.warnings);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("missing.png")),
+        "{:?}",
+        l.warnings
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -326,15 +348,23 @@ fn unsupported_required_extension_is_refused_by_name() {
     w.json_mut()["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
     let e = load_w(&w).unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("KHR_draco_mesh_compression") && msg.contains("test.gltf"), "{msg}");
+    assert!(
+        msg.contains("KHR_draco_mesh_compression") && msg.contains("test.gltf"),
+        "{msg}"
+    );
     w.json_mut()["extensionsRequired"] = json!(["EXT_meshopt_compression"]);
-    assert!(matches!(load_w(&w), Err(SceneError::UnsupportedExtension { extension, .. })
-        if extension == "EXT_meshopt_compression"));
+    assert!(
+        matches!(load_w(&w), Err(SceneError::UnsupportedExtension { extension, .. })
+        if extension == "EXT_meshopt_compression")
+    );
 }
 
 fn err_text(r: Result<LoadedModel, SceneError>) -> String {
     match r {
-        Ok(l) => panic!("expected an error, loaded {} triangles", l.model.triangle_count()),
+        Ok(l) => panic!(
+            "expected an error, loaded {} triangles",
+            l.model.triangle_count()
+        ),
         Err(e) => e.to_string(),
     }
 }
@@ -361,7 +391,11 @@ fn truncated_and_corrupt_files_are_errors_not_panics() {
         }
         let _ = load_bytes(&b, "flip.glb", None);
     }
-    let j = err_text(load_bytes(b"{\"asset\": {\"version\": \"2.0\"", "bad.gltf", None));
+    let j = err_text(load_bytes(
+        b"{\"asset\": {\"version\": \"2.0\"",
+        "bad.gltf",
+        None,
+    ));
     assert!(j.contains("bad.gltf") && j.contains("JSON"), "{j}");
     let j = err_text(load_bytes(b"", "empty.gltf", None));
     assert!(j.contains("empty.gltf"), "{j}");
@@ -397,12 +431,18 @@ fn bad_indices_accessors_and_references_are_named() {
     let mut w = GltfWriter::new();
     w.add_triangle_mesh(&p, Some(&n), &idx, json!({}));
     let e = err_text(load_w(&w));
-    assert!(e.contains("mesh 0 primitive 0 indices") && e.contains("99"), "{e}");
+    assert!(
+        e.contains("mesh 0 primitive 0 indices") && e.contains("99"),
+        "{e}"
+    );
 
     let mut w = cube_writer();
     w.json_mut()["accessors"][0]["count"] = json!(1000);
     let e = err_text(load_w(&w));
-    assert!(e.contains("attribute POSITION") && e.contains("overrun"), "{e}");
+    assert!(
+        e.contains("attribute POSITION") && e.contains("overrun"),
+        "{e}"
+    );
 
     let mut w = cube_writer();
     w.json_mut()["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(42);
@@ -458,7 +498,10 @@ fn empty_meshes_and_no_triangles() {
     let node = w.node(json!({"mesh": empty}));
     w.add_root(node);
     let l = load_w(&w).unwrap();
-    assert!(l.warnings.iter().any(|w| w.contains("mesh 1: no primitives")));
+    assert!(l
+        .warnings
+        .iter()
+        .any(|w| w.contains("mesh 1: no primitives")));
 
     let mut w = GltfWriter::new();
     let empty = w.mesh(vec![]);
@@ -467,7 +510,12 @@ fn empty_meshes_and_no_triangles() {
     assert!(matches!(load_w(&w), Err(SceneError::NoTriangles { .. })));
     // Only degenerate triangles: no triangles either.
     let mut w = GltfWriter::new();
-    w.add_triangle_mesh(&[[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], None, &[0, 1, 2], json!({}));
+    w.add_triangle_mesh(
+        &[[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+        None,
+        &[0, 1, 2],
+        json!({}),
+    );
     let e = err_text(load_w(&w));
     assert!(e.contains("test.gltf") && e.contains("no triangles"), "{e}");
     // Only lines.
@@ -518,7 +566,11 @@ fn shared_models_load_with_their_readme_counts() {
         let m = &l.model;
         assert_eq!(m.triangle_count(), tris, "{name}");
         assert!(m.check().is_ok(), "{name}");
-        assert_eq!(m.materials.iter().any(|x| x.texture.is_some()), textured, "{name}");
+        assert_eq!(
+            m.materials.iter().any(|x| x.texture.is_some()),
+            textured,
+            "{name}"
+        );
         assert_eq!(l.stats.file_normals > 0, normals, "{name}");
         if textured {
             assert_eq!(m.uvs.len(), m.positions.len());
@@ -540,4 +592,23 @@ fn shared_models_load_with_their_readme_counts() {
     );
     let (c, r) = m.bounding_sphere();
     assert!(c.length() > 0.0 && r > 0.0);
+}
+
+#[test]
+fn compact_keeps_vertex_order_and_drops_unused() {
+    let mut m = Model {
+        positions: (0..5).map(|i| Vec3::splat(i as f32)).collect(),
+        normals: vec![Vec3::Z; 5],
+        uvs: (0..5).map(|i| glam::Vec2::splat(i as f32)).collect(),
+        triangles: vec![[4, 0, 2]],
+        ..Model::default()
+    };
+    m.compact();
+    assert_eq!(m.triangles, vec![[2, 0, 1]]);
+    assert_eq!(
+        m.positions,
+        vec![Vec3::splat(0.0), Vec3::splat(2.0), Vec3::splat(4.0)]
+    );
+    assert_eq!(m.uvs[2], glam::Vec2::splat(4.0));
+    assert!(m.check().is_ok());
 }
