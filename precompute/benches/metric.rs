@@ -34,7 +34,10 @@ fn faceted(n: usize) -> (Image, Footprint) {
     }
     let cov = Image::from_vec(n, n, cov).unwrap_or_else(|| Image::filled(n, n, 1.0));
     let fp = Footprint::new(&cov, &cov).unwrap_or_else(|_| Footprint::full(n, n));
-    (Image::from_vec(n, n, data).unwrap_or_else(|| Image::filled(n, n, 0.0)), fp)
+    (
+        Image::from_vec(n, n, data).unwrap_or_else(|| Image::filled(n, n, 0.0)),
+        fp,
+    )
 }
 
 fn bench(c: &mut Criterion) {
@@ -50,7 +53,10 @@ fn bench(c: &mut Criterion) {
         let mut spectrum = plan.zero_spectrum();
         let label = format!("{n}² (padded {}²)", plan.padded_width());
         c.bench_function(&format!("metric/forward {label}"), |b| {
-            b.iter(|| plan.forward_into(black_box(&contrast), &mut spectrum, &mut ws).expect("fwd"))
+            b.iter(|| {
+                plan.forward_into(black_box(&contrast), &mut spectrum, &mut ws)
+                    .expect("fwd")
+            })
         });
         let filter = CsfFilter::new(&plan, &viewings[1]).expect("filter");
         c.bench_function(&format!("metric/cell d=0.5 m {label}"), |b| {
@@ -69,10 +75,16 @@ fn bench(c: &mut Criterion) {
         });
         c.bench_function(&format!("metric/csf multiply + inverse {label}"), |b| {
             b.iter(|| {
-                let _ = filter.filter(black_box(&spectrum), &mut ws).expect("filter");
+                let _ = filter
+                    .filter(black_box(&spectrum), &mut ws)
+                    .expect("filter");
             })
         });
-        let u: Vec<f32> = ws.filtered_contrast().iter().map(|c| c.abs().powf(3.5)).collect();
+        let u: Vec<f32> = ws
+            .filtered_contrast()
+            .iter()
+            .map(|c| c.abs().powf(3.5))
+            .collect();
         let pool = GaussianPool::new(0.3 * viewings[1].pixels_per_degree());
         let mut ps = PoolScratch::default();
         c.bench_function(&format!("metric/detect pooling {n}²"), |b| {

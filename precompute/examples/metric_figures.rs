@@ -71,7 +71,10 @@ fn main() -> Result<()> {
     // Figure 3: sine patch and its visibility maps at 1, 2, 3 m (100 cd/m²).
     let patch = sine_patch();
     figure::save_signed(&dir.join("metric-fig3-patch.png"), &patch, None)?;
-    let viewings: Vec<Viewing> = [1.0, 2.0, 3.0].iter().map(|&d| Viewing::new(d, 100.0)).collect();
+    let viewings: Vec<Viewing> = [1.0, 2.0, 3.0]
+        .iter()
+        .map(|&d| Viewing::new(d, 100.0))
+        .collect();
     let plan = SignalPlan::for_viewings(patch.width, patch.height, &viewings)?;
     let mut ws = plan.workspace();
     let spectrum = plan.forward(&patch, &mut ws)?;
@@ -80,7 +83,10 @@ fn main() -> Result<()> {
         let f = CsfFilter::new(&plan, v)?;
         let e = f.evaluate_maps(&spectrum, &fp, None, &settings, &mut ws)?;
         let d = v.observer_distance_m;
-        figure::save_heat(&dir.join(format!("metric-fig3-visibility-{d}m.png")), &e.visibility)?;
+        figure::save_heat(
+            &dir.join(format!("metric-fig3-visibility-{d}m.png")),
+            &e.visibility,
+        )?;
         println!(
             "Figure 3, {d} m: mean {:.3} detect {:.3} max {:.3} (ppd {:.1}, {:.2} cpd)",
             e.probabilities.mean,
@@ -114,7 +120,8 @@ fn main() -> Result<()> {
                 (rho, csf::sensitivity(rho, 0.0, &p).max(1e-3))
             })
             .collect();
-        plot.series.push(Series::line(format!("L_a = {la} cd/m²"), pts));
+        plot.series
+            .push(Series::line(format!("L_a = {la} cd/m²"), pts));
     }
     plot.save_png(&dir.join("metric-csf.png"))?;
 
@@ -139,8 +146,18 @@ fn main() -> Result<()> {
     }
     figure::save_log_magnitude(&dir.join("metric-facet-spectrum.png"), &mag, 5.0)?;
     let f = CsfFilter::new(&plan, &v)?;
-    let e = f.evaluate_maps(&spectrum, &Footprint::new(&cov, &cov)?, None, &settings, &mut ws)?;
-    figure::save_signed(&dir.join("metric-facet-filtered.png"), &e.filtered_contrast, None)?;
+    let e = f.evaluate_maps(
+        &spectrum,
+        &Footprint::new(&cov, &cov)?,
+        None,
+        &settings,
+        &mut ws,
+    )?;
+    figure::save_signed(
+        &dir.join("metric-facet-filtered.png"),
+        &e.filtered_contrast,
+        None,
+    )?;
     figure::save_heat(&dir.join("metric-facet-visibility.png"), &e.visibility)?;
     figure::save_heat(&dir.join("metric-facet-pooled.png"), &e.pooled_visibility)?;
     println!(

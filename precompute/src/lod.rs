@@ -1124,6 +1124,11 @@ mod tests {
         let chain =
             LodChain::simplified(&p, &[0.5, 0.25], &SimplifyOptions::default(), None).unwrap();
         let open0 = open_edges(&chain.lods[0]);
+        eprintln!(
+            "spot generated: {:?}, open edges of LOD 0: {open0}",
+            chain.triangle_counts()
+        );
+        assert_eq!(open0, 0, "spot.glb is closed once welded (measured)");
         for k in 1..chain.len() {
             // Spot is closed once welded: the seams (duplicated vertices with other UVs) must
             // not open into cracks, and UVs must survive on every kept vertex.

@@ -56,17 +56,33 @@ fn bunny_preview_bake_select_determinism_and_skip() {
         BakeOutcome::Baked(r) => r,
         BakeOutcome::Skipped { .. } => panic!("a fresh output cannot be skipped"),
     };
-    println!("{report:#?}");
+    println!("{:#?} {:?}", report.lods, report.timings);
     let tris: Vec<u32> = report.lods.iter().map(|l| l.triangles).collect();
     assert_eq!(tris[0], 69_451, "the bunny's triangle count (shared/models/README.md)");
     assert!(tris.windows(2).all(|w| w[1] < w[0]), "LODs get coarser: {tris:?}");
     assert_eq!(report.lods[0].max, 0.0, "LOD 0 is the reference");
-    assert!(report.lods[4].max > report.lods[1].max, "LOD 4 is more visible than LOD 1");
 
     // The runtime opens it, and `select` is the runtime's answer.
     let bytes = std::fs::read(&out2).expect("table written");
     let selector = Selector::open(&bytes).expect("the runtime opens the table");
     assert_eq!(selector.lod_count(), 5);
+    // Coarser LODs are more visible on average over the grid.
+    let t = selector.table();
+    let means: Vec<f64> = (0..5)
+        .map(|lod| {
+            let mut acc = 0.0;
+            for l in 0..3 {
+                for o in 0..3 {
+                    for c in 0..5 {
+                        acc += f64::from(t.probability(None, l, o, c, lod).unwrap_or(f32::NAN));
+                    }
+                }
+            }
+            acc / 45.0
+        })
+        .collect();
+    println!("mean probability per LOD: {means:?}");
+    assert!(means.windows(2).all(|w| w[1] > w[0]), "coarser LODs are more visible: {means:?}");
     let mut distinct = std::collections::BTreeSet::new();
     for &light in &[1.0f32, 20.0, 300.0] {
         for &obs in &[0.3f32, 0.8, 3.0] {

@@ -194,7 +194,7 @@ mod tests {
         assert!((c.data[0] - 0.010_033_6).abs() < 1e-6);
         assert_eq!(c.data[1], 0.0);
         assert_eq!(c.data[2], 0.0); // outside both footprints
-        // Light level cancels when L_a = L.
+                                    // Light level cancels when L_a = L.
         let c100 = faceting_contrast(&r, &cov, &l, &cov, 100.0, 100.0).unwrap();
         assert!((c100.data[0] - c.data[0]).abs() < 1e-7);
         let fp = Footprint::new(&cov, &cov).unwrap();

@@ -64,7 +64,12 @@ impl Csf {
             return 0.0; // SPEC §2.4: S = 0 at DC and where B_l·ε·ρ > 50
         }
         let low = (3.23 * (rho * rho * self.i2).powf(-0.3)).powi(5); // Daly 1993: (3.23(ρ²i²)^-0.3)^5
-        (low + 1.0).powf(-0.2) * self.a_l * EPSILON * rho * (-be).exp() * (1.0 + 0.06 * be.exp()).sqrt()
+        (low + 1.0).powf(-0.2)
+            * self.a_l
+            * EPSILON
+            * rho
+            * (-be).exp()
+            * (1.0 + 0.06 * be.exp()).sqrt()
     }
 
     /// `S(ρ, θ)` with `cos 4θ` given directly (so callers on an FFT grid need no `atan2`).
@@ -128,7 +133,10 @@ mod tests {
             (20.0, q, 7.5800),
         ] {
             let got = sensitivity(rho, theta, &p(50.0));
-            assert!((got / want - 1.0).abs() < 1e-4, "S({rho},{theta}) = {got}, want {want}");
+            assert!(
+                (got / want - 1.0).abs() < 1e-4,
+                "S({rho},{theta}) = {got}, want {want}"
+            );
             let spec = spec_s(rho, theta, 50.0, 1.0, 0.5, 0.0);
             assert!((got / spec - 1.0).abs() < 1e-12);
         }

@@ -40,7 +40,7 @@ pub fn smooth_size(n: usize) -> usize {
     loop {
         let mut k = m;
         for p in [2, 3, 5] {
-            while k % p == 0 {
+            while k.is_multiple_of(p) {
                 k /= p;
             }
         }
@@ -251,7 +251,14 @@ fn check_dims(what: &'static str, expected: Dims, found: Dims) -> Result<(), Met
 }
 
 /// `dst[i·dst_stride + offset + j] = src[j·w + i]` for the `w × h` row-major `src`, in tiles.
-fn transpose_into<T: Copy>(src: &[T], w: usize, h: usize, dst: &mut [T], dst_stride: usize, offset: usize) {
+fn transpose_into<T: Copy>(
+    src: &[T],
+    w: usize,
+    h: usize,
+    dst: &mut [T],
+    dst_stride: usize,
+    offset: usize,
+) {
     const T: usize = 16;
     for jb in (0..h).step_by(T) {
         for ib in (0..w).step_by(T) {
@@ -266,7 +273,14 @@ fn transpose_into<T: Copy>(src: &[T], w: usize, h: usize, dst: &mut [T], dst_str
 }
 
 /// `dst[j·w + i] = src[i·src_stride + offset + j]`: the inverse of [`transpose_into`].
-fn transpose_from<T: Copy>(src: &[T], src_stride: usize, offset: usize, dst: &mut [T], w: usize, h: usize) {
+fn transpose_from<T: Copy>(
+    src: &[T],
+    src_stride: usize,
+    offset: usize,
+    dst: &mut [T],
+    w: usize,
+    h: usize,
+) {
     const T: usize = 16;
     for ib in (0..w).step_by(T) {
         for jb in (0..h).step_by(T) {
@@ -443,7 +457,7 @@ impl CsfFilter {
         for j in 0..h {
             let row = &mut ws.rows[j * hw..(j + 1) * hw];
             row[0].im = 0.0; // real up to round-off; realfft rejects a non-zero imaginary DC
-            if pw % 2 == 0 {
+            if pw.is_multiple_of(2) {
                 row[hw - 1].im = 0.0; // likewise the Nyquist bin
             }
             p.c2r
@@ -490,7 +504,8 @@ mod tests {
                     for x in 0..w {
                         let v = f64::from(img.data[y * w + x]);
                         let ph_ = -tau
-                            * ((kx * (x + ox)) as f64 / pw as f64 + (ky * (y + oy)) as f64 / ph as f64);
+                            * ((kx * (x + ox)) as f64 / pw as f64
+                                + (ky * (y + oy)) as f64 / ph as f64);
                         re += v * ph_.cos();
                         im += v * ph_.sin();
                     }
@@ -519,7 +534,8 @@ mod tests {
                     for kx in 0..pw {
                         let (re, im) = spec[ky * pw + kx];
                         let a = tau
-                            * ((kx * (x + ox)) as f64 / pw as f64 + (ky * (y + oy)) as f64 / ph as f64);
+                            * ((kx * (x + ox)) as f64 / pw as f64
+                                + (ky * (y + oy)) as f64 / ph as f64);
                         acc += re * a.cos() - im * a.sin();
                     }
                 }
@@ -557,8 +573,11 @@ mod tests {
                 .zip(&want)
                 .fold(0.0f64, |m, (&g, &n)| m.max((f64::from(g) - n).abs()));
             // 1e-6 relative to the largest |c|: f32 FFT round-off is ~1e-7 at these sizes.
-            assert!(err <= 1e-6 * scale, "{w}×{h} (padded {:?}): err {err}, scale {scale}",
-                (plan.padded_width(), plan.padded_height()));
+            assert!(
+                err <= 1e-6 * scale,
+                "{w}×{h} (padded {:?}): err {err}, scale {scale}",
+                (plan.padded_width(), plan.padded_height())
+            );
         }
     }
 

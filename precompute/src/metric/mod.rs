@@ -214,7 +214,8 @@ impl CsfFilter {
         let to_p = |u: &f32| (-(-f64::from(u.max(0.0))).exp_m1()) as f32;
         Ok(Evaluation {
             probabilities,
-            filtered_contrast: Image::from_vec(w, h, ws.c.clone()).ok_or(MetricError::EmptyImage)?,
+            filtered_contrast: Image::from_vec(w, h, ws.c.clone())
+                .ok_or(MetricError::EmptyImage)?,
             visibility: Image::from_vec(w, h, ws.u.iter().map(to_p).collect())
                 .ok_or(MetricError::EmptyImage)?,
             pooled_visibility: Image::from_vec(w, h, pooled.iter().map(to_p).collect())
@@ -251,7 +252,12 @@ impl CsfFilter {
             }
             m.apply(&mut ws.c);
         }
-        psychometric::exponents(&ws.c, settings.alpha as f32, settings.beta as f32, &mut ws.u);
+        psychometric::exponents(
+            &ws.c,
+            settings.alpha as f32,
+            settings.beta as f32,
+            &mut ws.u,
+        );
         Ok(())
     }
 }
@@ -270,7 +276,14 @@ pub fn evaluate(
     settings.validate()?;
     viewing.validate()?;
     let la = viewing.adaptation_luminance;
-    let c = faceting_contrast(reference_value, reference_coverage, lod_value, lod_coverage, la, la)?;
+    let c = faceting_contrast(
+        reference_value,
+        reference_coverage,
+        lod_value,
+        lod_coverage,
+        la,
+        la,
+    )?;
     let footprint = Footprint::new(reference_coverage, lod_coverage)?;
     let plan = SignalPlan::for_viewings(c.width, c.height, [viewing])?;
     let mut ws = plan.workspace();
@@ -279,7 +292,12 @@ pub fn evaluate(
     let masking = if settings.masking {
         let rc = reference_contrast(reference_value, la, la)?;
         let rs = plan.forward(&rc, &mut ws)?;
-        Some(MaskingMap::new(&filter, &rs, settings.masking_exponent, &mut ws)?)
+        Some(MaskingMap::new(
+            &filter,
+            &rs,
+            settings.masking_exponent,
+            &mut ws,
+        )?)
     } else {
         None
     };

@@ -65,7 +65,7 @@ pub struct PoolScratch {
 impl GaussianPool {
     /// Plans a Gaussian of standard deviation `sigma_px` pixels (0 or less: no pooling).
     pub fn new(sigma_px: f64) -> Self {
-        let kind = if !(sigma_px > 0.0) || !sigma_px.is_finite() {
+        let kind = if sigma_px.is_nan() || sigma_px <= 0.0 || !sigma_px.is_finite() {
             Kind::Identity
         } else if sigma_px < IIR_MIN_SIGMA {
             let r = (5.0 * sigma_px).ceil() as i64;
@@ -146,7 +146,14 @@ impl GaussianPool {
     }
 }
 
-fn iir_columns(src: &[f32], dst: &mut [f32], w: usize, h: usize, sec: &[Section; 2], rows: &mut [f32]) {
+fn iir_columns(
+    src: &[f32],
+    dst: &mut [f32],
+    w: usize,
+    h: usize,
+    sec: &[Section; 2],
+    rows: &mut [f32],
+) {
     let (zero, rest) = rows.split_at_mut(w);
     let (p1, rest) = rest.split_at_mut(w);
     let (q1, rest) = rest.split_at_mut(w);
@@ -159,9 +166,15 @@ fn iir_columns(src: &[f32], dst: &mut [f32], w: usize, h: usize, sec: &[Section;
         v.fill(0.0);
     }
     for j in 0..h {
-        let x = &src[j * w..(j + 1) * w];
-        let xm: &[f32] = if j > 0 { &src[(j - 1) * w..j * w] } else { zero };
-        let out = &mut dst[j * w..(j + 1) * w];
+        // Re-slicing to exactly `w` lets the compiler drop bounds checks and vectorise.
+        let x = &src[j * w..][..w];
+        let xm: &[f32] = if j > 0 {
+            &src[(j - 1) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let out = &mut dst[j * w..][..w];
+        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
         for i in 0..w {
             let n1 = s1.b0 * x[i] + s1.b1 * xm[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
             let n2 = s2.b0 * x[i] + s2.b1 * xm[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
@@ -177,9 +190,18 @@ fn iir_columns(src: &[f32], dst: &mut [f32], w: usize, h: usize, sec: &[Section;
         v.fill(0.0);
     }
     for j in (0..h).rev() {
-        let x1: &[f32] = if j + 1 < h { &src[(j + 1) * w..(j + 2) * w] } else { zero };
-        let x2: &[f32] = if j + 2 < h { &src[(j + 2) * w..(j + 3) * w] } else { zero };
-        let out = &mut dst[j * w..(j + 1) * w];
+        let x1: &[f32] = if j + 1 < h {
+            &src[(j + 1) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let x2: &[f32] = if j + 2 < h {
+            &src[(j + 2) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let out = &mut dst[j * w..][..w];
+        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
         for i in 0..w {
             let n1 = s1.c1 * x1[i] + s1.c2 * x2[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
             let n2 = s2.c1 * x1[i] + s2.c2 * x2[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
@@ -306,7 +328,10 @@ mod tests {
                 .zip(&want)
                 .map(|(&g, &n)| (f64::from(g) - n).abs())
                 .fold(0.0, f64::max);
-            assert!(err <= 1.21e-3 * umax, "σ={sigma}: error {err} vs max u {umax}");
+            assert!(
+                err <= 1.21e-3 * umax,
+                "σ={sigma}: error {err} vs max u {umax}"
+            );
             let gmax = f64::from(pool.max_pooled(&u, w, h, &mut s));
             let nmax = want.iter().copied().fold(0.0, f64::max);
             assert!((gmax - nmax).abs() <= 1.21e-3 * umax);

@@ -67,7 +67,10 @@ mod tests {
         while u < 80.0 {
             let want = (-f64::from(u)).exp();
             let got = f64::from(exp_neg(u));
-            assert!((got / want - 1.0).abs() < 4e-7, "exp(-{u}) = {got}, want {want}");
+            assert!(
+                (got / want - 1.0).abs() < 4e-7,
+                "exp(-{u}) = {got}, want {want}"
+            );
             u += 0.0137;
         }
         assert_eq!(exp_neg(0.0), 1.0);

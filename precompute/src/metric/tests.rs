@@ -22,7 +22,8 @@ fn run_contrast(c: &Image, viewing: &Viewing, settings: &MetricSettings) -> Eval
     let spec = plan.forward(c, &mut ws).unwrap();
     let f = CsfFilter::new(&plan, viewing).unwrap();
     let fp = Footprint::full(c.width, c.height);
-    f.evaluate_maps(&spec, &fp, None, settings, &mut ws).unwrap()
+    f.evaluate_maps(&spec, &fp, None, settings, &mut ws)
+        .unwrap()
 }
 
 #[test]
@@ -49,7 +50,13 @@ fn threshold_grating_peaks_at_one() {
     let mut ws = plan.workspace();
     let spec = plan.forward(&c, &mut ws).unwrap();
     let e = f
-        .evaluate_maps(&spec, &Footprint::full(w, h), None, &MetricSettings::default(), &mut ws)
+        .evaluate_maps(
+            &spec,
+            &Footprint::full(w, h),
+            None,
+            &MetricSettings::default(),
+            &mut ws,
+        )
         .unwrap();
     // The image centre (w/2, h/2) is a peak of the cosine.
     let centre = (h / 2) * w + w / 2;
@@ -57,7 +64,10 @@ fn threshold_grating_peaks_at_one() {
     assert!((c0 - 1.0).abs() < 0.01, "|c| at the peak = {c0}");
     let p0 = f64::from(e.visibility.data[centre]);
     let want = 1.0 - (-1.0f64).exp();
-    assert!((p0 - want).abs() < 0.015, "P at the peak = {p0}, want {want}");
+    assert!(
+        (p0 - want).abs() < 0.015,
+        "P at the peak = {p0}, want {want}"
+    );
     // Half a period away (a trough) the magnitude is the same.
     let half = (ppd / rho / 2.0).round() as usize;
     let c1 = e.filtered_contrast.data[centre + half];
@@ -124,11 +134,17 @@ fn brighter_is_more_visible_and_farther_is_less() {
     let dim = at(0.5, 1.0);
     let mid = at(0.5, 10.0);
     let bright = at(0.5, 100.0);
-    assert!(dim.detect < mid.detect && mid.detect < bright.detect, "{dim:?} {mid:?} {bright:?}");
+    assert!(
+        dim.detect < mid.detect && mid.detect < bright.detect,
+        "{dim:?} {mid:?} {bright:?}"
+    );
     assert!(dim.mean < mid.mean && mid.mean < bright.mean);
     let near = at(0.3, 100.0);
     let far = at(2.0, 100.0);
-    assert!(near.detect > bright.detect && bright.detect > far.detect, "{near:?} {far:?}");
+    assert!(
+        near.detect > bright.detect && bright.detect > far.detect,
+        "{near:?} {far:?}"
+    );
     assert!(near.mean > far.mean);
 }
 
@@ -176,7 +192,11 @@ fn single_pixel_and_one_degree_region() {
         .sum();
     let want = 1.0 - (1.0 - p0).powf(1.0 / (g1 * g1));
     // Recursive-Gaussian peak error ≤ 4.6e-4 relative per axis (pooling.rs), ×2 axes.
-    assert!((r.detect / want - 1.0).abs() < 1.5e-3, "{} vs {want}", r.detect);
+    assert!(
+        (r.detect / want - 1.0).abs() < 1.5e-3,
+        "{} vs {want}",
+        r.detect
+    );
     assert!((r.max - p0).abs() < 1e-6);
     assert!((r.psum - p0).abs() < 1e-6);
     assert!((r.mean - p0 / (w * h) as f64).abs() < 1e-9);
@@ -196,7 +216,11 @@ fn single_pixel_and_one_degree_region() {
     let mass = 1.0 - (-0.25f64 / 0.18).exp();
     let want = 1.0 - (1.0 - p1).powf(mass);
     // Pixelating a disc of radius 15.75 px changes the enclosed Gaussian mass by ~1%.
-    assert!((r.detect / want - 1.0).abs() < 0.01, "{} vs {want}", r.detect);
+    assert!(
+        (r.detect / want - 1.0).abs() < 0.01,
+        "{} vs {want}",
+        r.detect
+    );
     assert!((r.max - p1).abs() < 1e-6);
 }
 
@@ -207,7 +231,13 @@ fn identical_images_give_zero_and_swapping_is_symmetric() {
         n,
         n,
         (0..n * n)
-            .map(|k| if (k % n) > 8 && (k % n) < 30 { 1.0 } else { 0.0 })
+            .map(|k| {
+                if (k % n) > 8 && (k % n) < 30 {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
             .collect(),
     )
     .unwrap();
@@ -215,7 +245,13 @@ fn identical_images_give_zero_and_swapping_is_symmetric() {
         n,
         n,
         (0..n * n)
-            .map(|k| if cov.data[k] > 0.0 { 0.2 + 0.01 * (k % 17) as f32 } else { 0.18 })
+            .map(|k| {
+                if cov.data[k] > 0.0 {
+                    0.2 + 0.01 * (k % 17) as f32
+                } else {
+                    0.18
+                }
+            })
             .collect(),
     )
     .unwrap();
@@ -236,10 +272,7 @@ fn identical_images_give_zero_and_swapping_is_symmetric() {
     assert_eq!(a.probabilities, b.probabilities); // FFT(−C) = −FFT(C) exactly
     assert_eq!(a.visibility, b.visibility);
     // Masking (SPEC §2.7) only ever lowers visibility.
-    let m = MetricSettings {
-        masking: true,
-        ..s
-    };
+    let m = MetricSettings { masking: true, ..s };
     let am = evaluate(&reference, &cov, &lod, &cov, &v, &m).unwrap();
     assert!(am.probabilities.detect <= a.probabilities.detect);
     assert!(am.probabilities.mean <= a.probabilities.mean);
@@ -257,7 +290,10 @@ fn non_finite_input_is_an_error() {
             let mut imgs = [&ok, &ok, &ok, &ok];
             imgs[k] = &bad;
             let r = evaluate(imgs[0], imgs[1], imgs[2], imgs[3], &v, &s);
-            assert!(matches!(r, Err(MetricError::NonFinite { x: 5, y: 2, .. })), "{k}: {r:?}");
+            assert!(
+                matches!(r, Err(MetricError::NonFinite { x: 5, y: 2, .. })),
+                "{k}: {r:?}"
+            );
         }
     }
     let bad_settings = MetricSettings {

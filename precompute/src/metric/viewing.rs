@@ -61,7 +61,11 @@ impl Viewing {
                 Err(MetricError::InvalidParameter { name, value })
             }
         };
-        check("pixel_pitch_m", self.pixel_pitch_m, self.pixel_pitch_m > 0.0)?;
+        check(
+            "pixel_pitch_m",
+            self.pixel_pitch_m,
+            self.pixel_pitch_m > 0.0,
+        )?;
         check(
             "observer_distance_m",
             self.observer_distance_m,

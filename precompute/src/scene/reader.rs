@@ -457,12 +457,16 @@ impl Document {
         let esize = nc * csize;
         let count =
             usize::try_from(acc.count.0).map_err(|_| self.invalid(&part, "count too large"))?;
-        let mut out = vec![
-            0.0f32;
-            count
-                .checked_mul(nc)
-                .ok_or_else(|| self.invalid(&part, "count too large"))?
-        ];
+        // Refuse counts no buffer could hold before allocating (a corrupt count must be an
+        // error, not an out-of-memory abort); sparse-only accessors get 2^24 elements at least.
+        let total: usize = self.buffers.iter().map(Vec::len).sum();
+        if count > total.max(1 << 24) {
+            return Err(self.invalid(
+                &part,
+                format!("count {count} exceeds the {total} bytes of all buffers"),
+            ));
+        }
+        let mut out = vec![0.0f32; count * nc];
         match acc.buffer_view {
             Some(view) => {
                 let (data, stride) = self.view_bytes(view.value(), &part)?;

@@ -612,3 +612,11 @@ fn compact_keeps_vertex_order_and_drops_unused() {
     assert_eq!(m.uvs[2], glam::Vec2::splat(4.0));
     assert!(m.check().is_ok());
 }
+
+#[test]
+fn absurd_accessor_count_is_an_error_not_an_allocation() {
+    let mut w = cube_writer();
+    w.json_mut()["accessors"][0]["count"] = json!(1u64 << 40);
+    let e = err_text(load_w(&w));
+    assert!(e.contains("accessor 0") && e.contains("count"), "{e}");
+}
