@@ -21,11 +21,11 @@ fn bunny_chain() -> Option<(PathBuf, Vec<PathBuf>)> {
     Some((model, lods))
 }
 
-/// The preview grid (3 × 3 × 5 cells, H = 360, 1 sample), on 8 of the 24 views to keep the
+/// The preview grid (3 × 3 × 5 cells, H = 360, 1 sample), on 6 of the 24 views to keep the
 /// three bakes of this test inside CI's time.
 fn settings() -> BakeSettings {
     BakeSettings {
-        views: vec![0, 3, 6, 9, 12, 15, 18, 21],
+        views: vec![0, 4, 9, 13, 18, 22],
         ..Preset::Preview.settings()
     }
 }

@@ -9,10 +9,12 @@ use facetlod_tables::Table;
 
 fn settings(masking: bool) -> BakeSettings {
     BakeSettings {
+        // Far enough that the coarse LODs are not visible with certainty everywhere (a cell at
+        // P = 1 cannot show the effect).
         lights: vec![10.0, 300.0],
-        observer_distances: vec![0.5, 2.0],
-        camera_distances: vec![2.0, 4.0, 8.0],
-        viewport_height: 240,
+        observer_distances: vec![1.0, 3.0],
+        camera_distances: vec![6.0, 12.0, 24.0],
+        viewport_height: 360,
         samples: 1,
         views: vec![0, 6, 12, 18],
         masking,
@@ -62,10 +64,11 @@ fn textured_spot_bakes_and_masking_lowers_visibility() {
     let (masked, mv) = bake(true);
     println!("without masking {plain:.3}: {pv:?}\nwith masking {masked:.3}: {mv:?}");
     assert!(plain > 0.5, "spot's LODs are visible somewhere on the grid ({plain})");
+    assert!(plain < 23.0, "not saturated everywhere ({plain} of 24)");
     // Masking only divides the filtered contrast by factors ≥ 1, so no cell may rise (beyond
     // u16 rounding of the stored probability, 1/65535), and the total must fall.
     for (a, b) in pv.iter().zip(&mv) {
         assert!(*b <= *a + 2.0 / 65535.0, "masking raised a cell from {a} to {b}");
     }
-    assert!(masked < plain * 0.95, "masking lowers visibility: {masked} vs {plain}");
+    assert!(masked < plain - 0.5, "masking lowers visibility: {masked} vs {plain}");
 }

@@ -320,19 +320,28 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
     }
     // Two jobs writing one table would overwrite each other: the later one fails.
     let mut seen: BTreeMap<PathBuf, String> = BTreeMap::new();
-    for job in jobs.iter_mut() {
-        if let Ok(j) = job {
-            if let Some(first) = seen.get(&j.output) {
-                let err = BatchError::Input {
-                    path: j.output.clone(),
-                    message: format!("model `{}` would overwrite the table of `{first}`", j.name),
-                };
-                *job = Err((j.name.clone(), err));
-            } else {
-                seen.insert(j.output.clone(), j.name.clone());
-            }
-        }
-    }
+    let jobs = jobs
+        .into_iter()
+        .map(|job| match job {
+            Ok(j) => match seen.get(&j.output) {
+                Some(first) => {
+                    let err = BatchError::Input {
+                        path: j.output.clone(),
+                        message: format!(
+                            "model `{}` would overwrite the table of `{first}`",
+                            j.name
+                        ),
+                    };
+                    Err((j.name, err))
+                }
+                None => {
+                    seen.insert(j.output.clone(), j.name.clone());
+                    Ok(j)
+                }
+            },
+            e => e,
+        })
+        .collect();
     Ok(jobs)
 }
 

@@ -11,8 +11,9 @@ use crate::metric::{
     self, faceting_contrast, reference_contrast, CsfFilter, Footprint, MaskingMap, MetricError,
     MetricSettings, SignalPlan, Spectrum, Viewing, Workspace,
 };
+use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
 use crate::render::Render;
-use crate::scene::{self, Model};
+use crate::scene::SceneError;
 
 fn stem(path: &Path) -> String {
     path.file_stem()
@@ -20,14 +21,51 @@ fn stem(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
-fn load_file(path: &Path, warnings: &mut Vec<String>) -> Result<Model, BakeError> {
-    let loaded = scene::load(path).map_err(|e| BakeError::Load(e.to_string()))?;
-    warnings.extend(loaded.warnings);
-    Ok(loaded.model)
+fn origin_name(origin: &LodOrigin, fallback: &str, lod0_stem: &str) -> String {
+    match origin {
+        LodOrigin::File { path } => stem(path),
+        LodOrigin::NamedNodes { path, level, .. } => format!("{}_LOD{level}", stem(path)),
+        LodOrigin::MsftLod { path, level } => format!("{} MSFT_lod {level}", stem(path)),
+        LodOrigin::Generated { ratio, .. } => format!("{lod0_stem} meshopt {ratio}"),
+        LodOrigin::Given => fallback.to_string(),
+    }
 }
 
-/// Loads a chain: LOD 0, LODs 1.. (files, generated or embedded) and the optional reference.
+fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
+    let lod0_stem = stem(model);
+    let mut warnings = c.warnings;
+    let names: Vec<String> = c
+        .lods
+        .iter()
+        .zip(&c.info)
+        .map(|(m, info)| origin_name(&info.origin, &m.name, &lod0_stem))
+        .collect();
+    for (name, info) in names.iter().zip(&c.info) {
+        if let LodOrigin::Generated {
+            ratio,
+            target_triangles,
+            relative_error,
+            absolute_error,
+        } = info.origin
+        {
+            warnings.push(format!(
+                "generated {name}: {} triangles (target {target_triangles} = {ratio} × LOD 0),                  meshopt error {relative_error:.2e} of the extent ({absolute_error:.3e} model units)",
+                info.triangles
+            ));
+        }
+    }
+    Chain {
+        names,
+        lods: c.lods,
+        reference: (!c.reference_is_lod0).then_some(c.reference),
+        warnings,
+    }
+}
+
+/// Loads a chain: LOD 0, LODs 1.. (files, generated or embedded) and the optional reference,
+/// through [`crate::lod::LodChain`] (which also warns about misaligned LOD bounds).
 pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
+    let load_err = |e: LodError| BakeError::Load(e.to_string());
     match source {
         ChainSource::Demo => {
             let lods = crate::procedural::cylinder_chain(&DEMO_SEGMENTS);
@@ -43,41 +81,42 @@ pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
             lods,
             reference,
         } => {
-            let mut warnings = Vec::new();
-            let reference = match reference {
-                Some(r) => Some(load_file(r, &mut warnings)?),
-                None => None,
-            };
-            let (names, models) = match lods {
+            let reference = reference.as_deref();
+            let chain = match lods {
                 LodSource::Files(files) => {
-                    let mut names = vec![stem(model)];
-                    let mut models = vec![load_file(model, &mut warnings)?];
-                    for f in files {
-                        names.push(stem(f));
-                        models.push(load_file(f, &mut warnings)?);
-                    }
-                    (names, models)
+                    let mut all = vec![model.clone()];
+                    all.extend(files.iter().cloned());
+                    LodChain::from_files(&all, reference).map_err(load_err)?
                 }
-                LodSource::Generate(_) | LodSource::Embedded => {
-                    return Err(BakeError::Load(format!(
-                        "{}: generated and embedded LODs need the `lod` stage (not available yet)",
-                        model.display()
-                    )));
+                LodSource::Generate(ratios) => {
+                    let ratios: Vec<f32> = ratios.iter().map(|&r| r as f32).collect();
+                    LodChain::simplified(model, &ratios, &SimplifyOptions::default(), reference)
+                        .map_err(load_err)?
+                }
+                LodSource::Embedded => {
+                    // `*_LODn` nodes first, then `MSFT_lod`; a file with neither is one model.
+                    let scene_err = |e: SceneError| BakeError::Load(e.to_string());
+                    match LodChain::from_named_nodes(model, reference) {
+                        Ok(c) if c.len() >= 2 => c,
+                        Err(LodError::Scene(e)) => return Err(scene_err(e)),
+                        _ => match LodChain::from_msft_lod(model, reference) {
+                            Ok(c) if c.len() >= 2 => c,
+                            Err(LodError::Scene(e)) => return Err(scene_err(e)),
+                            // Neither: one model (an error below unless a reference is given).
+                            _ => LodChain::from_files(&[model], reference).map_err(load_err)?,
+                        },
+                    }
                 }
             };
-            if models.len() < 2 && reference.is_none() {
+            let chain = from_lod_chain(chain, model);
+            if chain.lods.len() < 2 && chain.reference.is_none() {
                 return Err(BakeError::Load(format!(
                     "{}: no LODs to compare: give --lod FILE…, --generate-lods RATIOS, or a \
                      model with *_LODn nodes or MSFT_lod",
                     model.display()
                 )));
             }
-            Ok(Chain {
-                names,
-                lods: models,
-                reference,
-                warnings,
-            })
+            Ok(chain)
         }
     }
 }

@@ -416,6 +416,9 @@ fn bake_chain_in_pool(
         .reference()
         .ok_or_else(|| BakeError::Load(format!("{name}: the LOD chain is empty")))?;
     let n_lods = chain.lods.len();
+    if n_lods == 0 {
+        return Err(BakeError::Load(format!("{name}: the LOD chain is empty")));
+    }
     let render_error = |model: &str, e: &dyn std::fmt::Display| BakeError::Render {
         model: model.to_string(),
         message: e.to_string(),
@@ -440,7 +443,7 @@ fn bake_chain_in_pool(
     let bounds = Bounds::of_model(reference);
     let proj = projection(s);
     let rs = render_settings(s);
-    let directions = camera::view_directions();
+    let directions = view_directions();
     let views: Vec<usize> = s.views.clone();
     let (nl, no, nc) = (
         s.lights.len(),
@@ -593,6 +596,13 @@ fn bake_chain_in_pool(
     })
 }
 
+/// The 24 view directions in the table's canonical order (`facetlod_tables::VIEW_DIRECTIONS`):
+/// view index `k` of the settings and per-view block `k` of the table are the same camera.
+/// (`camera::view_directions` lists the same 24 directions in another order.)
+pub fn view_directions() -> [glam::Vec3; 24] {
+    facetlod_tables::VIEW_DIRECTIONS.map(glam::Vec3::from)
+}
+
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -617,5 +627,38 @@ fn scatter(
                 out[offset + ((l * no + o) * nc + ci) * n_lods + lod] = v;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_view_order_is_the_cameras_directions_permuted() {
+        let ours = view_directions();
+        let cams = camera::view_directions();
+        for v in ours {
+            let matches = cams.iter().filter(|c| c.distance(v) < 1e-6).count();
+            assert_eq!(matches, 1, "{v} is one of the renderer's 24 directions");
+        }
+    }
+
+    #[test]
+    fn scatter_matches_the_table_layout() {
+        // values[lod][light][obs] of camera distance 1 of a 2 × 3 × 2 grid with 2 LODs.
+        let (nl, no, nc, nlod) = (2, 3, 2, 2);
+        let values: Vec<f64> = (0..nlod * nl * no).map(|i| i as f64).collect();
+        let mut out = vec![-1.0; nl * no * nc * nlod];
+        scatter(&mut out, 0, &values, 1, nl, no, nc, nlod);
+        for lod in 0..nlod {
+            for l in 0..nl {
+                for o in 0..no {
+                    let idx = ((l * no + o) * nc + 1) * nlod + lod; // tables' TableInput order
+                    assert_eq!(out[idx], values[(lod * nl + l) * no + o]);
+                }
+            }
+        }
+        assert_eq!(out.iter().filter(|v| **v < 0.0).count(), nl * no * nlod, "D = 0 untouched");
     }
 }

@@ -11,7 +11,7 @@ use clap::Args;
 use super::{MetricArgs, RenderArgs};
 use crate::bake::config::RawConfig;
 use crate::bake::{self, eval, ChainSource, LodSource};
-use crate::camera::{self, Bounds, Camera};
+use crate::camera::{Bounds, Camera};
 use crate::figure;
 use crate::image::Image;
 use crate::metric::{self, faceting_contrast, SignalPlan};
@@ -82,7 +82,7 @@ fn spectrum_image(c: &Image, viewing: &metric::Viewing) -> anyhow::Result<Image>
 }
 
 pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
-    if a.view >= camera::view_directions().len() {
+    if a.view >= bake::view_directions().len() {
         anyhow::bail!("--view {} is outside 0..=23", a.view);
     }
     if !(a.distance.is_finite() && a.distance > 1.0) {
@@ -121,7 +121,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     let rs = bake::render_settings(&s);
     let cam = Camera::new(
         &Bounds::of_model(reference),
-        camera::view_directions()[a.view],
+        bake::view_directions()[a.view],
         a.distance,
         &proj,
     )?;

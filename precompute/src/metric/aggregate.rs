@@ -89,20 +89,35 @@ fn p_of(x: f64) -> f64 {
 
 /// Aggregates the exponent map `u` (image size) given the footprint and `max G∗u`.
 pub fn aggregate(u: &[f32], footprint: &Footprint, pooled_max: f32) -> Probabilities {
-    const CHUNK: usize = 4096; // f32 partial sums per chunk, added in order in f64
+    // f32 partial sums in 8 lanes (so the loop vectorises without reassociating a single
+    // sum), per chunk of 4096 pixels, added in order in f64: deterministic and accurate.
+    const LANES: usize = 8;
+    const CHUNK: usize = 4096;
     let mut sum_p = 0.0f64;
     let mut sum_u = 0.0f64;
     let mut max_u = 0.0f32;
     for (uc, mc) in u.chunks(CHUNK).zip(footprint.mask().chunks(CHUNK)) {
-        let (mut sp, mut su) = (0.0f32, 0.0f32);
-        for (&u, &m) in uc.iter().zip(mc) {
-            let inside = f32::from(u8::from(m));
-            sp += inside * (1.0 - exp_neg(u));
-            su += inside * u;
-            max_u = max_u.max(u);
+        let (mut sp, mut su, mut mx) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+        let mut ul = uc.chunks_exact(LANES);
+        let mut ml = mc.chunks_exact(LANES);
+        for (ua, ma) in (&mut ul).zip(&mut ml) {
+            for l in 0..LANES {
+                let inside = f32::from(u8::from(ma[l]));
+                let v = ua[l];
+                sp[l] += inside * (1.0 - exp_neg(v));
+                su[l] += inside * v;
+                mx[l] = if v > mx[l] { v } else { mx[l] };
+            }
         }
-        sum_p += f64::from(sp);
-        sum_u += f64::from(su);
+        for (&v, &m) in ul.remainder().iter().zip(ml.remainder()) {
+            let inside = f32::from(u8::from(m));
+            sp[0] += inside * (1.0 - exp_neg(v));
+            su[0] += inside * v;
+            mx[0] = mx[0].max(v);
+        }
+        sum_p += sp.iter().map(|&v| f64::from(v)).sum::<f64>();
+        sum_u += su.iter().map(|&v| f64::from(v)).sum::<f64>();
+        max_u = mx.iter().copied().fold(max_u, f32::max);
     }
     let n = footprint.count();
     Probabilities {

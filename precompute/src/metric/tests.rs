@@ -303,3 +303,25 @@ fn non_finite_input_is_an_error() {
     assert!(evaluate(&ok, &ok, &ok, &ok, &v, &bad_settings).is_err());
     assert!(evaluate(&ok, &ok, &ok, &ok, &Viewing::new(0.0, 10.0), &s).is_err());
 }
+
+#[test]
+fn planned_objects_can_be_shared_across_threads() {
+    // Compile-time property the bake relies on: plans, filters, spectra and masking maps are
+    // shared read-only between threads; a workspace moves into one thread.
+    fn shared<T: Send + Sync>() {}
+    fn moved<T: Send>() {}
+    shared::<SignalPlan>();
+    shared::<CsfFilter>();
+    shared::<Spectrum>();
+    shared::<MaskingMap>();
+    moved::<Workspace>();
+    // And a cell evaluated on another thread gives the identical result.
+    let c = faceted_contrast(40, 0.05);
+    let v = Viewing::new(0.3, 100.0);
+    let s = MetricSettings::default();
+    let here = run_contrast(&c, &v, &s).probabilities;
+    let there = std::thread::spawn(move || run_contrast(&c, &v, &s).probabilities)
+        .join()
+        .unwrap();
+    assert_eq!(here, there);
+}
