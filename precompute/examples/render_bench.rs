@@ -15,7 +15,11 @@ use facetlod::render::{RenderSettings, Renderer};
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).cloned().unwrap_or_else(|| {
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/models/stanford-bunny.glb").to_string()
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/models/stanford-bunny.glb"
+        )
+        .to_string()
     });
     let window: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(1024);
     let s: u32 = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(1);
@@ -51,7 +55,9 @@ fn main() -> anyhow::Result<()> {
         .map(|v| Camera::new(&bounds, *v, d, &proj))
         .collect::<Result<_, _>>()?;
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
         let mut times = Vec::new();
         let mut rays = 0u64;
         let mut hits = 0u64;

@@ -87,7 +87,8 @@ fn main() -> anyhow::Result<()> {
         .collect();
     series.push(Series::line("analytic sqrt(r²−x²)/r", pts));
     LinePlot {
-        title: "Figure 1: scanline of a 16-segment cylinder, light ⟂ axis".into(),
+        title: "Figure 1: scanline of a 16-segment cylinder, light perpendicular to the axis"
+            .into(),
         x_label: "x (object units, r = 1)".into(),
         y_label: "I = n·l".into(),
         x_range: Some((-1.05, 1.05)),
@@ -114,7 +115,10 @@ fn main() -> anyhow::Result<()> {
             Some(scale),
         )?;
         let e: f64 = sig.data.iter().map(|v| f64::from(*v).powi(2)).sum();
-        println!("cylinder-16 vs 256, {}: faceting energy Σ(Δv)² = {e:.3}", shading.name());
+        println!(
+            "cylinder-16 vs 256, {}: faceting energy Σ(Δv)² = {e:.3}",
+            shading.name()
+        );
     }
 
     // Figure 4: the bunny against its 10 % LOD.

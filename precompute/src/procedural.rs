@@ -242,7 +242,11 @@ mod tests {
             if centre_axis_only && ng.y.abs() < 1e-3 * ng.length() {
                 centroid.y = 0.0; // side facets: outward from the axis
             }
-            assert!(ng.dot(centroid) > 0.0, "{}: triangle {k} faces inwards", m.name);
+            assert!(
+                ng.dot(centroid) > 0.0,
+                "{}: triangle {k} faces inwards",
+                m.name
+            );
         }
         assert_eq!(m.normals.len(), m.positions.len());
         for n in &m.normals {
@@ -269,20 +273,35 @@ mod tests {
             let mut edges: HashMap<_, u32> = HashMap::new();
             for t in &m.triangles {
                 for e in 0..3 {
-                    let (a, b) = (key(m.positions[t[e] as usize]), key(m.positions[t[(e + 1) % 3] as usize]));
+                    let (a, b) = (
+                        key(m.positions[t[e] as usize]),
+                        key(m.positions[t[(e + 1) % 3] as usize]),
+                    );
                     *edges.entry((a.min(b), a.max(b))).or_default() += 1;
                 }
             }
             // Seam vertices are duplicated (u = 0 and u = 1) at bitwise-different angles 0, 2π.
             let odd = edges.values().filter(|&&c| c != 2).count();
-            assert!(odd <= 6, "cylinder-{n}: {odd} edges not shared by two triangles");
+            assert!(
+                odd <= 6,
+                "cylinder-{n}: {odd} edges not shared by two triangles"
+            );
         }
-        assert_eq!(cylinder(1, false).triangle_count(), 6, "raised to 3 segments");
+        assert_eq!(
+            cylinder(1, false).triangle_count(),
+            6,
+            "raised to 3 segments"
+        );
     }
 
     #[test]
     fn spheres_are_on_the_unit_sphere_and_outward() {
-        for m in [uv_sphere(8, 16), uv_sphere(32, 64), icosphere(0), icosphere(3)] {
+        for m in [
+            uv_sphere(8, 16),
+            uv_sphere(32, 64),
+            icosphere(0),
+            icosphere(3),
+        ] {
             check_outward(&m, false);
             for p in &m.positions {
                 assert!((p.length() - 1.0).abs() < 1e-5);

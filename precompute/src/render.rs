@@ -80,7 +80,9 @@ pub enum RenderError {
         vertex: usize,
     },
     /// A triangle refers to a material that does not exist.
-    #[error("model '{model}': triangle {triangle} uses material {material}, but there are only {count}")]
+    #[error(
+        "model '{model}': triangle {triangle} uses material {material}, but there are only {count}"
+    )]
     MaterialOutOfRange {
         /// Model name.
         model: String,
@@ -92,7 +94,9 @@ pub enum RenderError {
         count: usize,
     },
     /// A texture's texel array does not match its size.
-    #[error("model '{model}': texture of material {material} is {width}×{height} but has {len} texels")]
+    #[error(
+        "model '{model}': texture of material {material} is {width}×{height} but has {len} texels"
+    )]
     BadTexture {
         /// Model name.
         model: String,
@@ -458,7 +462,11 @@ impl Renderer {
     }
 
     /// Renders the camera's whole `N × N` window.
-    pub fn render(&self, camera: &Camera, settings: &RenderSettings) -> Result<Render, RenderError> {
+    pub fn render(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Render, RenderError> {
         let n = camera.window;
         self.render_region(camera, settings, 0..n, 0..n)
     }
@@ -506,7 +514,9 @@ impl Renderer {
                 })
                 .sum()
         };
-        let to_image = |d: Vec<f32>| Image::from_vec(width, height, d).unwrap_or_else(|| Image::filled(0, 0, 0.0));
+        let to_image = |d: Vec<f32>| {
+            Image::from_vec(width, height, d).unwrap_or_else(|| Image::filled(0, 0, 0.0))
+        };
         Ok(Render {
             value: to_image(value),
             coverage: to_image(coverage),
@@ -651,7 +661,9 @@ fn bvh_depth(bvh: &Bvh2) -> usize {
     let mut deepest = 0;
     let mut todo = vec![(0usize, 1usize)];
     while let Some((i, d)) = todo.pop() {
-        let Some(node) = bvh.nodes.get(i) else { continue };
+        let Some(node) = bvh.nodes.get(i) else {
+            continue;
+        };
         deepest = deepest.max(d);
         if node.prim_count == 0 {
             let c = node.first_index as usize;

@@ -53,7 +53,11 @@ fn stdout(o: &Output) -> String {
 
 /// The error line: the last line of stderr, which must be the only `error:` line.
 fn error_line(o: &Output) -> String {
-    assert!(!o.status.success(), "expected a failure, got success: {}", stdout(o));
+    assert!(
+        !o.status.success(),
+        "expected a failure, got success: {}",
+        stdout(o)
+    );
     let err = stderr(o);
     let errors: Vec<&str> = err.lines().filter(|l| l.contains("error:")).collect();
     assert_eq!(errors.len(), 1, "exactly one error line: {err}");
@@ -121,7 +125,14 @@ fn write_sphere(path: &Path, stacks: u32, slices: u32) {
 #[test]
 fn help_has_examples_everywhere() {
     let dir = scratch("help");
-    for sub in [&[][..], &["bake"], &["inspect"], &["select"], &["tune"], &["signal"]] {
+    for sub in [
+        &[][..],
+        &["bake"],
+        &["inspect"],
+        &["select"],
+        &["tune"],
+        &["signal"],
+    ] {
         let mut args: Vec<&str> = sub.to_vec();
         args.push("--help");
         let o = run(&dir, &args);
@@ -135,7 +146,10 @@ fn help_has_examples_everywhere() {
 fn bad_input_is_one_clear_line_and_a_failure_status() {
     let dir = scratch("errors");
     let e = error_line(&run(&dir, &["bake", "missing.glb", "--quiet"]));
-    assert!(e.contains("missing.glb") && e.contains("no such file"), "{e}");
+    assert!(
+        e.contains("missing.glb") && e.contains("no such file"),
+        "{e}"
+    );
 
     std::fs::write(dir.join("bad.toml"), "[grid]\nlights = [10, 5]\n").unwrap();
     let e = error_line(&run(&dir, &["bake", "--config", "bad.toml"]));
@@ -165,7 +179,18 @@ fn bad_input_is_one_clear_line_and_a_failure_status() {
     }
     let e = error_line(&run(
         &dir,
-        &["select", "nope.facetlod", "--light", "1", "--observer", "1", "--distance", "3", "--threshold", "0.1"],
+        &[
+            "select",
+            "nope.facetlod",
+            "--light",
+            "1",
+            "--observer",
+            "1",
+            "--distance",
+            "3",
+            "--threshold",
+            "0.1",
+        ],
     ));
     assert!(e.contains("nope.facetlod"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -183,8 +208,15 @@ fn batch_continues_past_a_failing_model_and_fails_at_the_end() {
     args.extend_from_slice(TINY);
     let o = run(&dir, &args);
     let e = error_line(&o);
-    assert!(e.contains("1 of 2 models failed") && e.contains("broken"), "{e}");
-    assert!(stderr(&o).contains("broken.gltf"), "the failure names the file: {}", stderr(&o));
+    assert!(
+        e.contains("1 of 2 models failed") && e.contains("broken"),
+        "{e}"
+    );
+    assert!(
+        stderr(&o).contains("broken.gltf"),
+        "the failure names the file: {}",
+        stderr(&o)
+    );
     let table = std::fs::read(dir.join("out").join("ball.facetlod")).expect("ball was baked");
     let t = facetlod_tables::Table::open(&table).expect("valid table");
     assert_eq!(t.lod_count(), 2, "ball-0.25.gltf was taken as ball's LOD 1");
@@ -200,7 +232,11 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     args.extend_from_slice(TINY);
     let o = run(&dir, &args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("facetlod-demo.facetlod"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("facetlod-demo.facetlod"),
+        "{}",
+        stdout(&o)
+    );
     let bytes = std::fs::read(dir.join("facetlod-demo.facetlod")).expect("demo table");
 
     // --jobs 1 writes the same bytes.
@@ -213,27 +249,60 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     let mut args = vec!["bake", "-o", "j1.facetlod"];
     args.extend_from_slice(TINY);
     let o = run(&dir, &args);
-    assert!(o.status.success() && stdout(&o).contains("unchanged"), "{}", stdout(&o));
+    assert!(
+        o.status.success() && stdout(&o).contains("unchanged"),
+        "{}",
+        stdout(&o)
+    );
 
     // select --json is the runtime's answer.
     let selector = Selector::open(&bytes).expect("opens");
-    for (light, obs, d, t) in [(10.0f32, 0.5f32, 2.0f32, 0.1f32), (100.0, 2.0, 5.0, 0.3), (50.0, 1.0, 8.0, 0.9), (3.0, 0.1, 40.0, 0.01)] {
-        let (ls, os, ds, ts) = (light.to_string(), obs.to_string(), d.to_string(), t.to_string());
+    for (light, obs, d, t) in [
+        (10.0f32, 0.5f32, 2.0f32, 0.1f32),
+        (100.0, 2.0, 5.0, 0.3),
+        (50.0, 1.0, 8.0, 0.9),
+        (3.0, 0.1, 40.0, 0.01),
+    ] {
+        let (ls, os, ds, ts) = (
+            light.to_string(),
+            obs.to_string(),
+            d.to_string(),
+            t.to_string(),
+        );
         let o = run(
             &dir,
-            &["select", "facetlod-demo.facetlod", "--light", &ls, "--observer", &os, "--distance", &ds, "--threshold", &ts, "--json"],
+            &[
+                "select",
+                "facetlod-demo.facetlod",
+                "--light",
+                &ls,
+                "--observer",
+                &os,
+                "--distance",
+                &ds,
+                "--threshold",
+                &ts,
+                "--json",
+            ],
         );
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
         let rt = selector.select(&Query::new(light, obs, d), t);
         assert_eq!(v["lod"].as_u64(), Some(rt.lod as u64));
-        assert_eq!(v["probability"].as_f64().map(|p| p as f32), Some(rt.probability));
+        assert_eq!(
+            v["probability"].as_f64().map(|p| p as f32),
+            Some(rt.probability)
+        );
         assert_eq!(v["outside_grid"].as_bool(), Some(rt.outside_grid));
     }
 
     // inspect in words and JSON.
     let o = run(&dir, &["inspect", "facetlod-demo.facetlod"]);
-    assert!(o.status.success() && stdout(&o).contains("LOD 4"), "{}", stdout(&o));
+    assert!(
+        o.status.success() && stdout(&o).contains("LOD 4"),
+        "{}",
+        stdout(&o)
+    );
     let o = run(&dir, &["inspect", "facetlod-demo.facetlod", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!(v["lods"].as_array().map(Vec::len), Some(5));
@@ -242,16 +311,35 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     // tune with a plot and a budget.
     let o = run(
         &dir,
-        &["tune", "facetlod-demo.facetlod", "--threshold", "0.1,0.5", "--budget", "200", "--plot", "tune.png", "--json"],
+        &[
+            "tune",
+            "facetlod-demo.facetlod",
+            "--threshold",
+            "0.1,0.5",
+            "--budget",
+            "200",
+            "--plot",
+            "tune.png",
+            "--json",
+        ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
-    let avg = |i: usize| v["thresholds"][i]["average_triangles"].as_f64().unwrap_or(f64::NAN);
-    assert!(avg(1) <= avg(0), "a higher threshold draws no more triangles");
+    let avg = |i: usize| {
+        v["thresholds"][i]["average_triangles"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    };
+    assert!(
+        avg(1) <= avg(0),
+        "a higher threshold draws no more triangles"
+    );
     if let Some(r) = v["budget"]["result"].as_object() {
         assert!(r["average_triangles"].as_f64().unwrap_or(f64::MAX) <= 200.0);
     }
-    assert!(std::fs::metadata(dir.join("tune.png")).map(|m| m.len() > 1000).unwrap_or(false));
+    assert!(std::fs::metadata(dir.join("tune.png"))
+        .map(|m| m.len() > 1000)
+        .unwrap_or(false));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -265,7 +353,17 @@ fn a_bake_killed_midway_leaves_the_old_table_intact() {
     // A slow bake of other settings (so it is not skipped) into the same table, killed once it
     // has started its grid loop: SPEC's full default grid.
     let mut child = Command::new(BIN)
-        .args(["bake", "-o", "t.facetlod", "--viewport-height", "1080", "--samples", "2", "--jobs", "1"])
+        .args([
+            "bake",
+            "-o",
+            "t.facetlod",
+            "--viewport-height",
+            "1080",
+            "--samples",
+            "2",
+            "--jobs",
+            "1",
+        ])
         .current_dir(&dir)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -285,16 +383,27 @@ fn a_bake_killed_midway_leaves_the_old_table_intact() {
     std::thread::sleep(std::time::Duration::from_millis(500));
     child.kill().expect("kill");
     let status = child.wait().expect("wait");
-    assert!(saw_progress, "the bake reported progress before it was killed");
+    assert!(
+        saw_progress,
+        "the bake reported progress before it was killed"
+    );
     assert!(!status.success(), "the bake was killed, not finished");
-    assert_eq!(std::fs::read(dir.join("t.facetlod")).unwrap(), old, "old table damaged");
+    assert_eq!(
+        std::fs::read(dir.join("t.facetlod")).unwrap(),
+        old,
+        "old table damaged"
+    );
     facetlod_tables::Table::open(&old).expect("still valid");
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names, vec!["t.facetlod".to_string()], "no partial file is left");
+    assert_eq!(
+        names,
+        vec!["t.facetlod".to_string()],
+        "no partial file is left"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -305,13 +414,40 @@ fn signal_writes_every_picture() {
     write_sphere(&dir.join("ball-lod.gltf"), 6, 12);
     let o = run(
         &dir,
-        &["signal", "ball.gltf", "--lod", "ball-lod.gltf", "--view", "2", "--distance", "3", "--viewport-height", "128", "--out-dir", "sig"],
+        &[
+            "signal",
+            "ball.gltf",
+            "--lod",
+            "ball-lod.gltf",
+            "--view",
+            "2",
+            "--distance",
+            "3",
+            "--viewport-height",
+            "128",
+            "--out-dir",
+            "sig",
+        ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("probability of visibility"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("probability of visibility"),
+        "{}",
+        stdout(&o)
+    );
     for f in [
-        "reference.png", "lod.png", "signal.png", "spectrum.png", "filtered.png", "visibility.png",
-        "reference.exr", "reference-coverage.exr", "lod.exr", "lod-coverage.exr", "signal.exr", "visibility.exr",
+        "reference.png",
+        "lod.png",
+        "signal.png",
+        "spectrum.png",
+        "filtered.png",
+        "visibility.png",
+        "reference.exr",
+        "reference-coverage.exr",
+        "lod.exr",
+        "lod-coverage.exr",
+        "signal.exr",
+        "visibility.exr",
     ] {
         assert!(dir.join("sig").join(f).is_file(), "{f} missing");
     }

@@ -56,11 +56,13 @@ pub struct Selection {
     pub outside_grid: bool,
 }
 
-/// One axis' interpolation bracket: values `i0` and `i1 = i0 + 1` (or `i0` again) with weight `t` on `i1`.
+/// One axis' part of a query: the flat-index offsets of its two bracketing points (the axis index
+/// times the axis' stride; the same offset twice on a one-point axis), the weight `t` on the second and
+/// whether the coordinate was outside the axis.
 #[derive(Clone, Copy, Debug)]
 struct Bracket {
-    i0: usize,
-    i1: usize,
+    off0: usize,
+    off1: usize,
     t: f32,
     outside: bool,
 }
@@ -75,7 +77,32 @@ pub(crate) struct Corners {
     pub(crate) outside: bool,
 }
 
+/// LODs evaluated together by [`Corners::lanes`]: tables with up to this many LODs take the fast path.
+pub(crate) const LANES: usize = 8;
+
 impl Corners {
+    /// Interpolated probabilities of LODs `0..LANES` at once, each in [0, 1], from `probs` (the table's
+    /// probability section as bytes). Lanes at and past `lods` hold the next cell's values and must be
+    /// ignored. `None` when a corner's `LANES`-value window leaves the table (its last cell), so the
+    /// caller falls back to [`value`](Self::value).
+    ///
+    /// Each lane is the same sum, in the same order, as [`value`](Self::value) computes for that LOD, so
+    /// both give bit-identical results; the 8 lanes are independent, which the compiler turns into SIMD.
+    #[inline]
+    pub(crate) fn lanes(&self, probs: &[u8]) -> Option<[f32; LANES]> {
+        let mut acc = [0.0f32; LANES];
+        for (&off, &w) in self.offsets.iter().zip(&self.weights) {
+            let start = off.wrapping_mul(2);
+            let window: &[u8; 2 * LANES] = probs.get(start..start.wrapping_add(2 * LANES))?.try_into().ok()?;
+            for (a, pair) in acc.iter_mut().zip(window.chunks_exact(2)) {
+                if let &[lo, hi] = pair {
+                    *a += w * f32::from(u16::from_le_bytes([lo, hi]));
+                }
+            }
+        }
+        Some(acc.map(|a| a.clamp(0.0, 1.0)))
+    }
+
     /// Interpolated probability of `lod` (`lod < lod_count`), in [0, 1].
     #[inline]
     pub(crate) fn value(&self, table: &Table<'_>, lod: usize) -> f32 {
@@ -89,94 +116,138 @@ impl Corners {
     }
 }
 
-/// The first [`AXIS_CACHE`] keys of an axis (ln of the value on a logarithmic axis, the value itself on
-/// a linear one). `len` is the axis length when it fits, else 0 (the axis is then searched in place).
+/// An axis' keys (ln of the value on a logarithmic axis, the value itself on a linear one) and, for
+/// each possible count `c` of keys ≤ a query's key, the bracket's offsets and the affine map from the
+/// key to the weight `t`, so that a query's bracket costs a few SIMD compares and no branch. `len` is the
+/// axis length when it fits in [`AXIS_CACHE`], else 0 (the axis is then searched in place).
 #[derive(Clone, Copy, Debug)]
 struct Keys {
+    /// The keys, padded with +∞ (which no clamped query key reaches).
     k: [f32; AXIS_CACHE],
-    /// `1 / (k[i+1] − k[i])` (0 where the keys are equal), so a bracket needs no division.
-    inv: [f32; AXIS_CACHE],
+    /// Per count `c`: `t = clamp((x − from[c]) · scale[c] + bias[c], 0, 1)`. Inside the axis
+    /// (`1 ≤ c < len`) `from` is the key below, `scale` `1 / (k[c] − k[c−1])` (0 where the keys are equal)
+    /// and `bias` 0; below the axis (`c = 0`) everything is 0 (t = 0, all weight on the first point);
+    /// above it (`c ≥ len`) `bias` is 1 (t = 1, all weight on the last point).
+    from: [f32; AXIS_CACHE + 1],
+    scale: [f32; AXIS_CACHE + 1],
+    bias: [f32; AXIS_CACHE + 1],
+    /// Per count: the flat-index offsets (axis index × stride) of the two points: `(c − 1, c)` inside,
+    /// the first two below, the last two above (both 0 on a one-point axis).
+    off0: [u32; AXIS_CACHE + 1],
+    off1: [u32; AXIS_CACHE + 1],
+    first: f32,
+    last: f32,
     len: usize,
 }
 
-/// Axes up to this many points are searched in a cache inside the [`Selector`] (the SPEC default grid
-/// has 5, 6 and 11).
+/// Axes up to this many points are cached inside the [`Selector`] (the SPEC default grid has 5, 6 and
+/// 11 points); the first [`SHORT_AXIS`] slots are compared when the axis fits in them.
 const AXIS_CACHE: usize = 32;
+const SHORT_AXIS: usize = 16;
 
 impl Keys {
-    fn new(axis: Axis<'_>, log: bool) -> Self {
-        // Unused slots hold +∞ so a fixed-length count of "keys ≤ x" ignores them (x < +∞ there).
+    /// `stride`: flat-index distance between consecutive points of the axis.
+    fn new(axis: Axis<'_>, log: bool, stride: usize) -> Self {
+        let key = |v: f32| if log { libm::logf(v) } else { v };
         let mut k = [f32::INFINITY; AXIS_CACHE];
         for (slot, v) in k.iter_mut().zip(axis.iter()) {
-            *slot = if log { libm::logf(v) } else { v };
+            *slot = key(v);
         }
-        let mut inv = [0.0; AXIS_CACHE];
-        for (slot, pair) in inv.iter_mut().zip(k.windows(2)) {
-            if let &[a, b] = pair {
-                let den = b - a;
-                *slot = if den > 0.0 { 1.0 / den } else { 0.0 };
+        let n = axis.len();
+        let fits = n <= AXIS_CACHE;
+        let mut keys = Self {
+            k,
+            from: [0.0; AXIS_CACHE + 1],
+            scale: [0.0; AXIS_CACHE + 1],
+            bias: [0.0; AXIS_CACHE + 1],
+            off0: [0; AXIS_CACHE + 1],
+            off1: [0; AXIS_CACHE + 1],
+            first: k.first().copied().unwrap_or(0.0),
+            last: k.get(n.saturating_sub(1)).copied().unwrap_or(0.0),
+            len: if fits { n } else { 0 },
+        };
+        if !fits {
+            return keys;
+        }
+        // Offsets fit in u32: an opened table's flat indices are below its u32 file size.
+        let off = |i: usize| u32::try_from(i * stride).unwrap_or(u32::MAX);
+        let last = n.saturating_sub(1);
+        for c in 0..=AXIS_CACHE {
+            // Bracket points (i0, i1): (0, 1) below, (c − 1, c) inside, (n − 2, n − 1) above.
+            let i0 = c.clamp(1, last.max(1)) - 1;
+            let i1 = (i0 + 1).min(last);
+            let (from, scale, bias) = if c == 0 {
+                (0.0, 0.0, 0.0)
+            } else if c >= n {
+                (0.0, 0.0, 1.0)
+            } else {
+                let (k0, k1) = (
+                    k.get(c - 1).copied().unwrap_or(0.0),
+                    k.get(c).copied().unwrap_or(0.0),
+                );
+                let den = k1 - k0;
+                (k0, if den > 0.0 { 1.0 / den } else { 0.0 }, 0.0)
+            };
+            if let (Some(f), Some(s), Some(b), Some(o0), Some(o1)) = (
+                keys.from.get_mut(c),
+                keys.scale.get_mut(c),
+                keys.bias.get_mut(c),
+                keys.off0.get_mut(c),
+                keys.off1.get_mut(c),
+            ) {
+                (*f, *s, *b, *o0, *o1) = (from, scale, bias, off(i0), off(i1));
             }
         }
-        Self {
-            k,
-            inv,
-            len: if axis.len() <= AXIS_CACHE {
-                axis.len()
-            } else {
-                0
-            },
+        keys
+    }
+
+    /// Bracket of key `x` (not NaN; ±∞ allowed), for a cached axis (`len > 0`).
+    ///
+    /// Inside the axis the bracket is `(i, i + 1)` with `k[i] ≤ x < k[i+1]` and
+    /// `t = clamp((x − k[i]) / (k[i+1] − k[i]), 0, 1)`. Below (above) the axis it is the first (last)
+    /// two points with the whole weight, exactly, on the first (last) one, which gives exactly the end
+    /// value. No branch depends on `x`.
+    #[inline(always)]
+    fn bracket(&self, x: f32) -> Bracket {
+        // Finite, so that `(x − 0) · 0` is 0 outside the axis; inside the axis x is unchanged.
+        let xc = x.clamp(f32::MIN, f32::MAX);
+        let c = self.count(xc);
+        let from = self.from.get(c).copied().unwrap_or(0.0);
+        let scale = self.scale.get(c).copied().unwrap_or(0.0);
+        let bias = self.bias.get(c).copied().unwrap_or(0.0);
+        let t = ((xc - from) * scale + bias).clamp(0.0, 1.0);
+        Bracket {
+            off0: self.off0.get(c).copied().unwrap_or(0) as usize,
+            off1: self.off1.get(c).copied().unwrap_or(0) as usize,
+            t,
+            outside: x < self.first || x > self.last,
         }
     }
 
-    /// Bracket of key `x` (not NaN; ±∞ allowed).
-    #[inline]
-    fn bracket(&self, x: f32) -> Bracket {
-        let keys = self.k.get(..self.len).unwrap_or(&[]);
-        let n = keys.len();
-        // Number of keys ≤ x: a branch-free binary search (the loop count depends only on n, the step
-        // is a conditional move), so random queries cost no mispredicted branches.
-        let mut base = 0usize;
-        let mut size = n;
-        while size > 1 {
-            let half = size / 2;
-            let mid = base + half;
-            base = if keys.get(mid).is_some_and(|&k| k <= x) {
-                mid
-            } else {
-                base
-            };
-            size -= half;
-        }
-        let count = base + usize::from(keys.get(base).is_some_and(|&k| k <= x));
-        let first = keys.first().copied().unwrap_or(x);
-        let last = keys.last().copied().unwrap_or(x);
-        if count == 0 || n <= 1 {
-            return Bracket {
-                i0: 0,
-                i1: 0,
-                t: 0.0,
-                outside: x != first,
-            };
-        }
-        if count >= n {
-            return Bracket {
-                i0: n - 1,
-                i1: n - 1,
-                t: 0.0,
-                outside: x > last,
-            };
-        }
-        let (i0, i1) = (count - 1, count);
-        let k0 = keys.get(i0).copied().unwrap_or(first);
-        let inv = self.inv.get(i0).copied().unwrap_or(0.0);
-        let t = ((x - k0) * inv).clamp(0.0, 1.0);
-        Bracket {
-            i0,
-            i1,
-            t,
-            outside: false,
+    /// Number of keys ≤ `x` (finite, so the +∞ padding never counts): a fixed-length compare of the
+    /// first [`SHORT_AXIS`] (or all [`AXIS_CACHE`]) slots, a few SIMD compares. The keys increase, so
+    /// those ≤ x are a prefix and the count is the number of trailing ones of the compare mask.
+    #[inline(always)]
+    fn count(&self, x: f32) -> usize {
+        let short: Option<&[f32; SHORT_AXIS]> = self
+            .k
+            .get(..SHORT_AXIS)
+            .and_then(|k| k.try_into().ok());
+        match short {
+            Some(short) if self.len <= SHORT_AXIS => prefix_len(short, x),
+            _ => prefix_len(&self.k, x),
         }
     }
+}
+
+/// Length of the prefix of `k` (increasing) whose elements are ≤ `x`, from a fixed-length compare.
+#[inline(always)]
+fn prefix_len<const N: usize>(k: &[f32; N], x: f32) -> usize {
+    let mask = k
+        .iter()
+        .enumerate()
+        .fold(0u64, |m, (i, &k)| m | u64::from(k <= x) << i);
+    (!mask).trailing_zeros() as usize
 }
 
 /// A selector over one opened table. Holds the [`Table`] (borrowed bytes) and a few cached values
@@ -192,26 +263,34 @@ pub struct Selector<'a> {
     tan_half_fov: f32,
     /// The table's reference viewport height H in pixels.
     viewport_height: f32,
+    /// Flat-index strides of the light, observer and camera axes.
+    strides: [usize; 3],
+    /// [`Table::block_len`].
+    block_len: usize,
+    /// The probability section as bytes (every block), read by [`Corners::lanes`].
+    probs: &'a [u8],
+    /// Bit `lod` set for each LOD when the table has at most [`LANES`] LODs (the fast path), else 0.
+    lod_mask: u32,
 }
 
 /// Bracket of `x` (not NaN) on an axis too long for the cache, searched in place. `log`: interpolate
 /// in ln.
-fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32) -> Bracket {
+fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32, stride: usize) -> Bracket {
     let n = axis.len();
     let first = axis.get(0).unwrap_or(x);
     let last = axis.get(n.saturating_sub(1)).unwrap_or(x);
     if x <= first || n <= 1 {
         return Bracket {
-            i0: 0,
-            i1: 0,
+            off0: 0,
+            off1: 0,
             t: 0.0,
             outside: x != first,
         };
     }
     if x >= last {
         return Bracket {
-            i0: n - 1,
-            i1: n - 1,
+            off0: (n - 1) * stride,
+            off1: (n - 1) * stride,
             t: 0.0,
             outside: x > last,
         };
@@ -236,8 +315,8 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32) -> Bracket {
         0.0
     };
     Bracket {
-        i0: lo,
-        i1: hi,
+        off0: lo * stride,
+        off1: hi * stride,
         t,
         outside: false,
     }
@@ -252,14 +331,39 @@ impl<'a> Selector<'a> {
     /// A selector over an already opened table.
     pub fn new(table: Table<'a>) -> Self {
         let m = table.metadata();
+        // Strides of the flat index ((light · n_obs + obs) · n_cam + cam) · n_lods + lod.
+        let nlod = table.lod_count();
+        let sc = nlod;
+        let so = sc * table.camera_axis().len();
+        let sl = so * table.observer_axis().len();
         Self {
             table,
-            light: Keys::new(table.light_axis(), true),
-            observer: Keys::new(table.observer_axis(), false),
-            camera: Keys::new(table.camera_axis(), true),
+            light: Keys::new(table.light_axis(), true, sl),
+            observer: Keys::new(table.observer_axis(), false, so),
+            camera: Keys::new(table.camera_axis(), true, sc),
+            strides: [sl, so, sc],
+            block_len: table.block_len(),
             tan_half_fov: libm::tanf(m.fov_y_deg.to_radians() * 0.5),
             viewport_height: m.viewport_height_px as f32,
+            probs: table
+                .raw_bytes(0, table.block_len() * table.view_blocks())
+                .unwrap_or(&[]),
+            lod_mask: if table.lod_count() <= LANES {
+                (1u32 << table.lod_count()) - 1
+            } else {
+                0
+            },
         }
+    }
+
+    /// The probabilities of all LODs of a query at once when the fast path applies (see
+    /// [`Corners::lanes`]) with the mask of the table's LODs.
+    #[inline]
+    pub(crate) fn lanes(&self, c: &Corners) -> Option<([f32; LANES], u32)> {
+        if self.lod_mask == 0 {
+            return None;
+        }
+        c.lanes(self.probs).map(|p| (p, self.lod_mask))
     }
 
     /// The table.
@@ -305,10 +409,10 @@ impl<'a> Selector<'a> {
     }
 
     /// Bracket on a logarithmic axis: x ≤ 0 (and −∞) clamps low, +∞ clamps high.
-    #[inline]
-    fn log_bracket(keys: &Keys, axis: Axis<'_>, x: f32) -> Bracket {
+    #[inline(always)]
+    fn log_bracket(keys: &Keys, axis: Axis<'_>, x: f32, stride: usize) -> Bracket {
         if keys.len == 0 {
-            return bracket_in_place(axis, true, x);
+            return bracket_in_place(axis, true, x, stride);
         }
         let key = if x > 0.0 {
             libm::logf(x)
@@ -328,28 +432,24 @@ impl<'a> Selector<'a> {
             return None;
         }
         let t = &self.table;
-        let bl = Self::log_bracket(&self.light, t.light_axis(), query.light);
+        let [sl, so, sc] = self.strides;
+        let bl = Self::log_bracket(&self.light, t.light_axis(), query.light, sl);
         let bo = if self.observer.len == 0 {
-            bracket_in_place(t.observer_axis(), false, query.observer_distance)
+            bracket_in_place(t.observer_axis(), false, query.observer_distance, so)
         } else {
             self.observer.bracket(query.observer_distance)
         };
-        let bc = Self::log_bracket(&self.camera, t.camera_axis(), query.camera_distance);
-        let (no, nc, nlod) = (
-            t.observer_axis().len(),
-            t.camera_axis().len(),
-            t.lod_count(),
-        );
-        let base = self.block(query.view_direction) * t.block_len();
+        let bc = Self::log_bracket(&self.camera, t.camera_axis(), query.camera_distance, sc);
+        let base = self.block(query.view_direction) * self.block_len;
         let mut offsets = [0usize; 8];
         let mut weights = [0.0f32; 8];
         let mut k = 0;
-        for (l, wl) in [(bl.i0, 1.0 - bl.t), (bl.i1, bl.t)] {
-            for (o, wo) in [(bo.i0, 1.0 - bo.t), (bo.i1, bo.t)] {
+        for (l, wl) in [(bl.off0, 1.0 - bl.t), (bl.off1, bl.t)] {
+            for (o, wo) in [(bo.off0, 1.0 - bo.t), (bo.off1, bo.t)] {
                 let wlo = wl * wo * (1.0 / 65535.0);
-                for (c, wc) in [(bc.i0, 1.0 - bc.t), (bc.i1, bc.t)] {
+                for (c, wc) in [(bc.off0, 1.0 - bc.t), (bc.off1, bc.t)] {
                     if let (Some(off), Some(w)) = (offsets.get_mut(k), weights.get_mut(k)) {
-                        *off = base + ((l * no + o) * nc + c) * nlod;
+                        *off = base + l + o + c;
                         *w = wlo * wc;
                     }
                     k += 1;
@@ -359,7 +459,7 @@ impl<'a> Selector<'a> {
         Some(Corners {
             offsets,
             weights,
-            lods: nlod,
+            lods: t.lod_count(),
             outside: bl.outside || bo.outside || bc.outside,
         })
     }
@@ -395,8 +495,31 @@ impl<'a> Selector<'a> {
         let Some(c) = self.corners(query) else {
             return nan_selection();
         };
+        if let Some((p, lods)) = self.lanes(&c) {
+            // Coarsest LOD ≥ 1 with p ≤ τ, else LOD 0: as `select_with`, without branches.
+            let lod = highest(below(&p, threshold) & lods & !1).unwrap_or(0);
+            return Selection {
+                lod,
+                probability: p.get(lod).copied().unwrap_or(1.0),
+                outside_grid: c.outside,
+            };
+        }
         select_with(&self.table, &c, threshold)
     }
+}
+
+/// Bit `i` set where `p[i] <= limit` (none for a NaN limit).
+#[inline]
+pub(crate) fn below(p: &[f32; LANES], limit: f32) -> u32 {
+    p.iter()
+        .enumerate()
+        .fold(0u32, |m, (i, &v)| m | u32::from(v <= limit) << i)
+}
+
+/// Index of the highest set bit, `None` for 0.
+#[inline]
+pub(crate) fn highest(mask: u32) -> Option<usize> {
+    mask.checked_ilog2().map(|i| i as usize)
 }
 
 /// The answer to a query with a NaN: the finest LOD, visibility unknown (reported as 1).

@@ -128,7 +128,11 @@ pub fn group_directory(files: &[PathBuf]) -> Vec<(PathBuf, Vec<PathBuf>)> {
             if let Ok(r) = ratio.parse::<f64>() {
                 if r > 0.0 && r < 1.0 && !base.is_empty() {
                     // Decreasing ratio = increasing coarseness: order key −r.
-                    groups.entry(base.to_string()).or_default().1.push((-r, f.clone()));
+                    groups
+                        .entry(base.to_string())
+                        .or_default()
+                        .1
+                        .push((-r, f.clone()));
                     continue;
                 }
             }
@@ -139,7 +143,11 @@ pub fn group_directory(files: &[PathBuf]) -> Vec<(PathBuf, Vec<PathBuf>)> {
                 if n == 0 {
                     groups.entry(base).or_default().0 = Some(f.clone());
                 } else {
-                    groups.entry(base).or_default().1.push((f64::from(n), f.clone()));
+                    groups
+                        .entry(base)
+                        .or_default()
+                        .1
+                        .push((f64::from(n), f.clone()));
                 }
                 continue;
             }
@@ -315,7 +323,10 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
     if req.output.is_some() && jobs.len() != 1 {
         return Err(BatchError::Input {
             path: req.output.clone().unwrap_or_default(),
-            message: format!("-o/--output needs exactly one model, but {} were given", jobs.len()),
+            message: format!(
+                "-o/--output needs exactly one model, but {} were given",
+                jobs.len()
+            ),
         });
     }
     // Two jobs writing one table would overwrite each other: the later one fails.
@@ -442,9 +453,15 @@ mod tests {
         assert_eq!(
             groups,
             vec![
-                (p("d/bunny.glb"), vec![p("d/bunny-0.5.glb"), p("d/bunny-0.1.glb")]),
+                (
+                    p("d/bunny.glb"),
+                    vec![p("d/bunny-0.5.glb"), p("d/bunny-0.1.glb")]
+                ),
                 (p("d/orphan-0.5.glb"), vec![]),
-                (p("d/rock_LOD0.glb"), vec![p("d/rock_LOD1.glb"), p("d/rock_LOD2.glb")]),
+                (
+                    p("d/rock_LOD0.glb"),
+                    vec![p("d/rock_LOD1.glb"), p("d/rock_LOD2.glb")]
+                ),
                 (p("d/teapot.glb"), vec![]),
             ]
         );
@@ -473,14 +490,20 @@ mod tests {
         let e1 = jobs[1].as_ref().unwrap_err().1.to_string();
         assert!(e1.contains("missing.glb") && e1.contains("model 2"), "{e1}");
         let e2 = jobs[2].as_ref().unwrap_err().1.to_string();
-        assert!(e2.contains("render.samples") && e2.contains("`bad`"), "{e2}");
+        assert!(
+            e2.contains("render.samples") && e2.contains("`bad`"),
+            "{e2}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
     fn no_model_means_the_demo_and_lod_flags_need_one_file() {
         let jobs = expand(&BatchRequest::default(), &Layers::default()).unwrap();
-        assert!(matches!(jobs[0].as_ref().unwrap().source, ChainSource::Demo));
+        assert!(matches!(
+            jobs[0].as_ref().unwrap().source,
+            ChainSource::Demo
+        ));
         let req = BatchRequest {
             inputs: vec![p("a"), p("b")],
             lods: vec![p("l.glb")],

@@ -67,9 +67,7 @@ impl Preset {
         let spec = BakeSettings {
             lights: vec![1.0, 10.0, 30.0, 100.0, 300.0],
             observer_distances: vec![0.3, 0.5, 0.7, 1.0, 2.0, 3.0],
-            camera_distances: vec![
-                2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0,
-            ],
+            camera_distances: vec![2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0],
             fov_y_deg: 60.0,
             viewport_height: 1080,
             samples: 2,
@@ -166,9 +164,9 @@ impl std::str::FromStr for LightSetting {
         if s.eq_ignore_ascii_case("headlight") {
             return Ok(LightSetting::Headlight);
         }
-        let (space, rest) = s.split_once(':').ok_or_else(|| {
-            format!("`{s}` is not `headlight`, `camera:X,Y,Z` or `object:X,Y,Z`")
-        })?;
+        let (space, rest) = s
+            .split_once(':')
+            .ok_or_else(|| format!("`{s}` is not `headlight`, `camera:X,Y,Z` or `object:X,Y,Z`"))?;
         let parts: Vec<&str> = rest.split(',').collect();
         if parts.len() != 3 {
             return Err(format!("`{s}`: a direction needs three components X,Y,Z"));
@@ -181,9 +179,7 @@ impl std::str::FromStr for LightSetting {
                 .map_err(|_| format!("`{s}`: `{part}` is not a number"))?;
         }
         if !v.iter().all(|c| c.is_finite()) || v.iter().all(|c| *c == 0.0) {
-            return Err(format!(
-                "`{s}`: the direction must be finite and not zero"
-            ));
+            return Err(format!("`{s}`: the direction must be finite and not zero"));
         }
         match space.trim().to_ascii_lowercase().as_str() {
             "camera" => Ok(LightSetting::Camera(v)),
@@ -388,7 +384,9 @@ impl RawConfig {
             s.shading = v;
         }
         if let Some(v) = &r.light_direction {
-            s.light = v.parse().map_err(|m| invalid("render.light_direction", m))?;
+            s.light = v
+                .parse()
+                .map_err(|m| invalid("render.light_direction", m))?;
         }
         if let Some(v) = r.ambient {
             s.ambient = non_negative("render.ambient", v)?;
@@ -672,26 +670,44 @@ mod tests {
         s.masking = true;
         let back = parse(&s.to_toml()).unwrap();
         assert_eq!(back, s);
-        assert_eq!(parse(&BakeSettings::default().to_toml()).unwrap(), BakeSettings::default());
+        assert_eq!(
+            parse(&BakeSettings::default().to_toml()).unwrap(),
+            BakeSettings::default()
+        );
     }
 
     #[test]
     fn errors_name_the_key() {
         let cases = [
             ("[grid]\nlights = [10, 5]\n", "grid.lights"),
-            ("[grid]\ncamera_distances = [1, 2]\n", "grid.camera_distances"),
-            ("[grid]\nobserver_distances = []\n", "grid.observer_distances"),
+            (
+                "[grid]\ncamera_distances = [1, 2]\n",
+                "grid.camera_distances",
+            ),
+            (
+                "[grid]\nobserver_distances = []\n",
+                "grid.observer_distances",
+            ),
             ("[render]\nsamples = 0\n", "render.samples"),
             ("[render]\nfov_y = 190\n", "render.fov_y"),
-            ("[render]\nlight_direction = \"sideways\"\n", "render.light_direction"),
+            (
+                "[render]\nlight_direction = \"sideways\"\n",
+                "render.light_direction",
+            ),
             ("[render]\nviews = [0, 24]\n", "render.views"),
             ("[render]\nviews = [3, 3]\n", "render.views"),
             ("[metric]\nbeta = -1\n", "metric.beta"),
-            ("[render]\nviews = [0]\n[table]\nper_view = true\n", "table.per_view"),
+            (
+                "[render]\nviews = [0]\n[table]\nper_view = true\n",
+                "table.per_view",
+            ),
         ];
         for (text, key) in cases {
             let err = parse(text).unwrap_err().to_string();
-            assert!(err.contains(key), "{text:?} gave {err:?}, which does not name {key}");
+            assert!(
+                err.contains(key),
+                "{text:?} gave {err:?}, which does not name {key}"
+            );
         }
     }
 
@@ -699,7 +715,9 @@ mod tests {
     fn unknown_keys_and_bad_types_are_toml_errors_naming_the_file_and_key() {
         let err = parse("[grid]\nlight = [1]\n").unwrap_err().to_string();
         assert!(err.contains("test.toml") && err.contains("light"), "{err}");
-        let err = parse("[render]\nshading = \"toon\"\n").unwrap_err().to_string();
+        let err = parse("[render]\nshading = \"toon\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("test.toml") && err.contains("toon"), "{err}");
     }
 

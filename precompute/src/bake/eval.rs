@@ -7,11 +7,11 @@ use std::path::Path;
 
 use super::config::{self, BakeSettings};
 use super::{BakeError, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
+use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
 use crate::metric::{
     self, faceting_contrast, reference_contrast, CsfFilter, Footprint, MaskingMap, MetricError,
     MetricSettings, SignalPlan, Spectrum, Viewing, Workspace,
 };
-use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
 use crate::render::Render;
 use crate::scene::SceneError;
 

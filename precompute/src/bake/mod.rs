@@ -232,10 +232,7 @@ pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 32, 16, 8];
 
 /// The content hash of a job (reads every input file).
 pub fn content_hash(job: &BakeJob) -> Result<[u8; 32], BakeError> {
-    let mut h = hash::ContentHasher::new(
-        u32::from(facetlod_tables::FORMAT_VERSION),
-        &job.settings,
-    );
+    let mut h = hash::ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &job.settings);
     match &job.source {
         ChainSource::Demo => {
             let desc = format!("demo cylinder chain, segments {DEMO_SEGMENTS:?}");
@@ -537,7 +534,16 @@ fn bake_chain_in_pool(
             }
             first = false;
             if let Some(pv) = per_view.as_mut() {
-                scatter(pv, k * nl * no * nc * n_lods, &values, ci, nl, no, nc, n_lods);
+                scatter(
+                    pv,
+                    k * nl * no * nc * n_lods,
+                    &values,
+                    ci,
+                    nl,
+                    no,
+                    nc,
+                    n_lods,
+                );
             }
         }
         if s.view_aggregate == ViewAggregate::Mean {
@@ -549,7 +555,13 @@ fn bake_chain_in_pool(
     progress.end();
 
     let t_write = Instant::now();
-    let clamp = |v: &mut f64| *v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 1.0 };
+    let clamp = |v: &mut f64| {
+        *v = if v.is_finite() {
+            v.clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    };
     aggregate.iter_mut().for_each(clamp);
     if let Some(pv) = per_view.as_mut() {
         pv.iter_mut().for_each(clamp);
@@ -659,6 +671,10 @@ mod tests {
                 }
             }
         }
-        assert_eq!(out.iter().filter(|v| **v < 0.0).count(), nl * no * nlod, "D = 0 untouched");
+        assert_eq!(
+            out.iter().filter(|v| **v < 0.0).count(),
+            nl * no * nlod,
+            "D = 0 untouched"
+        );
     }
 }

@@ -185,7 +185,10 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     if let Some(r) = &a.generate_lods {
-        if let Some(bad) = r.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0)) {
+        if let Some(bad) = r
+            .iter()
+            .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
+        {
             anyhow::bail!("--generate-lods: ratio {bad} is not in (0, 1)");
         }
     }

@@ -141,7 +141,10 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let table = Table::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&to_json(&table, &a.table))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&to_json(&table, &a.table))?
+        );
         return Ok(());
     }
     let m = table.metadata();

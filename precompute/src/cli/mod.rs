@@ -69,7 +69,12 @@ pub struct BakeArgs {
     #[arg(short, long = "lod", value_name = "FILE")]
     pub lods: Vec<PathBuf>,
     /// Generate LODs with meshoptimizer at these triangle ratios (e.g. 0.5,0.25,0.1,0.03).
-    #[arg(long, value_name = "RATIOS", value_delimiter = ',', conflicts_with = "lods")]
+    #[arg(
+        long,
+        value_name = "RATIOS",
+        value_delimiter = ',',
+        conflicts_with = "lods"
+    )]
     pub generate_lods: Option<Vec<f64>>,
     /// A separate reference ("gold standard") model; default: LOD 0 is the reference.
     #[arg(long, value_name = "FILE")]
@@ -110,13 +115,28 @@ pub struct SettingsArgs {
     #[arg(long, value_enum, help_heading = "Settings")]
     pub preset: Option<Preset>,
     /// Light levels L in cd/m², increasing [grid.lights].
-    #[arg(long, value_delimiter = ',', value_name = "L,..", help_heading = "Settings")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "L,..",
+        help_heading = "Settings"
+    )]
     pub lights: Option<Vec<f64>>,
     /// Observer distances d in metres, increasing [grid.observer_distances].
-    #[arg(long, value_delimiter = ',', value_name = "D,..", help_heading = "Settings")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "D,..",
+        help_heading = "Settings"
+    )]
     pub observer_distances: Option<Vec<f64>>,
     /// Camera distances D in bounding radii, increasing, > 1 [grid.camera_distances].
-    #[arg(long, value_delimiter = ',', value_name = "D,..", help_heading = "Settings")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "D,..",
+        help_heading = "Settings"
+    )]
     pub camera_distances: Option<Vec<f64>>,
     #[command(flatten)]
     pub render: RenderArgs,

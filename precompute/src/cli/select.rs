@@ -29,7 +29,12 @@ pub struct SelectArgs {
     #[arg(long, value_name = "D", required_unless_present = "world_distance")]
     pub distance: Option<f32>,
     /// Camera-to-centre distance in world units (with --radius) instead of --distance.
-    #[arg(long, value_name = "W", requires = "radius", conflicts_with = "distance")]
+    #[arg(
+        long,
+        value_name = "W",
+        requires = "radius",
+        conflicts_with = "distance"
+    )]
     pub world_distance: Option<f32>,
     /// The object's world bounding radius (with --world-distance).
     #[arg(long, value_name = "R", requires = "world_distance")]
@@ -70,7 +75,8 @@ pub struct SelectOutput {
 
 /// Runs the query through the runtime crate.
 pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
-    let selector = Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let selector =
+        Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
     let m = selector.table().metadata();
     let fov = a.fov.unwrap_or(m.fov_y_deg).to_radians();
     let h = a.viewport.unwrap_or(m.viewport_height_px as f32);
@@ -94,7 +100,11 @@ pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
     }
     let sel = selector.select(&q, a.threshold);
     let probabilities = (0..selector.lod_count())
-        .map(|lod| selector.probability(lod, &q).map_or(f32::NAN, |e| e.probability))
+        .map(|lod| {
+            selector
+                .probability(lod, &q)
+                .map_or(f32::NAN, |e| e.probability)
+        })
         .collect();
     Ok(SelectOutput {
         lod: sel.lod,
@@ -107,7 +117,11 @@ pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
 }
 
 pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
-    for (name, v) in [("--light", a.light), ("--observer", a.observer), ("--threshold", a.threshold)] {
+    for (name, v) in [
+        ("--light", a.light),
+        ("--observer", a.observer),
+        ("--threshold", a.threshold),
+    ] {
         if v.is_nan() {
             anyhow::bail!("{name} is not a number");
         }

@@ -58,7 +58,11 @@ pub struct SignalArgs {
     pub metric: MetricArgs,
 }
 
-fn save(path: &Path, r: Result<(), figure::FigureError>, written: &mut Vec<PathBuf>) -> anyhow::Result<()> {
+fn save(
+    path: &Path,
+    r: Result<(), figure::FigureError>,
+    written: &mut Vec<PathBuf>,
+) -> anyhow::Result<()> {
     r.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     written.push(path.to_path_buf());
     Ok(())
@@ -149,8 +153,9 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         1.0,
         1.0,
     )?;
-    std::fs::create_dir_all(&a.out_dir)
-        .map_err(|e| anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display()))?;
+    std::fs::create_dir_all(&a.out_dir).map_err(|e| {
+        anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display())
+    })?;
     let dir = &a.out_dir;
     let mut written = Vec::new();
     let vmax = r_ref
@@ -161,15 +166,27 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         .fold(0.0f32, |m, &v| m.max(v))
         .max(1e-6);
     let p = dir.join("reference.png");
-    save(&p, figure::save_gray(&p, &r_ref.value, 0.0, vmax), &mut written)?;
+    save(
+        &p,
+        figure::save_gray(&p, &r_ref.value, 0.0, vmax),
+        &mut written,
+    )?;
     let p = dir.join("lod.png");
-    save(&p, figure::save_gray(&p, &r_lod.value, 0.0, vmax), &mut written)?;
+    save(
+        &p,
+        figure::save_gray(&p, &r_lod.value, 0.0, vmax),
+        &mut written,
+    )?;
     let p = dir.join("signal.png");
-    let signal_scale = figure::save_signed(&p, &c, None)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+    let signal_scale =
+        figure::save_signed(&p, &c, None).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
     written.push(p);
     let p = dir.join("spectrum.png");
-    save(&p, figure::save_log_magnitude(&p, &spectrum_image(&c, &viewing)?, 6.0), &mut written)?;
+    save(
+        &p,
+        figure::save_log_magnitude(&p, &spectrum_image(&c, &viewing)?, 6.0),
+        &mut written,
+    )?;
     let p = dir.join("filtered.png");
     let filtered_scale = figure::save_signed(&p, &ev.filtered_contrast, None)
         .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
@@ -177,7 +194,11 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     let p = dir.join("visibility.png");
     save(&p, figure::save_heat(&p, &ev.visibility), &mut written)?;
     let p = dir.join("pooled-visibility.png");
-    save(&p, figure::save_heat(&p, &ev.pooled_visibility), &mut written)?;
+    save(
+        &p,
+        figure::save_heat(&p, &ev.pooled_visibility),
+        &mut written,
+    )?;
     for (name, img) in [
         ("reference.exr", &r_ref.value),
         ("reference-coverage.exr", &r_ref.coverage),

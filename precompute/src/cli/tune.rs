@@ -24,7 +24,13 @@ pub struct TuneArgs {
     /// The table file.
     pub table: PathBuf,
     /// Thresholds τ to tabulate (comma-separated).
-    #[arg(long, short, value_name = "T,..", value_delimiter = ',', required_unless_present = "budget")]
+    #[arg(
+        long,
+        short,
+        value_name = "T,..",
+        value_delimiter = ',',
+        required_unless_present = "budget"
+    )]
     pub threshold: Vec<f32>,
     /// Light level L in cd/m² (default 100: a typical SDR white).
     #[arg(long, value_name = "L", default_value_t = 100.0)]
@@ -80,7 +86,9 @@ struct Sweep<'a> {
 
 impl Sweep<'_> {
     fn lod_at(&self, d: f32, t: f32) -> usize {
-        self.selector.select(&Query::new(self.light, self.observer, d), t).lod
+        self.selector
+            .select(&Query::new(self.light, self.observer, d), t)
+            .lod
     }
 
     /// Distance where the selection changes between `a` (LOD `la`) and `b`, by bisection in ln D.
@@ -106,18 +114,30 @@ impl Sweep<'_> {
         for i in 1..lods.len() {
             if lods[i] != lods[i - 1] {
                 let at = self.refine(self.ds[i - 1], self.ds[i], lods[i - 1], t);
-                intervals.push(Interval { lod: lods[i - 1], from: start, to: at });
+                intervals.push(Interval {
+                    lod: lods[i - 1],
+                    from: start,
+                    to: at,
+                });
                 start = at;
             }
         }
         let last = *self.ds.last().unwrap_or(&start);
-        intervals.push(Interval { lod: *lods.last().unwrap_or(&0), from: start, to: last });
+        intervals.push(Interval {
+            lod: *lods.last().unwrap_or(&0),
+            from: start,
+            to: last,
+        });
         let average = lods.iter().map(|&l| self.tris[l]).sum::<f64>() / lods.len().max(1) as f64;
         ThresholdReport {
             threshold: t,
             intervals,
             average_triangles: average,
-            fraction_of_lod0: if self.tris[0] > 0.0 { average / self.tris[0] } else { 0.0 },
+            fraction_of_lod0: if self.tris[0] > 0.0 {
+                average / self.tris[0]
+            } else {
+                0.0
+            },
         }
     }
 
@@ -247,7 +267,12 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
     }
     if let Some(path) = &a.plot {
         let mut plot = LinePlot {
-            title: format!("{}: L = {} cd/m², d = {} m", a.table.display(), a.light, a.observer),
+            title: format!(
+                "{}: L = {} cd/m², d = {} m",
+                a.table.display(),
+                a.light,
+                a.observer
+            ),
             x_label: "camera distance D (bounding radii)".into(),
             y_label: "probability of visibility".into(),
             x_log: true,
@@ -266,7 +291,8 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
                     (f64::from(d), p)
                 })
                 .collect();
-            plot.series.push(Series::line(format!("LOD {lod} ({} tris)", tris[lod]), pts));
+            plot.series
+                .push(Series::line(format!("LOD {lod} ({} tris)", tris[lod]), pts));
         }
         let mut lines: Vec<f32> = a.threshold.clone();
         if let Some((_, Some(r))) = &budget {

@@ -176,7 +176,10 @@ fn eq2_flat_faceting_amplitude_shrinks_with_radius_at_fixed_facet_width() {
         .map(|&(r, n)| {
             let k = amplitude_per_sin(r, n);
             let want = 2.0 * (std::f64::consts::PI / f64::from(n)).sin();
-            assert!((k / want - 1.0).abs() < 0.02, "r = {r}, N = {n}: K = {k}, Eq. 1: {want}");
+            assert!(
+                (k / want - 1.0).abs() < 0.02,
+                "r = {r}, N = {n}: K = {k}, Eq. 1: {want}"
+            );
             k
         })
         .collect();
@@ -212,7 +215,10 @@ fn section_2_3_faceting_energy_orders_flat_gouraud_phong() {
     let cam = cylinder_camera(&reference);
     let n = cam.window;
     let rows = n / 2 - 4..n / 2 + 4;
-    let (rr, rl) = (Renderer::new(&reference).unwrap(), Renderer::new(&lod).unwrap());
+    let (rr, rl) = (
+        Renderer::new(&reference).unwrap(),
+        Renderer::new(&lod).unwrap(),
+    );
     let exact = Cylinder {
         radius: 1.0,
         half_height: 1.0,
@@ -233,8 +239,14 @@ fn section_2_3_faceting_energy_orders_flat_gouraud_phong() {
     // Measured (docs/rendering.md): vs the reference 15.8 : 4.1 : 2.95; the ordering must hold
     // with a clear margin (×1.2) — not merely by round-off.
     eprintln!("§2.3 cylinder energies vs reference {vs_ref:?}, vs exact {vs_exact:?}");
-    assert!(vs_ref[0] > 1.2 * vs_ref[1] && vs_ref[1] > 1.2 * vs_ref[2], "{vs_ref:?}");
-    assert!(vs_exact[0] > 1.2 * vs_exact[1] && vs_exact[1] > 1.2 * vs_exact[2], "{vs_exact:?}");
+    assert!(
+        vs_ref[0] > 1.2 * vs_ref[1] && vs_ref[1] > 1.2 * vs_ref[2],
+        "{vs_ref:?}"
+    );
+    assert!(
+        vs_exact[0] > 1.2 * vs_exact[1] && vs_exact[1] > 1.2 * vs_exact[2],
+        "{vs_exact:?}"
+    );
 
     // The same on spheres (icosphere 2 against icosphere 5), full window.
     let reference = procedural::icosphere(5);
@@ -246,14 +258,21 @@ fn section_2_3_faceting_energy_orders_flat_gouraud_phong() {
         &Projection::default(),
     )
     .unwrap();
-    let (rr, rl) = (Renderer::new(&reference).unwrap(), Renderer::new(&lod).unwrap());
+    let (rr, rl) = (
+        Renderer::new(&reference).unwrap(),
+        Renderer::new(&lod).unwrap(),
+    );
     let mut e = Vec::new();
     for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         let s = RenderSettings {
             shading,
             ..RenderSettings::default()
         };
-        e.push(energy(&rr.render(&cam, &s).unwrap(), &rl.render(&cam, &s).unwrap(), true));
+        e.push(energy(
+            &rr.render(&cam, &s).unwrap(),
+            &rl.render(&cam, &s).unwrap(),
+            true,
+        ));
     }
     eprintln!("§2.3 icosphere energies {e:?}");
     assert!(e[0] > 1.2 * e[1] && e[1] > 1.2 * e[2], "{e:?}");
@@ -296,7 +315,9 @@ fn figure1_profiles_follow_the_analytic_cylinder() {
     }
     eprintln!("Figure 1 max deviations flat/gouraud/phong {max_dev:?}");
     assert!(max_dev[2] < 0.04, "{max_dev:?}");
-    assert!(max_dev[0] > max_dev[1] && max_dev[1] > max_dev[2], "{max_dev:?}");
+    assert!(
+        max_dev[0] > max_dev[1] && max_dev[1] > max_dev[2],
+        "{max_dev:?}"
+    );
     assert!(max_dev[0] < 0.36, "{max_dev:?}");
 }
-

@@ -49,7 +49,12 @@ fn packets_agree_with_obvhs_single_ray_traversal() {
                 let single = r.trace_single(o, p.dir(lane));
                 // The packet test closes edge cracks (tolerance 1e-6): on these random rays
                 // it must agree with obvhs on hit or miss.
-                assert_eq!(h.slot == u32::MAX, single.slot == u32::MAX, "{}", model.name);
+                assert_eq!(
+                    h.slot == u32::MAX,
+                    single.slot == u32::MAX,
+                    "{}",
+                    model.name
+                );
                 if h.slot != u32::MAX {
                     // Same closest distance; the slot may differ only on an exact tie.
                     assert!((h.t - single.t).abs() <= 1e-5 * single.t.abs());
@@ -141,7 +146,9 @@ fn phong_sphere_matches_analytic_lambert_away_from_the_silhouette() {
             let y = j as f64 + 0.5 - n as f64 / 2.0;
             let d = cam.ray_direction(x, y).as_dvec3().normalize();
             use analytic::Surface;
-            let Some((_, nrm)) = sphere.hit(o, d) else { continue };
+            let Some((_, nrm)) = sphere.hit(o, d) else {
+                continue;
+            };
             if -nrm.dot(d) < 0.5 || got.coverage.get(i, j) != Some(1.0) {
                 continue;
             }
@@ -180,7 +187,9 @@ fn results_do_not_depend_on_the_thread_count_or_the_region() {
     assert_eq!(one, three);
     // A region is the same pixels as the full window.
     let n = cam.window;
-    let part = r.render_region(&cam, &settings, 5..n - 7, 9..n - 3).unwrap();
+    let part = r
+        .render_region(&cam, &settings, 5..n - 7, 9..n - 3)
+        .unwrap();
     for j in 0..part.value.height {
         for i in 0..part.value.width {
             assert_eq!(part.value.get(i, j), one.value.get(i + 5, j + 9));
@@ -198,7 +207,11 @@ fn single_triangle() -> Model {
             Vec3::new(0.0, 1.0, 0.0),
         ],
         normals: vec![Vec3::Z; 3],
-        uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.5, 1.0)],
+        uvs: vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.5, 1.0),
+        ],
         triangles: vec![[0, 1, 2]],
         ..Model::default()
     }
@@ -222,7 +235,12 @@ fn faces_are_two_sided_and_lights_follow_their_frames() {
         let front = Camera::new(&b, Vec3::Z, 20.0, &p).unwrap();
         let back = Camera::new(&b, -Vec3::Z, 20.0, &p).unwrap();
         let c = front.window / 2;
-        let vf = r.render(&front, &settings).unwrap().value.get(c, c).unwrap();
+        let vf = r
+            .render(&front, &settings)
+            .unwrap()
+            .value
+            .get(c, c)
+            .unwrap();
         let vb = r.render(&back, &settings).unwrap().value.get(c, c).unwrap();
         // Front: n = +Z, n·l = 0.8. Back: the normal is flipped to −Z, n·l = −0.8 → 0.
         assert!((vf - 0.9).abs() < 1e-6, "{shading:?}: {vf}");
@@ -242,7 +260,10 @@ fn faces_are_two_sided_and_lights_follow_their_frames() {
         ..RenderSettings::default()
     };
     let cam = Camera::new(&b, Vec3::Z, 20.0, &p).unwrap();
-    assert!(matches!(r.render(&cam, &bad), Err(RenderError::Settings(_))));
+    assert!(matches!(
+        r.render(&cam, &bad),
+        Err(RenderError::Settings(_))
+    ));
     let bad = RenderSettings {
         samples_per_axis: 0,
         ..RenderSettings::default()
@@ -292,7 +313,10 @@ fn bad_models_are_errors_naming_the_part() {
     m.normals.pop();
     assert!(matches!(
         Renderer::new(&m),
-        Err(RenderError::AttributeLength { attribute: "normals", .. })
+        Err(RenderError::AttributeLength {
+            attribute: "normals",
+            ..
+        })
     ));
     let mut m = good.clone();
     m.triangle_materials = vec![3];
@@ -311,7 +335,10 @@ fn bad_models_are_errors_naming_the_part() {
         base_luminance: 1.0,
         texture: Some(Arc::new(Texture::new(2, 2, vec![1.0]))),
     }];
-    assert!(matches!(Renderer::new(&m), Err(RenderError::BadTexture { .. })));
+    assert!(matches!(
+        Renderer::new(&m),
+        Err(RenderError::BadTexture { .. })
+    ));
     // Degenerate triangles are dropped and counted, the rest render.
     let mut m = good;
     m.triangles.push([0, 0, 1]);
