@@ -61,8 +61,8 @@ pub struct Selection {
 /// whether the coordinate was outside the axis.
 #[derive(Clone, Copy, Debug)]
 struct Bracket {
-    off0: usize,
-    off1: usize,
+    off0: u32,
+    off1: u32,
     t: f32,
     outside: bool,
 }
@@ -71,7 +71,8 @@ struct Bracket {
 /// one query, ready to be applied to any LOD.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Corners {
-    offsets: [usize; 8],
+    /// Flat indices fit in u32: an opened table's are below its u32 file size.
+    offsets: [u32; 8],
     weights: [f32; 8],
     pub(crate) lods: usize,
     pub(crate) outside: bool,
@@ -92,8 +93,9 @@ impl Corners {
     pub(crate) fn lanes(&self, probs: &[u8]) -> Option<[f32; LANES]> {
         let mut acc = [0.0f32; LANES];
         for (&off, &w) in self.offsets.iter().zip(&self.weights) {
-            let start = off.wrapping_mul(2);
-            let window: &[u8; 2 * LANES] = probs.get(start..start.wrapping_add(2 * LANES))?.try_into().ok()?;
+            // At most 2 · u32::MAX + 16: no overflow, so one compare checks the window.
+            let start = off as usize * 2;
+            let window: &[u8; 2 * LANES] = probs.get(start..start + 2 * LANES)?.try_into().ok()?;
             for (a, pair) in acc.iter_mut().zip(window.chunks_exact(2)) {
                 if let &[lo, hi] = pair {
                     *a += w * f32::from(u16::from_le_bytes([lo, hi]));
@@ -110,7 +112,7 @@ impl Corners {
         for (off, w) in self.offsets.iter().zip(&self.weights) {
             // Offsets come from an opened table's own dimensions, so `raw` never misses; a miss would
             // read as 1 (visible), the safe side.
-            acc += w * f32::from(table.raw(off + lod).unwrap_or(u16::MAX));
+            acc += w * f32::from(table.raw(*off as usize + lod).unwrap_or(u16::MAX));
         }
         acc.clamp(0.0, 1.0)
     }
@@ -217,10 +219,10 @@ impl Keys {
         let bias = self.bias.get(c).copied().unwrap_or(0.0);
         let t = ((xc - from) * scale + bias).clamp(0.0, 1.0);
         Bracket {
-            off0: self.off0.get(c).copied().unwrap_or(0) as usize,
-            off1: self.off1.get(c).copied().unwrap_or(0) as usize,
+            off0: self.off0.get(c).copied().unwrap_or(0),
+            off1: self.off1.get(c).copied().unwrap_or(0),
             t,
-            outside: x < self.first || x > self.last,
+            outside: (x < self.first) | (x > self.last),
         }
     }
 
@@ -229,25 +231,26 @@ impl Keys {
     /// those ≤ x are a prefix and the count is the number of trailing ones of the compare mask.
     #[inline(always)]
     fn count(&self, x: f32) -> usize {
-        let short: Option<&[f32; SHORT_AXIS]> = self
-            .k
-            .get(..SHORT_AXIS)
-            .and_then(|k| k.try_into().ok());
-        match short {
-            Some(short) if self.len <= SHORT_AXIS => prefix_len(short, x),
-            _ => prefix_len(&self.k, x),
+        let (lo, hi) = self.k.split_at(SHORT_AXIS);
+        if self.len <= SHORT_AXIS / 2 {
+            le_count::<{ SHORT_AXIS / 2 }>(lo, x)
+        } else if self.len <= SHORT_AXIS {
+            le_count::<SHORT_AXIS>(lo, x)
+        } else {
+            le_count::<SHORT_AXIS>(lo, x) + le_count::<SHORT_AXIS>(hi, x)
         }
     }
 }
 
-/// Length of the prefix of `k` (increasing) whose elements are ≤ `x`, from a fixed-length compare.
+/// Number of the first `N` elements of `k` that are ≤ `x`: a fixed-length compare that the compiler
+/// turns into a few SIMD compares, a move-mask and a population count.
 #[inline(always)]
-fn prefix_len<const N: usize>(k: &[f32; N], x: f32) -> usize {
-    let mask = k
-        .iter()
-        .enumerate()
-        .fold(0u64, |m, (i, &k)| m | u64::from(k <= x) << i);
-    (!mask).trailing_zeros() as usize
+fn le_count<const N: usize>(k: &[f32], x: f32) -> usize {
+    let k: &[f32; N] = match k.get(..N).map(<&[f32; N]>::try_from) {
+        Some(Ok(k)) => k,
+        _ => return 0,
+    };
+    k.iter().fold(0u32, |c, &k| c + u32::from(k <= x)) as usize
 }
 
 /// A selector over one opened table. Holds the [`Table`] (borrowed bytes) and a few cached values
@@ -269,12 +272,14 @@ pub struct Selector<'a> {
     block_len: usize,
     /// The probability section as bytes (every block), read by [`Corners::lanes`].
     probs: &'a [u8],
-    /// Bit `lod` set for each LOD when the table has at most [`LANES`] LODs (the fast path), else 0.
-    lod_mask: u32,
+    /// `1 << lod` in slot `lod` for each LOD when the table has at most [`LANES`] LODs (the fast path),
+    /// 0 in the other slots; all 0 otherwise (no fast path).
+    lod_bits: [u32; LANES],
 }
 
 /// Bracket of `x` (not NaN) on an axis too long for the cache, searched in place. `log`: interpolate
 /// in ln.
+/// `stride`: flat-index distance between consecutive points (offsets of an opened table fit in u32).
 fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32, stride: usize) -> Bracket {
     let n = axis.len();
     let first = axis.get(0).unwrap_or(x);
@@ -289,8 +294,8 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32, stride: usize) -> Bracket
     }
     if x >= last {
         return Bracket {
-            off0: (n - 1) * stride,
-            off1: (n - 1) * stride,
+            off0: ((n - 1) * stride) as u32,
+            off1: ((n - 1) * stride) as u32,
             t: 0.0,
             outside: x > last,
         };
@@ -315,8 +320,8 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32, stride: usize) -> Bracket
         0.0
     };
     Bracket {
-        off0: lo * stride,
-        off1: hi * stride,
+        off0: (lo * stride) as u32,
+        off1: (hi * stride) as u32,
         t,
         outside: false,
     }
@@ -348,22 +353,24 @@ impl<'a> Selector<'a> {
             probs: table
                 .raw_bytes(0, table.block_len() * table.view_blocks())
                 .unwrap_or(&[]),
-            lod_mask: if table.lod_count() <= LANES {
-                (1u32 << table.lod_count()) - 1
-            } else {
-                0
-            },
+            lod_bits: core::array::from_fn(|lod| {
+                if nlod <= LANES && lod < nlod {
+                    1 << lod
+                } else {
+                    0
+                }
+            }),
         }
     }
 
     /// The probabilities of all LODs of a query at once when the fast path applies (see
-    /// [`Corners::lanes`]) with the mask of the table's LODs.
-    #[inline]
-    pub(crate) fn lanes(&self, c: &Corners) -> Option<([f32; LANES], u32)> {
-        if self.lod_mask == 0 {
+    /// [`Corners::lanes`]), with the LODs' bits for [`below`].
+    #[inline(always)]
+    pub(crate) fn lanes(&self, c: &Corners) -> Option<([f32; LANES], &[u32; LANES])> {
+        if self.lod_bits[0] == 0 {
             return None;
         }
-        c.lanes(self.probs).map(|p| (p, self.lod_mask))
+        c.lanes(self.probs).map(|p| (p, &self.lod_bits))
     }
 
     /// The table.
@@ -423,7 +430,7 @@ impl<'a> Selector<'a> {
     }
 
     /// Corner runs and weights for `query`, or `None` when a coordinate is NaN.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn corners(&self, query: &Query) -> Option<Corners> {
         if query.light.is_nan()
             || query.observer_distance.is_nan()
@@ -440,8 +447,9 @@ impl<'a> Selector<'a> {
             self.observer.bracket(query.observer_distance)
         };
         let bc = Self::log_bracket(&self.camera, t.camera_axis(), query.camera_distance, sc);
-        let base = self.block(query.view_direction) * self.block_len;
-        let mut offsets = [0usize; 8];
+        // Below the u32 file size for an opened table (as every flat index).
+        let base = (self.block(query.view_direction) * self.block_len) as u32;
+        let mut offsets = [0u32; 8];
         let mut weights = [0.0f32; 8];
         let mut k = 0;
         for (l, wl) in [(bl.off0, 1.0 - bl.t), (bl.off1, bl.t)] {
@@ -449,7 +457,7 @@ impl<'a> Selector<'a> {
                 let wlo = wl * wo * (1.0 / 65535.0);
                 for (c, wc) in [(bc.off0, 1.0 - bc.t), (bc.off1, bc.t)] {
                     if let (Some(off), Some(w)) = (offsets.get_mut(k), weights.get_mut(k)) {
-                        *off = base + l + o + c;
+                        *off = base.wrapping_add(l).wrapping_add(o).wrapping_add(c);
                         *w = wlo * wc;
                     }
                     k += 1;
@@ -460,7 +468,7 @@ impl<'a> Selector<'a> {
             offsets,
             weights,
             lods: t.lod_count(),
-            outside: bl.outside || bo.outside || bc.outside,
+            outside: bl.outside | bo.outside | bc.outside,
         })
     }
 
@@ -495,9 +503,9 @@ impl<'a> Selector<'a> {
         let Some(c) = self.corners(query) else {
             return nan_selection();
         };
-        if let Some((p, lods)) = self.lanes(&c) {
+        if let Some((p, bits)) = self.lanes(&c) {
             // Coarsest LOD ≥ 1 with p ≤ τ, else LOD 0: as `select_with`, without branches.
-            let lod = highest(below(&p, threshold) & lods & !1).unwrap_or(0);
+            let lod = highest_or_zero(below(&p, bits, threshold) & !1);
             return Selection {
                 lod,
                 probability: p.get(lod).copied().unwrap_or(1.0),
@@ -508,18 +516,21 @@ impl<'a> Selector<'a> {
     }
 }
 
-/// Bit `i` set where `p[i] <= limit` (none for a NaN limit).
-#[inline]
-pub(crate) fn below(p: &[f32; LANES], limit: f32) -> u32 {
+/// The OR of `bits[i]` over the lanes where `p[i] <= limit` (none for a NaN limit): with `bits[i]`
+/// = `1 << i` for the lanes wanted and 0 for the others, the mask of the wanted lanes under the limit.
+/// A fixed-length compare, AND and OR-reduction, which the compiler turns into a few SIMD
+/// instructions (`bits` must be data, not a constant, for it to do so).
+#[inline(always)]
+pub(crate) fn below(p: &[f32; LANES], bits: &[u32; LANES], limit: f32) -> u32 {
     p.iter()
-        .enumerate()
-        .fold(0u32, |m, (i, &v)| m | u32::from(v <= limit) << i)
+        .zip(bits)
+        .fold(0u32, |m, (&v, &bit)| m | if v <= limit { bit } else { 0 })
 }
 
-/// Index of the highest set bit, `None` for 0.
-#[inline]
-pub(crate) fn highest(mask: u32) -> Option<usize> {
-    mask.checked_ilog2().map(|i| i as usize)
+/// Index of the highest set bit of `mask`, 0 when none is (without a branch).
+#[inline(always)]
+pub(crate) fn highest_or_zero(mask: u32) -> usize {
+    (31 - (mask | 1).leading_zeros()) as usize
 }
 
 /// The answer to a query with a NaN: the finest LOD, visibility unknown (reported as 1).

@@ -24,7 +24,9 @@ pub fn shared_dir() -> PathBuf {
 
 /// Whether we run under CI (`CI=true`), where missing shared data is an error.
 pub fn in_ci() -> bool {
-    std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false)
+    std::env::var("CI")
+        .map(|v| v == "true" || v == "1")
+        .unwrap_or(false)
 }
 
 /// Path of `../shared/models/<name>`, or `None` (with a printed notice) when it is absent

@@ -58,8 +58,14 @@ fn bunny_preview_bake_select_determinism_and_skip() {
     };
     println!("{:#?} {:?}", report.lods, report.timings);
     let tris: Vec<u32> = report.lods.iter().map(|l| l.triangles).collect();
-    assert_eq!(tris[0], 69_451, "the bunny's triangle count (shared/models/README.md)");
-    assert!(tris.windows(2).all(|w| w[1] < w[0]), "LODs get coarser: {tris:?}");
+    assert_eq!(
+        tris[0], 69_451,
+        "the bunny's triangle count (shared/models/README.md)"
+    );
+    assert!(
+        tris.windows(2).all(|w| w[1] < w[0]),
+        "LODs get coarser: {tris:?}"
+    );
     assert_eq!(report.lods[0].max, 0.0, "LOD 0 is the reference");
 
     // The runtime opens it, and `select` is the runtime's answer.
@@ -82,7 +88,10 @@ fn bunny_preview_bake_select_determinism_and_skip() {
         })
         .collect();
     println!("mean probability per LOD: {means:?}");
-    assert!(means.windows(2).all(|w| w[1] > w[0]), "coarser LODs are more visible: {means:?}");
+    assert!(
+        means.windows(2).all(|w| w[1] > w[0]),
+        "coarser LODs are more visible: {means:?}"
+    );
     let mut distinct = std::collections::BTreeSet::new();
     for &light in &[1.0f32, 20.0, 300.0] {
         for &obs in &[0.3f32, 0.8, 3.0] {
@@ -103,29 +112,51 @@ fn bunny_preview_bake_select_determinism_and_skip() {
                     };
                     let cli = query(&bytes, &args).expect("select");
                     let rt = selector.select(&Query::new(light, obs, d), t);
-                    assert_eq!((cli.lod, cli.probability, cli.outside_grid), (rt.lod, rt.probability, rt.outside_grid));
+                    assert_eq!(
+                        (cli.lod, cli.probability, cli.outside_grid),
+                        (rt.lod, rt.probability, rt.outside_grid)
+                    );
                     distinct.insert(rt.lod);
                 }
             }
         }
     }
-    assert!(distinct.len() >= 3, "the queries exercise several LODs: {distinct:?}");
+    assert!(
+        distinct.len() >= 3,
+        "the queries exercise several LODs: {distinct:?}"
+    );
 
     // Determinism: one thread gives the same bytes.
     let out1 = dir.join("bunny-j1.facetlod");
     let j1 = job(model.clone(), lods.clone(), out1.clone(), settings());
-    assert!(matches!(bake(&j1, &opts(1, false), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
-    assert_eq!(std::fs::read(&out1).expect("written"), bytes, "--jobs 1 and --jobs 2 differ");
+    assert!(matches!(
+        bake(&j1, &opts(1, false), &NoProgress).expect("bake"),
+        BakeOutcome::Baked(_)
+    ));
+    assert_eq!(
+        std::fs::read(&out1).expect("written"),
+        bytes,
+        "--jobs 1 and --jobs 2 differ"
+    );
 
     // Skip when unchanged; --force rebakes to the same bytes.
-    assert!(matches!(bake(&j, &opts(2, false), &NoProgress).expect("bake"), BakeOutcome::Skipped { .. }));
-    assert!(matches!(bake(&j1, &opts(2, true), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
+    assert!(matches!(
+        bake(&j, &opts(2, false), &NoProgress).expect("bake"),
+        BakeOutcome::Skipped { .. }
+    ));
+    assert!(matches!(
+        bake(&j1, &opts(2, true), &NoProgress).expect("bake"),
+        BakeOutcome::Baked(_)
+    ));
     assert_eq!(std::fs::read(&out1).expect("written"), bytes);
     // A changed setting changes the hash, so the table is rebaked.
     let mut changed = settings();
     changed.camera_distances = vec![2.0, 8.0];
     let jc = job(model, lods, out2.clone(), changed);
-    assert!(matches!(bake(&jc, &opts(2, false), &NoProgress).expect("bake"), BakeOutcome::Baked(_)));
+    assert!(matches!(
+        bake(&jc, &opts(2, false), &NoProgress).expect("bake"),
+        BakeOutcome::Baked(_)
+    ));
     assert_ne!(std::fs::read(&out2).expect("written"), bytes);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -30,7 +30,11 @@ fn cylinder_chain_shows_the_paper_trends() {
     let t = Table::open(&baked.bytes).expect("the table opens");
     assert_eq!(t.lod_count(), 5);
     assert_eq!(t.content_hash(), &[7; 32]);
-    let (nl, no, nc) = (s.lights.len(), s.observer_distances.len(), s.camera_distances.len());
+    let (nl, no, nc) = (
+        s.lights.len(),
+        s.observer_distances.len(),
+        s.camera_distances.len(),
+    );
     let p = |l, o, c, lod| t.probability(None, l, o, c, lod).expect("in range");
     let sum = |f: &dyn Fn(usize, usize, usize, usize) -> bool| {
         let mut n = 0;
@@ -49,8 +53,16 @@ fn cylinder_chain_shows_the_paper_trends() {
     for l in 0..nl {
         for o in 0..no {
             for c in 0..nc {
-                let row: Vec<String> = (0..5).map(|lod| format!("{:.3}", p(l, o, c, lod))).collect();
-                println!("L {} d {} D {}: {}", s.lights[l], s.observer_distances[o], s.camera_distances[c], row.join(" "));
+                let row: Vec<String> = (0..5)
+                    .map(|lod| format!("{:.3}", p(l, o, c, lod)))
+                    .collect();
+                println!(
+                    "L {} d {} D {}: {}",
+                    s.lights[l],
+                    s.observer_distances[o],
+                    s.camera_distances[c],
+                    row.join(" ")
+                );
             }
         }
     }
@@ -62,10 +74,15 @@ fn cylinder_chain_shows_the_paper_trends() {
     let tol = 0.02;
     let coarser = sum(&|l, o, c, lod| lod >= 2 && p(l, o, c, lod) + tol < p(l, o, c, lod - 1));
     assert_eq!(coarser, 0, "a coarser LOD is less visible than a finer one");
-    let farther_camera = sum(&|l, o, c, lod| c >= 1 && p(l, o, c, lod) > p(l, o, c - 1, lod) + 0.05);
+    let farther_camera =
+        sum(&|l, o, c, lod| c >= 1 && p(l, o, c, lod) > p(l, o, c - 1, lod) + 0.05);
     assert_eq!(farther_camera, 0, "visibility rises with camera distance");
-    let farther_observer = sum(&|l, o, c, lod| o >= 1 && p(l, o, c, lod) > p(l, o - 1, c, lod) + tol);
-    assert_eq!(farther_observer, 0, "visibility rises with observer distance");
+    let farther_observer =
+        sum(&|l, o, c, lod| o >= 1 && p(l, o, c, lod) > p(l, o - 1, c, lod) + tol);
+    assert_eq!(
+        farther_observer, 0,
+        "visibility rises with observer distance"
+    );
     let brighter = sum(&|l, o, c, lod| l >= 1 && p(l, o, c, lod) + tol < p(l - 1, o, c, lod));
     assert_eq!(brighter, 0, "visibility falls with light level");
     // And the trends are real, not flat: compare the extremes of each axis, summed.
@@ -84,7 +101,10 @@ fn cylinder_chain_shows_the_paper_trends() {
     };
     let coarsest = total(&|l, o, c, _| p(l, o, c, 4));
     let finest = total(&|l, o, c, _| p(l, o, c, 1));
-    assert!(coarsest > finest + 1.0, "8 segments ({coarsest}) vs 64 ({finest})");
+    assert!(
+        coarsest > finest + 1.0,
+        "8 segments ({coarsest}) vs 64 ({finest})"
+    );
     let near = total(&|l, o, _, lod| p(l, o, 0, lod));
     let far = total(&|l, o, _, lod| p(l, o, nc - 1, lod));
     assert!(near > far + 1.0, "D = 2 ({near}) vs D = 16 ({far})");
@@ -93,5 +113,8 @@ fn cylinder_chain_shows_the_paper_trends() {
     assert!(close > away + 1.0, "d = 0.3 m ({close}) vs 3 m ({away})");
     let dim = total(&|_, o, c, lod| p(0, o, c, lod));
     let bright = total(&|_, o, c, lod| p(nl - 1, o, c, lod));
-    assert!(bright > dim + 0.2, "300 cd/m² ({bright}) vs 1 cd/m² ({dim})");
+    assert!(
+        bright > dim + 0.2,
+        "300 cd/m² ({bright}) vs 1 cd/m² ({dim})"
+    );
 }

@@ -42,7 +42,8 @@ fn textured_spot_bakes_and_masking_lowers_visibility() {
         "spot.glb carries its texture"
     );
     let bake = |masking| {
-        let b = bake_chain("spot", &chain, &settings(masking), [0; 32], 2, &NoProgress).expect("bake");
+        let b =
+            bake_chain("spot", &chain, &settings(masking), [0; 32], 2, &NoProgress).expect("bake");
         let t = Table::open(&b.bytes).expect("opens");
         assert_eq!(t.metadata().masking, masking);
         let mut sum = 0.0f64;
@@ -63,12 +64,21 @@ fn textured_spot_bakes_and_masking_lowers_visibility() {
     let (plain, pv) = bake(false);
     let (masked, mv) = bake(true);
     println!("without masking {plain:.3}: {pv:?}\nwith masking {masked:.3}: {mv:?}");
-    assert!(plain > 0.5, "spot's LODs are visible somewhere on the grid ({plain})");
+    assert!(
+        plain > 0.5,
+        "spot's LODs are visible somewhere on the grid ({plain})"
+    );
     assert!(plain < 23.0, "not saturated everywhere ({plain} of 24)");
     // Masking only divides the filtered contrast by factors ≥ 1, so no cell may rise (beyond
     // u16 rounding of the stored probability, 1/65535), and the total must fall.
     for (a, b) in pv.iter().zip(&mv) {
-        assert!(*b <= *a + 2.0 / 65535.0, "masking raised a cell from {a} to {b}");
+        assert!(
+            *b <= *a + 2.0 / 65535.0,
+            "masking raised a cell from {a} to {b}"
+        );
     }
-    assert!(masked < plain - 0.5, "masking lowers visibility: {masked} vs {plain}");
+    assert!(
+        masked < plain - 0.5,
+        "masking lowers visibility: {masked} vs {plain}"
+    );
 }

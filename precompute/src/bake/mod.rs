@@ -23,7 +23,6 @@ pub mod hash;
 pub mod write;
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -159,15 +158,15 @@ impl Chain {
     }
 }
 
-/// Time split of one bake. `render` and `metric` are summed over the worker threads (so they
-/// can exceed `total` with several threads); `total` is the wall time.
+/// Time split of one bake, all wall time: the grid loop alternates a rendering phase and a
+/// metric phase (each using every worker thread), so `render + metric` is the loop's time.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timings {
     /// Loading models, building LODs, hashing, building BVHs (wall).
     pub load: Duration,
-    /// Ray tracing (thread time).
+    /// BVH builds and ray tracing (wall).
     pub render: Duration,
-    /// Contrast, FFTs, CSF filtering, psychometric function, pooling (thread time).
+    /// Filter planning, contrast, FFTs, CSF filtering, psychometric function, pooling (wall).
     pub metric: Duration,
     /// Encoding and writing the table (wall).
     pub write: Duration,
@@ -461,65 +460,84 @@ fn bake_chain_in_pool(
 
     let mut aggregate = vec![0.0f64; nl * no * nc * n_lods];
     let mut per_view = s.per_view.then(|| vec![0.0f64; 24 * nl * no * nc * n_lods]);
-    let render_time = Mutex::new(build_time);
-    let metric_time = Mutex::new(Duration::ZERO);
-    let rays = Mutex::new(0u64);
+    let mut render_time = build_time;
+    let mut metric_time = Duration::ZERO;
+    let mut rays = 0u64;
+    // The models rendered per view besides the reference: every LOD, except LOD 0 when it is
+    // the reference (SPEC §3: LOD 0 against itself is 0; it is not rendered twice).
+    let to_render: Vec<usize> = (0..n_lods)
+        .filter(|&li| !(li == 0 && lod0_is_reference))
+        .collect();
 
     for (ci, &dist) in s.camera_distances.iter().enumerate() {
         let window = camera::window_size(&proj, dist);
         // Filters planned once per (window, L, d) and shared by every view and LOD.
         let t_plan = Instant::now();
         let plan = eval::DistancePlan::new(s, window).map_err(BakeError::Metric)?;
-        *lock(&metric_time) += t_plan.elapsed();
+        metric_time += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
-        let results: Vec<Result<Vec<f64>, BakeError>> = views
-            .par_iter()
-            .map(|&k| {
-                let cam = Camera::new(&bounds, directions[k], dist, &proj)
-                    .map_err(|e| render_error(name, &e))?;
-                let mut scratch = eval::Scratch::default();
-                let t = Instant::now();
-                let ref_render = ref_renderer
-                    .render(&cam, &rs)
-                    .map_err(|e| render_error("reference", &e))?;
-                let mut r_time = t.elapsed();
-                let mut m_time = Duration::ZERO;
-                let mut view_rays = ref_render.rays;
-                let t = Instant::now();
-                let reference_view = plan
-                    .reference(&ref_render, &mut scratch)
-                    .map_err(BakeError::Metric)?;
-                m_time += t.elapsed();
-                // values[lod][light][obs]
-                let mut values = vec![0.0f64; n_lods * per_cell];
-                for (li, renderer) in lod_renderers.iter().enumerate() {
-                    if li == 0 && lod0_is_reference {
-                        continue;
+        // Views in chunks of a few per thread, each chunk in two phases: render every
+        // (view, model) pair in parallel, then run the metric of every view in parallel. Only a
+        // chunk's images are alive at a time, and the phases' wall times split render/metric.
+        let chunk_len = 2 * rayon::current_num_threads().max(1);
+        let per_view_models = 1 + to_render.len();
+        let mut results: Vec<Result<Vec<f64>, BakeError>> = Vec::with_capacity(views.len());
+        for chunk in views.chunks(chunk_len) {
+            let t = Instant::now();
+            let cams = chunk
+                .iter()
+                .map(|&k| Camera::new(&bounds, directions[k], dist, &proj))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| render_error(name, &e))?;
+            let pairs: Vec<(usize, Option<usize>)> = (0..chunk.len())
+                .flat_map(|v| {
+                    std::iter::once((v, None)).chain(to_render.iter().map(move |&li| (v, Some(li))))
+                })
+                .collect();
+            let renders = pairs
+                .par_iter()
+                .map(|&(v, li)| match li {
+                    None => ref_renderer
+                        .render(&cams[v], &rs)
+                        .map_err(|e| render_error("reference", &e)),
+                    Some(li) => lod_renderers[li]
+                        .render(&cams[v], &rs)
+                        .map_err(|e| render_error(&chain.names[li], &e)),
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect::<Result<Vec<_>, _>>()?;
+            render_time += t.elapsed();
+            rays += renders.iter().map(|r| r.rays).sum::<u64>();
+            let t = Instant::now();
+            let chunk_results: Vec<Result<Vec<f64>, BakeError>> = (0..chunk.len())
+                .into_par_iter()
+                .map(|v| {
+                    let base = v * per_view_models;
+                    let ref_render = &renders[base];
+                    let mut scratch = eval::Scratch::default();
+                    let reference_view = plan
+                        .reference(ref_render, &mut scratch)
+                        .map_err(BakeError::Metric)?;
+                    // values[lod][light][obs]; LOD 0 stays 0 when it is the reference.
+                    let mut values = vec![0.0f64; n_lods * per_cell];
+                    for (j, &li) in to_render.iter().enumerate() {
+                        plan.evaluate(
+                            ref_render,
+                            &reference_view,
+                            &renders[base + 1 + j],
+                            &mut scratch,
+                            &mut values[li * per_cell..(li + 1) * per_cell],
+                        )
+                        .map_err(BakeError::Metric)?;
                     }
-                    let t = Instant::now();
-                    let lod_render = renderer
-                        .render(&cam, &rs)
-                        .map_err(|e| render_error(&chain.names[li], &e))?;
-                    r_time += t.elapsed();
-                    view_rays += lod_render.rays;
-                    let t = Instant::now();
-                    plan.evaluate(
-                        &ref_render,
-                        &reference_view,
-                        &lod_render,
-                        &mut scratch,
-                        &mut values[li * per_cell..(li + 1) * per_cell],
-                    )
-                    .map_err(BakeError::Metric)?;
-                    m_time += t.elapsed();
-                }
-                *lock(&render_time) += r_time;
-                *lock(&metric_time) += m_time;
-                *lock(&rays) += view_rays;
-                progress.advance((window * window) as u64, &step);
-                Ok(values)
-            })
-            .collect();
+                    Ok(values)
+                })
+                .collect();
+            metric_time += t.elapsed();
+            progress.advance((window * window * chunk.len()) as u64, &step);
+            results.extend(chunk_results);
+        }
         // Reduce in view order: the bytes do not depend on the thread count.
         let mut sums = vec![0.0f64; n_lods * per_cell];
         let mut first = true;
@@ -594,12 +612,11 @@ fn bake_chain_in_pool(
         message: e.to_string(),
     })?;
     let timings = Timings {
-        render: *lock(&render_time),
-        metric: *lock(&metric_time),
+        render: render_time,
+        metric: metric_time,
         write: t_write.elapsed(),
         ..Timings::default()
     };
-    let rays = *lock(&rays);
     Ok(Baked {
         bytes,
         lods,
@@ -613,10 +630,6 @@ fn bake_chain_in_pool(
 /// (`camera::view_directions` lists the same 24 directions in another order.)
 pub fn view_directions() -> [glam::Vec3; 24] {
     facetlod_tables::VIEW_DIRECTIONS.map(glam::Vec3::from)
-}
-
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Writes `values[lod][light][obs]` of camera distance `ci` into a table-ordered array at

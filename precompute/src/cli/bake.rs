@@ -158,13 +158,13 @@ fn print_report(r: &BakeReport, jobs: usize) {
     }
     let t = &r.timings;
     println!(
-        "  time {} wall: load {}, rendering {}, metric {} (thread time on {jobs} thread{}), \
-         writing {}; {:.1} M rays",
+        "  time {} wall on {jobs} thread{}: load {}, rendering {}, metric {}, writing {}; \
+         {:.1} M rays",
         secs(t.total),
+        if jobs == 1 { "" } else { "s" },
         secs(t.load),
         secs(t.render),
         secs(t.metric),
-        if jobs == 1 { "" } else { "s" },
         secs(t.write),
         r.rays as f64 / 1e6
     );

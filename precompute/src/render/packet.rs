@@ -95,6 +95,32 @@ fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32
     (mask, tmin)
 }
 
+/// The packet's inverse directions as intervals over its active lanes:
+/// `[x_min, y_min, z_min, x_max, y_max, z_max]`.
+type InvBounds = [f32; 6];
+
+/// Whether some active lane of the packet may enter the box `[lo, hi]` (relative to the
+/// origin) before `tfar`, the largest current `tmax` of the packet — a conservative interval
+/// test done once per node for the whole packet (Wald et al. 2001; Boulos et al. 2007's
+/// interval arithmetic). For a lane with inverse direction `i` in `[a, b]`, the rounded product
+/// `lo·i` lies between `lo·a` and `lo·b` (rounding is monotone), so every lane's slab entry
+/// is at least the smallest of the four corner products and its exit at most the largest:
+/// when the largest entry bound exceeds the smallest exit bound no lane of [`box_mask`] can
+/// pass. Exact culling, never a changed result.
+#[inline(always)]
+fn packet_may_hit(lo: Vec3A, hi: Vec3A, ib: &InvBounds, tfar: f32) -> bool {
+    let axis = |lo: f32, hi: f32, a: f32, b: f32| {
+        let (p, q, r, s) = (lo * a, lo * b, hi * a, hi * b);
+        (p.min(q).min(r.min(s)), p.max(q).max(r.max(s)))
+    };
+    let (nx, fx) = axis(lo.x, hi.x, ib[0], ib[3]);
+    let (ny, fy) = axis(lo.y, hi.y, ib[1], ib[4]);
+    let (nz, fz) = axis(lo.z, hi.z, ib[2], ib[5]);
+    let tn = nx.max(ny).max(nz).max(0.0);
+    let tf = fx.min(fy).min(fz).min(tfar);
+    tn <= tf
+}
+
 /// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]).
 pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     if r.depth + 2 > STACK {
@@ -123,9 +149,35 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             tmax[l] = f32::INFINITY;
         }
     }
+    let mut ib: InvBounds = [
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    for l in 0..LANES {
+        if p.active & (1 << l) != 0 {
+            ib[0] = ib[0].min(ix[l]);
+            ib[1] = ib[1].min(iy[l]);
+            ib[2] = ib[2].min(iz[l]);
+            ib[3] = ib[3].max(ix[l]);
+            ib[4] = ib[4].max(iy[l]);
+            ib[5] = ib[5].max(iz[l]);
+        }
+    }
     let nodes = &r.bvh.nodes;
     let o = p.origin;
-    if p.active != 0 && !nodes.is_empty() {
+    // Whole packets that miss the root box (most of a window around the object) stop here.
+    let root_hit = !nodes.is_empty()
+        && packet_may_hit(
+            nodes[0].aabb.min - o,
+            nodes[0].aabb.max - o,
+            &ib,
+            f32::INFINITY,
+        );
+    if p.active != 0 && root_hit {
         let mut stack: [(u32, f32); STACK] = [(0, 0.0); STACK];
         let mut sp = 0usize;
         let root = &nodes[0];
@@ -156,8 +208,16 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             }
             let li = node.first_index as usize;
             let (a, b) = (&nodes[li], &nodes[li + 1]);
-            let (ma, ta) = box_mask(a.aabb.min - o, a.aabb.max - o, &ix, &iy, &iz, &tmax);
-            let (mb, tb) = box_mask(b.aabb.min - o, b.aabb.max - o, &ix, &iy, &iz, &tmax);
+            let child = |c: &obvhs::bvh2::node::Bvh2Node| {
+                let (lo, hi) = (c.aabb.min - o, c.aabb.max - o);
+                if packet_may_hit(lo, hi, &ib, far) {
+                    box_mask(lo, hi, &ix, &iy, &iz, &tmax)
+                } else {
+                    (0, f32::INFINITY)
+                }
+            };
+            let (ma, ta) = child(a);
+            let (mb, tb) = child(b);
             // Push the farther child first so the nearer one is visited next.
             let mut push = |idx: usize, t: f32, sp: &mut usize| {
                 if *sp < stack.len() {
