@@ -9,7 +9,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use facetlod::image::Image;
 use facetlod::metric::pooling::{GaussianPool, PoolScratch};
-use facetlod::metric::{CsfFilter, Footprint, MetricSettings, SignalPlan, Viewing};
+use facetlod::metric::{Aggregator, CsfFilter, Footprint, MetricSettings, SignalPlan, Viewing};
 
 /// An 16-segment flat-shaded disc against the smooth one (the faceting signal of a cylinder's
 /// cap seen head-on), with a weak gain so that probabilities are not saturated.
@@ -73,6 +73,25 @@ fn bench(c: &mut Criterion) {
                     .expect("cell")
             })
         });
+        for a in [Aggregator::Detect, Aggregator::Mean] {
+            c.bench_function(
+                &format!("metric/cell {} only d=0.5 m {label}", a.name()),
+                |b| {
+                    b.iter(|| {
+                        filter
+                            .evaluate_aggregator(
+                                black_box(&spectrum),
+                                &footprint,
+                                None,
+                                &settings,
+                                a,
+                                &mut ws,
+                            )
+                            .expect("cell")
+                    })
+                },
+            );
+        }
         c.bench_function(&format!("metric/csf multiply + inverse {label}"), |b| {
             b.iter(|| {
                 let _ = filter

@@ -1,7 +1,9 @@
 //! Hysteresis (SPEC §4): switch to a coarser LOD only when its probability is ≤ τ − margin, and back to a
 //! finer one as soon as the current one exceeds τ.
 
-use crate::selector::{nan_selection, select_with, Query, Selection, Selector};
+use crate::selector::{
+    below, highest_or_zero, nan_selection, select_with, Query, Selection, Selector,
+};
 
 /// Per-object selection state: 4 bytes, `Copy`, no allocation. Start with [`Hysteresis::new`].
 ///
@@ -67,6 +69,27 @@ impl Hysteresis {
         }
         let margin = if margin > 0.0 { margin } else { 0.0 };
         let cur = usize::from(self.lod).min(table.lod_count().saturating_sub(1));
+        if let Some((p, bits)) = selector.lanes(&c) {
+            // The rules below on all LODs' probabilities at once (cur < LANES ≤ 32 here).
+            let p_cur = p.get(cur).copied().unwrap_or(1.0);
+            let lod = if p_cur <= threshold {
+                // Coarsest coarser LOD with p ≤ τ − margin, else stay.
+                let coarser = below(&p, bits, threshold - margin) & !((2u32 << cur) - 1);
+                if coarser == 0 {
+                    cur
+                } else {
+                    highest_or_zero(coarser)
+                }
+            } else {
+                // Exceeds τ (or τ NaN): coarsest finer LOD ≥ 1 with p ≤ τ, else LOD 0.
+                highest_or_zero(below(&p, bits, threshold) & ((1u32 << cur) - 1) & !1)
+            };
+            return self.set(Selection {
+                lod,
+                probability: p.get(lod).copied().unwrap_or(1.0),
+                outside_grid: c.outside,
+            });
+        }
         let p_cur = c.value(table, cur);
         let at = |lod: usize, probability: f32| Selection {
             lod,

@@ -41,6 +41,7 @@
 #![deny(missing_docs)]
 
 mod hysteresis;
+mod ln;
 mod projection;
 mod selector;
 

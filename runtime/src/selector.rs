@@ -150,7 +150,7 @@ const SHORT_AXIS: usize = 16;
 impl Keys {
     /// `stride`: flat-index distance between consecutive points of the axis.
     fn new(axis: Axis<'_>, log: bool, stride: usize) -> Self {
-        let key = |v: f32| if log { libm::logf(v) } else { v };
+        let key = |v: f32| if log { crate::ln::ln(v) } else { v };
         let mut k = [f32::INFINITY; AXIS_CACHE];
         for (slot, v) in k.iter_mut().zip(axis.iter()) {
             *slot = key(v);
@@ -312,7 +312,7 @@ fn bracket_in_place(axis: Axis<'_>, log: bool, x: f32, stride: usize) -> Bracket
     }
     let a0 = axis.get(lo).unwrap_or(first);
     let a1 = axis.get(hi).unwrap_or(last);
-    let f = |v: f32| if log { libm::logf(v) } else { v };
+    let f = |v: f32| if log { crate::ln::ln(v) } else { v };
     let den = f(a1) - f(a0);
     let t = if den > 0.0 {
         ((f(x) - f(a0)) / den).clamp(0.0, 1.0)
@@ -422,7 +422,7 @@ impl<'a> Selector<'a> {
             return bracket_in_place(axis, true, x, stride);
         }
         let key = if x > 0.0 {
-            libm::logf(x)
+            crate::ln::ln(x)
         } else {
             f32::NEG_INFINITY
         };
@@ -557,4 +557,152 @@ pub(crate) fn select_with(table: &Table<'_>, c: &Corners, threshold: f32) -> Sel
         }
     }
     at(0, c.value(table, 0))
+}
+
+#[cfg(test)]
+#[allow(
+    clippy::unwrap_used,
+    clippy::indexing_slicing,
+    clippy::needless_range_loop
+)]
+mod tests {
+    extern crate std;
+    use std::vec::Vec;
+
+    use facetlod_tables::{write_table, Metadata, TableInput};
+
+    use super::*;
+    use crate::Hysteresis;
+
+    /// splitmix64.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        fn unit(&mut self) -> f32 {
+            (self.next() >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
+    /// A table over `light × observer × camera` with random probabilities (per view too when asked).
+    fn table(axes: [&[f64]; 3], lods: usize, per_view: bool, rng: &mut Rng) -> Vec<u8> {
+        let cells = axes.iter().map(|a| a.len()).product::<usize>() * lods;
+        let mut values = |n: usize| (0..n).map(|_| f64::from(rng.unit())).collect::<Vec<_>>();
+        let probabilities = values(cells);
+        let per_view = per_view.then(|| values(cells * VIEW_COUNT));
+        write_table(&TableInput {
+            light: axes[0].to_vec(),
+            observer: axes[1].to_vec(),
+            camera: axes[2].to_vec(),
+            triangle_counts: (0..lods).map(|i| 1000 >> i).collect(),
+            metadata: Metadata::default(),
+            probabilities,
+            per_view,
+        })
+        .unwrap()
+    }
+
+    /// A query over and beyond the axes, sometimes exactly on a grid point or at an extreme value.
+    fn query(rng: &mut Rng, axes: [&[f64]; 3]) -> Query {
+        let coord = |axis: &[f64], rng: &mut Rng| -> f32 {
+            let (lo, hi) = (axis[0] as f32, axis[axis.len() - 1] as f32);
+            match rng.next() % 16 {
+                0 => axis[(rng.next() % axis.len() as u64) as usize] as f32,
+                1 => [0.0, -1.0, f32::INFINITY, f32::NEG_INFINITY, f32::MAX, 1e-40]
+                    [(rng.next() % 6) as usize],
+                _ => lo * 0.8 + (hi * 1.25 - lo * 0.8) * rng.unit(),
+            }
+        };
+        let q = Query::new(
+            coord(axes[0], rng),
+            coord(axes[1], rng),
+            coord(axes[2], rng),
+        );
+        if rng.next() & 1 == 0 {
+            q.with_view_direction([rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5])
+        } else {
+            q
+        }
+    }
+
+    /// Hysteresis by its documented rules on the one-LOD-at-a-time path (`Corners::value`).
+    fn hysteresis_reference(
+        s: &Selector<'_>,
+        c: &Corners,
+        cur: Option<usize>,
+        tau: f32,
+        margin: f32,
+    ) -> Selection {
+        let t = s.table();
+        let Some(cur) = cur else {
+            return select_with(t, c, tau);
+        };
+        let n = t.lod_count();
+        let cur = cur.min(n - 1);
+        let at = |lod: usize| Selection {
+            lod,
+            probability: c.value(t, lod),
+            outside_grid: c.outside,
+        };
+        let keeps = c.value(t, cur) <= tau;
+        if !keeps {
+            return (1..cur)
+                .rev()
+                .find(|&l| c.value(t, l) <= tau)
+                .map_or(at(0), at);
+        }
+        (cur + 1..n)
+            .rev()
+            .find(|&l| c.value(t, l) <= tau - margin.max(0.0))
+            .map_or(at(cur), at)
+    }
+
+    /// The all-LODs-at-once path (`Corners::lanes`, used for tables of ≤ 8 LODs) gives bit for bit
+    /// what the one-LOD-at-a-time path gives, for `select`, `Hysteresis::select` and every LOD's value,
+    /// on the SPEC default grid, a long axis (searched by the 32-slot compare), per-view data, and
+    /// tables of 1, 5, 8 (fast path) and 9 (fallback) LODs; queries include grid points, clamped and
+    /// extreme values.
+    #[test]
+    fn all_lods_at_once_matches_one_at_a_time() {
+        let light: &[f64] = &[1.0, 10.0, 30.0, 100.0, 300.0];
+        let observer: &[f64] = &[0.3, 0.5, 0.7, 1.0, 2.0, 3.0];
+        let camera: &[f64] = &[2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0];
+        let long: Vec<f64> = (0..24).map(|i| 1.5 * 1.2f64.powi(i)).collect();
+        let mut rng = Rng(7);
+        let mut fast = 0usize;
+        for (axes, lods, per_view) in [
+            ([light, observer, camera], 5, false),
+            ([light, observer, camera], 5, true),
+            ([light, observer, camera], 8, false),
+            ([light, observer, camera], 9, false),
+            ([light, observer, camera], 1, false),
+            ([&light[..1], observer, &long[..]], 3, false),
+        ] {
+            let bytes = table(axes, lods, per_view, &mut rng);
+            let s = Selector::open(&bytes).unwrap();
+            let mut state = Hysteresis::new();
+            for _ in 0..20_000 {
+                let q = query(&mut rng, axes);
+                let tau = rng.unit();
+                let margin = rng.unit() * 0.2;
+                let Some(c) = s.corners(&q) else { continue };
+                if let Some((p, _)) = s.lanes(&c) {
+                    fast += 1;
+                    for lod in 0..lods {
+                        assert_eq!(p[lod].to_bits(), c.value(s.table(), lod).to_bits());
+                    }
+                }
+                assert_eq!(s.select(&q, tau), select_with(s.table(), &c, tau));
+                let want = hysteresis_reference(&s, &c, state.current(), tau, margin);
+                assert_eq!(state.select(&s, &q, tau, margin), want);
+            }
+        }
+        // Most queries took the fast path (the others touch a table's last cell or have > 8 LODs).
+        assert!(fast > 60_000, "{fast}");
+    }
 }

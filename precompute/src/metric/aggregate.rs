@@ -89,6 +89,44 @@ fn p_of(x: f64) -> f64 {
 
 /// Aggregates the exponent map `u` (image size) given the footprint and `max G∗u`.
 pub fn aggregate(u: &[f32], footprint: &Footprint, pooled_max: f32) -> Probabilities {
+    let (sum_p, sum_u, max_u) = sums::<true, true, true>(u, footprint);
+    let n = footprint.count();
+    Probabilities {
+        detect: p_of(f64::from(pooled_max)),
+        mean: if n > 0 { sum_p / n as f64 } else { 0.0 },
+        max: p_of(f64::from(max_u)),
+        psum: p_of(sum_u),
+    }
+}
+
+/// One aggregator other than `detect` from the exponent map `u`, computing only what it
+/// needs; bit-identical to the same field of [`aggregate`] (same summation order).
+/// `Aggregator::Detect` needs the pooled maximum: use [`aggregate`] or the filter's
+/// `evaluate_aggregator`; here it is the unpooled `max`.
+pub fn aggregate_one(u: &[f32], footprint: &Footprint, aggregator: Aggregator) -> f64 {
+    match aggregator {
+        Aggregator::Mean => {
+            let n = footprint.count();
+            let (sum_p, _, _) = sums::<true, false, false>(u, footprint);
+            if n > 0 {
+                sum_p / n as f64
+            } else {
+                0.0
+            }
+        }
+        Aggregator::Psum => p_of(sums::<false, true, false>(u, footprint).1),
+        Aggregator::Max | Aggregator::Detect => {
+            p_of(f64::from(sums::<false, false, true>(u, footprint).2))
+        }
+    }
+}
+
+/// `(Σ_footprint (1 − e^{−u}), Σ_footprint u, max u)`, each only if asked for (else 0).
+#[inline(always)]
+fn sums<const P: bool, const U: bool, const M: bool>(
+    u: &[f32],
+    footprint: &Footprint,
+) -> (f64, f64, f32) {
     // f32 partial sums in 8 lanes (so the loop vectorises without reassociating a single
     // sum), per chunk of 4096 pixels, added in order in f64: deterministic and accurate.
     const LANES: usize = 8;
@@ -104,26 +142,38 @@ pub fn aggregate(u: &[f32], footprint: &Footprint, pooled_max: f32) -> Probabili
             for l in 0..LANES {
                 let inside = f32::from(u8::from(ma[l]));
                 let v = ua[l];
-                sp[l] += inside * (1.0 - exp_neg(v));
-                su[l] += inside * v;
-                mx[l] = if v > mx[l] { v } else { mx[l] };
+                if P {
+                    sp[l] += inside * (1.0 - exp_neg(v));
+                }
+                if U {
+                    su[l] += inside * v;
+                }
+                if M {
+                    mx[l] = if v > mx[l] { v } else { mx[l] };
+                }
             }
         }
         for (&v, &m) in ul.remainder().iter().zip(ml.remainder()) {
             let inside = f32::from(u8::from(m));
-            sp[0] += inside * (1.0 - exp_neg(v));
-            su[0] += inside * v;
-            mx[0] = mx[0].max(v);
+            if P {
+                sp[0] += inside * (1.0 - exp_neg(v));
+            }
+            if U {
+                su[0] += inside * v;
+            }
+            if M {
+                mx[0] = mx[0].max(v);
+            }
         }
-        sum_p += sp.iter().map(|&v| f64::from(v)).sum::<f64>();
-        sum_u += su.iter().map(|&v| f64::from(v)).sum::<f64>();
-        max_u = mx.iter().copied().fold(max_u, f32::max);
+        if P {
+            sum_p += sp.iter().map(|&v| f64::from(v)).sum::<f64>();
+        }
+        if U {
+            sum_u += su.iter().map(|&v| f64::from(v)).sum::<f64>();
+        }
+        if M {
+            max_u = mx.iter().copied().fold(max_u, f32::max);
+        }
     }
-    let n = footprint.count();
-    Probabilities {
-        detect: p_of(f64::from(pooled_max)),
-        mean: if n > 0 { sum_p / n as f64 } else { 0.0 },
-        max: p_of(f64::from(max_u)),
-        psum: p_of(sum_u),
-    }
+    (sum_p, sum_u, max_u)
 }

@@ -442,6 +442,19 @@ impl CsfFilter {
         spectrum: &Spectrum,
         ws: &'w mut Workspace,
     ) -> Result<&'w [f32], MetricError> {
+        self.filter_rows(spectrum, ws, |_, _, _| {})?;
+        Ok(&ws.c)
+    }
+
+    /// [`CsfFilter::filter`] calling `per_row(j, c_row, u_row)` on each cropped row `j` of
+    /// `ws.c` right after its inverse transform (while it is in cache), with the matching row
+    /// of `ws.u`: the psychometric function is fused into the crop this way.
+    pub(crate) fn filter_rows(
+        &self,
+        spectrum: &Spectrum,
+        ws: &mut Workspace,
+        mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
+    ) -> Result<(), MetricError> {
         let dims = self.plan.dims();
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
@@ -463,9 +476,11 @@ impl CsfFilter {
             p.c2r
                 .process_with_scratch(row, &mut ws.real_row, &mut ws.scratch)
                 .map_err(fft_err)?;
-            ws.c[j * w..(j + 1) * w].copy_from_slice(&ws.real_row[p.offset_x..p.offset_x + w]);
+            let c_row = &mut ws.c[j * w..(j + 1) * w];
+            c_row.copy_from_slice(&ws.real_row[p.offset_x..p.offset_x + w]);
+            per_row(j, c_row, &mut ws.u[j * w..(j + 1) * w]);
         }
-        Ok(&ws.c)
+        Ok(())
     }
 }
 

@@ -43,7 +43,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::image::Image;
 
-pub use aggregate::{aggregate, Aggregator, Probabilities};
+pub use aggregate::{aggregate, aggregate_one, Aggregator, Probabilities};
 pub use contrast::{faceting_contrast, reference_contrast, Footprint};
 pub use csf::{Csf, CsfParams};
 pub use filter::{min_padding, smooth_size, CsfFilter, SignalPlan, Spectrum, Workspace};
@@ -241,24 +241,50 @@ impl CsfFilter {
                 found: (footprint.width(), footprint.height()),
             });
         }
-        self.filter(spectrum, ws)?;
-        if let Some(m) = masking {
-            if m.size() != (w, h) {
+        let factors = match masking {
+            Some(m) if m.size() != (w, h) => {
                 return Err(MetricError::SizeMismatch {
                     what: "masking map",
                     expected: (w, h),
                     found: m.size(),
-                });
+                })
             }
-            m.apply(&mut ws.c);
+            Some(m) => Some(m.factors()),
+            None => None,
+        };
+        let (alpha, beta) = (settings.alpha as f32, settings.beta as f32);
+        // Masking and the psychometric function run on each row as the inverse FFT leaves it.
+        self.filter_rows(spectrum, ws, |j, c, u| {
+            if let Some(f) = factors {
+                for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
+                    *c *= f;
+                }
+            }
+            psychometric::exponents(c, alpha, beta, u);
+        })
+    }
+
+    /// One aggregator only, for the bake (one aggregator per table): like
+    /// `evaluate(..)?.get(aggregator)`, bit-identical to it, but skipping what that
+    /// aggregator does not need (the pooling unless `Detect`, the exponential unless `Mean`).
+    pub fn evaluate_aggregator(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        aggregator: Aggregator,
+        ws: &mut Workspace,
+    ) -> Result<f64, MetricError> {
+        self.prepare(spectrum, footprint, masking, settings, ws)?;
+        if aggregator == Aggregator::Detect {
+            let (w, h) = (self.plan().width(), self.plan().height());
+            let pool = GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree());
+            let pooled_max = pool.max_pooled(&ws.u, w, h, &mut ws.pool);
+            Ok(-(-f64::from(pooled_max).max(0.0)).exp_m1())
+        } else {
+            Ok(aggregate_one(&ws.u, footprint, aggregator))
         }
-        psychometric::exponents(
-            &ws.c,
-            settings.alpha as f32,
-            settings.beta as f32,
-            &mut ws.u,
-        );
-        Ok(())
     }
 }
 

@@ -325,3 +325,48 @@ fn planned_objects_can_be_shared_across_threads() {
         .unwrap();
     assert_eq!(here, there);
 }
+
+#[test]
+fn single_aggregator_evaluation_equals_the_full_one() {
+    // `evaluate_aggregator` computes one aggregator with the same passes and summation order
+    // as `evaluate`, so the values must be bit-identical (with and without masking).
+    let n = 40;
+    let c = faceted_contrast(n, 0.08);
+    let reference = Image::filled(n, n, 0.3);
+    let mut partial = vec![1.0f32; n * n];
+    for v in &mut partial[..n * 7] {
+        *v = 0.0; // a footprint that is not the whole image
+    }
+    let cov = Image::from_vec(n, n, partial).unwrap();
+    let fp = Footprint::new(&cov, &cov).unwrap();
+    for (d, masking) in [(0.3, false), (0.5, true)] {
+        let viewing = Viewing::new(d, 100.0);
+        let settings = MetricSettings {
+            masking,
+            ..MetricSettings::default()
+        };
+        let plan = SignalPlan::for_viewings(n, n, [&viewing]).unwrap();
+        let mut ws = plan.workspace();
+        let f = CsfFilter::new(&plan, &viewing).unwrap();
+        let m = masking.then(|| {
+            let rs = plan
+                .forward(
+                    &reference_contrast(&reference, 100.0, 100.0).unwrap(),
+                    &mut ws,
+                )
+                .unwrap();
+            MaskingMap::new(&f, &rs, settings.masking_exponent, &mut ws).unwrap()
+        });
+        let spec = plan.forward(&c, &mut ws).unwrap();
+        let all = f
+            .evaluate(&spec, &fp, m.as_ref(), &settings, &mut ws)
+            .unwrap();
+        assert!(all.detect > 0.0 && all.mean > 0.0, "{all:?}");
+        for a in Aggregator::ALL {
+            let one = f
+                .evaluate_aggregator(&spec, &fp, m.as_ref(), &settings, a, &mut ws)
+                .unwrap();
+            assert_eq!(one.to_bits(), all.get(a).to_bits(), "{a:?} at {d} m");
+        }
+    }
+}
