@@ -375,7 +375,7 @@ impl Renderer {
             }
             let p = idx.map(|i| model.positions[i as usize]);
             let ng = (p[1] - p[0]).cross(p[2] - p[0]);
-            if !(ng.length_squared() > 0.0) || !ng.is_finite() {
+            if !ng.is_finite() || ng.length_squared() <= 0.0 {
                 dropped += 1;
                 continue;
             }

@@ -121,7 +121,8 @@ pub fn default_output(output_dir: &Path, name: &str) -> PathBuf {
 /// sorted by model path.
 pub fn group_directory(files: &[PathBuf]) -> Vec<(PathBuf, Vec<PathBuf>)> {
     // base stem -> (lod0 file, [(order key, lod file)])
-    let mut groups: BTreeMap<String, (Option<PathBuf>, Vec<(f64, PathBuf)>)> = BTreeMap::new();
+    type Group = (Option<PathBuf>, Vec<(f64, PathBuf)>);
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
     for f in files {
         let s = stem(f);
         if let Some((base, ratio)) = s.rsplit_once('-') {

@@ -279,7 +279,7 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
             y_range: Some((0.0, 1.0)),
             ..LinePlot::default()
         };
-        for lod in 0..sweep.selector.lod_count() {
+        for (lod, lod_tris) in tris.iter().enumerate() {
             let pts = sweep
                 .ds
                 .iter()
@@ -292,7 +292,7 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
                 })
                 .collect();
             plot.series
-                .push(Series::line(format!("LOD {lod} ({} tris)", tris[lod]), pts));
+                .push(Series::line(format!("LOD {lod} ({lod_tris} tris)"), pts));
         }
         let mut lines: Vec<f32> = a.threshold.clone();
         if let Some((_, Some(r))) = &budget {

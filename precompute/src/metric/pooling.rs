@@ -158,90 +158,91 @@ impl GaussianPool {
     }
 }
 
-/// Filters every column of `src` into `dst`; with `max_only` also returns the maximum of the
-/// result (otherwise 0). Columns run in strips of [`STRIP`] lanes walking down the image with the
-/// four filter states held in registers (one load and one store per pixel and pass); the
-/// arithmetic per pixel is the same expression in the same order for every strip width.
+/// Filters every column of the `w × h` image `src` into `dst` (rows vectorised across the
+/// row); with `max_only` also returns the maximum of the result, taken row by row while each
+/// row is in cache (otherwise 0).
 fn iir_columns(
     src: &[f32],
     dst: &mut [f32],
     w: usize,
     h: usize,
     sec: &[Section; 2],
-    _rows: &mut [f32],
+    rows: &mut [f32],
     max_only: bool,
 ) -> f32 {
-    let mut mx = 0.0f32;
-    let full = w / STRIP * STRIP;
-    for i0 in (0..full).step_by(STRIP) {
-        mx = mx.max(iir_strip::<STRIP>(src, dst, w, h, i0, sec, max_only));
-    }
-    for i0 in full..w {
-        mx = mx.max(iir_strip::<1>(src, dst, w, h, i0, sec, max_only));
-    }
-    mx
-}
-
-/// Lanes per column strip of the recursive filter.
-const STRIP: usize = 8;
-
-/// Causal then anti-causal recursion down columns `i0..i0 + N` (Deriche 1993, parallel form).
-#[inline(always)]
-fn iir_strip<const N: usize>(
-    src: &[f32],
-    dst: &mut [f32],
-    w: usize,
-    h: usize,
-    i0: usize,
-    sec: &[Section; 2],
-    max_only: bool,
-) -> f32 {
+    let (zero, rest) = rows.split_at_mut(w);
+    let (p1, rest) = rest.split_at_mut(w);
+    let (q1, rest) = rest.split_at_mut(w);
+    let (p2, rest) = rest.split_at_mut(w);
+    let q2 = &mut rest[..w];
+    zero.fill(0.0);
     let [s1, s2] = *sec;
-    let load = |j: usize| -> [f32; N] {
-        let mut a = [0.0f32; N];
-        a.copy_from_slice(&src[j * w + i0..][..N]);
-        a
-    };
-    let z = [0.0f32; N];
     // Causal pass: y+[j] from x[j], x[j−1], y+[j−1] (p), y+[j−2] (q).
-    let (mut p1, mut q1, mut p2, mut q2) = (z, z, z, z);
-    let mut xm = z;
+    for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
+        v.fill(0.0);
+    }
     for j in 0..h {
-        let x = load(j);
-        let out = &mut dst[j * w + i0..][..N];
-        for l in 0..N {
-            let n1 = s1.b0 * x[l] + s1.b1 * xm[l] + s1.a1 * p1[l] + s1.a2 * q1[l];
-            let n2 = s2.b0 * x[l] + s2.b1 * xm[l] + s2.a1 * p2[l] + s2.a2 * q2[l];
-            q1[l] = p1[l];
-            p1[l] = n1;
-            q2[l] = p2[l];
-            p2[l] = n2;
-            out[l] = n1 + n2;
+        // Re-slicing to exactly `w` lets the compiler drop bounds checks and vectorise.
+        let x = &src[j * w..][..w];
+        let xm: &[f32] = if j > 0 {
+            &src[(j - 1) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let out = &mut dst[j * w..][..w];
+        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
+        for i in 0..w {
+            let n1 = s1.b0 * x[i] + s1.b1 * xm[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+            let n2 = s2.b0 * x[i] + s2.b1 * xm[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+            q1[i] = p1[i];
+            p1[i] = n1;
+            q2[i] = p2[i];
+            p2[i] = n2;
+            out[i] = n1 + n2;
         }
-        xm = x;
     }
     // Anti-causal pass: y−[j] from x[j+1], x[j+2], y−[j+1], y−[j+2]; added to the output.
-    let (mut p1, mut q1, mut p2, mut q2) = (z, z, z, z);
-    let (mut x1, mut x2) = (z, z);
-    let mut mx = z;
+    const LANES: usize = 16;
+    let mut lanes = [0.0f32; LANES];
+    for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
+        v.fill(0.0);
+    }
     for j in (0..h).rev() {
-        let out = &mut dst[j * w + i0..][..N];
-        for l in 0..N {
-            let n1 = s1.c1 * x1[l] + s1.c2 * x2[l] + s1.a1 * p1[l] + s1.a2 * q1[l];
-            let n2 = s2.c1 * x1[l] + s2.c2 * x2[l] + s2.a1 * p2[l] + s2.a2 * q2[l];
-            q1[l] = p1[l];
-            p1[l] = n1;
-            q2[l] = p2[l];
-            p2[l] = n2;
-            out[l] += n1 + n2;
-            if max_only {
-                mx[l] = if out[l] > mx[l] { out[l] } else { mx[l] };
+        let x1: &[f32] = if j + 1 < h {
+            &src[(j + 1) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let x2: &[f32] = if j + 2 < h {
+            &src[(j + 2) * w..][..w]
+        } else {
+            &zero[..w]
+        };
+        let out = &mut dst[j * w..][..w];
+        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
+        for i in 0..w {
+            let n1 = s1.c1 * x1[i] + s1.c2 * x2[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+            let n2 = s2.c1 * x1[i] + s2.c2 * x2[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+            q1[i] = p1[i];
+            p1[i] = n1;
+            q2[i] = p2[i];
+            p2[i] = n2;
+            out[i] += n1 + n2;
+        }
+        if max_only {
+            // The row's maximum while it is still in L1 (lane-wise, so it vectorises).
+            let mut ch = out.chunks_exact(LANES);
+            for c in &mut ch {
+                for l in 0..LANES {
+                    lanes[l] = if c[l] > lanes[l] { c[l] } else { lanes[l] };
+                }
+            }
+            for &v in ch.remainder() {
+                lanes[0] = lanes[0].max(v);
             }
         }
-        x2 = x1;
-        x1 = load(j);
     }
-    mx.iter().copied().fold(0.0, f32::max)
+    lanes.iter().copied().fold(0.0, f32::max)
 }
 
 /// Out-of-place transpose of the `w × h` row-major `src` into `dst` (`h × w`), in 32×32 tiles.

@@ -61,6 +61,28 @@ impl Packet {
     }
 }
 
+/// `min` for values that are never NaN (slab distances: finite products, ±∞): one `minps`,
+/// where `f32::min`'s NaN handling costs several instructions per lane. Without NaNs it gives
+/// the same value as `f32::min` (up to the sign of a zero, which no comparison here sees).
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `max` for values that are never NaN (see [`fmin`]).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 /// obvhs's `safe_inverse`: `1/x`, with `±1/ε` for |x| ≤ ε.
 #[inline(always)]
 fn safe_inverse(x: f32) -> f32 {
@@ -81,8 +103,11 @@ fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32
         let (x0, x1) = (lo.x * ix[l], hi.x * ix[l]);
         let (y0, y1) = (lo.y * iy[l], hi.y * iy[l]);
         let (z0, z1) = (lo.z * iz[l], hi.z * iz[l]);
-        let tn = x0.min(x1).max(y0.min(y1)).max(z0.min(z1)).max(0.0);
-        let tf = x0.max(x1).min(y0.max(y1)).min(z0.max(z1)).min(tmax[l]);
+        let tn = fmax(fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmin(z0, z1)), 0.0);
+        let tf = fmin(
+            fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmax(z0, z1)),
+            tmax[l],
+        );
         ok[l] = tn <= tf;
         enter[l] = if ok[l] { tn } else { f32::INFINITY };
     }
@@ -90,7 +115,7 @@ fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32
     let mut tmin = f32::INFINITY;
     for l in 0..LANES {
         mask |= (ok[l] as u32) << l;
-        tmin = tmin.min(enter[l]);
+        tmin = fmin(tmin, enter[l]);
     }
     (mask, tmin)
 }
@@ -111,14 +136,35 @@ type InvBounds = [f32; 6];
 fn packet_may_hit(lo: Vec3A, hi: Vec3A, ib: &InvBounds, tfar: f32) -> bool {
     let axis = |lo: f32, hi: f32, a: f32, b: f32| {
         let (p, q, r, s) = (lo * a, lo * b, hi * a, hi * b);
-        (p.min(q).min(r.min(s)), p.max(q).max(r.max(s)))
+        (fmin(fmin(p, q), fmin(r, s)), fmax(fmax(p, q), fmax(r, s)))
     };
     let (nx, fx) = axis(lo.x, hi.x, ib[0], ib[3]);
     let (ny, fy) = axis(lo.y, hi.y, ib[1], ib[4]);
     let (nz, fz) = axis(lo.z, hi.z, ib[2], ib[5]);
-    let tn = nx.max(ny).max(nz).max(0.0);
-    let tf = fx.min(fy).min(fz).min(tfar);
+    let tn = fmax(fmax(fmax(nx, ny), nz), 0.0);
+    let tf = fmin(fmin(fmin(fx, fy), fz), tfar);
     tn <= tf
+}
+
+/// [`box_mask`] of a child node, after the packet-wide [`packet_may_hit`] test.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn child_mask(
+    c: &obvhs::bvh2::node::Bvh2Node,
+    o: Vec3A,
+    ib: &InvBounds,
+    far: f32,
+    ix: &F,
+    iy: &F,
+    iz: &F,
+    tmax: &F,
+) -> (u32, f32) {
+    let (lo, hi) = (c.aabb.min - o, c.aabb.max - o);
+    if packet_may_hit(lo, hi, ib, far) {
+        box_mask(lo, hi, ix, iy, iz, tmax)
+    } else {
+        (0, f32::INFINITY)
+    }
 }
 
 /// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]).
@@ -192,7 +238,7 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             // Skip a node every ray has since found a hit in front of.
             let mut far = f32::NEG_INFINITY;
             for &t in &tmax {
-                far = far.max(t);
+                far = fmax(far, t);
             }
             if tenter > far {
                 continue;
@@ -208,16 +254,8 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             }
             let li = node.first_index as usize;
             let (a, b) = (&nodes[li], &nodes[li + 1]);
-            let child = |c: &obvhs::bvh2::node::Bvh2Node| {
-                let (lo, hi) = (c.aabb.min - o, c.aabb.max - o);
-                if packet_may_hit(lo, hi, &ib, far) {
-                    box_mask(lo, hi, &ix, &iy, &iz, &tmax)
-                } else {
-                    (0, f32::INFINITY)
-                }
-            };
-            let (ma, ta) = child(a);
-            let (mb, tb) = child(b);
+            let (ma, ta) = child_mask(a, o, &ib, far, &ix, &iy, &iz, &tmax);
+            let (mb, tb) = child_mask(b, o, &ib, far, &ix, &iy, &iz, &tmax);
             // Push the farther child first so the nearer one is visited next.
             let mut push = |idx: usize, t: f32, sp: &mut usize| {
                 if *sp < stack.len() {
