@@ -170,7 +170,7 @@ pub fn view_directions() -> [Vec3; 24] {
 /// distance (`D ≤ 1` or not finite) gives `H`.
 pub fn window_size(projection: &Projection, distance_radii: f64) -> usize {
     let h = projection.viewport_height as usize;
-    if !(distance_radii.is_finite() && distance_radii > 1.0) || !projection.is_valid() {
+    if !distance_radii.is_finite() || distance_radii <= 1.0 || !projection.is_valid() {
         return h;
     }
     let r_px = projection.projected_radius_px(distance_radii);

@@ -161,7 +161,7 @@ pub fn icosphere(subdivisions: u32) -> Model {
     ]
     .iter()
     .map(|&(x, y, z)| {
-        let l = (x * x + y * y + z * z as f64).sqrt();
+        let l = (x * x + y * y + z * z).sqrt();
         Vec3::new((x / l) as f32, (y / l) as f32, (z / l) as f32)
     })
     .collect();

@@ -54,11 +54,4 @@ impl MaskingMap {
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
     }
-
-    /// Multiplies `c` by the factors.
-    pub(crate) fn apply(&self, c: &mut [f32]) {
-        for (c, &f) in c.iter_mut().zip(&self.factor) {
-            *c *= f;
-        }
-    }
 }
