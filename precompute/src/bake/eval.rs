@@ -262,10 +262,17 @@ impl DistancePlan {
         let (ws, sp) = scratch.parts(&self.plan);
         self.plan.forward_into(&c, sp, ws).map_err(merr)?;
         for (i, (f, slot)) in self.filters.iter().zip(out.iter_mut()).enumerate() {
-            let p = f
-                .evaluate(sp, &footprint, ref_view.masking.get(i), &self.settings, ws)
+            // Only the table's aggregator: skips pooling unless it is `detect`.
+            *slot = f
+                .evaluate_aggregator(
+                    sp,
+                    &footprint,
+                    ref_view.masking.get(i),
+                    &self.settings,
+                    self.aggregator,
+                    ws,
+                )
                 .map_err(merr)?;
-            *slot = p.get(self.aggregator);
         }
         Ok(())
     }
