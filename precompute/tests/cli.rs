@@ -453,3 +453,27 @@ fn signal_writes_every_picture() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_closed_stdout_ends_the_command_quietly_instead_of_panicking() {
+    // `facetlod … | head` closes the pipe early; the reader end is dropped here before the child
+    // has started writing, so its first write fails with EPIPE (SIGPIPE is ignored by Rust).
+    let mut child = Command::new(BIN)
+        .arg("--help")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn facetlod");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for facetlod");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked"),
+        "panicked on a closed stdout: {err}"
+    );
+    assert!(
+        out.status.success(),
+        "status {:?}, stderr {err}",
+        out.status
+    );
+}

@@ -137,7 +137,7 @@ fn secs(d: Duration) -> String {
 }
 
 fn print_report(r: &BakeReport, jobs: usize) {
-    println!(
+    outln!(
         "{}: wrote {} ({} bytes; {} cells × {} LODs, {} views)",
         r.name,
         r.output.display(),
@@ -146,18 +146,25 @@ fn print_report(r: &BakeReport, jobs: usize) {
         r.lods.len(),
         r.views
     );
-    println!(
+    outln!(
         "  {:<4} {:<28} {:>10}  {:>17}",
-        "LOD", "name", "triangles", "visibility range"
+        "LOD",
+        "name",
+        "triangles",
+        "visibility range"
     );
     for (i, l) in r.lods.iter().enumerate() {
-        println!(
+        outln!(
             "  {:<4} {:<28} {:>10}  {:>7.4} .. {:<7.4}",
-            i, l.name, l.triangles, l.min, l.max
+            i,
+            l.name,
+            l.triangles,
+            l.min,
+            l.max
         );
     }
     let t = &r.timings;
-    println!(
+    outln!(
         "  time {} wall on {jobs} thread{}: load {}, rendering {}, metric {}, writing {}; \
          {:.1} M rays",
         secs(t.total),
@@ -181,7 +188,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
     };
     if a.print_config {
         let s = layers.file.clone().overlay(&layers.flags).resolve()?;
-        print!("{}", s.to_toml());
+        out!("{}", s.to_toml());
         return Ok(());
     }
     if let Some(r) = &a.generate_lods {
@@ -225,7 +232,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             }
         };
         match bake::bake(&job, &opts, &reporter) {
-            Ok(BakeOutcome::Skipped { output, hash }) => println!(
+            Ok(BakeOutcome::Skipped { output, hash }) => outln!(
                 "{}: unchanged (content hash {}…), kept {} (--force rebakes)",
                 job.name,
                 &hex(&hash)[..16],
@@ -233,7 +240,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             ),
             Ok(BakeOutcome::Baked(report)) => {
                 if a.quiet {
-                    println!("{}: wrote {}", report.name, report.output.display());
+                    outln!("{}: wrote {}", report.name, report.output.display());
                 } else {
                     print_report(&report, threads);
                 }

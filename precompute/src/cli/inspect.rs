@@ -141,7 +141,7 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let table = Table::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&to_json(&table, &a.table))?
         );
@@ -151,35 +151,35 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
     let light: Vec<f32> = table.light_axis().iter().collect();
     let obs: Vec<f32> = table.observer_axis().iter().collect();
     let cam: Vec<f32> = table.camera_axis().iter().collect();
-    println!(
+    outln!(
         "{}: facetlod table, format version {}, {} bytes, checksum ok",
         a.table.display(),
         table.version(),
         bytes.len()
     );
-    println!("  content hash      {}", hex(table.content_hash()));
-    println!(
+    outln!("  content hash      {}", hex(table.content_hash()));
+    outln!(
         "  projection        vertical FOV {}°, viewport height {} px (camera distances are at this projection)",
         m.fov_y_deg, m.viewport_height_px
     );
-    println!(
+    outln!(
         "  display           pixel pitch {} mm",
         f64::from(m.pixel_pitch_m) * 1e3
     );
-    println!(
+    outln!(
         "  rendering         {} shading, {}×{} samples per pixel",
         shading(m.shading),
         m.samples_per_axis,
         m.samples_per_axis
     );
-    println!(
+    outln!(
         "  metric            psychometric α = {}, β = {}; per-view aggregator {}; masking {}",
         m.alpha,
         m.beta,
         aggregator(m.aggregator),
         if m.masking { "on" } else { "off" }
     );
-    println!(
+    outln!(
         "  views             {} over the views{}",
         view_aggregation(m.view_aggregation),
         if table.has_per_view() {
@@ -188,11 +188,11 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
             ""
         }
     );
-    println!("axes");
-    println!("  light L            (cd/m²)          {}", fmt_axis(&light));
-    println!("  observer distance d (m)             {}", fmt_axis(&obs));
-    println!("  camera distance D  (bounding radii) {}", fmt_axis(&cam));
-    println!("LODs ({})", table.lod_count());
+    outln!("axes");
+    outln!("  light L            (cd/m²)          {}", fmt_axis(&light));
+    outln!("  observer distance d (m)             {}", fmt_axis(&obs));
+    outln!("  camera distance D  (bounding radii) {}", fmt_axis(&cam));
+    outln!("LODs ({})", table.lod_count());
     let tris: Vec<u32> = table.triangle_counts().collect();
     for (i, t) in tris.iter().enumerate() {
         let pct = if tris[0] > 0 {
@@ -200,24 +200,24 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
         } else {
             0.0
         };
-        println!("  LOD {i:<3} {t:>10} triangles ({pct:.1} % of LOD 0)");
+        outln!("  LOD {i:<3} {t:>10} triangles ({pct:.1} % of LOD 0)");
     }
-    println!("probability of visibility (rows: camera distance D; columns: LOD)");
+    outln!("probability of visibility (rows: camera distance D; columns: LOD)");
     for l in nearest(&light, a.light) {
         for o in nearest(&obs, a.observer) {
-            println!("  L = {} cd/m², d = {} m", light[l], obs[o]);
+            outln!("  L = {} cd/m², d = {} m", light[l], obs[o]);
             let mut header = format!("    {:>8}", "D");
             for lod in 0..table.lod_count() {
                 header.push_str(&format!(" {:>7}", format!("LOD {lod}")));
             }
-            println!("{header}");
+            outln!("{header}");
             for (c, d) in cam.iter().enumerate() {
                 let mut row = format!("    {d:>8}");
                 for lod in 0..table.lod_count() {
                     let p = table.probability(None, l, o, c, lod).unwrap_or(f32::NAN);
                     row.push_str(&format!(" {p:>7.4}"));
                 }
-                println!("{row}");
+                outln!("{row}");
             }
         }
     }

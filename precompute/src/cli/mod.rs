@@ -2,6 +2,41 @@
 //! `docs/cli.md`). [`run`] parses the arguments and runs one command; `main.rs` only prints its
 //! error as one line and sets the exit code, so tests can call [`run`] directly.
 
+/// `println!`/`print!` for command output that treat a closed standard output (`facetlod inspect
+/// t | head`) as the end of the command, the way Unix tools do, instead of panicking; any other
+/// write error is reported on standard error with exit status 1.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::stdout_result(::std::io::Write::write_fmt(
+            &mut ::std::io::stdout().lock(),
+            format_args!("{}\n", format_args!($($arg)*)),
+        ))
+    };
+}
+
+/// [`outln!`] without the newline.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::stdout_result(::std::io::Write::write_fmt(
+            &mut ::std::io::stdout().lock(),
+            format_args!($($arg)*),
+        ))
+    };
+}
+
+/// Ends the process quietly when standard output was closed by its reader (`BrokenPipe`), and
+/// with a one-line error for any other failure to write it.
+#[doc(hidden)]
+pub fn stdout_result(result: std::io::Result<()>) {
+    if let Err(e) = result {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("facetlod: error: writing to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 mod bake;
 pub mod inspect;
 pub mod select;
@@ -271,7 +306,7 @@ where
         Err(e) => {
             use clap::error::ErrorKind;
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                print!("{e}");
+                out!("{e}");
                 return Ok(());
             }
             // clap's message ends with a usage hint on further lines; keep its first line.

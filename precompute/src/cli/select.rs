@@ -129,10 +129,10 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let out = query(&bytes, &a)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "LOD {} ({} triangles), probability of visibility {:.4} (threshold {}){}",
         out.lod,
         out.triangles,
@@ -150,7 +150,7 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
         .enumerate()
         .map(|(i, p)| format!("LOD {i}: {p:.4}"))
         .collect();
-    println!(
+    outln!(
         "  at D = {:.3} bounding radii (table projection): {}",
         out.reference_camera_distance,
         all.join(", ")

@@ -211,7 +211,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         let p = dir.join(name);
         save(&p, figure::save_exr(&p, img), &mut written)?;
     }
-    println!(
+    outln!(
         "view {} at D = {} ({}² px window), L = {} cd/m², d = {} m ({:.1} pixels per degree)",
         a.view,
         a.distance,
@@ -220,14 +220,14 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         a.observer,
         viewing.pixels_per_degree()
     );
-    println!(
+    outln!(
         "  reference {} triangles, LOD {} triangles; faceting signal |C| ≤ {signal_scale:.4}, \
          filtered |c| ≤ {filtered_scale:.3} threshold units",
         reference.triangle_count(),
         lod.triangle_count()
     );
     let pr = ev.probabilities;
-    println!(
+    outln!(
         "  probability of visibility: detect {:.4}, mean {:.4} (average over the footprint), \
          max {:.4}, psum {:.4}; the bake uses {}",
         pr.detect,
@@ -236,6 +236,6 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         pr.psum,
         eval::aggregator(s.aggregator).name()
     );
-    println!("  wrote {} files to {}", written.len(), dir.display());
+    outln!("  wrote {} files to {}", written.len(), dir.display());
     Ok(())
 }

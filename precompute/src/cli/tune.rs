@@ -179,14 +179,17 @@ impl Sweep<'_> {
 }
 
 fn print_report(r: &ThresholdReport, tris: &[f64]) {
-    println!("threshold τ = {}", r.threshold);
+    outln!("threshold τ = {}", r.threshold);
     for i in &r.intervals {
-        println!(
+        outln!(
             "  LOD {:<3} ({:>9} triangles)  D {:>8.3} .. {:<8.3}",
-            i.lod, tris[i.lod], i.from, i.to
+            i.lod,
+            tris[i.lod],
+            i.from,
+            i.to
         );
     }
-    println!(
+    outln!(
         "  average triangles drawn over the sweep: {:.0} = {:.1} % of always drawing LOD 0 ({})",
         r.average_triangles,
         100.0 * r.fraction_of_lod0,
@@ -240,9 +243,9 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
             "thresholds": reports,
             "budget": budget.as_ref().map(|(b, r)| serde_json::json!({ "budget": b, "result": r })),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        outln!(
             "{}: L = {} cd/m², d = {} m, camera distance D from {d0} to {d1} bounding radii \
              ({} log-spaced steps)",
             a.table.display(),
@@ -256,10 +259,10 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
         if let Some((b, r)) = &budget {
             match r {
                 Some(r) => {
-                    println!("budget {b} triangles: smallest threshold that fits is τ = {}", r.threshold);
+                    outln!("budget {b} triangles: smallest threshold that fits is τ = {}", r.threshold);
                     print_report(r, &tris);
                 }
-                None => println!(
+                None => outln!(
                     "budget {b} triangles: not reachable, even τ = 1 (always the coarsest LOD) draws more"
                 ),
             }
