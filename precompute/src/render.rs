@@ -12,7 +12,7 @@
 //!   vertices, interpolated), `phong` (interpolated, renormalised normals). Faces are two-sided:
 //!   where the geometric normal faces away from the ray the shading normals are negated.
 //! * The BVH (obvhs BVH2, `RtTriangle`s reordered by `primitive_indices`) is built once per model
-//!   in [`Renderer::new`]; rays are traced in coherent 4 × 4 sample packets ([`packet`]) by
+//!   in [`Renderer::new`]; rays are traced in coherent 4 × 4 sample packets (module `packet`) by
 //!   `rayon` over bands of rows. Every pixel's result depends only on its own samples, summed
 //!   in a fixed order, so images are identical whatever the thread count.
 

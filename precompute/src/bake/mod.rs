@@ -14,7 +14,7 @@
 //! * per-view results are reduced in view order, so the bytes do not depend on `--jobs`.
 //!
 //! Settings: [`config`]; batch inputs: [`batch`]; content hash: [`hash`]; atomic writes:
-//! [`write`].
+//! [`write`](mod@write).
 
 pub mod batch;
 pub mod config;

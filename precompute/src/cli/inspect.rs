@@ -20,7 +20,7 @@ Examples:
 pub struct InspectArgs {
     /// The table file.
     pub table: PathBuf,
-    /// Print JSON (header, axes, LODs, probabilities[light][observer][camera][lod]).
+    /// Print JSON (header, axes, LODs, `probabilities[light][observer][camera][lod]`).
     #[arg(long)]
     pub json: bool,
     /// Show only the probabilities at the light level nearest to L (cd/m²).

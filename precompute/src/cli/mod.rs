@@ -120,7 +120,7 @@ pub struct BakeArgs {
     /// A bake config TOML (keys as in docs/bake.md); flags override it.
     #[arg(short, long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// The output table (with exactly one model). Default: <output-dir>/<model>.facetlod.
+    /// The output table (with exactly one model). Default: `<output-dir>/<model>.facetlod`.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Where tables go (default: the current directory).
@@ -146,7 +146,7 @@ pub struct BakeArgs {
 /// The bake settings as flags; each maps onto one config key (in brackets).
 #[derive(Debug, Args, Default)]
 pub struct SettingsArgs {
-    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse; bakes in seconds) [preset].
+    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse; bakes in seconds); config key `preset`.
     #[arg(long, value_enum, help_heading = "Settings")]
     pub preset: Option<Preset>,
     /// Light levels L in cd/m², increasing [grid.lights].

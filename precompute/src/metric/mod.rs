@@ -3,7 +3,7 @@
 //!
 //! Stages, one module each: [`nonlinearity`] (cube root with CIE L*'s toe, §2.2) →
 //! [`contrast`] (faceting signal `C`, §2.3) → [`filter`] (FFT, Daly's [`csf`], §2.4–2.6) →
-//! [`masking`] (optional, §2.7) → [`psychometric`] (§2.8) → [`pooling`] + [`aggregate`] (§2.9);
+//! [`masking`] (optional, §2.7) → [`psychometric`] (§2.8) → [`pooling`] + [`aggregate`](mod@aggregate) (§2.9);
 //! [`viewing`] describes display and observer. `docs/metric.md` gives every equation, unit and
 //! default; `docs/architecture.md` ("metric API") shows how the bake drives it:
 //!
