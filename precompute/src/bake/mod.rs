@@ -439,7 +439,7 @@ fn bake_chain_in_pool(
     let bounds = Bounds::of_model(reference);
     let proj = projection(s);
     let rs = render_settings(s);
-    let directions = view_directions();
+    let directions = camera::view_directions();
     let views: Vec<usize> = s.views.clone();
     let (nl, no, nc) = (
         s.lights.len(),
@@ -625,13 +625,6 @@ fn bake_chain_in_pool(
     })
 }
 
-/// The 24 view directions in the table's canonical order (`facetlod_tables::VIEW_DIRECTIONS`):
-/// view index `k` of the settings and per-view block `k` of the table are the same camera.
-/// (`camera::view_directions` lists the same 24 directions in another order.)
-pub fn view_directions() -> [glam::Vec3; 24] {
-    facetlod_tables::VIEW_DIRECTIONS.map(glam::Vec3::from)
-}
-
 /// Writes `values[lod][light][obs]` of camera distance `ci` into a table-ordered array at
 /// `offset`: `((light · n_obs + obs) · n_cam + cam) · n_lods + lod`.
 #[allow(clippy::too_many_arguments)]
@@ -660,12 +653,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn table_view_order_is_the_cameras_directions_permuted() {
-        let ours = view_directions();
+    fn the_cameras_views_are_the_tables_views_in_order() {
+        // View index `k` of the settings and per-view block `k` of the table are one camera.
         let cams = camera::view_directions();
-        for v in ours {
-            let matches = cams.iter().filter(|c| c.distance(v) < 1e-6).count();
-            assert_eq!(matches, 1, "{v} is one of the renderer's 24 directions");
+        for (k, v) in facetlod_tables::VIEW_DIRECTIONS.iter().enumerate() {
+            assert!(cams[k].distance(glam::Vec3::from(*v)) < 1e-6, "view {k}");
         }
     }
 

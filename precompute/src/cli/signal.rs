@@ -86,7 +86,7 @@ fn spectrum_image(c: &Image, viewing: &metric::Viewing) -> anyhow::Result<Image>
 }
 
 pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
-    if a.view >= bake::view_directions().len() {
+    if a.view >= crate::camera::view_directions().len() {
         anyhow::bail!("--view {} is outside 0..=23", a.view);
     }
     if !(a.distance.is_finite() && a.distance > 1.0) {
@@ -125,7 +125,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     let rs = bake::render_settings(&s);
     let cam = Camera::new(
         &Bounds::of_model(reference),
-        bake::view_directions()[a.view],
+        crate::camera::view_directions()[a.view],
         a.distance,
         &proj,
     )?;
