@@ -80,7 +80,7 @@ pub fn cylinder_with(radius: f32, half_height: f32, segments: u32, capped: bool)
 }
 
 /// Capped unit cylinders with the given segment counts, finest first as given (e.g. the
-/// README's default `[256, 64, 32, 16, 8]`).
+/// README's demo, `bake::DEMO_SEGMENTS`: `[256, 64, 48, 40, 32]`).
 pub fn cylinder_chain(segments: &[u32]) -> Vec<Model> {
     segments.iter().map(|&n| cylinder(n, true)).collect()
 }

@@ -20,6 +20,7 @@ pub mod analytic;
 mod packet;
 #[cfg(test)]
 mod paper_checks;
+pub mod refine;
 #[cfg(test)]
 mod tests;
 
@@ -202,6 +203,10 @@ impl Default for RenderSettings {
 /// The most samples per axis accepted (64² = 4096 samples per pixel).
 pub const MAX_SAMPLES_PER_AXIS: u32 = 64;
 
+pub use refine::{
+    DEFAULT_EDGE_SAMPLES, EDGE_DIFFERENCE, EDGE_SPAN, MAX_EDGE_SAMPLES, REFINEMENT_RULE,
+};
+
 impl RenderSettings {
     /// Checks the settings: `1 ≤ s ≤ 64`, finite background and ambient.
     pub fn validate(&self) -> Result<(), RenderError> {
@@ -229,6 +234,9 @@ pub struct Render {
     pub value: Image,
     /// Fraction of the pixel's samples that hit the object, in [0, 1].
     pub coverage: Image,
+    /// Spread `max − min` of the pixel's base sample values (an input of the edge rule of
+    /// [`refine`]; refinement leaves it as the base render measured it).
+    pub span: Image,
     /// Primary rays traced (`N² · s²`).
     pub rays: u64,
     /// Rays that hit the object.
@@ -501,6 +509,7 @@ impl Renderer {
         };
         let mut value = vec![0.0f32; width * height];
         let mut coverage = vec![0.0f32; width * height];
+        let mut span = vec![0.0f32; width * height];
         let band = BAND_ROWS * width;
         let hits: u64 = if width == 0 {
             0
@@ -508,9 +517,15 @@ impl Renderer {
             value
                 .par_chunks_mut(band)
                 .zip(coverage.par_chunks_mut(band))
+                .zip(span.par_chunks_mut(band))
                 .enumerate()
-                .map(|(b, (vband, cband))| {
-                    self.render_band(&ctx, rows.start + b * BAND_ROWS, width, vband, cband)
+                .map(|(b, ((vband, cband), sband))| {
+                    let out = BandOut {
+                        value: vband,
+                        coverage: cband,
+                        span: sband,
+                    };
+                    self.render_band(&ctx, rows.start + b * BAND_ROWS, width, out)
                 })
                 .sum()
         };
@@ -520,6 +535,7 @@ impl Renderer {
         Ok(Render {
             value: to_image(value),
             coverage: to_image(coverage),
+            span: to_image(span),
             rays: (width * height * s * s) as u64,
             hits,
         })
@@ -527,16 +543,9 @@ impl Renderer {
 
     /// A band of up to [`BAND_ROWS`] pixel rows starting at window row `j0`: its `rows·s`
     /// sample rows are traced in packets of 4 × 4 neighbouring samples.
-    fn render_band(
-        &self,
-        ctx: &Frame,
-        j0: usize,
-        width: usize,
-        vband: &mut [f32],
-        cband: &mut [f32],
-    ) -> u64 {
+    fn render_band(&self, ctx: &Frame, j0: usize, width: usize, out_band: BandOut<'_>) -> u64 {
         let s = ctx.s;
-        let rows = vband.len() / width;
+        let rows = out_band.value.len() / width;
         let inv_s = 1.0 / s as f64;
         let sample_cols = width * s;
         let sample_rows = rows * s;
@@ -584,15 +593,21 @@ impl Renderer {
         for pr in 0..rows {
             for pc in 0..width {
                 let (mut v, mut h) = (0.0f32, 0u32);
+                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
                 for b in 0..s {
                     let row = (pr * s + b) * sample_cols + pc * s;
                     for a in 0..s {
-                        v += sval[row + a];
+                        let x = sval[row + a];
+                        v += x;
+                        lo = lo.min(x);
+                        hi = hi.max(x);
                         h += u32::from(shit[row + a]);
                     }
                 }
-                vband[pr * width + pc] = v * inv;
-                cband[pr * width + pc] = h as f32 * inv;
+                let p = pr * width + pc;
+                out_band.value[p] = v * inv;
+                out_band.coverage[p] = h as f32 * inv;
+                out_band.span[p] = hi - lo;
                 hits += u64::from(h);
             }
         }
@@ -600,7 +615,7 @@ impl Renderer {
     }
 
     /// The value `v = a · (max(n·l, 0) + k_a)` of a hit (SPEC §1).
-    fn shade(&self, ctx: &Frame, h: &Hit, dir: Vec3A) -> f32 {
+    pub(crate) fn shade(&self, ctx: &Frame, h: &Hit, dir: Vec3A) -> f32 {
         let tri = &self.shade[h.slot as usize];
         let (u, v) = (h.u, h.v);
         let w = 1.0 - u - v;
@@ -677,8 +692,15 @@ fn bvh_depth(bvh: &Bvh2) -> usize {
 /// Pixel rows per parallel work item.
 const BAND_ROWS: usize = 4;
 
+/// The output rows of one band.
+struct BandOut<'a> {
+    value: &'a mut [f32],
+    coverage: &'a mut [f32],
+    span: &'a mut [f32],
+}
+
 /// Per-render constants.
-struct Frame {
+pub(crate) struct Frame {
     origin: Vec3A,
     /// `right / f`.
     right: Vec3A,

@@ -177,6 +177,23 @@ fn bad_input_is_one_clear_line_and_a_failure_status() {
         let e = error_line(&run(&dir, &args));
         assert!(e.contains("junk.facetlod"), "{cmd}: {e}");
     }
+    // A table of format version 1 (written by an older facetlod): refused with a rebake hint.
+    std::fs::write(
+        dir.join("old.facetlod"),
+        include_bytes!("../../runtime/tests/data/tiny-v1.facetlod"),
+    )
+    .unwrap();
+    for cmd in ["inspect", "tune"] {
+        let mut args = vec![cmd, "old.facetlod"];
+        if cmd == "tune" {
+            args.extend(["--threshold", "0.2"]);
+        }
+        let e = error_line(&run(&dir, &args));
+        assert!(
+            e.contains("old.facetlod") && e.contains("version 1") && e.contains("rebake"),
+            "{cmd}: {e}"
+        );
+    }
     let e = error_line(&run(
         &dir,
         &[
@@ -298,15 +315,29 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
 
     // inspect in words and JSON.
     let o = run(&dir, &["inspect", "facetlod-demo.facetlod"]);
-    assert!(
-        o.status.success() && stdout(&o).contains("LOD 4"),
-        "{}",
-        stdout(&o)
-    );
+    let text = stdout(&o);
+    assert!(o.status.success() && text.contains("LOD 4"), "{text}");
+    // Format version 2's header in words: light, sampling, views rendered.
+    for part in [
+        "format version 2",
+        "light headlight",
+        "background 0.18",
+        "2×2 base samples per pixel, up to 512 per edge pixel (rule 1",
+        "pooling σ = 0.3°",
+        "3 of 24: 0, 8, 16 rendered",
+    ] {
+        assert!(text.contains(part), "{part:?} missing in\n{text}");
+    }
     let o = run(&dir, &["inspect", "facetlod-demo.facetlod", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!(v["lods"].as_array().map(Vec::len), Some(5));
     assert_eq!(v["axes"]["camera_radii"].as_array().map(Vec::len), Some(3));
+    assert_eq!(v["format_version"].as_u64(), Some(2));
+    assert_eq!(v["light"]["kind"].as_str(), Some("headlight"));
+    assert_eq!(v["sampling"]["edge_samples"].as_u64(), Some(512));
+    assert_eq!(v["sampling"]["refinement_rule"].as_u64(), Some(1));
+    assert_eq!(v["background"].as_f64(), Some(0.18));
+    assert_eq!(v["views_rendered"], serde_json::json!([0, 8, 16]));
 
     // tune with a plot and a budget.
     let o = run(
@@ -451,6 +482,89 @@ fn signal_writes_every_picture() {
     ] {
         assert!(dir.join("sig").join(f).is_file(), "{f} missing");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// One `.gltf` whose default scene holds UV spheres as nodes `ball_LOD0`, `ball_LOD1`, … (one
+/// per `(stacks, slices)`, finest first); returns their triangle counts.
+fn write_lod_nodes(path: &Path, levels: &[(u32, u32)]) -> Vec<usize> {
+    use facetlod::scene::gltf_writer::GltfWriter;
+    let mut w = GltfWriter::new();
+    let mut counts = Vec::new();
+    for (k, &(stacks, slices)) in levels.iter().enumerate() {
+        let m = facetlod::procedural::uv_sphere(stacks, slices);
+        let pos: Vec<[f32; 3]> = m.positions.iter().map(|p| p.to_array()).collect();
+        let idx: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+        w.add_triangle_mesh(
+            &pos,
+            None,
+            &idx,
+            serde_json::json!({ "name": format!("ball_LOD{k}") }),
+        );
+        counts.push(m.triangle_count());
+    }
+    std::fs::write(path, w.to_gltf_embedded()).expect("write gltf");
+    counts
+}
+
+#[test]
+fn signal_lod_index_picks_the_models_own_lod() {
+    let dir = scratch("signal-index");
+    let counts = write_lod_nodes(&dir.join("ball.gltf"), &[(24, 48), (12, 24), (6, 12)]);
+    let tiny = ["--view", "2", "--distance", "3", "--viewport-height", "96"];
+    let signal = |lod: &str, model: &str| {
+        let mut args = vec!["signal", model, "--lod", lod, "--out-dir", "sig"];
+        args.extend(tiny);
+        run(&dir, &args)
+    };
+
+    // `--lod 1`: the embedded LOD 1 (ball_LOD1), compared with LOD 0.
+    let o = signal("1", "ball.gltf");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("LOD 1 of ball.gltf's own chain (*_LODn nodes; 3 LODs")
+            && out.contains(&format!(
+                "reference {} triangles, LOD {} triangles",
+                counts[0], counts[1]
+            )),
+        "{counts:?}: {out}"
+    );
+    assert!(dir.join("sig").join("signal.png").is_file());
+
+    // Out of range: says how many LODs there are.
+    let e = error_line(&signal("3", "ball.gltf"));
+    assert!(
+        e.contains("ball.gltf")
+            && e.contains("--lod 3")
+            && e.contains("out of range")
+            && e.contains("3 LODs"),
+        "{e}"
+    );
+
+    // A file named `1` wins over the index.
+    write_sphere(&dir.join("1"), 8, 16);
+    let file_tris = facetlod::procedural::uv_sphere(8, 16).triangle_count();
+    assert!(!counts.contains(&file_tris));
+    let o = signal("1", "ball.gltf");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains(&format!("LOD {file_tris} triangles")) && !out.contains("own chain"),
+        "{out}"
+    );
+
+    // A model without a chain of its own: a clear error naming the model.
+    write_sphere(&dir.join("plain.gltf"), 8, 16);
+    let e = error_line(&signal("2", "plain.gltf"));
+    assert!(
+        e.contains("plain.gltf") && e.contains("no LOD chain of its own"),
+        "{e}"
+    );
+
+    // The help says so.
+    let o = run(&dir, &["signal", "--help"]);
+    assert!(stdout(&o).contains("FILE|N") && stdout(&o).contains("*_LOD0"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -49,8 +49,8 @@ mod selector;
 /// `core::error::Error`).
 pub use facetlod_tables::TableError as Error;
 pub use facetlod_tables::{
-    view_directions, Aggregator, Axis, Metadata, Shading, Table, ViewAggregation, VIEW_COUNT,
-    VIEW_DIRECTIONS,
+    view_directions, Aggregator, Axis, LightDirection, Metadata, Shading, Table, ViewAggregation,
+    VIEW_COUNT, VIEW_DIRECTIONS,
 };
 pub use hysteresis::Hysteresis;
 pub use projection::{camera_distance_in_radii, Projection};

@@ -90,7 +90,7 @@ fn a_million_random_and_mutated_inputs_never_panic() {
                 let len = rng.below(400);
                 buf.extend((0..len).map(|_| rng.next() as u8));
                 if rng.below(2) == 0 && len >= 10 {
-                    buf[..10].copy_from_slice(b"FACETLOD\x01\x00");
+                    buf[..10].copy_from_slice(b"FACETLOD\x02\x00");
                 }
             }
             // 1–8 random byte changes, checksum left as is.
@@ -109,7 +109,7 @@ fn a_million_random_and_mutated_inputs_never_panic() {
                 buf.extend_from_slice(&seeds[rng.below(seeds.len())]);
                 for _ in 0..1 + rng.below(3) {
                     let p = if rng.below(2) == 0 {
-                        rng.below(128)
+                        rng.below(facetlod_tables::HEADER_SIZE)
                     } else {
                         rng.below(buf.len())
                     };

@@ -1,13 +1,15 @@
 //! A table embedded with `include_bytes!` (a `static`, any alignment) opens and selects, and the
-//! writer still produces exactly these bytes: the checked-in file pins format version 1's layout.
+//! writer still produces exactly these bytes: the checked-in file pins format version 2's layout.
 //! Regenerate (only after a deliberate format change) with
 //! `FACETLOD_BLESS=1 cargo test -p facetlod-runtime --test static_table`.
+//! `data/tiny-v1.facetlod` is the same table as version 1's writer produced it: it must be refused.
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
-use facetlod_runtime::{Query, Selector};
+use facetlod_runtime::{Error, Query, Selector};
 use facetlod_tables::{write_table, Metadata, TableInput};
 
 static TABLE: &[u8] = include_bytes!("data/tiny.facetlod");
+static TABLE_V1: &[u8] = include_bytes!("data/tiny-v1.facetlod");
 
 fn input() -> TableInput {
     TableInput {
@@ -43,4 +45,17 @@ fn static_table_opens_and_matches_the_writer() {
     let q = Query::new(100.0, 0.5, 8.0);
     assert_eq!(s.select(&q, 0.30001).lod, 1);
     assert_eq!(s.select(&q, 0.29).lod, 0);
+}
+
+#[test]
+fn version_1_table_is_refused_with_a_rebake_message() {
+    assert_eq!(TABLE_V1.len(), 184);
+    assert_eq!(&TABLE_V1[8..12], &[1, 0, 128, 0]); // version 1, header_size 128
+    let e = Selector::open(TABLE_V1).unwrap_err();
+    assert_eq!(e, Error::UnsupportedVersion(1));
+    let msg = e.to_string();
+    assert!(
+        msg.contains("older") && msg.contains("rebake it with this facetlod"),
+        "{msg}"
+    );
 }

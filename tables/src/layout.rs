@@ -1,8 +1,8 @@
 //! The fixed byte layout (see `docs/table-format.md` for the same, with offsets).
 //!
 //! ```text
-//! [0, 128)            header (RawHeader)
-//! [128, ..)           light axis f32 × n_light, observer axis f32 × n_obs, camera axis f32 × n_cam
+//! [0, 192)            header (RawHeader)
+//! [192, ..)           light axis f32 × n_light, observer axis f32 × n_obs, camera axis f32 × n_cam
 //! then                triangle counts u32 × n_lods
 //! then                probabilities u16 × blocks · n_light · n_obs · n_cam · n_lods
 //!                     (block 0: view aggregate; blocks 1..=24: views 0..24 when FLAG_PER_VIEW)
@@ -16,9 +16,9 @@ use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 /// The 8 magic bytes at offset 0.
 pub const MAGIC: [u8; 8] = *b"FACETLOD";
 /// The format version this crate reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
-/// Size of the fixed header in bytes.
-pub const HEADER_SIZE: usize = 128;
+pub const FORMAT_VERSION: u16 = 2;
+/// Size of the fixed header in bytes (version 2; version 1's was 128).
+pub const HEADER_SIZE: usize = 192;
 /// Size of the trailing checksum in bytes.
 pub const CHECKSUM_SIZE: usize = 8;
 /// Flag bit 0: the table keeps 24 per-view blocks after the view aggregate.
@@ -28,7 +28,8 @@ pub const MAX_AXIS_LEN: u32 = 65_535;
 /// Largest number of LODs.
 pub const MAX_LODS: u32 = 65_535;
 
-/// The 128-byte header, as stored (all fields little-endian, alignment 1).
+/// The 192-byte header of format version 2, as stored (all fields little-endian, alignment 1).
+/// Offsets 0..68 are those of version 1; the fields from 68 on are new in version 2.
 #[derive(FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned, Clone, Copy, Debug)]
 #[repr(C)]
 pub(crate) struct RawHeader {
@@ -52,11 +53,34 @@ pub(crate) struct RawHeader {
     pub view_aggregation: u8,
     pub masking: u8,
     pub samples_per_axis: U32,
-    pub reserved: [u8; 28],
+    // Version 2 from here on.
+    pub edge_samples: U32,
+    pub refinement_rule: u8,
+    pub light_kind: u8,
+    pub reserved_light: [u8; 2],
+    pub light_direction: [F32; 3],
+    pub ambient: F32,
+    pub background: F32,
+    pub eccentricity_deg: F32,
+    pub pooling_sigma_deg: F32,
+    pub masking_exponent: F32,
+    pub view_mask: U32,
+    pub edge_span: F32,
+    pub edge_difference: F32,
+    pub reserved: [u8; 40],
     pub content_hash: [u8; 32],
 }
 
 const _: () = assert!(core::mem::size_of::<RawHeader>() == HEADER_SIZE);
+const _: () = assert!(core::mem::offset_of!(RawHeader, samples_per_axis) == 64);
+const _: () = assert!(core::mem::offset_of!(RawHeader, edge_samples) == 68);
+const _: () = assert!(core::mem::offset_of!(RawHeader, light_direction) == 76);
+const _: () = assert!(core::mem::offset_of!(RawHeader, view_mask) == 108);
+const _: () = assert!(core::mem::offset_of!(RawHeader, reserved) == 120);
+const _: () = assert!(core::mem::offset_of!(RawHeader, content_hash) == 160);
+
+/// Bytes a reader needs to see the magic and the version (offsets 0..10, the same in every version).
+pub(crate) const VERSION_PREFIX: usize = 10;
 
 /// Byte offsets of every section, derived from the counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

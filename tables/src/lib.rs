@@ -8,7 +8,8 @@
 //! interpolation corner is one short run of bytes. Optionally the table also keeps the 24 per-view values
 //! (views in the order of [`VIEW_DIRECTIONS`]) after the view aggregate, which is always present.
 //!
-//! * [`Table::open`] validates a table (size, magic, version, whole-file xxh3-64 checksum, dimensions,
+//! * [`Table::open`] validates a table (size, magic, version — only version 2 is read; version 1 tables
+//!   give [`TableError::UnsupportedVersion`] and must be rebaked —, whole-file xxh3-64 checksum, dimensions,
 //!   metadata, axes) and then reads it in place; it never allocates and never panics.
 //! * `write_table` (feature `std`) builds the bytes from a `TableInput` and refuses invalid input
 //!   with a `WriteError`.
@@ -50,7 +51,10 @@ mod writer;
 pub use layout::{
     CHECKSUM_SIZE, FLAG_PER_VIEW, FORMAT_VERSION, HEADER_SIZE, MAGIC, MAX_AXIS_LEN, MAX_LODS,
 };
-pub use meta::{Aggregator, Metadata, Shading, ViewAggregation};
+pub use meta::{
+    Aggregator, LightDirection, Metadata, Shading, ViewAggregation, ALL_VIEWS, REFINEMENT_NONE,
+    REFINEMENT_SPEC,
+};
 pub use reader::{Axis, Table, TableError};
 pub use views::{view_directions, VIEW_COUNT, VIEW_DIRECTIONS};
 #[cfg(feature = "std")]

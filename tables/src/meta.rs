@@ -69,7 +69,75 @@ impl ViewAggregation {
     }
 }
 
+/// The directional light of the bake (SPEC §1). Stored as a u8 kind (headlight 0, camera space 1,
+/// object space 2) and three f32 components, all zero for the headlight.
+///
+/// Directions point *towards* the light and are stored as given (not normalised); they must be
+/// finite and not all zero. Camera space is x = right, y = up, z = towards the viewer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightDirection {
+    /// Shines along the view direction (SPEC default; the paper's "perpendicular to the surface").
+    Headlight,
+    /// A fixed direction in camera space.
+    Camera([f32; 3]),
+    /// A fixed direction in object space.
+    Object([f32; 3]),
+}
+
+impl LightDirection {
+    /// The stored kind byte: headlight 0, camera space 1, object space 2.
+    pub fn kind(&self) -> u8 {
+        match self {
+            Self::Headlight => 0,
+            Self::Camera(_) => 1,
+            Self::Object(_) => 2,
+        }
+    }
+    /// The stored direction: all zero for the headlight.
+    pub fn direction(&self) -> [f32; 3] {
+        match *self {
+            Self::Headlight => [0.0; 3],
+            Self::Camera(v) | Self::Object(v) => v,
+        }
+    }
+    /// Decodes the stored kind byte and direction; `None` for an unknown kind or a headlight whose
+    /// stored direction is not all `+0.0` (so that a headlight has exactly one encoding). Whether a
+    /// camera- or object-space direction is usable is checked by [`Metadata::invalid_field`].
+    pub fn from_raw(kind: u8, direction: [f32; 3]) -> Option<Self> {
+        match kind {
+            0 if direction.iter().all(|c| c.to_bits() == 0) => Some(Self::Headlight),
+            1 => Some(Self::Camera(direction)),
+            2 => Some(Self::Object(direction)),
+            _ => None,
+        }
+    }
+    /// Whether the direction is usable: always for the headlight (which has none), finite and not
+    /// all zero for a camera- or object-space direction.
+    pub fn is_valid(&self) -> bool {
+        match self {
+            Self::Headlight => true,
+            Self::Camera(v) | Self::Object(v) => {
+                v.iter().all(|c| c.is_finite()) && v.iter().any(|&c| c != 0.0)
+            }
+        }
+    }
+}
+
+/// Refinement rule byte: no edge refinement (`edge_samples` is then 0).
+pub const REFINEMENT_NONE: u8 = 0;
+/// Refinement rule byte: facetlod's progressive form of SPEC §1's edge rule: edge pixels where the
+/// base samples of any model disagree on hit/miss or span more than `edge_span`, and their 8
+/// neighbours, get `edge_samples / 8` points of a per-pixel shifted Sobol' (0, 2)-sequence for
+/// every model; a (reference, LOD) pair whose per-sample differences still disagree on hit/miss
+/// or span more than `edge_difference` gets all `edge_samples` (see the bake's `render::refine`).
+pub const REFINEMENT_SPEC: u8 = 1;
+
+/// View mask with all 24 views (bits 0..24).
+pub const ALL_VIEWS: u32 = (1 << crate::views::VIEW_COUNT) - 1;
+
 /// Settings of the bake that produced a table, stored in its header.
+///
+/// [`Metadata::default`] gives the SPEC defaults (with an all-zero content hash).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Metadata {
     /// Reference vertical field of view `fov_y` in degrees, in (0, 180) (SPEC §1, default 60).
@@ -88,10 +156,41 @@ pub struct Metadata {
     pub aggregator: Aggregator,
     /// Aggregation over views (SPEC §2.10, default mean).
     pub view_aggregation: ViewAggregation,
-    /// Samples per pixel axis `s`, ≥ 1 (SPEC §1, default 2).
+    /// Base samples per pixel axis `s`, ≥ 1 (SPEC §1, default 2: 2 × 2 per pixel).
     pub samples_per_axis: u32,
     /// Whether texture masking was on (SPEC §2.7, default off).
     pub masking: bool,
+    /// Samples of each refined edge pixel `S_edge` (SPEC §1 suggests 256, the `Default` here; the
+    /// bake defaults to 512, see `docs/rendering.md`); 0 = no refinement.
+    pub edge_samples: u32,
+    /// The refinement rule: [`REFINEMENT_NONE`] (0) exactly when `edge_samples` is 0, else
+    /// [`REFINEMENT_SPEC`] (1, the default).
+    pub refinement_rule: u8,
+    /// The light direction setting (SPEC §1, default headlight).
+    pub light: LightDirection,
+    /// Ambient term `k_a`, finite ≥ 0 (SPEC §1, default 0).
+    pub ambient: f32,
+    /// Background value `v_bg` of misses, finite ≥ 0 (SPEC §1, default 0.18).
+    pub background: f32,
+    /// Retinal eccentricity in degrees, finite ≥ 0 (SPEC §2.6, default 0: foveal).
+    pub eccentricity_deg: f32,
+    /// σ of the detect aggregator's log-space Gaussian pooling in degrees, finite > 0 (SPEC §2.9,
+    /// default 0.3; recorded whatever the aggregator).
+    pub pooling_sigma_deg: f32,
+    /// Exponent of the texture-masking model, finite ≥ 0 (SPEC §2.7, default 0.7; recorded even
+    /// with masking off).
+    pub masking_exponent: f32,
+    /// The views rendered: bit `v` set when view `v` of [`VIEW_DIRECTIONS`](crate::VIEW_DIRECTIONS)
+    /// was rendered (and averaged or maxed into the aggregate). Not zero, only bits 0..24; all 24
+    /// ([`ALL_VIEWS`], the default) when the table keeps per-view values.
+    pub view_mask: u32,
+    /// Edge rule threshold: base sample values spanning more than this make an edge pixel, finite ≥ 0
+    /// (SPEC §1, default 0.05).
+    pub edge_span: f32,
+    /// Edge rule threshold: a (reference, LOD) pair whose per-sample differences inside an edge
+    /// pixel span more than this gets all `edge_samples` there, finite ≥ 0 (default 0.025, SPEC §1's
+    /// difference threshold).
+    pub edge_difference: f32,
     /// Content hash of the inputs and settings, filled by the bake; stored opaque.
     pub content_hash: [u8; 32],
 }
@@ -110,6 +209,17 @@ impl Default for Metadata {
             view_aggregation: ViewAggregation::Mean,
             samples_per_axis: 2,
             masking: false,
+            edge_samples: 256,
+            refinement_rule: REFINEMENT_SPEC,
+            light: LightDirection::Headlight,
+            ambient: 0.0,
+            background: 0.18,
+            eccentricity_deg: 0.0,
+            pooling_sigma_deg: 0.3,
+            masking_exponent: 0.7,
+            view_mask: ALL_VIEWS,
+            edge_span: 0.05,
+            edge_difference: 0.025,
             content_hash: [0; 32],
         }
     }
@@ -119,6 +229,7 @@ impl Metadata {
     /// The name of the first field out of its documented range, or `None` when all are valid.
     pub fn invalid_field(&self) -> Option<&'static str> {
         let positive = |x: f32| x.is_finite() && x > 0.0;
+        let non_negative = |x: f32| x.is_finite() && x >= 0.0;
         if !(positive(self.fov_y_deg) && self.fov_y_deg < 180.0) {
             Some("fov_y_deg")
         } else if self.viewport_height_px == 0 {
@@ -131,8 +242,41 @@ impl Metadata {
             Some("beta")
         } else if self.samples_per_axis == 0 {
             Some("samples_per_axis")
+        } else if !matches!(
+            (self.refinement_rule, self.edge_samples),
+            (REFINEMENT_NONE, 0) | (REFINEMENT_SPEC, 1..)
+        ) {
+            Some("refinement_rule")
+        } else if !self.light.is_valid() {
+            Some("light_direction")
+        } else if !non_negative(self.ambient) {
+            Some("ambient")
+        } else if !non_negative(self.background) {
+            Some("background")
+        } else if !non_negative(self.eccentricity_deg) {
+            Some("eccentricity_deg")
+        } else if !positive(self.pooling_sigma_deg) {
+            Some("pooling_sigma_deg")
+        } else if !non_negative(self.masking_exponent) {
+            Some("masking_exponent")
+        } else if self.view_mask == 0 || self.view_mask & !ALL_VIEWS != 0 {
+            Some("view_mask")
+        } else if !non_negative(self.edge_span) {
+            Some("edge_span")
+        } else if !non_negative(self.edge_difference) {
+            Some("edge_difference")
         } else {
             None
         }
+    }
+
+    /// Number of views rendered (set bits of [`view_mask`](Self::view_mask)).
+    pub fn rendered_view_count(&self) -> u32 {
+        (self.view_mask & ALL_VIEWS).count_ones()
+    }
+
+    /// Whether view `v` (0..24) was rendered.
+    pub fn renders_view(&self, v: usize) -> bool {
+        v < crate::views::VIEW_COUNT && self.view_mask & (1 << v) != 0
     }
 }

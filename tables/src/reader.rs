@@ -6,21 +6,23 @@ use zerocopy::{FromBytes, IntoBytes};
 
 use crate::layout::{
     checksum, sections, Floats, Halves, RawHeader, Sections, Words, CHECKSUM_SIZE, FLAG_PER_VIEW,
-    FORMAT_VERSION, HEADER_SIZE, MAGIC,
+    FORMAT_VERSION, HEADER_SIZE, MAGIC, VERSION_PREFIX,
 };
-use crate::meta::{Aggregator, Metadata, Shading, ViewAggregation};
+use crate::meta::{Aggregator, LightDirection, Metadata, Shading, ViewAggregation, ALL_VIEWS};
 use crate::views::VIEW_COUNT;
 
 /// Why a byte slice is not a valid table. Small and `Copy`, so no_std code can return it freely.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TableError {
-    /// Fewer bytes than the header, or than the header's `file_size`.
+    /// Fewer bytes than the magic and version, than the header, or than the header's `file_size`.
     Truncated,
     /// The first 8 bytes are not `FACETLOD`.
     BadMagic,
-    /// A format version this reader does not know (the stored version).
+    /// A format version this reader does not read (the stored version). Only
+    /// [`FORMAT_VERSION`] (2) is read: a version-1 table was written by an older facetlod and must
+    /// be rebaked.
     UnsupportedVersion(u16),
-    /// The header's `header_size` is not 128.
+    /// The header's `header_size` is not [`HEADER_SIZE`] (192 in version 2).
     BadHeaderSize,
     /// More bytes than the header's `file_size`.
     TrailingBytes,
@@ -31,7 +33,8 @@ pub enum TableError {
     /// Counts that are zero, over their limits, inconsistent with each other or with `file_size`,
     /// or non-zero reserved or padding bytes.
     InvalidLayout,
-    /// A metadata field out of range (unknown enum value, non-positive or non-finite number).
+    /// A metadata field out of range (unknown enum value, non-positive or non-finite number, a
+    /// headlight with a direction, an empty view mask, a per-view table without all 24 views…).
     InvalidMetadata,
     /// An axis value that is non-finite, out of its domain (L ≤ 0, d ≤ 0, D ≤ 1) or not strictly increasing.
     InvalidAxis,
@@ -42,13 +45,29 @@ impl fmt::Display for TableError {
         match self {
             Self::Truncated => f.write_str("facetlod table truncated"),
             Self::BadMagic => f.write_str("not a facetlod table (bad magic)"),
+            Self::UnsupportedVersion(v) if *v >= 1 && *v < FORMAT_VERSION => write!(
+                f,
+                "facetlod table format version {v} was written by an older facetlod (this reader \
+                 reads version {FORMAT_VERSION} only): rebake it with this facetlod"
+            ),
+            Self::UnsupportedVersion(v) if *v > FORMAT_VERSION => write!(
+                f,
+                "facetlod table format version {v} is newer than this reader (version \
+                 {FORMAT_VERSION}): update facetlod, or rebake it with this facetlod"
+            ),
             Self::UnsupportedVersion(v) => write!(
                 f,
-                "facetlod table format version {v} is not supported (this reader reads version {FORMAT_VERSION})"
+                "facetlod table format version {v} is not supported (this reader reads version \
+                 {FORMAT_VERSION})"
             ),
-            Self::BadHeaderSize => f.write_str("facetlod table header size is not 128"),
+            Self::BadHeaderSize => write!(
+                f,
+                "facetlod table header size is not {HEADER_SIZE} (format version {FORMAT_VERSION})"
+            ),
             Self::TrailingBytes => f.write_str("facetlod table has bytes after its stated end"),
-            Self::ChecksumMismatch => f.write_str("facetlod table checksum mismatch (corrupt file)"),
+            Self::ChecksumMismatch => {
+                f.write_str("facetlod table checksum mismatch (corrupt file)")
+            }
             Self::UnknownFlags => f.write_str("facetlod table has unknown flag bits"),
             Self::InvalidLayout => f.write_str("facetlod table sizes or padding are inconsistent"),
             Self::InvalidMetadata => f.write_str("facetlod table metadata out of range"),
@@ -148,29 +167,51 @@ fn decode_metadata(h: &RawHeader) -> Option<Metadata> {
             1 => true,
             _ => return None,
         },
+        edge_samples: h.edge_samples.get(),
+        refinement_rule: h.refinement_rule,
+        light: LightDirection::from_raw(h.light_kind, h.light_direction.map(|c| c.get()))?,
+        ambient: h.ambient.get(),
+        background: h.background.get(),
+        eccentricity_deg: h.eccentricity_deg.get(),
+        pooling_sigma_deg: h.pooling_sigma_deg.get(),
+        masking_exponent: h.masking_exponent.get(),
+        view_mask: h.view_mask.get(),
+        edge_span: h.edge_span.get(),
+        edge_difference: h.edge_difference.get(),
         content_hash: h.content_hash,
     };
+    // Per-view values exist for every view only when all 24 were rendered.
+    let per_view = h.flags.get() & FLAG_PER_VIEW != 0;
     match m.invalid_field() {
-        None => Some(m),
-        Some(_) => None,
+        None if !per_view || m.view_mask == ALL_VIEWS => Some(m),
+        _ => None,
     }
 }
 
 impl<'a> Table<'a> {
     /// Validates `bytes` as a table and reads it in place (no copy, no allocation, no panic).
     ///
-    /// Checks, in order: header present ([`TableError::Truncated`]), magic, version, header size, length
-    /// against `file_size` (shorter: `Truncated`; longer: `TrailingBytes`), the xxh3-64 checksum, flags,
-    /// counts and padding, metadata, axes. Works on any alignment, e.g. a `static` from `include_bytes!`.
+    /// Checks, in order: magic and version present ([`TableError::Truncated`]), magic, version (any
+    /// other than [`FORMAT_VERSION`], e.g. a version-1 table, is
+    /// [`UnsupportedVersion`](TableError::UnsupportedVersion) whatever its length), whole header
+    /// present (`Truncated`), header size, length against `file_size` (shorter: `Truncated`; longer:
+    /// `TrailingBytes`), the xxh3-64 checksum, flags, counts, reserved bytes and padding, metadata,
+    /// axes. Works on any alignment, e.g. a `static` from `include_bytes!`.
     pub fn open(bytes: &'a [u8]) -> Result<Self, TableError> {
-        let (header, _) = RawHeader::ref_from_prefix(bytes).map_err(|_| TableError::Truncated)?;
-        if header.magic != MAGIC {
+        // Magic and version first, from the bytes every version shares: a version-1 table may be
+        // shorter than this version's header and must still be reported as an old version.
+        let prefix = bytes.get(..VERSION_PREFIX).ok_or(TableError::Truncated)?;
+        if prefix.get(..MAGIC.len()) != Some(&MAGIC[..]) {
             return Err(TableError::BadMagic);
         }
-        let version = header.version.get();
+        let version = match prefix.get(MAGIC.len()..VERSION_PREFIX) {
+            Some(&[lo, hi]) => u16::from_le_bytes([lo, hi]),
+            _ => return Err(TableError::Truncated),
+        };
         if version != FORMAT_VERSION {
             return Err(TableError::UnsupportedVersion(version));
         }
+        let (header, _) = RawHeader::ref_from_prefix(bytes).map_err(|_| TableError::Truncated)?;
         if usize::from(header.header_size.get()) != HEADER_SIZE {
             return Err(TableError::BadHeaderSize);
         }
@@ -213,7 +254,10 @@ impl<'a> Table<'a> {
             blocks,
         )
         .ok_or(TableError::InvalidLayout)?;
-        if s.file_size != size || header.reserved.iter().any(|&b| b != 0) {
+        if s.file_size != size
+            || header.reserved.iter().any(|&b| b != 0)
+            || header.reserved_light.iter().any(|&b| b != 0)
+        {
             return Err(TableError::InvalidLayout);
         }
         let section = |from: usize, to: usize| bytes.get(from..to).ok_or(TableError::InvalidLayout);

@@ -9,7 +9,7 @@ use zerocopy::IntoBytes;
 use crate::layout::{
     checksum, sections, RawHeader, FLAG_PER_VIEW, FORMAT_VERSION, HEADER_SIZE, MAGIC,
 };
-use crate::meta::Metadata;
+use crate::meta::{Metadata, ALL_VIEWS};
 use crate::views::VIEW_COUNT;
 
 /// Which axis an error is about.
@@ -84,7 +84,8 @@ pub enum WriteError {
         /// The value.
         value: f64,
     },
-    /// A metadata field is out of range (its name).
+    /// A metadata field is out of range (its name, as [`Metadata::invalid_field`] gives it;
+    /// `"view_mask"` also when per-view values are given without all 24 views in the mask).
     InvalidMetadata(&'static str),
     /// The table would not fit in the format's u32 file size.
     TooLarge,
@@ -215,6 +216,10 @@ pub fn write_table(input: &TableInput) -> Result<Vec<u8>, WriteError> {
         return Err(WriteError::InvalidMetadata(field));
     }
     let per_view = input.per_view.is_some();
+    // Per-view values need every view rendered.
+    if per_view && input.metadata.view_mask != ALL_VIEWS {
+        return Err(WriteError::InvalidMetadata("view_mask"));
+    }
     let blocks: u32 = if per_view { 1 + VIEW_COUNT as u32 } else { 1 };
     let n32 = |n: usize| u32::try_from(n).map_err(|_| WriteError::TooLarge);
     let s = sections(
@@ -265,7 +270,20 @@ pub fn write_table(input: &TableInput) -> Result<Vec<u8>, WriteError> {
         view_aggregation: m.view_aggregation as u8,
         masking: u8::from(m.masking),
         samples_per_axis: U32::new(m.samples_per_axis),
-        reserved: [0; 28],
+        edge_samples: U32::new(m.edge_samples),
+        refinement_rule: m.refinement_rule,
+        light_kind: m.light.kind(),
+        reserved_light: [0; 2],
+        light_direction: m.light.direction().map(F32::new),
+        ambient: F32::new(m.ambient),
+        background: F32::new(m.background),
+        eccentricity_deg: F32::new(m.eccentricity_deg),
+        pooling_sigma_deg: F32::new(m.pooling_sigma_deg),
+        masking_exponent: F32::new(m.masking_exponent),
+        view_mask: U32::new(m.view_mask),
+        edge_span: F32::new(m.edge_span),
+        edge_difference: F32::new(m.edge_difference),
+        reserved: [0; 40],
         content_hash: m.content_hash,
     };
     let mut out = Vec::with_capacity(s.file_size);

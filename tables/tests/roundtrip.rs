@@ -3,8 +3,9 @@
 #![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 
 use facetlod_tables::{
-    write_table, Aggregator, AxisName, Metadata, Shading, Table, TableError, TableInput,
-    ViewAggregation, WriteError, VIEW_COUNT,
+    write_table, Aggregator, AxisName, LightDirection, Metadata, Shading, Table, TableError,
+    TableInput, ViewAggregation, WriteError, ALL_VIEWS, FORMAT_VERSION, HEADER_SIZE,
+    REFINEMENT_NONE, REFINEMENT_SPEC, VIEW_COUNT,
 };
 
 /// splitmix64: a tiny seeded generator (no `rand`).
@@ -47,6 +48,18 @@ fn input(nl: usize, no: usize, nc: usize, lods: usize, per_view: bool, seed: u64
             view_aggregation: ViewAggregation::Max,
             samples_per_axis: 3,
             masking: true,
+            edge_samples: 512,
+            refinement_rule: REFINEMENT_SPEC,
+            light: LightDirection::Object([0.25, -1.5, 3.0]),
+            ambient: 0.125,
+            background: 0.5,
+            eccentricity_deg: 7.5,
+            pooling_sigma_deg: 0.45,
+            masking_exponent: 0.6,
+            // Per-view tables need all 24 views.
+            view_mask: if per_view { ALL_VIEWS } else { 0x00A5_0F01 },
+            edge_span: 0.0625,
+            edge_difference: 0.03125,
             content_hash: core::array::from_fn(|i| i as u8 ^ seed as u8),
         },
         probabilities: probs,
@@ -138,7 +151,82 @@ fn defaults_round_trip_and_open_from_unaligned_memory() {
     shifted.extend_from_slice(&bytes);
     let t = Table::open(&shifted[1..]).unwrap();
     assert_eq!(t.metadata(), Metadata::default());
-    assert_eq!(t.version(), 1);
+    assert_eq!(t.version(), 2);
+    assert_eq!(FORMAT_VERSION, 2);
+    assert_eq!(HEADER_SIZE, 192);
+}
+
+#[test]
+fn defaults_are_the_spec_defaults() {
+    let m = Metadata::default();
+    assert_eq!((m.fov_y_deg, m.viewport_height_px), (60.0, 1080));
+    assert_eq!(m.pixel_pitch_m, 0.000_277);
+    assert_eq!((m.shading, m.alpha, m.beta), (Shading::Phong, 1.0, 3.5));
+    assert_eq!(m.aggregator, Aggregator::Detect);
+    assert_eq!(m.view_aggregation, ViewAggregation::Mean);
+    assert_eq!((m.samples_per_axis, m.masking), (2, false));
+    assert_eq!((m.edge_samples, m.refinement_rule), (256, 1));
+    assert_eq!(m.light, LightDirection::Headlight);
+    assert_eq!((m.ambient, m.background), (0.0, 0.18));
+    assert_eq!((m.eccentricity_deg, m.pooling_sigma_deg), (0.0, 0.3));
+    assert_eq!(m.masking_exponent, 0.7);
+    assert_eq!((m.view_mask, m.rendered_view_count()), (0xFF_FFFF, 24));
+    assert_eq!((m.edge_span, m.edge_difference), (0.05, 0.025));
+    assert_eq!(m.content_hash, [0; 32]);
+    assert_eq!(m.invalid_field(), None);
+}
+
+#[test]
+fn every_new_field_round_trips() {
+    // Each version-2 field on its own, away from its default, and the light in all three kinds.
+    let base = input(2, 1, 2, 2, false, 11);
+    type Edit = fn(&mut Metadata);
+    let variants: &[(&str, Edit)] = &[
+        ("edge_samples", |m| m.edge_samples = 1),
+        ("edge_samples max", |m| m.edge_samples = u32::MAX),
+        ("no refinement", |m| {
+            m.edge_samples = 0;
+            m.refinement_rule = REFINEMENT_NONE;
+        }),
+        ("headlight", |m| m.light = LightDirection::Headlight),
+        ("camera light", |m| {
+            m.light = LightDirection::Camera([0.0, 0.0, 1.0])
+        }),
+        ("object light", |m| {
+            m.light = LightDirection::Object([-1e-30, 0.0, 0.0])
+        }),
+        ("ambient", |m| m.ambient = 3.25),
+        ("background", |m| m.background = 0.0),
+        ("eccentricity", |m| m.eccentricity_deg = 20.0),
+        ("pooling", |m| m.pooling_sigma_deg = 1e-3),
+        ("masking exponent", |m| m.masking_exponent = 0.0),
+        ("one view", |m| m.view_mask = 1 << 23),
+        ("other view", |m| m.view_mask = 1),
+        ("all views", |m| m.view_mask = ALL_VIEWS),
+        ("edge span", |m| m.edge_span = 0.0),
+        ("edge difference", |m| m.edge_difference = 1e6),
+    ];
+    for (name, f) in variants {
+        let mut inp = base.clone();
+        f(&mut inp.metadata);
+        let bytes = write_table(&inp).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let t = Table::open(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(t.metadata(), inp.metadata, "{name}");
+        let m = t.metadata();
+        assert_eq!(
+            m.rendered_view_count(),
+            inp.metadata.view_mask.count_ones(),
+            "{name}"
+        );
+        for v in 0..VIEW_COUNT {
+            assert_eq!(
+                m.renders_view(v),
+                inp.metadata.view_mask & (1 << v) != 0,
+                "{name}"
+            );
+        }
+        assert!(!m.renders_view(VIEW_COUNT));
+    }
 }
 
 #[test]
@@ -149,8 +237,8 @@ fn header_layout_matches_the_format_document() {
     let u32_at = |o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap());
     let f32_at = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().unwrap());
     assert_eq!(&b[0..8], b"FACETLOD");
-    assert_eq!(u16::from_le_bytes([b[8], b[9]]), 1);
-    assert_eq!(u16::from_le_bytes([b[10], b[11]]), 128);
+    assert_eq!(u16::from_le_bytes([b[8], b[9]]), 2);
+    assert_eq!(u16::from_le_bytes([b[10], b[11]]), 192);
     assert_eq!(u32_at(12), 0);
     assert_eq!(u32_at(16) as usize, b.len());
     assert_eq!(
@@ -163,9 +251,19 @@ fn header_layout_matches_the_format_document() {
     assert_eq!((f32_at(52), f32_at(56)), (1.25, 3.0));
     assert_eq!(&b[60..64], &[1, 3, 1, 1]);
     assert_eq!(u32_at(64), 3);
-    assert_eq!(&b[96..128], &inp.metadata.content_hash);
-    assert_eq!(f32_at(128), 1.0); // first light value
-    let tri = 128 + 4 * (2 + 3 + 4);
+    // Version 2's fields.
+    assert_eq!(u32_at(68), 512); // edge_samples
+    assert_eq!(&b[72..76], &[1, 2, 0, 0]); // refinement rule 1, object-space light, zero
+    assert_eq!((f32_at(76), f32_at(80), f32_at(84)), (0.25, -1.5, 3.0));
+    assert_eq!((f32_at(88), f32_at(92)), (0.125, 0.5)); // ambient, background
+    assert_eq!((f32_at(96), f32_at(100)), (7.5, 0.45)); // eccentricity, pooling σ
+    assert_eq!(f32_at(104), 0.6); // masking exponent
+    assert_eq!(u32_at(108), 0x00A5_0F01); // view mask
+    assert_eq!((f32_at(112), f32_at(116)), (0.0625, 0.03125)); // edge rule thresholds
+    assert!(b[120..160].iter().all(|&x| x == 0)); // reserved
+    assert_eq!(&b[160..192], &inp.metadata.content_hash);
+    assert_eq!(f32_at(192), 1.0); // first light value
+    let tri = 192 + 4 * (2 + 3 + 4);
     assert_eq!(u32_at(tri), 10_000);
     let prob = tri + 4 * 5;
     let p1 = u16::from_le_bytes([b[prob + 2], b[prob + 3]]);
@@ -174,11 +272,24 @@ fn header_layout_matches_the_format_document() {
     assert_eq!(b.len(), end.div_ceil(8) * 8 + 8);
     let sum = u64::from_le_bytes(b[b.len() - 8..].try_into().unwrap());
     assert_eq!(sum, xxhash_rust::xxh3::xxh3_64(&b[..b.len() - 8]));
+
+    // The headlight stores kind 0 and an all-zero direction; a camera-space light kind 1.
+    let mut inp = input(1, 1, 1, 1, false, 9);
+    inp.metadata.light = LightDirection::Headlight;
+    let b = write_table(&inp).unwrap();
+    assert_eq!(b[73], 0);
+    assert!(b[76..88].iter().all(|&x| x == 0));
+    inp.metadata.light = LightDirection::Camera([1.0, 2.0, -4.0]);
+    let b = write_table(&inp).unwrap();
+    assert_eq!(b[73], 1);
+    assert_eq!(f32::from_le_bytes(b[84..88].try_into().unwrap()), -4.0);
 }
 
 #[test]
 fn writer_refuses_invalid_input() {
-    let good = input(2, 2, 3, 2, false, 10);
+    let mut good = input(2, 2, 3, 2, false, 10);
+    // The cases below that add per-view values need all 24 views.
+    good.metadata.view_mask = ALL_VIEWS;
     let bad = |f: &dyn Fn(&mut TableInput)| {
         let mut i = good.clone();
         f(&mut i);
@@ -333,6 +444,67 @@ fn writer_refuses_invalid_input() {
         bad(&|i| i.metadata.samples_per_axis = 0),
         WriteError::InvalidMetadata("samples_per_axis")
     );
+    // Version 2's fields.
+    let meta = |f: &dyn Fn(&mut Metadata)| bad(&|i| f(&mut i.metadata));
+    let invalid = WriteError::InvalidMetadata;
+    assert_eq!(meta(&|m| m.refinement_rule = 2), invalid("refinement_rule"));
+    assert_eq!(
+        meta(&|m| m.refinement_rule = REFINEMENT_NONE),
+        invalid("refinement_rule")
+    );
+    assert_eq!(meta(&|m| m.edge_samples = 0), invalid("refinement_rule"));
+    for v in [
+        [0.0, 0.0, 0.0],
+        [-0.0, 0.0, 0.0],
+        [f32::NAN, 1.0, 0.0],
+        [0.0, f32::INFINITY, 0.0],
+    ] {
+        assert_eq!(
+            meta(&|m| m.light = LightDirection::Camera(v)),
+            invalid("light_direction")
+        );
+        assert_eq!(
+            meta(&|m| m.light = LightDirection::Object(v)),
+            invalid("light_direction")
+        );
+    }
+    for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -1.0, -1e-30] {
+        assert_eq!(meta(&|m| m.ambient = x), invalid("ambient"));
+        assert_eq!(meta(&|m| m.background = x), invalid("background"));
+        assert_eq!(
+            meta(&|m| m.eccentricity_deg = x),
+            invalid("eccentricity_deg")
+        );
+        assert_eq!(
+            meta(&|m| m.pooling_sigma_deg = x),
+            invalid("pooling_sigma_deg")
+        );
+        assert_eq!(
+            meta(&|m| m.masking_exponent = x),
+            invalid("masking_exponent")
+        );
+        assert_eq!(meta(&|m| m.edge_span = x), invalid("edge_span"));
+        assert_eq!(meta(&|m| m.edge_difference = x), invalid("edge_difference"));
+    }
+    assert_eq!(
+        meta(&|m| m.pooling_sigma_deg = 0.0),
+        invalid("pooling_sigma_deg")
+    );
+    assert_eq!(meta(&|m| m.view_mask = 0), invalid("view_mask"));
+    assert_eq!(meta(&|m| m.view_mask = 1 << 24), invalid("view_mask"));
+    assert_eq!(
+        meta(&|m| m.view_mask = ALL_VIEWS | 1 << 31),
+        invalid("view_mask")
+    );
+    // Per-view values need all 24 views.
+    assert_eq!(
+        bad(&|i| {
+            i.metadata.view_mask = ALL_VIEWS & !(1 << 5);
+            i.per_view = Some(vec![0.5; 24 * 24]);
+        }),
+        invalid("view_mask")
+    );
+    assert!(meta(&|m| m.view_mask = 0).to_string().contains("view_mask"));
     // Messages name the part.
     assert!(bad(&|i| i.camera[0] = 0.5)
         .to_string()
@@ -344,6 +516,14 @@ fn error_display_and_error_trait() {
     fn is_error<E: core::error::Error + Copy>(_: E) {}
     is_error(TableError::Truncated);
     assert!(TableError::UnsupportedVersion(7).to_string().contains('7'));
+    // A version-1 table was written by an older facetlod: the message says to rebake it.
+    let old = TableError::UnsupportedVersion(1).to_string();
+    assert!(old.contains("version 1"), "{old}");
+    assert!(old.contains("older"), "{old}");
+    assert!(old.contains("rebake it with this facetlod"), "{old}");
+    let newer = TableError::UnsupportedVersion(3).to_string();
+    assert!(newer.contains("newer"), "{newer}");
+    assert!(TableError::BadHeaderSize.to_string().contains("192"));
     assert!(TableError::ChecksumMismatch
         .to_string()
         .contains("checksum"));

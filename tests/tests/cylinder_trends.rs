@@ -1,4 +1,4 @@
-//! The built-in cylinder chain (the paper's §2 object at 256, 64, 32, 16, 8 segments) baked end
+//! The built-in cylinder chain (the paper's §2 object at 256, 64, 48, 40, 32 segments) baked end
 //! to end, and the trends an LOD table must show (SPEC §2.9's rationale for `detect`; Qu & Meyer
 //! §2.2, §2.5): coarser LODs are more visible; visibility falls as the camera moves away and as
 //! the observer moves away from the screen; it rises with the light level. LOD 0 against itself

@@ -54,10 +54,12 @@ fn invalid(key: &'static str, message: impl Into<String>) -> ConfigError {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// SPEC's defaults: 5 lights × 6 observer distances × 11 camera distances, H = 1080, 2×2 samples.
+    /// SPEC's defaults: 5 lights × 6 observer distances × 15 camera distances (2 … 256 radii), H = 1080,
+    /// 2×2 base samples, 256 per refined edge pixel.
     #[default]
     Default,
-    /// A coarse grid that bakes in seconds: 3 × 3 × 5 cells, H = 360, 1 sample per pixel.
+    /// A coarse grid that bakes in seconds: 3 × 3 × 8 cells (D = 2 … 256), H = 360, the
+    /// default sampling.
     Preview,
 }
 
@@ -67,10 +69,14 @@ impl Preset {
         let spec = BakeSettings {
             lights: vec![1.0, 10.0, 30.0, 100.0, 300.0],
             observer_distances: vec![0.3, 0.5, 0.7, 1.0, 2.0, 3.0],
-            camera_distances: vec![2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0],
+            camera_distances: vec![
+                2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0, 96.0, 128.0, 192.0,
+                256.0,
+            ],
             fov_y_deg: 60.0,
             viewport_height: 1080,
             samples: 2,
+            edge_samples: crate::render::DEFAULT_EDGE_SAMPLES,
             shading: Shading::Phong,
             light: LightSetting::Headlight,
             ambient: 0.0,
@@ -91,9 +97,8 @@ impl Preset {
             Preset::Preview => BakeSettings {
                 lights: vec![1.0, 30.0, 300.0],
                 observer_distances: vec![0.3, 1.0, 3.0],
-                camera_distances: vec![2.0, 4.0, 8.0, 16.0, 32.0],
+                camera_distances: vec![2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0],
                 viewport_height: 360,
-                samples: 1,
                 ..spec
             },
         }
@@ -240,6 +245,8 @@ pub struct RawRender {
     pub viewport_height: Option<i64>,
     /// Samples per pixel per axis (s × s).
     pub samples: Option<i64>,
+    /// Samples of each refined edge pixel (SPEC §1 `S_edge`; 0 = no refinement).
+    pub edge_samples: Option<i64>,
     /// Shading model.
     pub shading: Option<Shading>,
     /// `headlight`, `camera:X,Y,Z` or `object:X,Y,Z`.
@@ -333,7 +340,7 @@ impl RawConfig {
         }
         overlay_fields!(self.grid, over.grid; lights, observer_distances, camera_distances);
         overlay_fields!(self.render, over.render;
-            fov_y, viewport_height, samples, shading, light_direction, ambient, background, views);
+            fov_y, viewport_height, samples, edge_samples, shading, light_direction, ambient, background, views);
         overlay_fields!(self.metric, over.metric;
             pixel_pitch, eccentricity, alpha, beta, masking, aggregator, pooling_sigma);
         overlay_fields!(self.table, over.table; view_aggregate, per_view);
@@ -379,6 +386,16 @@ impl RawConfig {
                 ));
             }
             s.samples = v as u32;
+        }
+        if let Some(v) = r.edge_samples {
+            let max = i64::from(crate::render::MAX_EDGE_SAMPLES);
+            if !(0..=max).contains(&v) {
+                return Err(invalid(
+                    "render.edge_samples",
+                    format!("{v} is outside 0..={max} (samples per refined edge pixel; 0 = off)"),
+                ));
+            }
+            s.edge_samples = v as u32;
         }
         if let Some(v) = r.shading {
             s.shading = v;
@@ -538,6 +555,8 @@ pub struct BakeSettings {
     pub viewport_height: u32,
     /// Samples per pixel per axis.
     pub samples: u32,
+    /// Samples of each refined edge pixel (SPEC §1 `S_edge`; 0 = no refinement).
+    pub edge_samples: u32,
     /// Shading model.
     pub shading: Shading,
     /// Light direction.
@@ -589,7 +608,7 @@ impl BakeSettings {
         };
         format!(
             "[grid]\nlights = {:?}\nobserver_distances = {:?}\ncamera_distances = {:?}\n\n\
-             [render]\nfov_y = {:?}\nviewport_height = {}\nsamples = {}\nshading = \"{}\"\n\
+             [render]\nfov_y = {:?}\nviewport_height = {}\nsamples = {}\nedge_samples = {}\nshading = \"{}\"\n\
              light_direction = \"{}\"\nambient = {:?}\nbackground = {:?}\nviews = {views}\n\n\
              [metric]\npixel_pitch = {:?}\neccentricity = {:?}\nalpha = {:?}\nbeta = {:?}\n\
              masking = {}\naggregator = \"{}\"\npooling_sigma = {:?}\n\n\
@@ -600,6 +619,7 @@ impl BakeSettings {
             self.fov_y_deg,
             self.viewport_height,
             self.samples,
+            self.edge_samples,
             word(&self.shading),
             self.light,
             self.ambient,
@@ -636,7 +656,7 @@ mod tests {
     #[test]
     fn defaults_are_spec_values() {
         let s = RawConfig::default().resolve().unwrap();
-        assert_eq!(s.cell_count(), 5 * 6 * 11);
+        assert_eq!(s.cell_count(), 5 * 6 * 15);
         assert_eq!(s.views.len(), 24);
         assert_eq!((s.fov_y_deg, s.viewport_height, s.samples), (60.0, 1080, 2));
         assert_eq!(s.background, 0.18);

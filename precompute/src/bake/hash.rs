@@ -41,6 +41,8 @@ impl ContentHasher {
         // well defined regardless.
         let json = serde_json::to_vec(settings).unwrap_or_else(|_| format!("{settings:?}").into());
         h.field(b"settings", &json);
+        // The sampler's rule is code, not a setting: a new rule must not reuse old tables.
+        h.field(b"refinement rule", &[crate::render::REFINEMENT_RULE]);
         h
     }
 

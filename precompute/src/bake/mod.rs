@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::camera::{self, Bounds, Camera, Projection};
-use crate::render::{RenderSettings, Renderer};
+use crate::render::{refine, RenderSettings, Renderer};
 use crate::scene::Model;
 use config::{BakeSettings, LightSetting, ViewAggregate};
 
@@ -164,8 +164,10 @@ impl Chain {
 pub struct Timings {
     /// Loading models, building LODs, hashing, building BVHs (wall).
     pub load: Duration,
-    /// BVH builds and ray tracing (wall).
+    /// BVH builds and base ray tracing (wall).
     pub render: Duration,
+    /// Edge detection and refinement rendering (wall).
+    pub refine: Duration,
     /// Filter planning, contrast, FFTs, CSF filtering, psychometric function, pooling (wall).
     pub metric: Duration,
     /// Encoding and writing the table (wall).
@@ -204,8 +206,10 @@ pub struct BakeReport {
     pub cells: usize,
     /// Views rendered.
     pub views: usize,
-    /// Rays traced in total.
+    /// Rays traced in total (base and refinement).
     pub rays: u64,
+    /// Edge pixels refined (summed over views and distances) and the rays that took.
+    pub refinement: refine::Refinement,
     /// Time split.
     pub timings: Timings,
     /// Loader warnings.
@@ -223,11 +227,11 @@ pub enum BakeOutcome {
         hash: [u8; 32],
     },
     /// A new table was written.
-    Baked(BakeReport),
+    Baked(Box<BakeReport>),
 }
 
 /// The built-in demo's segment counts: the reference (LOD 0) and four coarser tessellations.
-pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 32, 16, 8];
+pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 48, 40, 32];
 
 /// The content hash of a job (reads every input file).
 pub fn content_hash(job: &BakeJob) -> Result<[u8; 32], BakeError> {
@@ -294,7 +298,7 @@ pub fn bake(
     baked.timings.write += t_write.elapsed();
     baked.timings.load = load;
     baked.timings.total = start.elapsed();
-    Ok(BakeOutcome::Baked(BakeReport {
+    Ok(BakeOutcome::Baked(Box::new(BakeReport {
         name: job.name.clone(),
         output: job.output.clone(),
         hash,
@@ -303,9 +307,10 @@ pub fn bake(
         cells: job.settings.cell_count(),
         views: job.settings.views.len(),
         rays: baked.rays,
+        refinement: baked.refinement,
         timings: baked.timings,
         warnings: chain.warnings,
-    }))
+    })))
 }
 
 /// Loads a chain (models, LODs, reference).
@@ -319,8 +324,10 @@ pub struct Baked {
     pub bytes: Vec<u8>,
     /// Per LOD.
     pub lods: Vec<LodReport>,
-    /// Rays traced.
+    /// Rays traced (base and refinement).
     pub rays: u64,
+    /// Edge pixels refined (summed over views and distances) and the rays that took.
+    pub refinement: refine::Refinement,
     /// Time split (`load` and `total` left for the caller).
     pub timings: Timings,
 }
@@ -356,7 +363,9 @@ pub fn projection(s: &BakeSettings) -> Projection {
 
 /// The table header's metadata for these settings.
 pub fn metadata(s: &BakeSettings, hash: [u8; 32]) -> facetlod_tables::Metadata {
-    use facetlod_tables::{Aggregator as A, Shading as S, ViewAggregation as V};
+    use facetlod_tables::{
+        Aggregator as A, LightDirection as L, Shading as S, ViewAggregation as V,
+    };
     facetlod_tables::Metadata {
         fov_y_deg: s.fov_y_deg as f32,
         viewport_height_px: s.viewport_height,
@@ -380,6 +389,31 @@ pub fn metadata(s: &BakeSettings, hash: [u8; 32]) -> facetlod_tables::Metadata {
         },
         samples_per_axis: s.samples,
         masking: s.masking,
+        edge_samples: s.edge_samples,
+        refinement_rule: if s.edge_samples == 0 {
+            facetlod_tables::REFINEMENT_NONE
+        } else {
+            crate::render::REFINEMENT_RULE
+        },
+        light: match s.light {
+            LightSetting::Headlight => L::Headlight,
+            LightSetting::Camera(v) => L::Camera(v.map(|c| c as f32)),
+            LightSetting::Object(v) => L::Object(v.map(|c| c as f32)),
+        },
+        ambient: s.ambient as f32,
+        background: s.background as f32,
+        eccentricity_deg: s.eccentricity as f32,
+        pooling_sigma_deg: s.pooling_sigma_deg as f32,
+        masking_exponent: crate::metric::MetricSettings::default().masking_exponent as f32,
+        // Indices ≥ 24 cannot come from a validated config; they would leave the mask (and the
+        // writer then refuses an empty one).
+        view_mask: s
+            .views
+            .iter()
+            .filter(|&&v| v < facetlod_tables::VIEW_COUNT)
+            .fold(0u32, |m, &v| m | 1 << v),
+        edge_span: crate::render::EDGE_SPAN,
+        edge_difference: crate::render::EDGE_DIFFERENCE,
         content_hash: hash,
     }
 }
@@ -461,6 +495,8 @@ fn bake_chain_in_pool(
     let mut aggregate = vec![0.0f64; nl * no * nc * n_lods];
     let mut per_view = s.per_view.then(|| vec![0.0f64; 24 * nl * no * nc * n_lods]);
     let mut render_time = build_time;
+    let mut refine_time = Duration::ZERO;
+    let mut refine_stats = refine::Refinement::default();
     let mut metric_time = Duration::ZERO;
     let mut rays = 0u64;
     // The models rendered per view besides the reference: every LOD, except LOD 0 when it is
@@ -509,6 +545,35 @@ fn bake_chain_in_pool(
                 .collect::<Result<Vec<_>, _>>()?;
             render_time += t.elapsed();
             rays += renders.iter().map(|r| r.rays).sum::<u64>();
+            // Converged box filter (SPEC §1, `render::refine`): the chain's edge pixels of each
+            // view rendered again with up to S_edge stratified points, the same for every model.
+            let t = Instant::now();
+            let mut renders = renders;
+            let models: Vec<&Renderer> = std::iter::once(ref_renderer)
+                .chain(to_render.iter().map(|&li| &lod_renderers[li]))
+                .collect();
+            let refined: Vec<Result<refine::ChainRefinement, BakeError>> = renders
+                .par_chunks_mut(per_view_models)
+                .enumerate()
+                .map(|(v, view_renders)| {
+                    refine::refine_chain(
+                        &models,
+                        view_renders,
+                        &cams[v],
+                        &rs,
+                        refine::PixelKey::new(chunk[v], dist),
+                        s.edge_samples,
+                    )
+                    .map_err(|e| render_error(name, &e))
+                })
+                .collect::<Vec<_>>();
+            let mut patches = Vec::with_capacity(refined.len());
+            for r in refined {
+                let r = r?;
+                refine_stats.add(r.stats);
+                patches.push(r);
+            }
+            refine_time += t.elapsed();
             let t = Instant::now();
             let chunk_results: Vec<Result<Vec<f64>, BakeError>> = (0..chunk.len())
                 .into_par_iter()
@@ -522,8 +587,10 @@ fn bake_chain_in_pool(
                     // values[lod][light][obs]; LOD 0 stays 0 when it is the reference.
                     let mut values = vec![0.0f64; n_lods * per_cell];
                     for (j, &li) in to_render.iter().enumerate() {
+                        // The reference as this LOD sees it (same points on both sides).
+                        let ref_for_lod = patches[v].reference_for(ref_render, 1 + j);
                         plan.evaluate(
-                            ref_render,
+                            &ref_for_lod,
                             &reference_view,
                             &renders[base + 1 + j],
                             &mut scratch,
@@ -613,6 +680,7 @@ fn bake_chain_in_pool(
     })?;
     let timings = Timings {
         render: render_time,
+        refine: refine_time,
         metric: metric_time,
         write: t_write.elapsed(),
         ..Timings::default()
@@ -620,7 +688,8 @@ fn bake_chain_in_pool(
     Ok(Baked {
         bytes,
         lods,
-        rays,
+        rays: rays + refine_stats.rays,
+        refinement: refine_stats,
         timings,
     })
 }

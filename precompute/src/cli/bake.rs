@@ -165,15 +165,19 @@ fn print_report(r: &BakeReport, jobs: usize) {
     }
     let t = &r.timings;
     outln!(
-        "  time {} wall on {jobs} thread{}: load {}, rendering {}, metric {}, writing {}; \
-         {:.1} M rays",
+        "  time {} wall on {jobs} thread{}: load {}, rendering {}, edge refinement {}, metric {}, \
+         writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, {} to all samples)",
         secs(t.total),
         if jobs == 1 { "" } else { "s" },
         secs(t.load),
         secs(t.render),
+        secs(t.refine),
         secs(t.metric),
         secs(t.write),
-        r.rays as f64 / 1e6
+        r.rays as f64 / 1e6,
+        r.refinement.rays as f64 / 1e6,
+        r.refinement.pixels,
+        r.refinement.full_pixels
     );
 }
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use facetlod_tables::{Aggregator, Shading, Table, ViewAggregation};
+use facetlod_tables::{Aggregator, LightDirection, Metadata, Shading, Table, ViewAggregation};
 use serde_json::json;
 
 use crate::bake::hash::hex;
@@ -53,6 +53,82 @@ fn view_aggregation(v: ViewAggregation) -> &'static str {
         ViewAggregation::Mean => "mean",
         ViewAggregation::Max => "max",
     }
+}
+
+/// The light setting in words: `headlight`, `camera-space (x, y, z)` or `object-space (x, y, z)`.
+fn light_words(l: &LightDirection) -> String {
+    match l {
+        LightDirection::Headlight => "headlight".to_string(),
+        LightDirection::Camera([x, y, z]) => format!("camera-space ({x}, {y}, {z})"),
+        LightDirection::Object([x, y, z]) => format!("object-space ({x}, {y}, {z})"),
+    }
+}
+
+/// The light setting's kind, as the config spells it.
+fn light_kind(l: &LightDirection) -> &'static str {
+    match l {
+        LightDirection::Headlight => "headlight",
+        LightDirection::Camera(_) => "camera",
+        LightDirection::Object(_) => "object",
+    }
+}
+
+/// The rendered views' indices (0–23, increasing).
+fn views(m: &Metadata) -> Vec<usize> {
+    (0..facetlod_tables::VIEW_COUNT)
+        .filter(|&v| m.renders_view(v))
+        .collect()
+}
+
+/// The view subset in words: `all 24` or `5 of 24: 0, 3, …`.
+fn views_words(m: &Metadata) -> String {
+    let v = views(m);
+    if v.len() == facetlod_tables::VIEW_COUNT {
+        format!("all {}", v.len())
+    } else {
+        let list: Vec<String> = v.iter().map(ToString::to_string).collect();
+        format!(
+            "{} of {}: {}",
+            v.len(),
+            facetlod_tables::VIEW_COUNT,
+            list.join(", ")
+        )
+    }
+}
+
+/// The refinement rule in words.
+fn refinement_rule(rule: u8) -> &'static str {
+    match rule {
+        facetlod_tables::REFINEMENT_NONE => "none",
+        facetlod_tables::REFINEMENT_SPEC => "progressive edge refinement",
+        _ => "unknown",
+    }
+}
+
+/// The sampling in words: `2×2 base, 256 samples per edge pixel (rule 1)` or `2×2 base, no edge
+/// refinement`.
+fn sampling_words(m: &Metadata) -> String {
+    let s = m.samples_per_axis;
+    if m.edge_samples == 0 {
+        format!("{s}×{s} base samples per pixel, no edge refinement (rule 0)")
+    } else {
+        format!(
+            "{s}×{s} base samples per pixel, up to {} per edge pixel (rule {}: {}; edge where the \
+             base samples disagree on hit/miss or span more than {}; all samples where an LOD's \
+             difference to the reference spans more than {} inside the pixel)",
+            m.edge_samples,
+            m.refinement_rule,
+            refinement_rule(m.refinement_rule),
+            m.edge_span,
+            m.edge_difference
+        )
+    }
+}
+
+/// An f32 header value as the shortest f64 that prints like it (0.18, not 0.18000000715255737);
+/// converting the JSON number back to f32 gives the stored value.
+fn short(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(f64::from(x))
 }
 
 fn nearest(axis: &[f32], v: Option<f64>) -> Vec<usize> {
@@ -119,15 +195,38 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
         "bytes": table.as_bytes().len(),
         "format_version": table.version(),
         "content_hash": hex(table.content_hash()),
-        "projection": { "fov_y_deg": m.fov_y_deg, "viewport_height_px": m.viewport_height_px },
-        "pixel_pitch_m": m.pixel_pitch_m,
+        "projection": { "fov_y_deg": short(m.fov_y_deg), "viewport_height_px": m.viewport_height_px },
+        "pixel_pitch_m": short(m.pixel_pitch_m),
         "shading": shading(m.shading),
+        "light": {
+            "kind": light_kind(&m.light),
+            "direction": match m.light {
+                LightDirection::Headlight => serde_json::Value::Null,
+                LightDirection::Camera(v) | LightDirection::Object(v) => json!(v.map(short)),
+            },
+            "description": light_words(&m.light),
+        },
+        "ambient": short(m.ambient),
+        "background": short(m.background),
         "samples_per_axis": m.samples_per_axis,
-        "alpha": m.alpha,
-        "beta": m.beta,
+        "sampling": {
+            "base_samples_per_axis": m.samples_per_axis,
+            "edge_samples": m.edge_samples,
+            "refinement_rule": m.refinement_rule,
+            "refinement": refinement_rule(m.refinement_rule),
+            "edge_span": short(m.edge_span),
+            "edge_difference": short(m.edge_difference),
+        },
+        "alpha": short(m.alpha),
+        "beta": short(m.beta),
+        "eccentricity_deg": short(m.eccentricity_deg),
         "aggregator": aggregator(m.aggregator),
+        "pooling_sigma_deg": short(m.pooling_sigma_deg),
         "view_aggregation": view_aggregation(m.view_aggregation),
         "masking": m.masking,
+        "masking_exponent": short(m.masking_exponent),
+        "views_rendered": views(&m),
+        "view_mask": m.view_mask,
         "views_kept": table.view_count(),
         "axes": { "light_cd_m2": light, "observer_m": obs, "camera_radii": cam },
         "lods": table.triangle_counts().enumerate()
@@ -167,20 +266,34 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
         f64::from(m.pixel_pitch_m) * 1e3
     );
     outln!(
-        "  rendering         {} shading, {}×{} samples per pixel",
+        "  rendering         {} shading; light {}; ambient {}; background {}",
         shading(m.shading),
-        m.samples_per_axis,
-        m.samples_per_axis
+        light_words(&m.light),
+        m.ambient,
+        m.background
     );
+    outln!("  sampling          {}", sampling_words(&m));
     outln!(
-        "  metric            psychometric α = {}, β = {}; per-view aggregator {}; masking {}",
+        "  metric            psychometric α = {}, β = {}; eccentricity {}°; masking {} (exponent {})",
         m.alpha,
         m.beta,
-        aggregator(m.aggregator),
-        if m.masking { "on" } else { "off" }
+        m.eccentricity_deg,
+        if m.masking { "on" } else { "off" },
+        m.masking_exponent
     );
     outln!(
-        "  views             {} over the views{}",
+        "  aggregator        {} per view; pooling σ = {}°{}",
+        aggregator(m.aggregator),
+        m.pooling_sigma_deg,
+        if m.aggregator == Aggregator::Detect {
+            ""
+        } else {
+            " (used by detect only)"
+        }
+    );
+    outln!(
+        "  views             {} rendered; {} over them{}",
+        views_words(&m),
         view_aggregation(m.view_aggregation),
         if table.has_per_view() {
             "; the 24 per-view values are kept too"

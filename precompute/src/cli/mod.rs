@@ -197,6 +197,9 @@ pub struct RenderArgs {
     /// Samples per pixel per axis (s × s) [render.samples].
     #[arg(long, value_name = "S", help_heading = "Settings")]
     pub samples: Option<i64>,
+    /// Samples of each refined edge pixel, 0 = no refinement [render.edge_samples].
+    #[arg(long, value_name = "N", help_heading = "Settings")]
+    pub edge_samples: Option<i64>,
     /// Shading model [render.shading].
     #[arg(long, value_enum, help_heading = "Settings")]
     pub shading: Option<Shading>,
@@ -249,6 +252,7 @@ impl RenderArgs {
         r.fov_y = self.fov_y;
         r.viewport_height = self.viewport_height;
         r.samples = self.samples;
+        r.edge_samples = self.edge_samples;
         r.shading = self.shading;
         r.light_direction = self.light_direction.clone();
         r.ambient = self.ambient;

@@ -1,8 +1,12 @@
-//! `facetlod signal MODEL --lod LODFILE --view K --distance D`: renders one view of the
+//! `facetlod signal MODEL --lod LODFILE|N --view K --distance D`: renders one view of the
 //! reference and an LOD exactly as the bake does and writes the pictures of the metric's stages
 //! (Qu & Meyer Figure 4): the two renders, the signed faceting signal, its spectrum, the filtered
 //! contrast and the visibility map as PNG, and the linear values and coverage as 32-bit float
 //! OpenEXR; it prints the probability of visibility under every aggregator.
+//!
+//! `--lod` is a file, or an index into the model's own LOD chain (`*_LODn` nodes or `MSFT_lod`,
+//! found as `facetlod bake` finds them, so `--lod 2` is the table's LOD 2): a non-negative
+//! integer is an index unless a file of that name exists (see [`LodArg::parse`]).
 
 use std::path::{Path, PathBuf};
 
@@ -14,22 +18,30 @@ use crate::bake::{self, eval, ChainSource, LodSource};
 use crate::camera::{Bounds, Camera};
 use crate::figure;
 use crate::image::Image;
+use crate::lod::{LodChain, LodError};
 use crate::metric::{self, faceting_contrast, SignalPlan};
-use crate::render::Renderer;
+use crate::render::{refine, Renderer};
+use crate::scene::{Document, Model};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/
   facetlod signal spot.glb --lod spot-0.1.glb --view 0 --distance 3 --light 300 --observer 0.7 --masking
-  facetlod signal bunny.glb --lod bunny-0.03.glb --view 5 --distance 2 --shading flat --samples 4";
+  facetlod signal bunny.glb --lod bunny-0.03.glb --view 5 --distance 2 --shading flat --samples 4
+  facetlod signal rock.glb --lod 2 --view 0 --distance 6    # LOD 2 of rock.glb's own chain
+
+--lod N (a non-negative integer) picks LOD N of the model's own chain (nodes named *_LOD0,
+*_LOD1, ... or the MSFT_lod extension, as `facetlod bake` finds them; LOD 0 is the finest)
+unless a file or directory named N exists: an existing path always wins.";
 
 /// `facetlod signal`.
 #[derive(Debug, Args)]
 pub struct SignalArgs {
     /// The model (LOD 0; the reference unless --reference is given).
     pub model: PathBuf,
-    /// The LOD to compare with the reference.
-    #[arg(short, long, value_name = "FILE")]
+    /// The LOD to compare with the reference: a file, or N = LOD N of the model's own chain
+    /// (*_LODn nodes or MSFT_lod) when no file named N exists.
+    #[arg(short, long, value_name = "FILE|N")]
     pub lod: PathBuf,
     /// A separate reference model.
     #[arg(long, value_name = "FILE")]
@@ -56,6 +68,135 @@ pub struct SignalArgs {
     pub render: RenderArgs,
     #[command(flatten)]
     pub metric: MetricArgs,
+}
+
+/// What `--lod` names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LodArg {
+    /// An LOD file.
+    File(PathBuf),
+    /// LOD `n` of the model's own chain (`*_LODn` nodes or `MSFT_lod`).
+    Embedded(usize),
+}
+
+impl LodArg {
+    /// `--lod`'s reading: an index when the argument is a non-negative decimal integer (ASCII
+    /// digits only, fitting `usize`) **and** no file or directory of that name exists (relative
+    /// to the working directory, as files are read); anything else is a file path. So a file
+    /// named `2` wins over LOD 2.
+    pub fn parse(arg: &Path) -> Self {
+        if !arg.exists() {
+            if let Some(s) = arg.to_str() {
+                if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) {
+                    if let Ok(n) = s.parse() {
+                        return Self::Embedded(n);
+                    }
+                }
+            }
+        }
+        Self::File(arg.to_path_buf())
+    }
+}
+
+/// The two models `signal` compares.
+struct Models {
+    reference: Model,
+    lod: Model,
+    /// The LOD in messages: its file, or `MODEL LOD n`.
+    lod_label: String,
+}
+
+/// The model's own LOD chain exactly as `facetlod bake` finds it for a model without LOD files
+/// (`bake::eval::load_chain`, `LodSource::Embedded`): `*_LODn` nodes with at least 2 levels,
+/// else `MSFT_lod` with at least 2 levels. `Err` names why neither applies.
+fn embedded_chain(
+    model: &Path,
+    reference: Option<&Path>,
+) -> anyhow::Result<Result<(LodChain, &'static str), String>> {
+    let doc = Document::open(model)?;
+    let why = |r: Result<LodChain, LodError>| -> anyhow::Result<String> {
+        match r {
+            Ok(c) => Ok(format!("{} level only", c.len())),
+            Err(LodError::Invalid { reason, .. }) => Ok(reason),
+            Err(e @ LodError::Scene(_)) => Err(e.into()),
+        }
+    };
+    let named = match LodChain::named_nodes_from_document(&doc, model, reference) {
+        Ok(c) if c.len() >= 2 => return Ok(Ok((c, "*_LODn nodes"))),
+        r => why(r)?,
+    };
+    let msft = match LodChain::msft_lod_from_document(&doc, model, reference) {
+        Ok(c) if c.len() >= 2 => return Ok(Ok((c, "MSFT_lod"))),
+        r => why(r)?,
+    };
+    Ok(Err(format!("*_LODn nodes: {named}; MSFT_lod: {msft}")))
+}
+
+/// Loads the reference and the LOD `--lod` names (printing the loader's warnings).
+fn load_models(a: &SignalArgs) -> anyhow::Result<Models> {
+    match LodArg::parse(&a.lod) {
+        LodArg::File(path) => {
+            let chain = bake::load_chain(&ChainSource::Files {
+                model: a.model.clone(),
+                lods: LodSource::Files(vec![path.clone()]),
+                reference: a.reference.clone(),
+            })?;
+            for w in &chain.warnings {
+                eprintln!("warning: {w}");
+            }
+            let mut lods = chain.lods;
+            let lod = lods
+                .pop()
+                .ok_or_else(|| anyhow::anyhow!("{}: no LOD", path.display()))?;
+            let reference = match chain.reference {
+                Some(r) => r,
+                None if lods.is_empty() => lod.clone(),
+                None => lods.swap_remove(0),
+            };
+            Ok(Models {
+                reference,
+                lod,
+                lod_label: path.display().to_string(),
+            })
+        }
+        LodArg::Embedded(n) => {
+            let m = a.model.display();
+            let (chain, source) =
+                embedded_chain(&a.model, a.reference.as_deref())?.map_err(|why| {
+                    anyhow::anyhow!(
+                        "{m}: --lod {n}: the model has no LOD chain of its own to index ({why}); \
+                         give --lod FILE, or a model with nodes named *_LOD0, *_LOD1, … or \
+                         MSFT_lod"
+                    )
+                })?;
+            let len = chain.len();
+            if n >= len {
+                anyhow::bail!(
+                    "{m}: --lod {n} is out of range: the model's own LOD chain ({source}) has \
+                     {len} LODs, 0..={}",
+                    len - 1
+                );
+            }
+            for w in &chain.warnings {
+                eprintln!("warning: {w}");
+            }
+            let counts: Vec<String> = chain
+                .triangle_counts()
+                .iter()
+                .map(usize::to_string)
+                .collect();
+            outln!(
+                "LOD {n} of {m}'s own chain ({source}; {len} LODs of {} triangles)",
+                counts.join(", ")
+            );
+            let lod = chain.lods.into_iter().nth(n).expect("index checked");
+            Ok(Models {
+                reference: chain.reference,
+                lod,
+                lod_label: format!("{m} LOD {n}"),
+            })
+        }
+    }
 }
 
 fn save(
@@ -106,21 +247,8 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     a.render.apply(&mut flags);
     a.metric.apply(&mut flags);
     let s = file.overlay(&flags).resolve()?;
-    let chain = bake::load_chain(&ChainSource::Files {
-        model: a.model.clone(),
-        lods: LodSource::Files(vec![a.lod.clone()]),
-        reference: a.reference.clone(),
-    })?;
-    for w in &chain.warnings {
-        eprintln!("warning: {w}");
-    }
-    let reference = chain
-        .reference()
-        .ok_or_else(|| anyhow::anyhow!("{}: no model", a.model.display()))?;
-    let lod = chain
-        .lods
-        .last()
-        .ok_or_else(|| anyhow::anyhow!("{}: no LOD", a.lod.display()))?;
+    let models = load_models(&a)?;
+    let (reference, lod) = (&models.reference, &models.lod);
     let proj = bake::projection(&s);
     let rs = bake::render_settings(&s);
     let cam = Camera::new(
@@ -129,12 +257,29 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         a.distance,
         &proj,
     )?;
-    let r_ref = Renderer::new(reference)
-        .and_then(|r| r.render(&cam, &rs))
+    let ref_renderer = Renderer::new(reference)
         .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", a.model.display()))?;
-    let r_lod = Renderer::new(lod)
-        .and_then(|r| r.render(&cam, &rs))
-        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", a.lod.display()))?;
+    let lod_renderer =
+        Renderer::new(lod).map_err(|e| anyhow::anyhow!("{}: rendering: {e}", models.lod_label))?;
+    let r_ref = ref_renderer
+        .render(&cam, &rs)
+        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", a.model.display()))?;
+    let r_lod = lod_renderer
+        .render(&cam, &rs)
+        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", models.lod_label))?;
+    // The bake's converged sampling, with the bake's points for this view and distance, so the
+    // pictures show what the table measured.
+    let mut pair = [r_ref, r_lod];
+    refine::refine_chain(
+        &[&ref_renderer, &lod_renderer],
+        &mut pair,
+        &cam,
+        &rs,
+        refine::PixelKey::new(a.view, a.distance),
+        s.edge_samples,
+    )
+    .map_err(|e| anyhow::anyhow!("rendering the edge pixels: {e}"))?;
+    let [r_ref, r_lod] = pair;
     let viewing = eval::viewing(&s, a.light, a.observer);
     let ms = eval::metric_settings(&s);
     let ev = metric::evaluate(

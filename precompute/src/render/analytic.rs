@@ -87,10 +87,12 @@ pub fn render(
     let half = n as f64 / 2.0;
     let mut value = Vec::with_capacity(w * h);
     let mut coverage = Vec::with_capacity(w * h);
+    let mut span = Vec::with_capacity(w * h);
     let mut hits = 0u64;
     for j in r0..r1 {
         for i in c0..c1 {
             let (mut vs, mut hs) = (0.0f64, 0u32);
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
             for b in 0..s {
                 for a in 0..s {
                     let x = i as f64 + (a as f64 + 0.5) / s as f64 - half;
@@ -100,22 +102,30 @@ pub fn render(
                     match surface.hit(o, d) {
                         Some((_, nrm)) => {
                             let nrm = if nrm.dot(d) > 0.0 { -nrm } else { nrm };
-                            vs += nrm.dot(l).max(0.0) + f64::from(settings.ambient);
+                            let v = nrm.dot(l).max(0.0) + f64::from(settings.ambient);
+                            vs += v;
+                            (lo, hi) = (lo.min(v), hi.max(v));
                             hs += 1;
                         }
-                        None => vs += f64::from(settings.background),
+                        None => {
+                            let v = f64::from(settings.background);
+                            vs += v;
+                            (lo, hi) = (lo.min(v), hi.max(v));
+                        }
                     }
                 }
             }
             hits += u64::from(hs);
             value.push((vs / (s * s) as f64) as f32);
             coverage.push(hs as f32 / (s * s) as f32);
+            span.push((hi - lo) as f32);
         }
     }
     let img = |d| Image::from_vec(w, h, d).unwrap_or_else(|| Image::filled(0, 0, 0.0));
     Ok(Render {
         value: img(value),
         coverage: img(coverage),
+        span: img(span),
         rays: (w * h * s * s) as u64,
         hits,
     })

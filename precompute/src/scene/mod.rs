@@ -5,7 +5,8 @@
 //! lines skipped with a warning). SPEC §1 "Normals": glTF `NORMAL` where present, otherwise
 //! angle-weighted vertex normals over positions welded by exact position ([`normals`]).
 //! SPEC §1 "Value of a sample": the material's linear luminance `a` (Rec. 709 weights of the
-//! sRGB-decoded base colour factor × texture).
+//! sRGB-decoded base colour factor × texture; `KHR_texture_transform` on the texture applied to
+//! the vertex UVs, see [`reader::UvTransform`]).
 //!
 //! [`load`] / [`load_bytes`] return a [`LoadedModel`]: the [`Model`] plus the warnings the CLI
 //! prints (the library never prints) and a few counts. Bad input is a [`SceneError`] naming the
@@ -161,7 +162,9 @@ pub struct Model {
     pub positions: Vec<Vec3>,
     /// Unit vertex normals, one per position (from `NORMAL` or computed per SPEC §1).
     pub normals: Vec<Vec3>,
-    /// `TEXCOORD_0` per position, or empty when the model has none.
+    /// The base colour texture's coordinates per position — the `TEXCOORD_n` set its
+    /// `texCoord` names (normally `TEXCOORD_0`), with its `KHR_texture_transform` applied —
+    /// or empty when the model has none.
     pub uvs: Vec<Vec2>,
     /// Triangles as indices into the vertex arrays.
     pub triangles: Vec<[u32; 3]>,
@@ -418,7 +421,7 @@ pub fn load_bytes(
     doc.load_scene()
 }
 
-pub use self::reader::Document;
+pub use self::reader::{Document, UvTransform};
 
 #[cfg(test)]
 pub(crate) mod tests;

@@ -23,15 +23,135 @@ use super::{luminance, srgb_to_linear, LoadStats, LoadedModel, Material, Model, 
 use super::{Texture, Wrap};
 
 /// Required extensions this loader implements. `MSFT_lod`: the node itself is LOD 0, which is
-/// what a plain load draws; [`crate::lod`] reads the coarser levels.
-const SUPPORTED_REQUIRED: &[&str] = &["KHR_mesh_quantization", "MSFT_lod"];
+/// what a plain load draws; [`crate::lod`] reads the coarser levels. `KHR_texture_transform`:
+/// applied to the base colour texture's coordinates ([`UvTransform`]).
+const SUPPORTED_REQUIRED: &[&str] = &["KHR_mesh_quantization", "MSFT_lod", "KHR_texture_transform"];
 
 /// Required extensions that only change what this loader ignores anyway (lights, PBR terms other
-/// than the base colour, UV transforms): loaded with a warning.
+/// than the base colour): loaded with a warning.
 fn tolerated_required(ext: &str) -> bool {
     (ext.starts_with("KHR_materials_") && ext != "KHR_materials_variants")
         || ext == "KHR_lights_punctual"
-        || ext == "KHR_texture_transform"
+}
+
+/// The name of the `KHR_texture_transform` extension.
+pub const KHR_TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+
+/// `KHR_texture_transform` of a `textureInfo` (Khronos extension README): the texture is read at
+/// `uv' = T(offset) · R(rotation) · S(scale) · uv`, i.e.
+///
+/// ```text
+/// u' =  cos(r)·(s_u·u) + sin(r)·(s_v·v) + o_u
+/// v' = −sin(r)·(s_u·u) + cos(r)·(s_v·v) + o_v
+/// ```
+///
+/// with the rotation matrix `[[cos, sin], [−sin, cos]]` (rows): a positive rotation turns the
+/// UVs counter-clockwise in glTF's u-right, v-down texture space. This is the direction of the
+/// README's example JSON (offset `[0, 1]`, rotation π/2, scale ½ reads the lower-left quadrant),
+/// of the `TextureTransformTest` sample model and of the Babylon.js, three.js and Blender
+/// implementations (KhronosGroup/glTF issue #1563: the README's GLSL listing, read
+/// column-major, is the transpose).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    /// `offset` (default `[0, 0]`).
+    pub offset: [f32; 2],
+    /// `rotation` in radians (default 0).
+    pub rotation: f32,
+    /// `scale` (default `[1, 1]`).
+    pub scale: [f32; 2],
+    /// `texCoord`: overrides the `textureInfo`'s own set when present.
+    pub tex_coord: Option<u32>,
+}
+
+impl Default for UvTransform {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl UvTransform {
+    /// The identity (every property at its default).
+    pub const IDENTITY: Self = Self {
+        offset: [0.0, 0.0],
+        rotation: 0.0,
+        scale: [1.0, 1.0],
+        tex_coord: None,
+    };
+
+    /// The transformed coordinate `T · R · S · uv` (computed in f64, rounded once to f32).
+    pub fn apply(&self, uv: [f32; 2]) -> Vec2 {
+        let (s, c) = f64::from(self.rotation).sin_cos();
+        let x = f64::from(self.scale[0]) * f64::from(uv[0]);
+        let y = f64::from(self.scale[1]) * f64::from(uv[1]);
+        Vec2::new(
+            (c * x + s * y + f64::from(self.offset[0])) as f32,
+            (-s * x + c * y + f64::from(self.offset[1])) as f32,
+        )
+    }
+
+    /// Parses the extension object of a `textureInfo` (`None` without one). `Err` says what is
+    /// malformed: not an object, a property of the wrong type or length, or a value that is not
+    /// a finite 32-bit float (JSON cannot spell NaN or ∞, but `1e39` overflows f32).
+    pub fn from_texture_info(info: &json::texture::Info) -> Result<Option<Self>, String> {
+        let Some(v) = info
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get(KHR_TEXTURE_TRANSFORM))
+        else {
+            return Ok(None);
+        };
+        Self::from_json(v).map(Some)
+    }
+
+    /// Parses a `KHR_texture_transform` JSON object (see [`UvTransform::from_texture_info`]).
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, String> {
+        let obj = v
+            .as_object()
+            .ok_or_else(|| format!("is not a JSON object: {v}"))?;
+        let number = |key: &str, x: &serde_json::Value| -> Result<f32, String> {
+            let f = x
+                .as_f64()
+                .ok_or_else(|| format!("`{key}` is not a number: {x}"))?;
+            let f32v = f as f32;
+            if f32v.is_finite() {
+                Ok(f32v)
+            } else {
+                Err(format!("`{key}` = {x} is not a finite 32-bit float"))
+            }
+        };
+        let pair = |key: &str, default: [f32; 2]| -> Result<[f32; 2], String> {
+            let Some(x) = obj.get(key) else {
+                return Ok(default);
+            };
+            match x.as_array().map(Vec::as_slice) {
+                Some([a, b]) => Ok([
+                    number(&format!("{key}[0]"), a)?,
+                    number(&format!("{key}[1]"), b)?,
+                ]),
+                _ => Err(format!("`{key}` is not an array of 2 numbers: {x}")),
+            }
+        };
+        let offset = pair("offset", [0.0, 0.0])?;
+        let scale = pair("scale", [1.0, 1.0])?;
+        let rotation = match obj.get("rotation") {
+            Some(x) => number("rotation", x)?,
+            None => 0.0,
+        };
+        let tex_coord = match obj.get("texCoord") {
+            None => None,
+            Some(x) => Some(
+                x.as_u64()
+                    .and_then(|n| u32::try_from(n).ok())
+                    .ok_or_else(|| format!("`texCoord` is not a non-negative integer: {x}"))?,
+            ),
+        };
+        Ok(Self {
+            offset,
+            rotation,
+            scale,
+            tex_coord,
+        })
+    }
 }
 
 /// What a traversal does at a node (see [`Document::build`]).
@@ -330,15 +450,6 @@ impl Document {
                 file,
                 extension: ext.clone(),
             });
-        }
-        if root
-            .extensions_used
-            .iter()
-            .any(|e| e == "KHR_texture_transform")
-        {
-            warnings.push(format!(
-                "{file}: KHR_texture_transform is not applied (texture coordinates used as stored)"
-            ));
         }
         let mut doc = Document {
             file,
@@ -904,7 +1015,39 @@ impl Builder<'_> {
             None => None,
         };
         let tex_info = gm.and_then(|m| m.pbr_metallic_roughness.base_color_texture.as_ref());
-        let uv_set = tex_info.map_or(0, |t| t.tex_coord);
+        // KHR_texture_transform on the base colour texture. Each primitive appends its own
+        // vertices (never shared with another primitive), so transforming this primitive's UVs
+        // by its material's (affine) transform is exact.
+        let mut transform = match (gm, tex_info) {
+            (Some(m), Some(info)) => UvTransform::from_texture_info(info).map_err(|reason| {
+                let mut material = format!("material {}", material_index.unwrap_or(0));
+                if let Some(n) = &m.name {
+                    material.push_str(&format!(" ({n:?})"));
+                }
+                doc.invalid(
+                    format!("{material} baseColorTexture {KHR_TEXTURE_TRANSFORM}"),
+                    reason,
+                )
+            })?,
+            _ => None,
+        };
+        let has_set = |set: u32| {
+            prim.attributes
+                .contains_key(&Checked::Valid(Semantic::TexCoords(set)))
+        };
+        let info_set = tex_info.map_or(0, |t| t.tex_coord);
+        let mut uv_set = transform.and_then(|t| t.tex_coord).unwrap_or(info_set);
+        if uv_set != info_set && !has_set(uv_set) && has_set(info_set) {
+            // The README's fallback scheme: the textureInfo's own set holds the coordinates
+            // with the transform already applied, for readers without the extension.
+            self.warn(format!(
+                "{part}: {KHR_TEXTURE_TRANSFORM} texCoord {uv_set} names TEXCOORD_{uv_set}, \
+                 which the primitive lacks; reading the textureInfo's TEXCOORD_{info_set} \
+                 untransformed"
+            ));
+            uv_set = info_set;
+            transform = None;
+        }
         let uvs: Option<Vec<[f32; 2]>> = match prim
             .attributes
             .get(&Checked::Valid(Semantic::TexCoords(uv_set)))
@@ -924,10 +1067,39 @@ impl Builder<'_> {
             u => u,
         };
         if tex_info.is_some() && uvs.is_none() {
+            let why = if uv_set != info_set {
+                format!(" (named by {KHR_TEXTURE_TRANSFORM} texCoord)")
+            } else {
+                String::new()
+            };
             self.warn(format!(
-                "{part}: material has a base colour texture but no TEXCOORD_{uv_set}; texture ignored"
+                "{part}: material has a base colour texture but no TEXCOORD_{uv_set}{why}; \
+                 texture ignored"
             ));
         }
+        // The transformed coordinates (identity without the extension).
+        let uvs: Option<Vec<Vec2>> = match (uvs, transform) {
+            (Some(u), Some(t)) => {
+                let out: Vec<Vec2> = u.iter().map(|&x| t.apply(x)).collect();
+                if let Some(k) =
+                    (0..nv).find(|&k| !out[k].is_finite() && u[k].iter().all(|c| c.is_finite()))
+                {
+                    return Err(doc.invalid(
+                        format!("{part} attribute TEXCOORD_{uv_set}"),
+                        format!(
+                            "{KHR_TEXTURE_TRANSFORM} of material {} maps vertex {k} {:?} to \
+                             the non-finite {:?}",
+                            material_index.unwrap_or(0),
+                            u[k],
+                            out[k]
+                        ),
+                    ));
+                }
+                Some(out)
+            }
+            (Some(u), None) => Some(u.into_iter().map(Vec2::from).collect()),
+            (None, _) => None,
+        };
         let normals: Option<Vec<[f32; 3]>> =
             match prim.attributes.get(&Checked::Valid(Semantic::Normals)) {
                 Some(a) => {
@@ -960,7 +1132,7 @@ impl Builder<'_> {
             self.has_normal.push(n.is_some());
             self.model.normals.push(n.unwrap_or(Vec3::ZERO));
             match &uvs {
-                Some(u) => self.model.uvs.push(Vec2::from(u[v])),
+                Some(u) => self.model.uvs.push(u[v]),
                 None => self.model.uvs.push(Vec2::ZERO),
             }
         }

@@ -620,3 +620,287 @@ fn absurd_accessor_count_is_an_error_not_an_allocation() {
     let e = err_text(load_w(&w));
     assert!(e.contains("accessor 0") && e.contains("count"), "{e}");
 }
+
+// ---- KHR_texture_transform -------------------------------------------------------------------
+
+/// Grey levels of the 4×4 test texture, row-major from the top row: all distinct.
+const TT_GREYS: [u8; 16] = [
+    0, 16, 32, 48, 64, 80, 96, 112, 128, 144, 160, 176, 192, 208, 224, 240,
+];
+
+/// Linear luminance of texel (i, j) of the test texture (sRGB-decoded grey; Rec. 709 weights
+/// sum to 1).
+fn tt_texel(i: usize, j: usize) -> f32 {
+    let g = f32::from(TT_GREYS[j * 4 + i]) / 255.0;
+    if g <= 0.04045 {
+        g / 12.92
+    } else {
+        ((g + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// One triangle per entry of `prims` (UV sets, material index), all sharing one POSITION
+/// accessor; material `m` reads the 4×4 grey texture (default sampler: REPEAT) with
+/// `KHR_texture_transform` = `exts[m]` when `Some`.
+fn tt_writer(
+    prims: &[(Vec<[[f32; 2]; 3]>, usize)],
+    exts: &[Option<serde_json::Value>],
+) -> GltfWriter {
+    let rgb: Vec<u8> = TT_GREYS.iter().flat_map(|&g| [g, g, g]).collect();
+    let png = png_bytes(4, 4, &rgb);
+    let mut w = GltfWriter::new();
+    let pos = w.positions(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let mut primitives = Vec::new();
+    for (sets, material) in prims {
+        let mut attributes = json!({"POSITION": pos});
+        for (k, set) in sets.iter().enumerate() {
+            let flat: Vec<f32> = set.iter().flatten().copied().collect();
+            attributes[format!("TEXCOORD_{k}")] = json!(w.floats(&flat, "VEC2"));
+        }
+        primitives.push(json!({"attributes": attributes, "material": material}));
+    }
+    let view = w.push_view(&png, None);
+    let materials: Vec<serde_json::Value> = exts
+        .iter()
+        .enumerate()
+        .map(|(m, ext)| {
+            let mut info = json!({"index": 0});
+            if let Some(e) = ext {
+                info["extensions"] = json!({"KHR_texture_transform": e});
+            }
+            json!({"name": format!("mat{m}"),
+                   "pbrMetallicRoughness": {"baseColorTexture": info}})
+        })
+        .collect();
+    let j = w.json_mut();
+    j["extensionsUsed"] = json!(["KHR_texture_transform"]);
+    j["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    j["textures"] = json!([{"source": 0}]);
+    j["materials"] = json!(materials);
+    let mesh = w.mesh(primitives);
+    let node = w.node(json!({"mesh": mesh}));
+    w.add_root(node);
+    w
+}
+
+/// Independent evaluation of the extension README's `translation * rotation * scale` as 3×3
+/// homogeneous matrices, with the rotation `[[cos, sin], [-sin, cos]]` (rows).
+fn tt_expected(uv: [f32; 2], offset: [f32; 2], rotation: f32, scale: [f32; 2]) -> glam::Vec2 {
+    let (s, c) = rotation.sin_cos();
+    let t = Mat3::from_cols(Vec3::X, Vec3::Y, Vec3::new(offset[0], offset[1], 1.0));
+    // Columns of [[c, s, 0], [-s, c, 0], [0, 0, 1]].
+    let r = Mat3::from_cols(Vec3::new(c, -s, 0.0), Vec3::new(s, c, 0.0), Vec3::Z);
+    let sc = Mat3::from_diagonal(Vec3::new(scale[0], scale[1], 1.0));
+    (t * r * sc * Vec3::new(uv[0], uv[1], 1.0)).truncate()
+}
+
+/// The texel (i, j) a REPEAT-wrapped coordinate lands in.
+fn tt_texel_at(uv: glam::Vec2) -> (usize, usize) {
+    let i = (uv.x * 4.0).floor().rem_euclid(4.0) as usize;
+    let j = (uv.y * 4.0).floor().rem_euclid(4.0) as usize;
+    (i, j)
+}
+
+#[test]
+fn texture_transform_offset_rotation_scale_move_the_sampled_texel() {
+    use std::f32::consts::FRAC_PI_2;
+    // (vertex UVs, offset, rotation, scale, the texels the transformed corners must read).
+    // Every transformed UV lands on a texel centre ((k + 0.5) / 4), so the bilinear lookup
+    // returns exactly that texel.
+    type Case = ([[f32; 2]; 3], [f32; 2], f32, [f32; 2], [(usize, usize); 3]);
+    let cases: [(&str, Case); 5] = [
+        (
+            "offset",
+            (
+                [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375]],
+                [0.25, 0.5],
+                0.0,
+                [1.0, 1.0],
+                [(1, 2), (2, 2), (1, 3)],
+            ),
+        ),
+        (
+            "scale",
+            (
+                // (0.375, 0.25) → (1.125, 0.125): REPEAT wraps u to 0.125.
+                [[0.125, 0.25], [0.125, 0.75], [0.375, 0.25]],
+                [0.0, 0.0],
+                0.0,
+                [3.0, 0.5],
+                [(1, 0), (1, 1), (0, 0)],
+            ),
+        ),
+        (
+            // +π/2 maps (u, v) to (v, −u): (0.125, 0.375) → (0.375, −0.125) ≡ (0.375, 0.875)
+            // → texel (1, 3); the opposite direction would read texel (2, 0).
+            "rotation",
+            (
+                [[0.125, 0.375], [0.375, 0.125], [0.625, 0.875]],
+                [0.0, 0.0],
+                FRAC_PI_2,
+                [1.0, 1.0],
+                [(1, 3), (0, 2), (3, 1)],
+            ),
+        ),
+        (
+            // The README's example: "only the lower left quadrant of the source image".
+            "readme example",
+            (
+                [[0.25, 0.25], [0.75, 0.25], [0.25, 0.75]],
+                [0.0, 1.0],
+                FRAC_PI_2,
+                [0.5, 0.5],
+                [(0, 3), (0, 2), (1, 3)],
+            ),
+        ),
+        (
+            "all three",
+            (
+                // −π/2 after the scale: (u, v) → (−v, u/2), then the offset:
+                // (0.5, 0.25) → (−0.125, 0.875), (1, 0.5) → (−0.375, 1.125), (0, 0) → offset.
+                [[0.5, 0.25], [1.0, 0.5], [0.0, 0.0]],
+                [0.125, 0.625],
+                -FRAC_PI_2,
+                [0.5, 1.0],
+                [(3, 3), (2, 0), (0, 2)],
+            ),
+        ),
+    ];
+    for (name, (uvs, offset, rotation, scale, texels)) in cases {
+        let ext = json!({"offset": offset, "rotation": rotation, "scale": scale});
+        let l = load_w(&tt_writer(&[(vec![uvs], 0)], &[Some(ext)])).unwrap();
+        assert!(l.warnings.is_empty(), "{name}: {:?}", l.warnings);
+        let m = &l.model;
+        let tex = m.materials[0].texture.as_ref().expect("texture");
+        assert_eq!(m.uvs.len(), 3, "{name}");
+        for k in 0..3 {
+            let want = tt_expected(uvs[k], offset, rotation, scale);
+            assert!(
+                m.uvs[k].distance(want) < 1e-6,
+                "{name} vertex {k}: {:?} vs {want:?}",
+                m.uvs[k]
+            );
+            assert_eq!(tt_texel_at(want), texels[k], "{name} vertex {k}: {want:?}");
+            let (i, j) = texels[k];
+            let got = tex.sample(m.uvs[k]);
+            assert!(
+                (got - tt_texel(i, j)).abs() < 1e-5,
+                "{name} vertex {k}: sampled {got}, texel ({i}, {j}) is {}",
+                tt_texel(i, j)
+            );
+            // …and the transform matters: the stored UV reads another texel.
+            let plain = tex.sample(glam::Vec2::from(uvs[k]));
+            assert!((plain - got).abs() > 1e-3, "{name} vertex {k}");
+        }
+    }
+}
+
+#[test]
+fn texture_transform_absent_or_default_is_the_identity() {
+    let uvs = [[0.1, 0.2], [0.7, 0.3], [-0.4, 1.9]];
+    let want: Vec<glam::Vec2> = uvs.iter().map(|&u| glam::Vec2::from(u)).collect();
+    for ext in [
+        None,
+        Some(json!({})),
+        Some(json!({"offset": [0, 0], "rotation": 0, "scale": [1, 1]})),
+    ] {
+        let l = load_w(&tt_writer(&[(vec![uvs], 0)], std::slice::from_ref(&ext))).unwrap();
+        assert!(l.warnings.is_empty(), "{ext:?}: {:?}", l.warnings);
+        assert_eq!(l.model.uvs, want, "{ext:?}");
+    }
+    assert_eq!(
+        UvTransform::IDENTITY.apply([0.3, -2.5]),
+        glam::Vec2::new(0.3, -2.5)
+    );
+}
+
+#[test]
+fn texture_transform_is_per_material_on_shared_vertex_data() {
+    // Two primitives read the same POSITION and TEXCOORD_0 accessors (the writer makes one
+    // accessor per primitive, so point the second at the first's), with different materials:
+    // only the transformed material's copy of the vertices moves.
+    let uvs = [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375]];
+    let mut w = tt_writer(
+        &[(vec![uvs], 0), (vec![uvs], 1)],
+        &[Some(json!({"offset": [0.5, 0.25]})), None],
+    );
+    let first = w.json_mut()["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"].clone();
+    w.json_mut()["meshes"][0]["primitives"][1]["attributes"]["TEXCOORD_0"] = first;
+    let m = load_w(&w).unwrap().model;
+    assert_eq!(m.uvs.len(), 6);
+    assert_eq!(m.triangle_materials, vec![0, 1]);
+    for (k, &uv) in uvs.iter().enumerate() {
+        let t = m.triangles[0][k] as usize;
+        let p = m.triangles[1][k] as usize;
+        assert_eq!(m.uvs[t], glam::Vec2::from(uv) + glam::Vec2::new(0.5, 0.25));
+        assert_eq!(m.uvs[p], glam::Vec2::from(uv));
+    }
+}
+
+#[test]
+fn texture_transform_tex_coord_override() {
+    let set0 = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+    let set1 = [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375]];
+    // texCoord 1 overrides the textureInfo's set 0; the transform applies to set 1.
+    let ext = json!({"texCoord": 1, "offset": [0.25, 0.0]});
+    let l = load_w(&tt_writer(&[(vec![set0, set1], 0)], &[Some(ext)])).unwrap();
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    for (k, &uv) in set1.iter().enumerate() {
+        let want = tt_expected(uv, [0.25, 0.0], 0.0, [1.0, 1.0]);
+        assert_eq!(l.model.uvs[k], want);
+    }
+    // A texCoord naming a set the primitive lacks: the README's fallback (the textureInfo's set
+    // holds the already transformed coordinates), with a warning.
+    let ext = json!({"texCoord": 3, "offset": [0.25, 0.0]});
+    let l = load_w(&tt_writer(&[(vec![set0, set1], 0)], &[Some(ext)])).unwrap();
+    assert!(
+        l.warnings
+            .iter()
+            .any(|w| w.contains("texCoord 3") && w.contains("TEXCOORD_0")),
+        "{:?}",
+        l.warnings
+    );
+    let want: Vec<glam::Vec2> = set0.iter().map(|&u| glam::Vec2::from(u)).collect();
+    assert_eq!(l.model.uvs, want);
+    assert!(l.model.materials[0].texture.is_some());
+}
+
+#[test]
+fn texture_transform_required_loads_without_a_warning() {
+    let uvs = [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375]];
+    let mut w = tt_writer(&[(vec![uvs], 0)], &[Some(json!({"offset": [0.25, 0.5]}))]);
+    w.json_mut()["extensionsRequired"] = json!(["KHR_texture_transform"]);
+    let l = load_w(&w).unwrap();
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    assert_eq!(l.model.uvs[0], glam::Vec2::new(0.375, 0.625));
+}
+
+#[test]
+fn bad_texture_transform_is_an_error_naming_file_and_material() {
+    let uvs = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+    for (ext, what) in [
+        (json!({"scale": [1e39, 1.0]}), "scale[0]"),
+        (json!({"offset": [0.0, -1e300]}), "offset[1]"),
+        (json!({"rotation": 1e39}), "rotation"),
+        (json!({"rotation": "half"}), "rotation"),
+        (json!({"offset": [0.5]}), "offset"),
+        (json!({"texCoord": -1}), "texCoord"),
+        (json!({"texCoord": 0.5}), "texCoord"),
+        (json!([1, 2]), "not a JSON object"),
+    ] {
+        let e = err_text(load_w(&tt_writer(&[(vec![uvs], 0)], &[Some(ext.clone())])));
+        assert!(
+            e.contains("test.gltf")
+                && e.contains("material 0 (\"mat0\")")
+                && e.contains("KHR_texture_transform")
+                && e.contains(what),
+            "{ext}: {e}"
+        );
+    }
+    // Finite parameters whose product overflows: also an error, not a silent ∞.
+    let e = err_text(load_w(&tt_writer(
+        &[(vec![[[0.0, 0.0], [1e30, 0.0], [0.0, 1.0]]], 0)],
+        &[Some(json!({"scale": [1e30, 1.0]}))],
+    )));
+    assert!(e.contains("test.gltf") && e.contains("non-finite"), "{e}");
+}

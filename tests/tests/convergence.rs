@@ -1,0 +1,105 @@
+//! Convergence of the sampler (SPEC §1, "Sampling — a converged box filter"): doubling the
+//! refinement's sample count `S_edge` must change no table cell by more than 0.05 on the
+//! built-in cylinder chain (whose axis-aligned silhouettes are the worst case for any sampler)
+//! and by more than 0.02 on the Stanford bunny's chain, both on the preview grid. A table that
+//! still moves when the sampler gets better measures the sampler, not the faceting.
+//!
+//! CI bakes 6 of the 24 views (spread over the sphere) to stay within its time; a mean over
+//! fewer views averages less noise away, so this is the stricter check. `FACETLOD_ALL_VIEWS=1`
+//! bakes all 24 (measured: demo 0.039, bunny 0.011 with the default `S_edge` = 512).
+
+use facetlod::bake::config::{BakeSettings, Preset};
+use facetlod::bake::{bake_chain, load_chain, ChainSource, LodSource, NoProgress};
+use facetlod_e2e::shared_model;
+use facetlod_tables::Table;
+
+/// The largest change of any cell (every LOD, light, observer and camera distance) between two
+/// tables of the same grid, with the cell where it happens.
+fn largest_change(a: &[u8], b: &[u8]) -> (f32, String) {
+    let (a, b) = (
+        Table::open(a).expect("table a"),
+        Table::open(b).expect("table b"),
+    );
+    let mut worst = (0.0f32, String::new());
+    for l in 0..a.light_axis().len() {
+        for o in 0..a.observer_axis().len() {
+            for c in 0..a.camera_axis().len() {
+                for lod in 0..a.lod_count() {
+                    let pa = a.probability(None, l, o, c, lod).expect("cell");
+                    let pb = b.probability(None, l, o, c, lod).expect("cell");
+                    if (pa - pb).abs() > worst.0 {
+                        worst = (
+                            (pa - pb).abs(),
+                            format!(
+                                "LOD {lod} L {} d {} D {}: {pa:.4} vs {pb:.4}",
+                                a.light_axis().get(l).unwrap_or(f32::NAN),
+                                a.observer_axis().get(o).unwrap_or(f32::NAN),
+                                a.camera_axis().get(c).unwrap_or(f32::NAN),
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// Bakes `source` on the preview grid at `S_edge` and `2 · S_edge`; the largest change.
+fn doubling(source: &ChainSource, base: BakeSettings) -> (f32, String) {
+    let chain = load_chain(source).expect("chain");
+    let bake = |edge_samples: u32| {
+        let s = BakeSettings {
+            edge_samples,
+            ..base.clone()
+        };
+        bake_chain("convergence", &chain, &s, [0; 32], 0, &NoProgress)
+            .expect("bake")
+            .bytes
+    };
+    let n = base.edge_samples;
+    let (a, b) = (bake(n), bake(2 * n));
+    largest_change(&a, &b)
+}
+
+/// The preview preset, on 6 spread views unless `FACETLOD_ALL_VIEWS=1`.
+fn preview() -> BakeSettings {
+    let all = std::env::var("FACETLOD_ALL_VIEWS").is_ok_and(|v| v == "1");
+    BakeSettings {
+        views: if all {
+            (0..24).collect()
+        } else {
+            vec![0, 5, 10, 13, 18, 23]
+        },
+        ..Preset::Preview.settings()
+    }
+}
+
+#[test]
+fn doubling_the_edge_samples_changes_the_demo_preview_table_by_at_most_0_05() {
+    let (change, cell) = doubling(&ChainSource::Demo, preview());
+    println!("demo preview table, S_edge ×2: largest change {change:.4} at {cell}");
+    assert!(change <= 0.05, "largest change {change} at {cell}");
+}
+
+#[test]
+fn doubling_the_edge_samples_changes_the_bunny_preview_table_by_at_most_0_02() {
+    let Some(model) = shared_model("stanford-bunny.glb") else {
+        return;
+    };
+    let mut lods = Vec::new();
+    for r in ["0.5", "0.25", "0.1", "0.03"] {
+        let Some(p) = shared_model(&format!("stanford-bunny-{r}.glb")) else {
+            return;
+        };
+        lods.push(p);
+    }
+    let source = ChainSource::Files {
+        model,
+        lods: LodSource::Files(lods),
+        reference: None,
+    };
+    let (change, cell) = doubling(&source, preview());
+    println!("bunny preview table, S_edge ×2: largest change {change:.4} at {cell}");
+    assert!(change <= 0.02, "largest change {change} at {cell}");
+}
