@@ -3,22 +3,27 @@
 //! The faceting signal is the *difference* of two renders, so a sampler's error that does not
 //! cancel between them is read as faceting: a silhouette that moves by 0.02 px flips whole
 //! columns of a regular `s × s` grid and shows as a high-contrast line. A pixel's value must be
-//! the average over its square, as converged MSAA/TAA shows it. The rule (SPEC §1):
+//! the average over its square, as converged MSAA/TAA shows it.
+//!
+//! SPEC §1 gives a rule that converges and allows any other that converges as well at no more
+//! cost. This module's rule (version [`REFINEMENT_RULE`] in table headers) keeps SPEC's base and
+//! its edge test, and makes the refinement progressive and per (reference, LOD) pair:
 //!
 //! 1. *Base*: the `s × s` grid of [`Renderer::render`], the same for every model.
 //! 2. *Edge pixels* ([`edge_pixels`]): where, in the render of the reference or of any LOD, the
-//!    base samples disagree on hit/miss or their values span more than [`EDGE_SPAN`], or where
-//!    the reference's and an LOD's pixel values differ by more than [`EDGE_DIFFERENCE`]; then
-//!    also their 8 neighbours.
-//! 3. *Refinement* ([`refine_chain`]): every edge pixel is rendered again for the reference and
-//!    every LOD with stratified points shifted per pixel by a hash of (view, camera distance,
-//!    pixel) ([`PixelKey`]): the same points for every model, whatever the thread count.
+//!    base samples disagree on hit/miss or their values span more than [`EDGE_SPAN`]; then also
+//!    their 8 neighbours. (SPEC's third test, reference and LOD pixel values differing by more
+//!    than 0.025, is left to step 3: a difference that is smooth over a pixel is already
+//!    measured by the base grid, and the discontinuities it would catch lie next to a pixel
+//!    the first two tests flag.)
+//! 3. *Refinement* ([`refine_chain`]): every edge pixel is rendered again for every model with
+//!    the first `S_edge / 8` points of a per-pixel digitally shifted Sobol' (0, 2)-sequence
+//!    (Sobol' 1967; every power-of-two prefix is a (0, m, 2)-net, like the Hammersley set SPEC
+//!    names), the shift a hash of (view, camera distance, pixel) ([`PixelKey`]); where an LOD's
+//!    difference to the reference is still discontinuous inside the pixel, that LOD and the
+//!    reference get the rest of the `S_edge` points.
 //!
-//! SPEC §1 allows any rule that converges as well at no more cost. This one is progressive
-//! (see [`refine_chain`]): the points are a per-pixel digitally shifted Sobol' (0, 2)-sequence
-//! (Sobol' 1967), whose every power-of-two prefix is a (0, m, 2)-net like the Hammersley set
-//! SPEC names; all edge pixels get the first `S_edge/8` points, and only those where an LOD's
-//! difference to the reference is still discontinuous inside the pixel get all `S_edge`.
+//! The same points serve the reference and every LOD, whatever the thread count.
 //! `docs/rendering.md` has the convergence curves and the cost.
 
 use glam::Vec3A;
@@ -79,7 +84,7 @@ pub fn radical_inverse(k: u32) -> f64 {
     f64::from(k.reverse_bits()) / 4_294_967_296.0
 }
 
-/// The edge pixels of one view of a chain (SPEC §1, rule step 2), as sorted indices
+/// The edge pixels of one view of a chain (step 2 of the module docs), as sorted indices
 /// `j · N + i` into the window. `renders[0]` is the reference, the rest its LODs (a model
 /// listed twice does no harm); all have the window's size.
 pub fn edge_pixels(renders: &[&Render]) -> Vec<u32> {
@@ -641,7 +646,7 @@ mod tests {
     #[test]
     fn edge_pixels_follow_the_rule() {
         // A 5 × 5 window: one pixel with partial coverage in the LOD only flags itself and its
-        // 8 neighbours; a value difference beyond EDGE_DIFFERENCE does too.
+        // 8 neighbours; so does a base value span beyond EDGE_SPAN.
         let img = |v: f32| crate::image::Image::filled(5, 5, v);
         let flat = Render {
             value: img(0.5),
@@ -655,10 +660,11 @@ mod tests {
         let mut e = edge_pixels(&[&flat, &lod]);
         e.sort_unstable();
         assert_eq!(e, vec![0, 1, 5, 6]);
+        // A smooth difference alone is left to the base grid.
         let mut lod = flat.clone();
-        lod.value.data[12] = 0.5 + EDGE_DIFFERENCE * 0.9;
+        lod.value.data[12] = 0.6;
         assert!(edge_pixels(&[&flat, &lod]).is_empty());
-        lod.value.data[12] = 0.5 + EDGE_DIFFERENCE * 1.1;
+        lod.span.data[12] = EDGE_SPAN * 1.1;
         assert_eq!(
             edge_pixels(&[&flat, &lod]),
             vec![6, 7, 8, 11, 12, 13, 16, 17, 18]
