@@ -1,6 +1,6 @@
 //! The sampler's convergence curve (SPEC §1): a table cell's value against the number of samples,
-//! for the regular `s × s` grid alone and for the converged rule (2 × 2 base, `S_edge` rotated
-//! Hammersley points in edge pixels). Writes `docs/figures/rendering-convergence-*.png` and
+//! for the regular `s × s` grid alone and for the converged rule (2 × 2 base, up to `S_edge` points
+//! in edge pixels, `render::refine`). Writes `docs/figures/rendering-convergence-*.png` and
 //! prints the numbers for `docs/rendering.md`.
 //!
 //! `cargo run --release -p facetlod --example convergence [-- out_dir]`
@@ -50,7 +50,9 @@ fn curve(name: &str, source: &ChainSource, base: BakeSettings, lod: usize, out: 
     let mut refined = Vec::new();
     for e in [16u32, 32, 64, 128, 256, 512, 1024] {
         let (v, t) = cell(source, &base, lod, 2, e);
-        println!("| 2×2 + {e} Hammersley in edge pixels | {e} | {v:.4} | {t:.2} |");
+        println!(
+            "| 2×2 base + up to {e} per edge pixel (progressive rule) | {e} | {v:.4} | {t:.2} |"
+        );
         refined.push((f64::from(e), v));
     }
     let plot = LinePlot {
@@ -61,7 +63,10 @@ fn curve(name: &str, source: &ChainSource, base: BakeSettings, lod: usize, out: 
         y_range: Some((0.0, 1.0)),
         series: vec![
             Series::line("s×s regular grid", grid),
-            Series::line("2×2 base + S_edge rotated Hammersley (SPEC §1)", refined),
+            Series::line(
+                "2×2 base + up to S_edge per edge pixel (render::refine)",
+                refined,
+            ),
         ],
         ..LinePlot::default()
     };

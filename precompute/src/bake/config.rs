@@ -55,7 +55,7 @@ fn invalid(key: &'static str, message: impl Into<String>) -> ConfigError {
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// SPEC's defaults: 5 lights × 6 observer distances × 15 camera distances (2 … 256 radii), H = 1080,
-    /// 2×2 base samples, 256 per refined edge pixel.
+    /// 2×2 base samples, up to 512 per edge pixel.
     #[default]
     Default,
     /// A coarse grid that bakes in seconds: 3 × 3 × 8 cells (D = 2 … 256), H = 360, the
