@@ -1,22 +1,22 @@
-//! The built-in cylinder chain (the paper's §2 object at 256, 64, 48, 40, 32 segments) baked end
+//! The built-in cylinder chain (the paper's §2 object at 256, 64, 32, 16, 8 segments:
+//! the demo's earlier chain, whose factor-2 steps make the LOD trend unambiguous) baked end
 //! to end, and the trends an LOD table must show (SPEC §2.9's rationale for `detect`; Qu & Meyer
 //! §2.2, §2.5): coarser LODs are more visible; visibility falls as the camera moves away and as
 //! the observer moves away from the screen; it rises with the light level. LOD 0 against itself
 //! is exactly 0.
 
 use facetlod::bake::config::{BakeSettings, Preset};
-use facetlod::bake::{bake_chain, load_chain, ChainSource, NoProgress};
+use facetlod::bake::{bake_chain, Chain, NoProgress};
 use facetlod_tables::Table;
 
 /// A grid small enough for CI in the dev profile: 3 lights × 3 observer distances × 4 camera
-/// distances, H = 240, 1 sample, 6 views spread over the sphere.
+/// distances, H = 240, the default (converged) sampling, 6 views spread over the sphere.
 fn settings() -> BakeSettings {
     BakeSettings {
         lights: vec![1.0, 30.0, 300.0],
         observer_distances: vec![0.3, 1.0, 3.0],
         camera_distances: vec![2.0, 4.0, 8.0, 16.0],
         viewport_height: 240,
-        samples: 1,
         views: vec![0, 5, 10, 13, 18, 23],
         ..Preset::Preview.settings()
     }
@@ -25,7 +25,13 @@ fn settings() -> BakeSettings {
 #[test]
 fn cylinder_chain_shows_the_paper_trends() {
     let s = settings();
-    let chain = load_chain(&ChainSource::Demo).expect("demo chain");
+    let lods = facetlod::procedural::cylinder_chain(&[256, 64, 32, 16, 8]);
+    let chain = Chain {
+        names: lods.iter().map(|m| m.name.clone()).collect(),
+        lods,
+        reference: None,
+        warnings: Vec::new(),
+    };
     let baked = bake_chain("demo", &chain, &s, [7; 32], 2, &NoProgress).expect("bake");
     let t = Table::open(&baked.bytes).expect("the table opens");
     assert_eq!(t.lod_count(), 5);
