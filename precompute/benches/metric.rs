@@ -75,7 +75,7 @@ fn bench(c: &mut Criterion) {
         });
         for a in [Aggregator::Detect, Aggregator::Mean] {
             c.bench_function(
-                &format!("metric/cell {} only d=0.5 m {label}", a.name()),
+                &format!("metric/cell {} only d=0.5 m {label}", a.as_str()),
                 |b| {
                     b.iter(|| {
                         filter

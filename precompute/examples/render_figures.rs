@@ -63,7 +63,7 @@ fn main() -> anyhow::Result<()> {
             .filter(|&i| img.coverage.get(i, 0) == Some(1.0))
             .map(|i| (x_of(i), f64::from(img.value.get(i, 0).unwrap_or(0.0))))
             .collect();
-        series.push(Series::line(shading.name(), pts));
+        series.push(Series::line(shading.as_str(), pts));
         let full = rl.render(&cam, &s)?;
         let refr = rr.render(&cam, &s)?;
         let sig = Image::from_vec(
@@ -104,20 +104,20 @@ fn main() -> anyhow::Result<()> {
         .fold(0.0f32, f32::max);
     for ((shading, img), (_, sig)) in pics.iter().zip(&signals) {
         figure::save_gray(
-            &out.join(format!("render-cylinder-{}.png", shading.name())),
+            &out.join(format!("render-cylinder-{}.png", shading.as_str())),
             &img.value,
             0.0,
             1.0,
         )?;
         figure::save_signed(
-            &out.join(format!("render-cylinder-signal-{}.png", shading.name())),
+            &out.join(format!("render-cylinder-signal-{}.png", shading.as_str())),
             sig,
             Some(scale),
         )?;
         let e: f64 = sig.data.iter().map(|v| f64::from(*v).powi(2)).sum();
         println!(
             "cylinder-16 vs 256, {}: faceting energy Σ(Δv)² = {e:.3}",
-            shading.name()
+            shading.as_str()
         );
     }
 

@@ -115,29 +115,8 @@ pub enum RenderError {
     Settings(String),
 }
 
-/// Shading model (SPEC §1; Qu & Meyer §2.3).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Shading {
-    /// Geometric face normal.
-    Flat,
-    /// Lambert evaluated at the three vertices, interpolated barycentrically.
-    Gouraud,
-    /// Vertex normals interpolated barycentrically and renormalised, Lambert per sample.
-    #[default]
-    Phong,
-}
-
-impl Shading {
-    /// The lowercase name used in configurations and table headers.
-    pub fn name(self) -> &'static str {
-        match self {
-            Shading::Flat => "flat",
-            Shading::Gouraud => "gouraud",
-            Shading::Phong => "phong",
-        }
-    }
-}
+/// Shading model (SPEC §1; Qu & Meyer §2.3): the table's vocabulary, `flat`, `gouraud`, `phong`.
+pub use facetlod_tables::Shading;
 
 /// The directional light (SPEC §1). Vectors point *towards* the light (the `l` of `n·l`) and
 /// need not be unit length.

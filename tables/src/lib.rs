@@ -41,6 +41,7 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+mod grid;
 mod layout;
 mod meta;
 mod reader;
@@ -48,12 +49,13 @@ mod views;
 #[cfg(feature = "std")]
 mod writer;
 
+pub use grid::Grid;
 pub use layout::{
     CHECKSUM_SIZE, FLAG_PER_VIEW, FORMAT_VERSION, HEADER_SIZE, MAGIC, MAX_AXIS_LEN, MAX_LODS,
 };
 pub use meta::{
-    Aggregator, LightDirection, Metadata, Shading, ViewAggregation, ALL_VIEWS, REFINEMENT_NONE,
-    REFINEMENT_SPEC,
+    Aggregator, LightDirection, Metadata, Shading, UnknownName, ViewAggregation, ALL_VIEWS,
+    REFINEMENT_NONE, REFINEMENT_SPEC,
 };
 pub use reader::{Axis, Table, TableError};
 pub use views::{view_directions, VIEW_COUNT, VIEW_DIRECTIONS};

@@ -1,72 +1,153 @@
 //! The table's metadata (SPEC §3: "the header records everything needed to use and explain the table").
 
-/// Shading model of the bake (SPEC §1). Stored as a u8: flat 0, gouraud 1, phong 2.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Shading {
+/// Why a name did not parse as one of the vocabulary's values ([`Shading`], [`Aggregator`],
+/// [`ViewAggregation`]): which kind of value was expected and the accepted names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnknownName {
+    /// What was being parsed (`"shading model"`, `"aggregator"`, `"view aggregation"`).
+    pub kind: &'static str,
+    /// The accepted names.
+    pub expected: &'static [&'static str],
+}
+
+impl core::fmt::Display for UnknownName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "unknown {} (expected ", self.kind)?;
+        for (i, name) in self.expected.iter().enumerate() {
+            let sep = if i == 0 { "" } else { ", " };
+            write!(f, "{sep}{name}")?;
+        }
+        f.write_str(")")
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for UnknownName {}
+
+/// One enum of the table's vocabulary: its stored byte, its lowercase name (configuration files,
+/// command lines, `inspect`, serde with the `serde` feature) and its default.
+macro_rules! vocabulary {
+    (
+        $(#[$doc:meta])* $name:ident, $kind:literal, default $default:ident,
+        $( $(#[$vdoc:meta])* $variant:ident = $byte:literal, $word:literal; )+
+    ) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum $name {
+            $( $(#[$vdoc])* $variant = $byte, )+
+        }
+
+        impl $name {
+            /// Every value, in stored-byte order.
+            pub const ALL: &'static [$name] = &[$( $name::$variant ),+];
+            /// Every name, in stored-byte order.
+            pub const NAMES: &'static [&'static str] = &[$( $word ),+];
+
+            /// Decodes the stored byte; `None` for an unknown value.
+            pub fn from_u8(v: u8) -> Option<Self> {
+                match v {
+                    $( $byte => Some(Self::$variant), )+
+                    _ => None,
+                }
+            }
+
+            /// The stored byte.
+            pub fn to_u8(self) -> u8 {
+                self as u8
+            }
+
+            /// The lowercase name used in configurations, command lines and `inspect`.
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $( Self::$variant => $word, )+
+                }
+            }
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self::$default
+            }
+        }
+
+        impl core::fmt::Display for $name {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl core::str::FromStr for $name {
+            type Err = UnknownName;
+            fn from_str(s: &str) -> Result<Self, UnknownName> {
+                match s {
+                    $( $word => Ok(Self::$variant), )+
+                    _ => Err(UnknownName {
+                        kind: $kind,
+                        expected: Self::NAMES,
+                    }),
+                }
+            }
+        }
+
+        #[cfg(feature = "serde")]
+        impl serde::Serialize for $name {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.as_str())
+            }
+        }
+
+        #[cfg(feature = "serde")]
+        impl<'de> serde::Deserialize<'de> for $name {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                struct Visitor;
+                impl serde::de::Visitor<'_> for Visitor {
+                    type Value = $name;
+                    fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                        write!(f, "a {}: one of {:?}", $kind, $name::NAMES)
+                    }
+                    fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<$name, E> {
+                        v.parse().map_err(|_| E::unknown_variant(v, $name::NAMES))
+                    }
+                }
+                d.deserialize_str(Visitor)
+            }
+        }
+    };
+}
+
+vocabulary! {
+    /// Shading model of the bake (SPEC §1). Stored as a u8: flat 0, gouraud 1, phong 2.
+    Shading, "shading model", default Phong,
     /// Geometric face normal.
-    Flat = 0,
+    Flat = 0, "flat";
     /// Lambert at the vertices, interpolated barycentrically.
-    Gouraud = 1,
+    Gouraud = 1, "gouraud";
     /// Interpolated, renormalised vertex normals, Lambert per sample (SPEC default).
-    Phong = 2,
+    Phong = 2, "phong";
 }
 
-impl Shading {
-    /// Decodes the stored byte; `None` for an unknown value.
-    pub fn from_u8(v: u8) -> Option<Self> {
-        match v {
-            0 => Some(Self::Flat),
-            1 => Some(Self::Gouraud),
-            2 => Some(Self::Phong),
-            _ => None,
-        }
-    }
-}
-
-/// Per-view aggregator of the visibility map (SPEC §2.9). Stored as a u8: detect 0, mean 1, max 2, psum 3.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Aggregator {
+vocabulary! {
+    /// Per-view aggregator of the visibility map (SPEC §2.9). Stored as a u8: detect 0, mean 1,
+    /// max 2, psum 3.
+    Aggregator, "aggregator", default Detect,
     /// Gaussian log-space pooling (σ = 0.3°), then the maximum (SPEC default).
-    Detect = 0,
+    Detect = 0, "detect";
     /// Mean of P over the footprint (the paper's per-image average).
-    Mean = 1,
+    Mean = 1, "mean";
     /// Unpooled maximum of P.
-    Max = 2,
+    Max = 2, "max";
     /// Probability summation `1 − Π(1 − P)` over the footprint.
-    Psum = 3,
+    Psum = 3, "psum";
 }
 
-impl Aggregator {
-    /// Decodes the stored byte; `None` for an unknown value.
-    pub fn from_u8(v: u8) -> Option<Self> {
-        match v {
-            0 => Some(Self::Detect),
-            1 => Some(Self::Mean),
-            2 => Some(Self::Max),
-            3 => Some(Self::Psum),
-            _ => None,
-        }
-    }
-}
-
-/// How the 24 per-view values make the view aggregate (SPEC §2.10). Stored as a u8: mean 0, max 1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ViewAggregation {
+vocabulary! {
+    /// How the 24 per-view values make the view aggregate (SPEC §2.10). Stored as a u8: mean 0,
+    /// max 1.
+    ViewAggregation, "view aggregation", default Mean,
     /// Mean over the 24 views: the average probability of visibility (SPEC default).
-    Mean = 0,
+    Mean = 0, "mean";
     /// Maximum over the 24 views.
-    Max = 1,
-}
-
-impl ViewAggregation {
-    /// Decodes the stored byte; `None` for an unknown value.
-    pub fn from_u8(v: u8) -> Option<Self> {
-        match v {
-            0 => Some(Self::Mean),
-            1 => Some(Self::Max),
-            _ => None,
-        }
-    }
+    Max = 1, "max";
 }
 
 /// The directional light of the bake (SPEC §1). Stored as a u8 kind (headlight 0, camera space 1,
@@ -278,5 +359,76 @@ impl Metadata {
     /// Whether view `v` (0..24) was rendered.
     pub fn renders_view(&self, v: usize) -> bool {
         v < crate::views::VIEW_COUNT && self.view_mask & (1 << v) != 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Aggregator, Shading, UnknownName, ViewAggregation};
+
+    #[test]
+    fn every_name_and_byte_round_trips() {
+        for &s in Shading::ALL {
+            assert_eq!(s.as_str().parse::<Shading>(), Ok(s));
+            assert_eq!(Shading::from_u8(s.to_u8()), Some(s));
+        }
+        for &a in Aggregator::ALL {
+            assert_eq!(a.as_str().parse::<Aggregator>(), Ok(a));
+            assert_eq!(Aggregator::from_u8(a.to_u8()), Some(a));
+        }
+        for &v in ViewAggregation::ALL {
+            assert_eq!(v.as_str().parse::<ViewAggregation>(), Ok(v));
+            assert_eq!(ViewAggregation::from_u8(v.to_u8()), Some(v));
+        }
+        // The stored bytes and names of docs/table-format.md.
+        assert_eq!(Shading::NAMES, ["flat", "gouraud", "phong"]);
+        assert_eq!(Aggregator::NAMES, ["detect", "mean", "max", "psum"]);
+        assert_eq!(ViewAggregation::NAMES, ["mean", "max"]);
+        assert_eq!(Shading::Phong.to_u8(), 2);
+        assert_eq!(Aggregator::Psum.to_u8(), 3);
+        assert_eq!(
+            (
+                Shading::default(),
+                Aggregator::default(),
+                ViewAggregation::default()
+            ),
+            (Shading::Phong, Aggregator::Detect, ViewAggregation::Mean)
+        );
+    }
+
+    #[test]
+    fn unknown_names_are_refused_with_the_accepted_ones() {
+        let e = "Phong".parse::<Shading>();
+        assert_eq!(
+            e,
+            Err(UnknownName {
+                kind: "shading model",
+                expected: Shading::NAMES
+            })
+        );
+        let mut text = [0u8; 96];
+        let mut w = Writer(&mut text, 0);
+        if let Err(e) = e {
+            let _ = core::fmt::write(&mut w, format_args!("{e}"));
+        }
+        let n = w.1;
+        assert_eq!(
+            text.get(..n).map(core::str::from_utf8),
+            Some(Ok("unknown shading model (expected flat, gouraud, phong)"))
+        );
+        assert!(Shading::from_u8(3).is_none() && Aggregator::from_u8(4).is_none());
+    }
+
+    /// A fixed-buffer `fmt::Write` (the crate is `no_std`).
+    struct Writer<'a>(&'a mut [u8], usize);
+
+    impl core::fmt::Write for Writer<'_> {
+        fn write_str(&mut self, s: &str) -> core::fmt::Result {
+            let end = self.1 + s.len();
+            let dst = self.0.get_mut(self.1..end).ok_or(core::fmt::Error)?;
+            dst.copy_from_slice(s.as_bytes());
+            self.1 = end;
+            Ok(())
+        }
     }
 }

@@ -4,6 +4,7 @@ use core::fmt;
 
 use zerocopy::{FromBytes, IntoBytes};
 
+use crate::grid::Grid;
 use crate::layout::{
     checksum, sections, Floats, Halves, RawHeader, Sections, Words, CHECKSUM_SIZE, FLAG_PER_VIEW,
     FORMAT_VERSION, HEADER_SIZE, MAGIC, VERSION_PREFIX,
@@ -362,15 +363,25 @@ impl<'a> Table<'a> {
     pub fn content_hash(&self) -> &'a [u8; 32] {
         &self.header.content_hash
     }
+    /// The axis lengths and LOD count, with the index rule of the probability blocks.
+    #[inline]
+    pub fn grid(&self) -> Grid {
+        Grid {
+            lights: self.light.len(),
+            observers: self.observer.len(),
+            cameras: self.camera.len(),
+            lods: self.lod_count(),
+        }
+    }
     /// Grid cells per block: `n_light · n_obs · n_cam`.
     #[inline]
     pub fn cell_count(&self) -> usize {
-        self.light.len() * self.observer.len() * self.camera.len()
+        self.grid().cells()
     }
     /// u16 values per block: `cell_count() · lod_count()`.
     #[inline]
     pub fn block_len(&self) -> usize {
-        self.cell_count() * self.lod_count()
+        self.grid().block_len()
     }
     /// Flat index of a value: `block · block_len() + ((light · n_obs + obs) · n_cam + cam) · n_lods + lod`,
     /// where block 0 is the view aggregate and block `1 + v` is view `v`. `None` when out of range.
@@ -382,16 +393,11 @@ impl<'a> Table<'a> {
         cam: usize,
         lod: usize,
     ) -> Option<usize> {
-        let (nl, no, nc, nlod) = (
-            self.light.len(),
-            self.observer.len(),
-            self.camera.len(),
-            self.lod_count(),
-        );
-        if light >= nl || obs >= no || cam >= nc || lod >= nlod || block >= self.view_blocks() {
+        if block >= self.view_blocks() {
             return None;
         }
-        Some(block * self.block_len() + ((light * no + obs) * nc + cam) * nlod + lod)
+        let grid = self.grid();
+        Some(block * grid.block_len() + grid.index(light, obs, cam, lod)?)
     }
     /// Number of probability blocks: 1 (aggregate) or 25 (aggregate + 24 views).
     #[inline]

@@ -2,7 +2,7 @@
 //! flags (flags win), validated into [`BakeSettings`].
 //!
 //! Layering, as ripgrep does it: preset defaults (`default` = SPEC's values, `preview` = a coarse
-//! grid that bakes in seconds) ← the TOML file ← the flags. Every key is optional at every layer;
+//! grid for quick looks) ← the TOML file ← the flags. Every key is optional at every layer;
 //! validation happens once, on the merged result, and its errors name the key (`grid.lights`).
 //! The keys, their defaults and the preset values are listed in `docs/bake.md`.
 
@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 /// Number of views on the rhombicuboctahedron (SPEC §1).
-pub const VIEW_COUNT: usize = 24;
+pub use facetlod_tables::VIEW_COUNT;
 
 /// A configuration error; always names the file or the key at fault.
 #[derive(Debug, thiserror::Error)]
@@ -58,8 +58,8 @@ pub enum Preset {
     /// 2×2 base samples, up to 512 per edge pixel.
     #[default]
     Default,
-    /// A coarse grid that bakes in seconds: 3 × 3 × 8 cells (D = 2 … 256), H = 360, the
-    /// default sampling.
+    /// A coarse grid: 3 × 3 × 8 cells (D = 2 … 256), H = 360, the default sampling (the demo in
+    /// about 15 s, the bunny with four LODs in about 2 minutes on 2 cores).
     Preview,
 }
 
@@ -89,7 +89,7 @@ impl Preset {
             masking: false,
             aggregator: Aggregator::Detect,
             pooling_sigma_deg: 0.3,
-            view_aggregate: ViewAggregate::Mean,
+            view_aggregate: ViewAggregation::Mean,
             per_view: false,
         };
         match self {
@@ -105,41 +105,9 @@ impl Preset {
     }
 }
 
-/// Shading model (SPEC §1), the same for the reference and every LOD.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Shading {
-    /// Geometric face normal.
-    Flat,
-    /// Lambert at the vertices, interpolated.
-    Gouraud,
-    /// Interpolated, renormalised vertex normals; Lambert per sample (the default).
-    Phong,
-}
-
-/// Per-view aggregator of the visibility map (SPEC §2.9).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Aggregator {
-    /// Local log-space Gaussian pooling (σ = 0.3°), then the maximum (the default).
-    Detect,
-    /// Mean of P over the footprint (the paper's per-image average).
-    Mean,
-    /// Unpooled maximum of P.
-    Max,
-    /// Probability summation `1 − Π(1 − P)` over the footprint.
-    Psum,
-}
-
-/// How the 24 per-view values become the table value (SPEC §2.10).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum ViewAggregate {
-    /// Mean over the views: the average probability of visibility over the sphere (the default).
-    Mean,
-    /// Maximum over the views: the worst view.
-    Max,
-}
+/// The table's vocabulary (`facetlod_tables`): shading model (SPEC §1), per-view aggregator
+/// (§2.9) and aggregation over views (§2.10), configured by their lowercase names.
+pub use facetlod_tables::{Aggregator, Shading, ViewAggregation};
 
 /// The directional light (SPEC §1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -284,7 +252,7 @@ pub struct RawMetric {
 #[serde(deny_unknown_fields)]
 pub struct RawTable {
     /// Mean or max over the views.
-    pub view_aggregate: Option<ViewAggregate>,
+    pub view_aggregate: Option<ViewAggregation>,
     /// Keep the 24 per-view values too.
     pub per_view: Option<bool>,
 }
@@ -582,7 +550,7 @@ pub struct BakeSettings {
     /// σ of the `detect` pooling (degrees).
     pub pooling_sigma_deg: f64,
     /// Mean or max over views.
-    pub view_aggregate: ViewAggregate,
+    pub view_aggregate: ViewAggregation,
     /// Keep all 24 per-view values.
     pub per_view: bool,
 }
@@ -620,7 +588,7 @@ impl BakeSettings {
             self.viewport_height,
             self.samples,
             self.edge_samples,
-            word(&self.shading),
+            self.shading,
             self.light,
             self.ambient,
             self.background,
@@ -629,20 +597,12 @@ impl BakeSettings {
             self.alpha,
             self.beta,
             self.masking,
-            word(&self.aggregator),
+            self.aggregator,
             self.pooling_sigma_deg,
-            word(&self.view_aggregate),
+            self.view_aggregate,
             self.per_view,
         )
     }
-}
-
-/// The serde name of a unit enum value (`phong`, `detect`, …).
-pub(crate) fn word<T: Serialize>(v: &T) -> String {
-    serde_json::to_string(v)
-        .unwrap_or_default()
-        .trim_matches('"')
-        .to_string()
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use super::config::{self, BakeSettings};
+use super::config::BakeSettings;
 use super::{BakeError, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
 use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
 use crate::metric::{
@@ -142,16 +142,6 @@ pub fn viewing(s: &BakeSettings, light: f64, observer: f64) -> Viewing {
     }
 }
 
-/// The metric's aggregator for the config's.
-pub fn aggregator(a: config::Aggregator) -> metric::Aggregator {
-    match a {
-        config::Aggregator::Detect => metric::Aggregator::Detect,
-        config::Aggregator::Mean => metric::Aggregator::Mean,
-        config::Aggregator::Max => metric::Aggregator::Max,
-        config::Aggregator::Psum => metric::Aggregator::Psum,
-    }
-}
-
 fn merr(e: MetricError) -> String {
     e.to_string()
 }
@@ -209,7 +199,7 @@ impl DistancePlan {
             plan,
             filters,
             settings,
-            aggregator: aggregator(s.aggregator),
+            aggregator: s.aggregator,
         })
     }
 

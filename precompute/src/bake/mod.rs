@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use crate::camera::{self, Bounds, Camera, Projection};
 use crate::render::{refine, RenderSettings, Renderer};
 use crate::scene::Model;
-use config::{BakeSettings, LightSetting, ViewAggregate};
+use config::{BakeSettings, LightSetting, ViewAggregation};
 
 /// What a bake reads: the built-in demo or model files.
 #[derive(Clone, Debug, PartialEq)]
@@ -334,14 +334,10 @@ pub struct Baked {
 
 /// The render settings of a bake.
 pub fn render_settings(s: &BakeSettings) -> RenderSettings {
-    use crate::render::{Light, Shading};
+    use crate::render::Light;
     let f = |v: [f64; 3]| v.map(|c| c as f32);
     RenderSettings {
-        shading: match s.shading {
-            config::Shading::Flat => Shading::Flat,
-            config::Shading::Gouraud => Shading::Gouraud,
-            config::Shading::Phong => Shading::Phong,
-        },
+        shading: s.shading,
         light: match s.light {
             LightSetting::Headlight => Light::Headlight,
             LightSetting::Camera(v) => Light::Camera(f(v)),
@@ -363,30 +359,16 @@ pub fn projection(s: &BakeSettings) -> Projection {
 
 /// The table header's metadata for these settings.
 pub fn metadata(s: &BakeSettings, hash: [u8; 32]) -> facetlod_tables::Metadata {
-    use facetlod_tables::{
-        Aggregator as A, LightDirection as L, Shading as S, ViewAggregation as V,
-    };
+    use facetlod_tables::LightDirection as L;
     facetlod_tables::Metadata {
         fov_y_deg: s.fov_y_deg as f32,
         viewport_height_px: s.viewport_height,
         pixel_pitch_m: s.pixel_pitch as f32,
-        shading: match s.shading {
-            config::Shading::Flat => S::Flat,
-            config::Shading::Gouraud => S::Gouraud,
-            config::Shading::Phong => S::Phong,
-        },
+        shading: s.shading,
         alpha: s.alpha as f32,
         beta: s.beta as f32,
-        aggregator: match s.aggregator {
-            config::Aggregator::Detect => A::Detect,
-            config::Aggregator::Mean => A::Mean,
-            config::Aggregator::Max => A::Max,
-            config::Aggregator::Psum => A::Psum,
-        },
-        view_aggregation: match s.view_aggregate {
-            ViewAggregate::Mean => V::Mean,
-            ViewAggregate::Max => V::Max,
-        },
+        aggregator: s.aggregator,
+        view_aggregation: s.view_aggregate,
         samples_per_axis: s.samples,
         masking: s.masking,
         edge_samples: s.edge_samples,
@@ -481,6 +463,12 @@ fn bake_chain_in_pool(
         s.camera_distances.len(),
     );
     let per_cell = nl * no;
+    let grid = facetlod_tables::Grid {
+        lights: nl,
+        observers: no,
+        cameras: nc,
+        lods: n_lods,
+    };
 
     let total: u64 = s
         .camera_distances
@@ -492,8 +480,10 @@ fn bake_chain_in_pool(
         .sum();
     progress.begin(name, total);
 
-    let mut aggregate = vec![0.0f64; nl * no * nc * n_lods];
-    let mut per_view = s.per_view.then(|| vec![0.0f64; 24 * nl * no * nc * n_lods]);
+    let mut aggregate = vec![0.0f64; grid.block_len()];
+    let mut per_view = s
+        .per_view
+        .then(|| vec![0.0f64; facetlod_tables::VIEW_COUNT * grid.block_len()]);
     let mut render_time = build_time;
     let mut refine_time = Duration::ZERO;
     let mut refine_stats = refine::Refinement::default();
@@ -612,30 +602,22 @@ fn bake_chain_in_pool(
             let values = result?;
             for (acc, v) in sums.iter_mut().zip(&values) {
                 *acc = match s.view_aggregate {
-                    ViewAggregate::Mean => *acc + v,
-                    ViewAggregate::Max if first => *v,
-                    ViewAggregate::Max => acc.max(*v),
+                    ViewAggregation::Mean => *acc + v,
+                    ViewAggregation::Max if first => *v,
+                    ViewAggregation::Max => acc.max(*v),
                 };
             }
             first = false;
             if let Some(pv) = per_view.as_mut() {
-                scatter(
-                    pv,
-                    k * nl * no * nc * n_lods,
-                    &values,
-                    ci,
-                    nl,
-                    no,
-                    nc,
-                    n_lods,
-                );
+                let len = grid.block_len();
+                scatter(&mut pv[k * len..(k + 1) * len], &grid, &values, ci);
             }
         }
-        if s.view_aggregate == ViewAggregate::Mean {
+        if s.view_aggregate == ViewAggregation::Mean {
             let n = views.len() as f64;
             sums.iter_mut().for_each(|v| *v /= n);
         }
-        scatter(&mut aggregate, 0, &sums, ci, nl, no, nc, n_lods);
+        scatter(&mut aggregate, &grid, &sums, ci);
     }
     progress.end();
 
@@ -694,24 +676,19 @@ fn bake_chain_in_pool(
     })
 }
 
-/// Writes `values[lod][light][obs]` of camera distance `ci` into a table-ordered array at
-/// `offset`: `((light · n_obs + obs) · n_cam + cam) · n_lods + lod`.
-#[allow(clippy::too_many_arguments)]
-fn scatter(
-    out: &mut [f64],
-    offset: usize,
-    values: &[f64],
-    ci: usize,
-    nl: usize,
-    no: usize,
-    nc: usize,
-    n_lods: usize,
-) {
-    for lod in 0..n_lods {
+/// Writes `values[lod][light][obs]` of camera distance `ci` into a table-ordered block `out`
+/// (the one index rule, [`facetlod_tables::Grid::index`]).
+fn scatter(out: &mut [f64], grid: &facetlod_tables::Grid, values: &[f64], ci: usize) {
+    let (nl, no) = (grid.lights, grid.observers);
+    for lod in 0..grid.lods {
         for l in 0..nl {
             for o in 0..no {
-                let v = values[(lod * nl + l) * no + o];
-                out[offset + ((l * no + o) * nc + ci) * n_lods + lod] = v;
+                if let (Some(i), Some(&v)) = (
+                    grid.index(l, o, ci, lod),
+                    values.get((lod * nl + l) * no + o),
+                ) {
+                    out[i] = v;
+                }
             }
         }
     }
@@ -736,7 +713,13 @@ mod tests {
         let (nl, no, nc, nlod) = (2, 3, 2, 2);
         let values: Vec<f64> = (0..nlod * nl * no).map(|i| i as f64).collect();
         let mut out = vec![-1.0; nl * no * nc * nlod];
-        scatter(&mut out, 0, &values, 1, nl, no, nc, nlod);
+        let grid = facetlod_tables::Grid {
+            lights: nl,
+            observers: no,
+            cameras: nc,
+            lods: nlod,
+        };
+        scatter(&mut out, &grid, &values, 1);
         for lod in 0..nlod {
             for l in 0..nl {
                 for o in 0..no {

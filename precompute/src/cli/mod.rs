@@ -48,7 +48,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::bake::config::{Aggregator, Preset, RawConfig, Shading, ViewAggregate, ViewsSpec};
+use crate::bake::config::{Aggregator, Preset, RawConfig, Shading, ViewAggregation, ViewsSpec};
 
 const ABOUT: &str = "Perceptual LOD tables: bake how visible each LOD's faceting is (Qu & Meyer's \
                      metric) and choose LODs from them";
@@ -143,10 +143,21 @@ pub struct BakeArgs {
     pub settings: SettingsArgs,
 }
 
+/// A clap parser for one enum of the table's vocabulary (`facetlod_tables`), by its lowercase
+/// names (listed in `--help` and in the error for a wrong one).
+fn vocabulary<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr + Default + Clone + Send + Sync + 'static,
+{
+    use clap::builder::TypedValueParser as _;
+    // The names were checked by PossibleValuesParser, so the parse cannot fail.
+    clap::builder::PossibleValuesParser::new(names).map(|s| s.parse().unwrap_or_default())
+}
+
 /// The bake settings as flags; each maps onto one config key (in brackets).
 #[derive(Debug, Args, Default)]
 pub struct SettingsArgs {
-    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse; bakes in seconds); config key `preset`.
+    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse: the demo in about 15 s); config key `preset`.
     #[arg(long, value_enum, help_heading = "Settings")]
     pub preset: Option<Preset>,
     /// Light levels L in cd/m², increasing [grid.lights].
@@ -178,8 +189,8 @@ pub struct SettingsArgs {
     #[command(flatten)]
     pub metric: MetricArgs,
     /// Aggregate over views: mean (default) or max [table.view_aggregate].
-    #[arg(long, value_enum, help_heading = "Settings")]
-    pub view_aggregate: Option<ViewAggregate>,
+    #[arg(long, value_parser = vocabulary::<ViewAggregation>(ViewAggregation::NAMES), help_heading = "Settings")]
+    pub view_aggregate: Option<ViewAggregation>,
     /// Also keep the 24 per-view values [table.per_view].
     #[arg(long, help_heading = "Settings")]
     pub per_view: bool,
@@ -201,7 +212,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N", help_heading = "Settings")]
     pub edge_samples: Option<i64>,
     /// Shading model [render.shading].
-    #[arg(long, value_enum, help_heading = "Settings")]
+    #[arg(long, value_parser = vocabulary::<Shading>(Shading::NAMES), help_heading = "Settings")]
     pub shading: Option<Shading>,
     /// Light direction: headlight, camera:X,Y,Z or object:X,Y,Z [render.light_direction].
     #[arg(long, value_name = "DIR", help_heading = "Settings")]
@@ -239,7 +250,7 @@ pub struct MetricArgs {
     #[arg(long, help_heading = "Settings")]
     pub no_masking: bool,
     /// Per-view aggregator [metric.aggregator].
-    #[arg(long, value_enum, help_heading = "Settings")]
+    #[arg(long, value_parser = vocabulary::<Aggregator>(Aggregator::NAMES), help_heading = "Settings")]
     pub aggregator: Option<Aggregator>,
     /// σ of the detect pooling in degrees [metric.pooling_sigma].
     #[arg(long, value_name = "DEG", help_heading = "Settings")]

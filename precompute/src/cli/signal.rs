@@ -379,7 +379,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         pr.mean,
         pr.max,
         pr.psum,
-        eval::aggregator(s.aggregator).name()
+        s.aggregator.as_str()
     );
     outln!("  wrote {} files to {}", written.len(), dir.display());
     Ok(())

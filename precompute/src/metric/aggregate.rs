@@ -12,50 +12,9 @@ use serde::{Deserialize, Serialize};
 use super::contrast::Footprint;
 use super::psychometric::exp_neg;
 
-/// How a visibility map becomes one probability (SPEC §2.9).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Aggregator {
-    /// Max over the image of `1 − exp(G_σ ∗ ln(1 − P))`, σ = 0.3° (the default).
-    #[default]
-    Detect,
-    /// Mean of `P` over the footprint (the paper's average probability of visibility).
-    Mean,
-    /// Unpooled maximum of `P` over the image.
-    Max,
-    /// `1 − Π(1 − P)` over the footprint.
-    Psum,
-}
-
-impl Aggregator {
-    /// All aggregators, in table order.
-    pub const ALL: [Aggregator; 4] = [
-        Aggregator::Detect,
-        Aggregator::Mean,
-        Aggregator::Max,
-        Aggregator::Psum,
-    ];
-
-    /// The lowercase name (`"detect"`, `"mean"`, `"max"`, `"psum"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Aggregator::Detect => "detect",
-            Aggregator::Mean => "mean",
-            Aggregator::Max => "max",
-            Aggregator::Psum => "psum",
-        }
-    }
-}
-
-impl std::str::FromStr for Aggregator {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Aggregator::ALL
-            .into_iter()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| format!("unknown aggregator {s:?} (detect, mean, max, psum)"))
-    }
-}
+/// The per-view aggregators (SPEC §2.9): the table's vocabulary, `detect` (default), `mean`,
+/// `max`, `psum`.
+pub use facetlod_tables::Aggregator;
 
 /// The probability of visibility of one view under every aggregator, each in [0, 1].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -362,7 +362,7 @@ fn single_aggregator_evaluation_equals_the_full_one() {
             .evaluate(&spec, &fp, m.as_ref(), &settings, &mut ws)
             .unwrap();
         assert!(all.detect > 0.0 && all.mean > 0.0, "{all:?}");
-        for a in Aggregator::ALL {
+        for &a in Aggregator::ALL {
             let one = f
                 .evaluate_aggregator(&spec, &fp, m.as_ref(), &settings, a, &mut ws)
                 .unwrap();
