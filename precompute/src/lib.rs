@@ -15,3 +15,4 @@ pub mod metric;
 pub mod procedural;
 pub mod render;
 pub mod scene;
+pub mod tune;

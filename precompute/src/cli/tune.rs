@@ -8,9 +8,10 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use facetlod_runtime::{Query, Selector};
+use facetlod_runtime::Selector;
 
 use crate::figure::{LinePlot, Series};
+use crate::tune::{Sweep, ThresholdReport};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -52,132 +53,6 @@ pub struct TuneArgs {
     pub json: bool,
 }
 
-/// One LOD's switch-in/out interval `[from, to)` in camera distance.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct Interval {
-    /// LOD.
-    pub lod: usize,
-    /// Camera distance where it switches in (the sweep's start for the first).
-    pub from: f32,
-    /// Camera distance where it switches out (the sweep's end for the last).
-    pub to: f32,
-}
-
-/// The analysis of one threshold.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct ThresholdReport {
-    /// τ.
-    pub threshold: f32,
-    /// Selected-LOD intervals along the sweep, in order of distance.
-    pub intervals: Vec<Interval>,
-    /// Triangles averaged over the log-spaced sweep.
-    pub average_triangles: f64,
-    /// That as a fraction of LOD 0's count.
-    pub fraction_of_lod0: f64,
-}
-
-struct Sweep<'a> {
-    selector: Selector<'a>,
-    light: f32,
-    observer: f32,
-    ds: Vec<f32>,
-    tris: Vec<f64>,
-}
-
-impl Sweep<'_> {
-    fn lod_at(&self, d: f32, t: f32) -> usize {
-        self.selector
-            .select(&Query::new(self.light, self.observer, d), t)
-            .lod
-    }
-
-    /// Distance where the selection changes between `a` (LOD `la`) and `b`, by bisection in ln D.
-    fn refine(&self, mut a: f32, mut b: f32, la: usize, t: f32) -> f32 {
-        for _ in 0..40 {
-            let m = (a * b).sqrt();
-            if m <= a || m >= b {
-                break;
-            }
-            if self.lod_at(m, t) == la {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        b
-    }
-
-    fn analyse(&self, t: f32) -> ThresholdReport {
-        let lods: Vec<usize> = self.ds.iter().map(|&d| self.lod_at(d, t)).collect();
-        let mut intervals = Vec::new();
-        let mut start = self.ds[0];
-        for i in 1..lods.len() {
-            if lods[i] != lods[i - 1] {
-                let at = self.refine(self.ds[i - 1], self.ds[i], lods[i - 1], t);
-                intervals.push(Interval {
-                    lod: lods[i - 1],
-                    from: start,
-                    to: at,
-                });
-                start = at;
-            }
-        }
-        let last = *self.ds.last().unwrap_or(&start);
-        intervals.push(Interval {
-            lod: *lods.last().unwrap_or(&0),
-            from: start,
-            to: last,
-        });
-        let average = lods.iter().map(|&l| self.tris[l]).sum::<f64>() / lods.len().max(1) as f64;
-        ThresholdReport {
-            threshold: t,
-            intervals,
-            average_triangles: average,
-            fraction_of_lod0: if self.tris[0] > 0.0 {
-                average / self.tris[0]
-            } else {
-                0.0
-            },
-        }
-    }
-
-    /// The smallest threshold (among the probabilities the sweep can select on) with an average
-    /// triangle count ≤ `budget`; `None` when even τ = 1 exceeds it.
-    fn budget(&self, budget: f64) -> Option<ThresholdReport> {
-        let mut candidates: Vec<f32> = vec![0.0];
-        for &d in &self.ds {
-            let q = Query::new(self.light, self.observer, d);
-            for lod in 0..self.selector.lod_count() {
-                if let Some(e) = self.selector.probability(lod, &q) {
-                    candidates.push(e.probability);
-                }
-            }
-        }
-        candidates.push(1.0);
-        candidates.sort_by(f32::total_cmp);
-        candidates.dedup();
-        // The average is non-increasing in τ for a chain whose triangle counts fall with the LOD
-        // index; bisect over the sorted candidates, then step back to the first that fits.
-        let fits = |t: f32| self.analyse(t).average_triangles <= budget;
-        if !fits(1.0) {
-            return None;
-        }
-        let (mut lo, mut hi) = (0usize, candidates.len() - 1);
-        if fits(candidates[0]) {
-            return Some(self.analyse(candidates[0]));
-        }
-        while hi - lo > 1 {
-            let mid = (lo + hi) / 2;
-            if fits(candidates[mid]) {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        Some(self.analyse(candidates[hi]))
-    }
-}
-
 fn print_report(r: &ThresholdReport, tris: &[f64]) {
     outln!("threshold τ = {}", r.threshold);
     for i in &r.intervals {
@@ -213,26 +88,9 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let cam: Vec<f32> = selector.table().camera_axis().iter().collect();
-    let (d0, d1) = (cam[0], cam[cam.len() - 1]);
-    let ds: Vec<f32> = if d1 > d0 {
-        (0..a.steps)
-            .map(|i| {
-                let t = i as f32 / (a.steps - 1) as f32;
-                (d0.ln() + t * (d1.ln() - d0.ln())).exp().clamp(d0, d1)
-            })
-            .collect()
-    } else {
-        vec![d0; 2]
-    };
-    let tris: Vec<f64> = selector.table().triangle_counts().map(f64::from).collect();
-    let sweep = Sweep {
-        selector,
-        light: a.light,
-        observer: a.observer,
-        ds,
-        tris: tris.clone(),
-    };
+    let sweep = Sweep::new(selector, a.light, a.observer, a.steps);
+    let tris: Vec<f64> = sweep.triangles().to_vec();
+    let (d0, d1) = sweep.range();
     let reports: Vec<ThresholdReport> = a.threshold.iter().map(|&t| sweep.analyse(t)).collect();
     let budget = a.budget.map(|b| (b, sweep.budget(b)));
     if a.json {
@@ -284,13 +142,10 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
         };
         for (lod, lod_tris) in tris.iter().enumerate() {
             let pts = sweep
-                .ds
+                .distances()
                 .iter()
                 .map(|&d| {
-                    let p = sweep
-                        .selector
-                        .probability(lod, &Query::new(a.light, a.observer, d))
-                        .map_or(f64::NAN, |e| f64::from(e.probability));
+                    let p = sweep.probability(lod, d).map_or(f64::NAN, f64::from);
                     (f64::from(d), p)
                 })
                 .collect();
