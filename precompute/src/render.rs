@@ -475,17 +475,7 @@ impl Renderer {
         let width = columns.len();
         let height = rows.len();
         let s = settings.samples_per_axis as usize;
-        let ctx = Frame {
-            origin: camera.position.into(),
-            right: Vec3A::from(camera.right) * (1.0 / camera.focal) as f32,
-            up: Vec3A::from(camera.up) * (1.0 / camera.focal) as f32,
-            forward: camera.forward.into(),
-            half: n as f64 / 2.0,
-            s,
-            light,
-            settings: *settings,
-            x0: columns.start,
-        };
+        let ctx = Frame::new(camera, settings, light, columns.start);
         let mut value = vec![0.0f32; width * height];
         let mut coverage = vec![0.0f32; width * height];
         let mut span = vec![0.0f32; width * height];
@@ -680,6 +670,8 @@ struct BandOut<'a> {
 
 /// Per-render constants.
 pub(crate) struct Frame {
+    /// The camera window's side N.
+    window: usize,
     origin: Vec3A,
     /// `right / f`.
     right: Vec3A,
@@ -691,6 +683,25 @@ pub(crate) struct Frame {
     light: Vec3,
     settings: RenderSettings,
     x0: usize,
+}
+
+impl Frame {
+    /// The constants of `camera` and `settings` for window columns from `x0` on, with the light
+    /// direction `light` (see [`light_direction`]).
+    fn new(camera: &Camera, settings: &RenderSettings, light: Vec3, x0: usize) -> Self {
+        Self {
+            window: camera.window,
+            origin: camera.position.into(),
+            right: Vec3A::from(camera.right) * (1.0 / camera.focal) as f32,
+            up: Vec3A::from(camera.up) * (1.0 / camera.focal) as f32,
+            forward: camera.forward.into(),
+            half: camera.window as f64 / 2.0,
+            s: settings.samples_per_axis as usize,
+            light,
+            settings: *settings,
+            x0,
+        }
+    }
 }
 
 fn light_direction(settings: &RenderSettings, camera: &Camera) -> Result<Vec3, RenderError> {

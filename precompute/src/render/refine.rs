@@ -26,10 +26,9 @@
 //! The same points serve the reference and every LOD, whatever the thread count.
 //! `docs/rendering.md` has the convergence curves and the cost.
 
-use glam::Vec3A;
 use rayon::prelude::*;
 
-use super::{packet, Frame, Hit, Render, RenderError, RenderSettings, Renderer};
+use super::{light_direction, packet, Frame, Hit, Render, RenderError, RenderSettings, Renderer};
 use crate::camera::Camera;
 
 /// Default `S_edge`: samples of each refined edge pixel. SPEC §1 suggests 256; with it, doubling
@@ -165,14 +164,27 @@ pub fn sobol(k: u32) -> (u32, u32) {
     (x, y)
 }
 
-/// Samples of one pixel traced over a range of sample indices: their sum, hit count and, for
-/// the first stage, each sample's value and hit.
-#[derive(Clone, Debug, Default)]
+/// Samples of one pixel traced over a range of sample indices: their sum and hit count.
+#[derive(Clone, Copy, Debug, Default)]
 struct PixelSamples {
     sum: f64,
     hits: u32,
+}
+
+/// Each first-stage sample of every edge pixel of one model, pixel-major (`stride` per pixel):
+/// what the second stage's test compares between the reference and an LOD.
+#[derive(Clone, Debug, Default)]
+struct StageSamples {
+    stride: usize,
     values: Vec<f32>,
     hit: Vec<bool>,
+}
+
+impl StageSamples {
+    fn pixel(&self, q: usize) -> (&[f32], &[bool]) {
+        let r = q * self.stride..(q + 1) * self.stride;
+        (&self.values[r.clone()], &self.hit[r])
+    }
 }
 
 impl Renderer {
@@ -191,7 +203,7 @@ impl Renderer {
     ) -> Result<u64, RenderError> {
         check_samples(samples)?;
         let ctx = self.frame(camera, settings, render, pixels)?;
-        let traced = self.sample_pixels(&ctx, key, 0..samples, pixels, false);
+        let (traced, _) = self.sample_pixels(&ctx, key, 0..samples, pixels, false);
         for (&p, t) in pixels.iter().zip(&traced) {
             let inv = 1.0 / f64::from(samples);
             render.value.data[p as usize] = (t.sum * inv) as f32;
@@ -221,21 +233,16 @@ impl Renderer {
                 "pixel {p} is outside the {n}×{n} window"
             )));
         }
-        Ok(Frame {
-            origin: camera.position.into(),
-            right: Vec3A::from(camera.right) * (1.0 / camera.focal) as f32,
-            up: Vec3A::from(camera.up) * (1.0 / camera.focal) as f32,
-            forward: camera.forward.into(),
-            half: n as f64 / 2.0,
-            s: settings.samples_per_axis as usize,
-            light: settings.light.direction(camera)?,
-            settings: *settings,
-            x0: 0,
-        })
+        Ok(Frame::new(
+            camera,
+            settings,
+            light_direction(settings, camera)?,
+            0,
+        ))
     }
 
-    /// Traces samples `range` of every pixel of `pixels`, in parallel over pixels; `keep`
-    /// records each sample.
+    /// Traces samples `range` of every pixel of `pixels`, in parallel over pixels; with `keep`,
+    /// also returns each sample.
     fn sample_pixels(
         &self,
         ctx: &Frame,
@@ -243,23 +250,41 @@ impl Renderer {
         range: std::ops::Range<u32>,
         pixels: &[u32],
         keep: bool,
-    ) -> Vec<PixelSamples> {
-        let n = (ctx.half * 2.0).round() as usize;
+    ) -> (Vec<PixelSamples>, StageSamples) {
+        let n = ctx.window.max(1);
+        let stride = if keep { range.len() } else { 0 };
+        // Without `keep` the buffers hold one unused slot per pixel, so the chunks still zip.
+        let slots = stride.max(1);
+        let mut sums = vec![PixelSamples::default(); pixels.len()];
+        let mut values = vec![0.0f32; pixels.len() * slots];
+        let mut hit = vec![false; pixels.len() * slots];
         pixels
             .par_chunks(PIXELS_PER_TASK)
-            .flat_map_iter(|chunk| {
-                chunk
-                    .iter()
-                    .map(|&p| {
-                        let (i, j) = (p as usize % n.max(1), p as usize / n.max(1));
-                        self.pixel(ctx, key, range.clone(), i, j, keep)
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+            .zip(sums.par_chunks_mut(PIXELS_PER_TASK))
+            .zip(values.par_chunks_mut(PIXELS_PER_TASK * slots))
+            .zip(hit.par_chunks_mut(PIXELS_PER_TASK * slots))
+            .for_each(|(((chunk, out), values), hit)| {
+                let per_pixel = values.chunks_mut(slots).zip(hit.chunks_mut(slots));
+                for ((&p, slot), (v, h)) in chunk.iter().zip(out.iter_mut()).zip(per_pixel) {
+                    let (i, j) = (p as usize % n, p as usize / n);
+                    let keep = keep.then_some((v, h));
+                    *slot = self.pixel(ctx, key, range.clone(), i, j, keep);
+                }
+            });
+        let kept = if keep {
+            StageSamples {
+                stride,
+                values,
+                hit,
+            }
+        } else {
+            StageSamples::default()
+        };
+        (sums, kept)
     }
 
-    /// Samples `range` of pixel `(i, j)`: the scrambled sequence points, traced in packets.
+    /// Samples `range` of pixel `(i, j)`: the scrambled sequence points, traced in packets;
+    /// `keep` receives each sample's value and hit.
     fn pixel(
         &self,
         ctx: &Frame,
@@ -267,17 +292,13 @@ impl Renderer {
         range: std::ops::Range<u32>,
         i: usize,
         j: usize,
-        keep: bool,
+        mut keep: Option<(&mut [f32], &mut [bool])>,
     ) -> PixelSamples {
         let (sx, sy) = key.scramble(i, j);
         let (px, py) = (i as f64 - ctx.half, j as f64 - ctx.half);
         let unit = |bits: u32| f64::from(bits) / 4_294_967_296.0;
         let mut out = [Hit::MISS; packet::LANES];
         let mut acc = PixelSamples::default();
-        if keep {
-            acc.values.reserve(range.len());
-            acc.hit.reserve(range.len());
-        }
         let mut k = range.start;
         while k < range.end {
             let lanes = ((range.end - k) as usize).min(packet::LANES);
@@ -298,9 +319,11 @@ impl Renderer {
                 };
                 acc.sum += f64::from(v);
                 acc.hits += u32::from(hit);
-                if keep {
-                    acc.values.push(v);
-                    acc.hit.push(hit);
+                if let Some((values, hits)) = keep.as_mut() {
+                    let s = (k - range.start) as usize + lane;
+                    if let (Some(vs), Some(hs)) = (values.get_mut(s), hits.get_mut(s)) {
+                        (*vs, *hs) = (v, hit);
+                    }
                 }
             }
             k += lanes as u32;
@@ -331,13 +354,13 @@ pub fn first_stage_samples(edge_samples: u32) -> u32 {
 /// difference `v_ref − v_lod` whose values over the pixel's samples span more than
 /// [`EDGE_DIFFERENCE`] (two different surfaces, a silhouette, a facet edge). A difference that
 /// is smooth over the pixel is measured by the first stage's stratified points already.
-fn difference_is_discontinuous(r: &PixelSamples, l: &PixelSamples) -> bool {
+fn difference_is_discontinuous(r: (&[f32], &[bool]), l: (&[f32], &[bool])) -> bool {
     let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    for k in 0..r.values.len().min(l.values.len()) {
-        if r.hit[k] != l.hit[k] {
+    for ((rv, rh), (lv, lh)) in r.0.iter().zip(r.1).zip(l.0.iter().zip(l.1)) {
+        if rh != lh {
             return true;
         }
-        let d = r.values[k] - l.values[k];
+        let d = rv - lv;
         lo = lo.min(d);
         hi = hi.max(d);
     }
@@ -393,83 +416,79 @@ pub fn refine_chain(
         .zip(renders.iter())
         .map(|(r, render)| r.frame(camera, settings, render, &pixels))
         .collect::<Result<Vec<_>, _>>()?;
-    // Stage 1: every model, every edge pixel, the first points.
-    let mut stage1: Vec<Vec<PixelSamples>> = renderers
+    // Stage 1: every model, every edge pixel, the first points (each sample kept for the test).
+    let (mut sums, kept): (Vec<Vec<PixelSamples>>, Vec<StageSamples>) = renderers
         .par_iter()
         .zip(frames.par_iter())
         .map(|(r, ctx)| r.sample_pixels(ctx, key, 0..first, &pixels, true))
-        .collect();
+        .unzip();
     // Stage 2, per (reference, LOD) pair: the pixels where that LOD's difference to the
-    // reference is discontinuous. `full[m][q]`: model m gets all points at edge pixel q.
+    // reference is discontinuous. `full[m]`: the edge pixels (indices into `pixels`) where
+    // model m gets all points; the reference's is the union of the LODs'.
     let models = renders.len();
     let mut full = vec![vec![false; pixels.len()]; models];
-    for q in 0..pixels.len() {
-        for m in 1..models {
-            if difference_is_discontinuous(&stage1[0][q], &stage1[m][q]) {
-                full[m][q] = true;
-                full[0][q] = true;
-            }
-        }
-    }
-    let mut rays = pixels.len() as u64 * u64::from(first) * models as u64;
     if samples > first {
-        let lists: Vec<Vec<usize>> = full
-            .iter()
-            .map(|f| (0..pixels.len()).filter(|&q| f[q]).collect())
-            .collect();
-        let stage2: Vec<Vec<PixelSamples>> = renderers
-            .par_iter()
-            .zip(frames.par_iter())
-            .zip(lists.par_iter())
-            .map(|((r, ctx), list)| {
-                let ps: Vec<u32> = list.iter().map(|&q| pixels[q]).collect();
-                r.sample_pixels(ctx, key, first..samples, &ps, false)
-            })
-            .collect();
-        for list in &lists {
-            rays += list.len() as u64 * u64::from(samples - first);
-        }
-        // The reference's first-stage estimate where it went on but an LOD did not: that
-        // LOD is compared with the same points as its own estimate.
-        let mut patches = vec![Vec::new(); models];
-        for (m, patch) in patches.iter_mut().enumerate().skip(1) {
-            for (q, &p) in pixels.iter().enumerate() {
-                if full[0][q] && !full[m][q] {
-                    let t = &stage1[0][q];
-                    let inv = 1.0 / f64::from(first);
-                    patch.push(Patch {
-                        pixel: p,
-                        value: (t.sum * inv) as f32,
-                        coverage: (f64::from(t.hits) * inv) as f32,
-                    });
+        let (reference, lods) = full.split_at_mut(1);
+        for (m, lod_full) in lods.iter_mut().enumerate() {
+            for (q, f) in lod_full.iter_mut().enumerate() {
+                if difference_is_discontinuous(kept[0].pixel(q), kept[m + 1].pixel(q)) {
+                    *f = true;
+                    reference[0][q] = true;
                 }
             }
         }
-        for ((m1, m2), list) in stage1.iter_mut().zip(&stage2).zip(&lists) {
-            for (&q, t) in list.iter().zip(m2) {
-                m1[q].sum += t.sum;
-                m1[q].hits += t.hits;
+    }
+    let lists: Vec<Vec<usize>> = full
+        .iter()
+        .map(|f| (0..pixels.len()).filter(|&q| f[q]).collect())
+        .collect();
+    let stage2: Vec<Vec<PixelSamples>> = renderers
+        .par_iter()
+        .zip(frames.par_iter())
+        .zip(lists.par_iter())
+        .map(|((r, ctx), list)| {
+            let ps: Vec<u32> = list.iter().map(|&q| pixels[q]).collect();
+            r.sample_pixels(ctx, key, first..samples, &ps, false).0
+        })
+        .collect();
+    let mut rays = pixels.len() as u64 * u64::from(first) * models as u64;
+    for list in &lists {
+        rays += list.len() as u64 * u64::from(samples - first);
+    }
+    // The reference's first-stage estimate where it went on but an LOD did not: that LOD is
+    // compared with the same points as its own estimate.
+    let inv_first = 1.0 / f64::from(first);
+    let mut patches = vec![Vec::new(); models];
+    for (m, patch) in patches.iter_mut().enumerate().skip(1) {
+        for (q, &p) in pixels.iter().enumerate() {
+            if full[0][q] && !full[m][q] {
+                let t = &sums[0][q];
+                patch.push(Patch {
+                    pixel: p,
+                    value: (t.sum * inv_first) as f32,
+                    coverage: (f64::from(t.hits) * inv_first) as f32,
+                });
             }
         }
-        write_back(renders, &pixels, &stage1, &full, first, samples);
-        return Ok(ChainRefinement {
-            stats: Refinement {
-                pixels: pixels.len() as u64,
-                full_pixels: lists[0].len() as u64,
-                rays,
-            },
-            reference_patches: patches,
-        });
     }
-    let none = vec![vec![false; pixels.len()]; models];
-    write_back(renders, &pixels, &stage1, &none, first, samples);
+    for ((m1, m2), list) in sums.iter_mut().zip(&stage2).zip(&lists) {
+        for (&q, t) in list.iter().zip(m2) {
+            m1[q].sum += t.sum;
+            m1[q].hits += t.hits;
+        }
+    }
+    write_back(renders, &pixels, &sums, &full, first, samples);
     Ok(ChainRefinement {
         stats: Refinement {
             pixels: pixels.len() as u64,
-            full_pixels: pixels.len() as u64,
+            full_pixels: if samples > first {
+                lists[0].len() as u64
+            } else {
+                pixels.len() as u64
+            },
             rays,
         },
-        reference_patches: vec![Vec::new(); models],
+        reference_patches: patches,
     })
 }
 
