@@ -50,7 +50,11 @@ fn bunny_preview_bake_select_determinism_and_skip() {
     let dir = scratch_dir("bunny");
     let out2 = dir.join("bunny-j2.facetlod");
     let j = job(model.clone(), lods.clone(), out2.clone(), settings());
-    let opts = |jobs, force| BakeOptions { jobs, force };
+    let opts = |jobs, force| BakeOptions {
+        jobs,
+        force,
+        ..BakeOptions::default()
+    };
     let report = match bake(&j, &opts(2, false), &NoProgress).expect("bake") {
         BakeOutcome::Baked(r) => r,
         BakeOutcome::Skipped { .. } => panic!("a fresh output cannot be skipped"),

@@ -48,7 +48,7 @@ fn largest_change(a: &[u8], b: &[u8]) -> (f32, String) {
 
 /// Bakes `source` on the preview grid at `S_edge` and `2 · S_edge`; the largest change.
 fn doubling(source: &ChainSource, base: BakeSettings) -> (f32, String) {
-    let chain = load_chain(source).expect("chain");
+    let chain = load_chain(source, &Default::default()).expect("chain");
     let bake = |edge_samples: u32| {
         let s = BakeSettings {
             edge_samples,

@@ -31,11 +31,14 @@ fn textured_spot_bakes_and_masking_lowers_visibility() {
     ) else {
         return;
     };
-    let chain = load_chain(&ChainSource::Files {
-        model,
-        lods: LodSource::Files(vec![lod1, lod2]),
-        reference: None,
-    })
+    let chain = load_chain(
+        &ChainSource::Files {
+            model,
+            lods: LodSource::Files(vec![lod1, lod2]),
+            reference: None,
+        },
+        &Default::default(),
+    )
     .expect("spot loads");
     assert!(
         chain.lods[0].materials.iter().any(|m| m.texture.is_some()),

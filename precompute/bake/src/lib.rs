@@ -10,7 +10,7 @@
 //! use facetlod::bake::{self, config::Preset, ChainSource, NoProgress};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! let chain = bake::load_chain(&ChainSource::Demo)?;
+//! let chain = bake::load_chain(&ChainSource::Demo, &Default::default())?;
 //! let settings = Preset::Preview.settings();
 //! let baked = bake::bake_chain("demo", &chain, &settings, [0; 32], 0, &NoProgress)?;
 //! std::fs::write("demo.facetlod", &baked.bytes)?;

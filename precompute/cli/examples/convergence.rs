@@ -25,7 +25,7 @@ use figure::{LinePlot, Series};
 
 /// The probability of `lod` in a one-cell bake of `source` with the given sampling.
 fn cell(source: &ChainSource, base: &BakeSettings, lod: usize, s: u32, edge: u32) -> (f64, f64) {
-    let chain = load_chain(source).expect("chain");
+    let chain = load_chain(source, &Default::default()).expect("chain");
     let settings = BakeSettings {
         samples: s,
         edge_samples: edge,

@@ -220,6 +220,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
     let opts = BakeOptions {
         jobs: threads,
         force: a.force,
+        load: a.load.options()?,
     };
     let reporter = Reporter::new(a.quiet);
     let total = jobs.len();

@@ -143,9 +143,39 @@ pub struct BakeArgs {
     /// Print the effective settings as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// What loading may read.
+    #[command(flatten)]
+    pub load: LoadArgs,
     /// Settings.
     #[command(flatten)]
     pub settings: RawConfig,
+}
+
+/// What loading a model may read (`docs/reliability.md`); not part of the table's content hash.
+#[derive(Clone, Debug, Args)]
+#[command(next_help_heading = "Input limits")]
+pub struct LoadArgs {
+    /// Read buffer and image URIs that leave the model's folder (`..`, absolute paths, `file:`
+    /// URIs, symbolic links to elsewhere). Only for trusted assets.
+    #[arg(long)]
+    pub allow_external_uris: bool,
+    /// Largest texture width and height in texels, checked before decoding.
+    #[arg(long, value_name = "PX", default_value_t = facetlod::scene::options::DEFAULT_MAX_IMAGE_SIDE)]
+    pub max_image_size: u32,
+}
+
+impl LoadArgs {
+    /// The validated options.
+    pub fn options(&self) -> anyhow::Result<facetlod::scene::LoadOptions> {
+        if self.max_image_size == 0 {
+            anyhow::bail!("--max-image-size 0 must be at least 1");
+        }
+        Ok(facetlod::scene::LoadOptions {
+            allow_external_uris: self.allow_external_uris,
+            max_image_side: self.max_image_size,
+            ..Default::default()
+        })
+    }
 }
 
 /// Parses `args` (including the program name) and runs the command. Errors carry the whole

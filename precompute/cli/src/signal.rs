@@ -20,7 +20,7 @@ use facetlod::image::Image;
 use facetlod::lod::{LodChain, LodError};
 use facetlod::metric::{self, MetricPlan, SignalPlan};
 use facetlod::render::{refine, Renderer};
-use facetlod::scene::{Document, Model};
+use facetlod::scene::{Document, LoadOptions, Model};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -67,6 +67,8 @@ pub struct SignalArgs {
     pub render: RawRender,
     #[command(flatten)]
     pub metric: RawMetric,
+    #[command(flatten)]
+    pub load: crate::LoadArgs,
 }
 
 /// What `--lod` names.
@@ -111,8 +113,9 @@ struct Models {
 fn embedded_chain(
     model: &Path,
     reference: Option<&Path>,
+    load: &LoadOptions,
 ) -> anyhow::Result<Result<(LodChain, &'static str), String>> {
-    let doc = Document::open(model)?;
+    let doc = Document::open_with(model, load)?;
     let why = |r: Result<LodChain, LodError>| -> anyhow::Result<String> {
         match r {
             Ok(c) => Ok(format!("{} level only", c.len())),
@@ -135,11 +138,14 @@ fn embedded_chain(
 fn load_models(a: &SignalArgs) -> anyhow::Result<Models> {
     match LodArg::parse(&a.lod) {
         LodArg::File(path) => {
-            let chain = bake::load_chain(&ChainSource::Files {
-                model: a.model.clone(),
-                lods: LodSource::Files(vec![path.clone()]),
-                reference: a.reference.clone(),
-            })?;
+            let chain = bake::load_chain(
+                &ChainSource::Files {
+                    model: a.model.clone(),
+                    lods: LodSource::Files(vec![path.clone()]),
+                    reference: a.reference.clone(),
+                },
+                &a.load.options()?,
+            )?;
             for w in &chain.warnings {
                 eprintln!("warning: {w}");
             }
@@ -161,13 +167,15 @@ fn load_models(a: &SignalArgs) -> anyhow::Result<Models> {
         LodArg::Embedded(n) => {
             let m = a.model.display();
             let (chain, source) =
-                embedded_chain(&a.model, a.reference.as_deref())?.map_err(|why| {
-                    anyhow::anyhow!(
+                embedded_chain(&a.model, a.reference.as_deref(), &a.load.options()?)?.map_err(
+                    |why| {
+                        anyhow::anyhow!(
                         "{m}: --lod {n}: the model has no LOD chain of its own to index ({why}); \
                          give --lod FILE, or a model with nodes named *_LOD0, *_LOD1, … or \
                          MSFT_lod"
                     )
-                })?;
+                    },
+                )?;
             let len = chain.len();
             if n >= len {
                 anyhow::bail!(

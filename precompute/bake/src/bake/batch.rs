@@ -358,7 +358,7 @@ pub fn manifest_jobs(
     default_out_dir: &Path,
     layers: &Layers,
 ) -> Result<Vec<JobResult>, BatchError> {
-    let text = std::fs::read_to_string(path).map_err(|e| BatchError::Manifest {
+    let text = crate::scene::options::read_text(path).map_err(|e| BatchError::Manifest {
         path: path.to_path_buf(),
         message: format!("cannot read the manifest: {e}"),
     })?;

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::{BakeError, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
 use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
-use crate::scene::file_stem;
+use crate::scene::{file_stem, LoadOptions};
 
 fn origin_name(origin: &LodOrigin, fallback: &str, lod0_stem: &str) -> String {
     match origin {
@@ -50,8 +50,9 @@ fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
 }
 
 /// Loads a chain: LOD 0, LODs 1.. (files, generated or embedded) and the optional reference,
-/// through [`crate::lod::LodChain`] (which also warns about misaligned LOD bounds).
-pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
+/// through [`crate::lod::LodChain`] (which also warns about misaligned LOD bounds); `load`:
+/// what the loads may read.
+pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, BakeError> {
     match source {
         ChainSource::Demo => {
             let lods = crate::procedural::cylinder_chain(&DEMO_SEGMENTS);
@@ -84,22 +85,28 @@ pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
                     }
                     let mut all = vec![model.clone()];
                     all.extend(files.iter().cloned());
-                    LodChain::from_files(&all, reference)?
+                    LodChain::from_files(&all, reference, load)?
                 }
                 LodSource::Generate(ratios) => {
                     let ratios: Vec<f32> = ratios.iter().map(|&r| r as f32).collect();
-                    LodChain::simplified(model, &ratios, &SimplifyOptions::default(), reference)?
+                    LodChain::simplified(
+                        model,
+                        &ratios,
+                        &SimplifyOptions::default(),
+                        reference,
+                        load,
+                    )?
                 }
                 LodSource::Embedded => {
                     // `*_LODn` nodes first, then `MSFT_lod`; a file with neither is one model.
-                    match LodChain::from_named_nodes(model, reference) {
+                    match LodChain::from_named_nodes(model, reference, load) {
                         Ok(c) if c.len() >= 2 => c,
                         Err(e @ LodError::Scene(_)) => return Err(e.into()),
-                        _ => match LodChain::from_msft_lod(model, reference) {
+                        _ => match LodChain::from_msft_lod(model, reference, load) {
                             Ok(c) if c.len() >= 2 => c,
                             Err(e @ LodError::Scene(_)) => return Err(e.into()),
                             // Neither: one model (an error below unless a reference is given).
-                            _ => LodChain::from_files(&[model], reference)?,
+                            _ => LodChain::from_files(&[model], reference, load)?,
                         },
                     }
                 }

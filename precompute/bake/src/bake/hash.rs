@@ -9,6 +9,8 @@
 use std::path::{Path, PathBuf};
 
 use super::config::BakeSettings;
+use crate::scene;
+use crate::scene::options::{self, LoadOptions};
 use crate::scene::uri::{self, Target};
 
 /// Domain separation for the key derivation (changing it invalidates every stored hash).
@@ -55,38 +57,54 @@ impl ContentHasher {
         self.inner.update(bytes);
     }
 
-    /// Adds a model file's bytes; for a `.gltf`, also the files its `buffers` and `images` name
-    /// by relative URI ([`uri::external_files`], buffers then images; `data:` URIs are inside
-    /// the JSON already).
-    pub fn file(&mut self, role: &str, path: &Path) -> Result<(), HashError> {
-        let bytes = std::fs::read(path).map_err(|source| HashError {
-            path: path.to_path_buf(),
-            role: role.to_string(),
-            source,
-        })?;
+    /// Adds a model file's bytes; for a glTF (`.gltf` JSON or a GLB's JSON chunk), also the
+    /// files its `buffers` and `images` name ([`uri::external_files`], buffers then images;
+    /// `data:` URIs are inside the JSON already) — those `load` lets the loader read: a URI it
+    /// refuses is left out, and the loader then reports it by name.
+    pub fn file(&mut self, role: &str, path: &Path, load: &LoadOptions) -> Result<(), HashError> {
+        let read = |p: &Path, role: String| {
+            options::read_regular(p, load.max_file_bytes).map_err(|source| HashError {
+                path: p.to_path_buf(),
+                role,
+                source,
+            })
+        };
+        let bytes = read(path, role.to_string())?;
         self.field(role.as_bytes(), &bytes);
-        let is_gltf = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
-        if is_gltf {
-            let base = path.parent().unwrap_or_else(|| Path::new("."));
-            // The files the loader reads, listed by the loader's own URI rules (none when the
-            // JSON does not parse: the loader reports that error properly).
-            for dep in uri::external_files(&bytes) {
-                // `file:` URIs were never covered; hashing them now would change the hash of
-                // the models that use them (kept as it was).
-                let Target::Relative(relative) = &dep.target else {
-                    continue;
-                };
-                let dep_path = base.join(relative);
-                let dep_role = format!("{role}: {}", dep.uri);
-                let dep_bytes = std::fs::read(&dep_path).map_err(|source| HashError {
-                    path: dep_path.clone(),
-                    role: format!("resource of {}", path.display()),
-                    source,
-                })?;
-                self.field(dep_role.as_bytes(), &dep_bytes);
+        let json = if bytes.starts_with(b"glTF") {
+            scene::glb_json(&bytes)
+        } else {
+            path.extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("gltf"))
+                .then_some(bytes.as_slice())
+        };
+        let Some(json) = json else {
+            return Ok(());
+        };
+        let base = path.parent().unwrap_or_else(|| Path::new("."));
+        let base = if base.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            base
+        };
+        // The files the loader reads, listed by the loader's own URI rules (none when the
+        // JSON does not parse: the loader reports that error properly).
+        for dep in uri::external_files(json) {
+            let allow = load.allow_external_uris;
+            let dep_path: PathBuf = match &dep.target {
+                Target::Relative(rel) if allow || options::check_contained(rel).is_ok() => {
+                    base.join(rel)
+                }
+                Target::FileScheme(p) if allow => p.clone(),
+                _ => continue,
+            };
+            if !allow && !options::resolves_inside(&dep_path, base).unwrap_or(false) {
+                // Outside through a link, or missing: the loader says which.
+                continue;
             }
+            let dep_role = format!("{role}: {}", dep.uri);
+            let dep_bytes = read(&dep_path, format!("resource of {}", path.display()))?;
+            self.field(dep_role.as_bytes(), &dep_bytes);
         }
         Ok(())
     }
@@ -106,6 +124,7 @@ pub fn hex(hash: &[u8; 32]) -> String {
 mod tests {
     use super::*;
     use crate::bake::config::Preset;
+    use crate::scene::LoadOptions;
 
     #[test]
     fn every_setting_and_byte_changes_the_hash() {
@@ -147,16 +166,47 @@ mod tests {
         std::fs::write(dir.join("my data.bin"), b"abc").unwrap();
         let hash = |_: ()| {
             let mut h = ContentHasher::new(1, &BakeSettings::default());
-            h.file("model", &gltf).unwrap();
+            h.file("model", &gltf, &LoadOptions::default()).unwrap();
             h.finish()
         };
         let first = hash(());
         std::fs::write(dir.join("my data.bin"), b"abd").unwrap();
-        assert_ne!(first, hash(()), "a changed .bin changes the hash");
+        let second = hash(());
+        assert_ne!(first, second, "a changed .bin changes the hash");
+        // A missing resource is left out (the loader then reports it by name).
         std::fs::remove_file(dir.join("my data.bin")).unwrap();
-        let mut h = ContentHasher::new(1, &BakeSettings::default());
-        let err = h.file("model", &gltf).unwrap_err().to_string();
-        assert!(err.contains("my data.bin"), "{err}");
+        let third = hash(());
+        assert!(third != first && third != second);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn uris_outside_the_folder_are_read_only_when_allowed() {
+        let root = std::env::temp_dir().join(format!("facetlod-hash-out-{}", std::process::id()));
+        let dir = root.join("asset");
+        std::fs::create_dir_all(&dir).unwrap();
+        let gltf = dir.join("m.gltf");
+        std::fs::write(
+            &gltf,
+            br#"{"asset": {"version": "2.0"},
+                 "buffers": [{"uri": "../secret.bin", "byteLength": 3}]}"#,
+        )
+        .unwrap();
+        let hash = |load: &LoadOptions| {
+            let mut h = ContentHasher::new(1, &BakeSettings::default());
+            h.file("model", &gltf, load).unwrap();
+            h.finish()
+        };
+        let contained = LoadOptions::default();
+        let trusted = LoadOptions {
+            allow_external_uris: true,
+            ..LoadOptions::default()
+        };
+        std::fs::write(root.join("secret.bin"), b"abc").unwrap();
+        let (a, ta) = (hash(&contained), hash(&trusted));
+        std::fs::write(root.join("secret.bin"), b"abd").unwrap();
+        assert_eq!(a, hash(&contained), "the file outside is not read");
+        assert_ne!(ta, hash(&trusted), "…unless external URIs are allowed");
+        let _ = std::fs::remove_dir_all(&root);
     }
 }

@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 
 use crate::lod::LodError;
 use crate::render::refine;
-use crate::scene::Model;
+use crate::scene::{LoadOptions, Model};
 use config::BakeSettings;
 use grid::{GridBake, GridValues, Renderers};
 
@@ -100,6 +100,8 @@ pub struct BakeOptions {
     pub jobs: usize,
     /// Rebake even when the existing table's content hash matches.
     pub force: bool,
+    /// What loading the models may read (URI containment, file and image limits).
+    pub load: LoadOptions,
 }
 
 /// Progress reporting (the CLI draws a bar or prints lines; tests pass [`NoProgress`]).
@@ -323,8 +325,9 @@ pub enum BakeOutcome {
 /// The built-in demo's segment counts: the reference (LOD 0) and four coarser tessellations.
 pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 48, 40, 32];
 
-/// The content hash of a job (reads every input file).
-pub fn content_hash(job: &BakeJob) -> Result<[u8; 32], BakeError> {
+/// The content hash of a job (reads every input file, and every external file of a glTF that
+/// `load` lets the loader read).
+pub fn content_hash(job: &BakeJob, load: &LoadOptions) -> Result<[u8; 32], BakeError> {
     let mut h = hash::ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &job.settings);
     match &job.source {
         ChainSource::Demo => {
@@ -337,13 +340,13 @@ pub fn content_hash(job: &BakeJob) -> Result<[u8; 32], BakeError> {
             reference,
         } => {
             if let Some(r) = reference {
-                h.file("reference", r)?;
+                h.file("reference", r, load)?;
             }
-            h.file("LOD 0", model)?;
+            h.file("LOD 0", model, load)?;
             match lods {
                 LodSource::Files(files) => {
                     for (i, f) in files.iter().enumerate() {
-                        h.file(&format!("LOD {}", i + 1), f)?;
+                        h.file(&format!("LOD {}", i + 1), f, load)?;
                     }
                 }
                 LodSource::Generate(ratios) => {
@@ -380,14 +383,14 @@ pub fn bake(
             input: input.to_path_buf(),
         });
     }
-    let hash = content_hash(job)?;
+    let hash = content_hash(job, &opts.load)?;
     if !opts.force && existing_hash(&job.output) == Some(hash) {
         return Ok(BakeOutcome::Skipped {
             output: job.output.clone(),
             hash,
         });
     }
-    let chain = load_chain(&job.source)?;
+    let chain = load_chain(&job.source, &opts.load)?;
     for w in &chain.warnings {
         progress.note(w);
     }
@@ -413,9 +416,9 @@ pub fn bake(
     })))
 }
 
-/// Loads a chain (models, LODs, reference).
-pub fn load_chain(source: &ChainSource) -> Result<Chain, BakeError> {
-    chain::load_chain(source)
+/// Loads a chain (models, LODs, reference); `load`: what the loads may read.
+pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, BakeError> {
+    chain::load_chain(source, load)
 }
 
 /// The bytes of a baked table and its statistics.

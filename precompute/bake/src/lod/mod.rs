@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::{self, LoadedModel, Model, SceneError};
+use crate::scene::{self, LoadOptions, LoadedModel, Model, SceneError};
 
 pub use nodes::lod_suffix;
 pub use simplify::{simplify, SimplifyOptions};
@@ -229,11 +229,12 @@ impl LodChain {
 
     fn load_reference(
         reference: Option<&Path>,
+        load: &LoadOptions,
         warnings: &mut Vec<String>,
     ) -> Result<(Option<Model>, Option<LodOrigin>), LodError> {
         match reference {
             Some(p) => {
-                let m = take_warnings(scene::load(p)?, warnings);
+                let m = take_warnings(scene::load_with(p, load)?, warnings);
                 Ok((
                     Some(m),
                     Some(LodOrigin::File {
@@ -245,10 +246,12 @@ impl LodChain {
         }
     }
 
-    /// (a) One file per LOD, finest first; `reference`: an optional separate gold standard.
+    /// (a) One file per LOD, finest first; `reference`: an optional separate gold standard;
+    /// `load`: what the loads may read.
     pub fn from_files<P: AsRef<Path>>(
         files: &[P],
         reference: Option<&Path>,
+        load: &LoadOptions,
     ) -> Result<Self, LodError> {
         if files.is_empty() {
             return Err(invalid("LOD files", "no files given"));
@@ -258,12 +261,12 @@ impl LodChain {
         let mut origins = Vec::new();
         for f in files {
             let p = f.as_ref();
-            lods.push(take_warnings(scene::load(p)?, &mut warnings));
+            lods.push(take_warnings(scene::load_with(p, load)?, &mut warnings));
             origins.push(LodOrigin::File {
                 path: p.to_path_buf(),
             });
         }
-        let (r, ro) = Self::load_reference(reference, &mut warnings)?;
+        let (r, ro) = Self::load_reference(reference, load, &mut warnings)?;
         Self::assemble(r, ro, lods, origins, warnings)
     }
 

@@ -6,14 +6,18 @@ use std::path::Path;
 
 use super::nodes::scene_nodes;
 use super::{invalid, LodChain, LodError, LodOrigin};
-use crate::scene::{file_stem, Document, Visit};
+use crate::scene::{file_stem, Document, LoadOptions, Visit};
 
 impl LodChain {
     /// (c) The `MSFT_lod` extension: a node with `MSFT_lod.ids = [a, b, …]` is LOD 0 and nodes
     /// `a`, `b`, … are LODs 1, 2, …; each drawn in the node's place (its own local transform
     /// under the node's parent). A node with fewer levels than others draws its coarsest one.
-    pub fn from_msft_lod(file: &Path, reference: Option<&Path>) -> Result<Self, LodError> {
-        let doc = Document::open(file)?;
+    pub fn from_msft_lod(
+        file: &Path,
+        reference: Option<&Path>,
+        load: &LoadOptions,
+    ) -> Result<Self, LodError> {
+        let doc = Document::open_with(file, load)?;
         Self::msft_lod_from_document(&doc, file, reference)
     }
 
@@ -92,7 +96,7 @@ impl LodChain {
                 level,
             });
         }
-        let (r, ro) = Self::load_reference(reference, &mut warnings)?;
+        let (r, ro) = Self::load_reference(reference, doc.options(), &mut warnings)?;
         Self::assemble(r, ro, lods, origins, warnings)
     }
 }

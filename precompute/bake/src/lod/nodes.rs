@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
 use super::{invalid, LodChain, LodError, LodOrigin};
-use crate::scene::{file_stem, Document, SceneError, Visit};
+use crate::scene::{file_stem, Document, LoadOptions, SceneError, Visit};
 
 /// Splits `name` into `(prefix, n)` when it ends in `_LOD<n>` (case-insensitive).
 pub fn lod_suffix(name: &str) -> Option<(&str, u32)> {
@@ -46,8 +46,12 @@ impl LodChain {
     /// prefix form a group; chain level `k` draws, in each group, the node whose number is the
     /// `k`-th smallest number found in the file (or the group's coarsest below it when the
     /// group has fewer levels), and everything outside LOD nodes in every level.
-    pub fn from_named_nodes(file: &Path, reference: Option<&Path>) -> Result<Self, LodError> {
-        let doc = Document::open(file)?;
+    pub fn from_named_nodes(
+        file: &Path,
+        reference: Option<&Path>,
+        load: &LoadOptions,
+    ) -> Result<Self, LodError> {
+        let doc = Document::open_with(file, load)?;
         Self::named_nodes_from_document(&doc, file, reference)
     }
 
@@ -136,7 +140,7 @@ impl LodChain {
                 nodes: drawn,
             });
         }
-        let (r, ro) = Self::load_reference(reference, &mut warnings)?;
+        let (r, ro) = Self::load_reference(reference, doc.options(), &mut warnings)?;
         Self::assemble(r, ro, lods, origins, warnings)
     }
 }

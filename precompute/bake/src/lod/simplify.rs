@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{invalid, LodChain, LodError, LodOrigin};
 use crate::scene::normals::angle_weighted_normals;
-use crate::scene::{self, Model};
+use crate::scene::{self, LoadOptions, Model};
 
 /// meshoptimizer settings for generated LODs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -114,11 +114,12 @@ impl LodChain {
         ratios: &[f32],
         options: &SimplifyOptions,
         reference: Option<&Path>,
+        load: &LoadOptions,
     ) -> Result<Self, LodError> {
-        let loaded = scene::load(file)?;
+        let loaded = scene::load_with(file, load)?;
         let computed = loaded.stats.file_normals == 0;
         let mut warnings = loaded.warnings;
-        let (r, ro) = Self::load_reference(reference, &mut warnings)?;
+        let (r, ro) = Self::load_reference(reference, load, &mut warnings)?;
         let mut chain = Self::generate_inner(
             r,
             ro,

@@ -167,7 +167,7 @@ fn named_lod_nodes_form_levels() {
     let parent = w.node(json!({"name": "Box", "children": [a0, a1, b0]}));
     w.add_root(parent);
     let path = tmp_file("named", &w.to_gltf_embedded());
-    let chain = LodChain::from_named_nodes(&path, None).unwrap();
+    let chain = LodChain::from_named_nodes(&path, None, &LoadOptions::default()).unwrap();
     // Level 0: both LOD0 nodes; level 1: Box_LOD1 and (no Lid_LOD1) Lid_LOD0.
     assert_eq!(chain.triangle_counts(), vec![24, 22]);
     let LodOrigin::NamedNodes { level, nodes, .. } = &chain.info[1].origin else {
@@ -185,7 +185,7 @@ fn named_lod_nodes_form_levels() {
     let mut w = GltfWriter::new();
     w.add_triangle_mesh(&p, None, &idx, json!({"name": "plain"}));
     let path2 = tmp_file("plain", &w.to_gltf_embedded());
-    let e = LodChain::from_named_nodes(&path2, None)
+    let e = LodChain::from_named_nodes(&path2, None, &LoadOptions::default())
         .unwrap_err()
         .to_string();
     assert!(e.contains("plain.gltf") && e.contains("_LOD"), "{e}");
@@ -220,7 +220,7 @@ fn msft_lod_substitutes_coarser_nodes_in_place() {
     w.json_mut()["extensionsUsed"] = json!(["MSFT_lod"]);
     w.json_mut()["extensionsRequired"] = json!(["MSFT_lod"]);
     let path = tmp_file("msft", &w.to_gltf_embedded());
-    let chain = LodChain::from_msft_lod(&path, None).unwrap();
+    let chain = LodChain::from_msft_lod(&path, None, &LoadOptions::default()).unwrap();
     assert_eq!(chain.triangle_counts(), vec![12, 6, 2]);
     for m in &chain.lods {
         // The parent's translation applies to every level.
@@ -231,7 +231,7 @@ fn msft_lod_substitutes_coarser_nodes_in_place() {
     // Bad ids are errors naming the node.
     w.json_mut()["nodes"][l0]["extensions"]["MSFT_lod"]["ids"] = json!([1, 99]);
     let path2 = tmp_file("msft-bad", &w.to_gltf_embedded());
-    let e = LodChain::from_msft_lod(&path2, None)
+    let e = LodChain::from_msft_lod(&path2, None, &LoadOptions::default())
         .unwrap_err()
         .to_string();
     assert!(e.contains("node 2") && e.contains("99"), "{e}");
@@ -256,7 +256,7 @@ fn shared_chains_from_files_are_aligned_and_coarser() {
             };
             paths.push(p);
         }
-        let chain = LodChain::from_files(&paths, None).unwrap();
+        let chain = LodChain::from_files(&paths, None, &LoadOptions::default()).unwrap();
         let counts = chain.triangle_counts();
         assert!(counts.windows(2).all(|w| w[1] < w[0]), "{stem}: {counts:?}");
         let dev: Vec<f32> = chain.info.iter().map(|i| i.bounds_deviation).collect();
@@ -277,8 +277,14 @@ fn bunny_generated_lods_near_ratio() {
     let Some(p) = shared_model("stanford-bunny.glb") else {
         return;
     };
-    let chain =
-        LodChain::simplified(&p, &[0.5, 0.25, 0.1], &SimplifyOptions::default(), None).unwrap();
+    let chain = LodChain::simplified(
+        &p,
+        &[0.5, 0.25, 0.1],
+        &SimplifyOptions::default(),
+        None,
+        &LoadOptions::default(),
+    )
+    .unwrap();
     let n0 = chain.info[0].triangles as f64;
     assert_eq!(n0, 69_451.0);
     for (k, ratio) in [(1, 0.5), (2, 0.25), (3, 0.1)] {
@@ -321,7 +327,14 @@ fn spot_simplification_keeps_uv_seams_closed() {
     let Some(p) = shared_model("spot.glb") else {
         return;
     };
-    let chain = LodChain::simplified(&p, &[0.5, 0.25], &SimplifyOptions::default(), None).unwrap();
+    let chain = LodChain::simplified(
+        &p,
+        &[0.5, 0.25],
+        &SimplifyOptions::default(),
+        None,
+        &LoadOptions::default(),
+    )
+    .unwrap();
     let open0 = open_edges(&chain.lods[0]);
     eprintln!(
         "spot generated: {:?}, open edges of LOD 0: {open0}",

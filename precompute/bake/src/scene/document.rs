@@ -15,8 +15,20 @@ use std::path::{Path, PathBuf};
 use gltf::json;
 
 use super::glb::split_glb;
+use super::options::{self, LoadOptions};
 use super::uri::{self, base64_decode, Target};
 use super::SceneError;
+
+/// A URI's target after the containment rule.
+enum Source<'u> {
+    /// A `data:` payload (base64, still encoded).
+    Data(&'u str),
+    /// A file; `inside`: the folder it must resolve into (None: external URIs allowed).
+    File {
+        path: PathBuf,
+        inside: Option<PathBuf>,
+    },
+}
 
 /// Required extensions this loader implements. `MSFT_lod`: the node itself is LOD 0, which is
 /// what a plain load draws; [`crate::lod`] reads the coarser levels. `KHR_texture_transform`:
@@ -40,18 +52,35 @@ pub struct Document {
     pub(super) buffers: Vec<Vec<u8>>,
     pub(super) base: Option<PathBuf>,
     pub(super) warnings: Vec<String>,
+    pub(super) options: LoadOptions,
 }
 
 impl Document {
     /// Reads and parses a `.gltf` or `.glb` file and loads its buffers (external ones relative to
-    /// the file's folder).
+    /// the file's folder) under the default [`LoadOptions`].
     pub fn open(path: &Path) -> Result<Self, SceneError> {
+        Self::open_with(path, &LoadOptions::default())
+    }
+
+    /// [`Document::open`] under `options`: only a regular file is read, a GLB up to its header's
+    /// length, a `.gltf` up to [`LoadOptions::max_file_bytes`].
+    pub fn open_with(path: &Path, options: &LoadOptions) -> Result<Self, SceneError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        let io = |source| SceneError::Io {
             file: file.clone(),
             what: "the file".into(),
             source,
-        })?;
+        };
+        let head = options::read_prefix(path, 12, options.max_file_bytes).map_err(io)?;
+        let bytes = match head.get(..4) {
+            // A GLB says how long it is (glTF 2.0 §4.3): read that much and no more.
+            Some(b"glTF") if head.len() == 12 => {
+                let length = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
+                options::read_prefix(path, u64::from(length).max(12), options.max_file_bytes)
+                    .map_err(io)?
+            }
+            _ => options::read_regular(path, options.max_file_bytes).map_err(io)?,
+        };
         let base = path
             .parent()
             .map(|p| {
@@ -63,14 +92,24 @@ impl Document {
             })
             .unwrap_or_else(|| PathBuf::from("."));
         let stem = super::file_stem(path);
-        Self::parse(&bytes, file, stem, Some(base))
+        Self::parse(&bytes, file, stem, Some(base), *options)
     }
 
     /// Parses glTF bytes (JSON or GLB); `name` names the file in messages; `base` resolves
     /// relative URIs (none: external references are an error).
     pub fn from_bytes(bytes: &[u8], name: &str, base: Option<PathBuf>) -> Result<Self, SceneError> {
+        Self::from_bytes_with(bytes, name, base, &LoadOptions::default())
+    }
+
+    /// [`Document::from_bytes`] under `options`.
+    pub fn from_bytes_with(
+        bytes: &[u8],
+        name: &str,
+        base: Option<PathBuf>,
+        options: &LoadOptions,
+    ) -> Result<Self, SceneError> {
         let stem = super::file_stem(Path::new(name));
-        Self::parse(bytes, name.to_owned(), stem, base)
+        Self::parse(bytes, name.to_owned(), stem, base, *options)
     }
 
     fn parse(
@@ -78,6 +117,7 @@ impl Document {
         file: String,
         stem: String,
         base: Option<PathBuf>,
+        options: LoadOptions,
     ) -> Result<Self, SceneError> {
         let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
             split_glb(bytes, &file)?
@@ -113,7 +153,9 @@ impl Document {
             buffers: Vec::new(),
             base,
             warnings,
+            options,
         };
+        doc.check_image_uris()?;
         doc.buffers = doc.load_buffers(bin)?;
         Ok(doc)
     }
@@ -141,13 +183,30 @@ impl Document {
         }
     }
 
-    /// The bytes a buffer's or image's `uri` names ([`uri::parse`]); `what` names the part.
-    pub(super) fn read_uri(&self, uri: &str, what: &str) -> Result<Vec<u8>, SceneError> {
-        let path = match uri::parse(uri).map_err(|e| self.invalid(what, e.to_string()))? {
-            Target::Data(data) => {
-                return base64_decode(data).map_err(|e| self.invalid(what, e.to_string()))
-            }
-            Target::FileScheme(path) => path,
+    /// The options this document was opened under.
+    pub fn options(&self) -> &LoadOptions {
+        &self.options
+    }
+
+    fn outside(&self, what: &str, uri: &str, reason: &str) -> SceneError {
+        SceneError::OutsideAsset {
+            file: self.file.clone(),
+            part: what.to_owned(),
+            uri: uri::shortened(uri),
+            reason: reason.to_owned(),
+        }
+    }
+
+    /// Where a buffer's or image's `uri` points ([`uri::parse`]), after the containment rule
+    /// ([`options`]): a file outside the model's folder is refused unless
+    /// [`LoadOptions::allow_external_uris`]. `what` names the part.
+    fn source<'u>(&self, uri: &'u str, what: &str) -> Result<Source<'u>, SceneError> {
+        let external = |reason: &str| self.outside(what, uri, reason);
+        let allow = self.options.allow_external_uris;
+        match uri::parse(uri).map_err(|e| self.invalid(what, e.to_string()))? {
+            Target::Data(data) => Ok(Source::Data(data)),
+            Target::FileScheme(_) if !allow => Err(external("is a file: URI")),
+            Target::FileScheme(path) => Ok(Source::File { path, inside: None }),
             Target::Relative(relative) => {
                 let Some(base) = &self.base else {
                     return Err(self.invalid(
@@ -158,14 +217,64 @@ impl Document {
                         ),
                     ));
                 };
-                base.join(relative)
+                if allow {
+                    return Ok(Source::File {
+                        path: base.join(relative),
+                        inside: None,
+                    });
+                }
+                options::check_contained(&relative).map_err(|e| external(e.describe()))?;
+                Ok(Source::File {
+                    path: base.join(relative),
+                    inside: Some(base.clone()),
+                })
             }
+        }
+    }
+
+    /// The bytes a buffer's or image's `uri` names ([`Document::source`]), at most `length`
+    /// of them (a buffer's `byteLength`; `None`: the whole file); `what` names the part.
+    pub(super) fn read_uri(
+        &self,
+        uri: &str,
+        what: &str,
+        length: Option<u64>,
+    ) -> Result<Vec<u8>, SceneError> {
+        let (path, inside) = match self.source(uri, what)? {
+            Source::Data(data) => {
+                return base64_decode(data).map_err(|e| self.invalid(what, e.to_string()))
+            }
+            Source::File { path, inside } => (path, inside),
         };
-        std::fs::read(&path).map_err(|source| SceneError::Io {
+        let io = |source| SceneError::Io {
             file: self.file.clone(),
             what: format!("{what} ({})", path.display()),
             source,
-        })
+        };
+        if let Some(base) = inside {
+            // A symbolic link inside the folder may still point elsewhere.
+            if !options::resolves_inside(&path, &base).map_err(io)? {
+                return Err(self.outside(what, uri, "leads outside through a symbolic link"));
+            }
+        }
+        let max = self.options.max_file_bytes;
+        match length {
+            Some(n) => options::read_prefix(&path, n, max),
+            // No declared length (an image): the whole file, within the limit.
+            None => options::read_regular(&path, max),
+        }
+        .map_err(io)
+    }
+
+    /// Applies the containment rule to every image URI up front, so that a hostile URI is an
+    /// error even when no material samples its image.
+    fn check_image_uris(&self) -> Result<(), SceneError> {
+        for (i, image) in self.root.images.iter().enumerate() {
+            if let Some(uri) = &image.uri {
+                self.source(uri, &format!("image {i}"))?;
+            }
+        }
+        Ok(())
     }
 
     fn load_buffers(&self, mut bin: Option<&[u8]>) -> Result<Vec<Vec<u8>>, SceneError> {
@@ -177,7 +286,8 @@ impl Document {
                 None => format!("buffer {i} (GLB BIN chunk)"),
             };
             let data = match &b.uri {
-                Some(uri) => self.read_uri(uri, &what)?,
+                // Read no more than the buffer declares (glTF 2.0 §5.10: the file may be longer).
+                Some(uri) => self.read_uri(uri, &what, Some(b.byte_length.0))?,
                 None => bin
                     .take()
                     .ok_or_else(|| {

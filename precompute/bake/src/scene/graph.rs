@@ -34,6 +34,9 @@ pub(super) struct Builder<'a> {
     pub(super) stats: LoadStats,
     pub(super) materials: HashMap<(Option<usize>, bool), u32>,
     pub(super) images: HashMap<usize, Option<Arc<LinearImage>>>,
+    /// The first error that must fail the load but arose where only a warning could be
+    /// returned (an image refused by [`super::LoadOptions`]).
+    pub(super) error: Option<SceneError>,
 }
 
 fn local_transform(node: &json::Node) -> Mat4 {
@@ -106,6 +109,7 @@ impl Document {
             stats: LoadStats::default(),
             materials: HashMap::new(),
             images: HashMap::new(),
+            error: None,
         };
         let mut path = Vec::new();
         for r in roots {
@@ -201,6 +205,9 @@ impl Builder<'_> {
     }
 
     pub(super) fn finish(mut self) -> Result<LoadedModel, SceneError> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
         if self.stats.zero_area_dropped > 0 {
             let n = self.stats.zero_area_dropped;
             self.warn(format!("dropped {n} zero-area triangles"));

@@ -10,7 +10,7 @@ use json::validation::Checked;
 
 use super::document::Document;
 use super::graph::Builder;
-use super::{luminance, srgb_to_linear, Material, Texture, Wrap};
+use super::{luminance, srgb_to_linear, Material, SceneError, Texture, Wrap};
 
 /// The name of the `KHR_texture_transform` extension.
 pub const KHR_TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
@@ -184,35 +184,72 @@ pub(super) struct LinearImage {
 }
 
 impl Document {
-    pub(super) fn decode_image(&self, index: usize) -> Result<LinearImage, String> {
+    /// Decodes image `index` into linear RGB. `Err(Fatal)`: the load must fail (a URI the
+    /// containment rule refuses, an image over [`LoadOptions::max_image_side`](super::LoadOptions));
+    /// `Err(Unusable)`: the material falls back to its factor with a warning.
+    pub(super) fn decode_image(&self, index: usize) -> Result<LinearImage, ImageFailure> {
         let img = self
             .root
             .images
             .get(index)
-            .ok_or_else(|| format!("image {index} out of range"))?;
+            .ok_or_else(|| ImageFailure::Unusable(format!("image {index} out of range")))?;
         let what = format!("image {index}");
+        let unusable = |e: String| ImageFailure::Unusable(e);
         let bytes: Vec<u8> = match (&img.uri, img.buffer_view) {
-            (Some(uri), _) => self.read_uri(uri, &what).map_err(|e| e.to_string())?,
+            (Some(uri), _) => match self.read_uri(uri, &what, None) {
+                Ok(b) => b,
+                Err(e @ SceneError::OutsideAsset { .. }) => return Err(ImageFailure::Fatal(e)),
+                Err(e) => return Err(unusable(e.to_string())),
+            },
             (None, Some(v)) => self
                 .view_bytes(v.value(), &what)
-                .map_err(|e| e.to_string())?
+                .map_err(|e| unusable(e.to_string()))?
                 .0
                 .to_vec(),
-            (None, None) => return Err(format!("{what} has neither uri nor bufferView")),
+            (None, None) => return Err(unusable(format!("{what} has neither uri nor bufferView"))),
         };
-        let format = image::guess_format(&bytes).map_err(|e| format!("{what}: {e}"))?;
+        let format = image::guess_format(&bytes).map_err(|e| unusable(format!("{what}: {e}")))?;
         if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
-            return Err(format!(
+            return Err(unusable(format!(
                 "{what}: {format:?} is not a glTF base colour format (PNG, JPEG)"
-            ));
+            )));
         }
-        let decoded = image::load_from_memory_with_format(&bytes, format)
-            .map_err(|e| format!("{what}: cannot decode: {e}"))?;
+        let reader = || image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
+        // The header's dimensions, before any pixel is decoded.
+        let (w, h) = reader()
+            .into_dimensions()
+            .map_err(|e| unusable(format!("{what}: cannot decode: {e}")))?;
+        let side = self.options.max_image_side;
+        if w > side || h > side {
+            return Err(ImageFailure::Fatal(self.invalid(
+                &what,
+                format!(
+                    "{w} × {h} texels, more than the limit of {side} × {side} \
+                     (--max-image-size raises it)"
+                ),
+            )));
+        }
+        let mut reader = reader();
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(side);
+        limits.max_image_height = Some(side);
+        reader.limits(limits);
+        let decoded = reader
+            .decode()
+            .map_err(|e| unusable(format!("{what}: cannot decode: {e}")))?;
         let rgb = decoded.to_rgb32f();
         let (width, height) = rgb.dimensions();
         let rgb = rgb.pixels().map(|p| p.0.map(srgb_to_linear)).collect();
         Ok(LinearImage { width, height, rgb })
     }
+}
+
+/// Why an image gives no texture.
+pub(super) enum ImageFailure {
+    /// The load fails with this error.
+    Fatal(SceneError),
+    /// The material uses its factor (the message becomes a warning).
+    Unusable(String),
 }
 
 impl Builder<'_> {
@@ -260,7 +297,11 @@ impl Builder<'_> {
         if !self.images.contains_key(&source) {
             let decoded = match doc.decode_image(source) {
                 Ok(img) => Some(Arc::new(img)),
-                Err(e) => {
+                Err(ImageFailure::Fatal(e)) => {
+                    self.error.get_or_insert(e);
+                    None
+                }
+                Err(ImageFailure::Unusable(e)) => {
                     self.warn(format!(
                         "material {material}: base colour texture {index}: {e}; using the base colour factor"
                     ));

@@ -24,6 +24,7 @@ mod graph;
 mod material;
 mod mesh;
 pub mod normals;
+pub mod options;
 pub mod uri;
 
 use std::path::Path;
@@ -483,6 +484,21 @@ pub enum SceneError {
         /// What is wrong.
         reason: String,
     },
+    /// A URI that leaves the model's folder, refused by [`LoadOptions`] (asset containment).
+    #[error(
+        "{file}: {part}: URI {uri:?} {reason}: facetlod reads only files inside the model's \
+         folder (--allow-external-uris lifts this for trusted assets)"
+    )]
+    OutsideAsset {
+        /// The glTF file.
+        file: String,
+        /// The buffer or image.
+        part: String,
+        /// The URI as written (shortened to 80 characters).
+        uri: String,
+        /// How it leaves (`is an absolute path`, …).
+        reason: String,
+    },
     /// Nothing drawable: no triangle reachable from the scene survived loading.
     #[error("{file}: no triangles{detail}")]
     NoTriangles {
@@ -504,8 +520,12 @@ pub fn file_stem(path: &Path) -> String {
 /// Loads a `.gltf` (external or embedded buffers) or `.glb` file: every triangle reachable from
 /// the default scene (or scene 0) with node transforms applied (SPEC §1).
 pub fn load(path: impl AsRef<Path>) -> Result<LoadedModel, SceneError> {
-    let doc = Document::open(path.as_ref())?;
-    doc.load_scene()
+    load_with(path, &LoadOptions::default())
+}
+
+/// [`load`] under `options` (what the load may read: [`options`]).
+pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<LoadedModel, SceneError> {
+    Document::open_with(path.as_ref(), options)?.load_scene()
 }
 
 /// Loads a glTF from bytes (`.gltf` JSON or `.glb`). `name` names the file in errors and is the
@@ -520,10 +540,16 @@ pub fn load_bytes(
     doc.load_scene()
 }
 
+/// The JSON chunk of a GLB container (`None` when `bytes` is not a valid GLB).
+pub fn glb_json(bytes: &[u8]) -> Option<&[u8]> {
+    glb::split_glb(bytes, "").ok().map(|(json, _)| json)
+}
+
 pub use self::bounds::Bounds;
 pub use self::document::Document;
 pub use self::graph::Visit;
 pub use self::material::{TextureTransformError, UvTransform, KHR_TEXTURE_TRANSFORM};
+pub use self::options::LoadOptions;
 
 #[cfg(test)]
 pub(crate) mod tests;

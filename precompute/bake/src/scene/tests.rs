@@ -918,3 +918,128 @@ fn a_zero_byte_length_and_a_huge_uri_get_short_clear_errors() {
         e.len()
     );
 }
+
+/// Writes `cube.gltf` into `root/asset/` with its buffer at `bin_uri` (the buffer's bytes go to
+/// `root/asset/<bin_file>`) and returns the model path.
+fn external_cube(root: &Path, bin_uri: &str, bin_file: &Path) -> PathBuf {
+    let asset = root.join("asset");
+    // `sub/` exists, so that the OS can resolve `sub/../…` when external URIs are allowed.
+    std::fs::create_dir_all(asset.join("sub")).unwrap();
+    let (json, bin) = cube_writer().to_gltf_external(bin_uri);
+    let bin_path = asset.join(bin_file);
+    std::fs::create_dir_all(bin_path.parent().unwrap()).unwrap();
+    std::fs::write(&bin_path, bin).unwrap();
+    let model = asset.join("cube.gltf");
+    std::fs::write(&model, json).unwrap();
+    model
+}
+
+#[test]
+fn uris_leaving_the_models_folder_are_refused_unless_allowed() {
+    let root = tmp_dir("contain");
+    let trusted = LoadOptions {
+        allow_external_uris: true,
+        ..LoadOptions::default()
+    };
+    let outside = root.join("outside.bin");
+    let abs = outside.display().to_string();
+    let file_uri = format!("file://{abs}");
+    // (URI as written, file the bytes go to relative to the asset folder, reason in the error)
+    let cases: Vec<(&str, PathBuf, &str)> = vec![
+        ("../outside.bin", "../outside.bin".into(), "climbs out"),
+        ("%2e%2e/outside.bin", "../outside.bin".into(), "climbs out"),
+        ("sub/../../outside.bin", "../outside.bin".into(), "climbs out"),
+        (&abs, outside.clone(), "absolute path"),
+        (&file_uri, outside.clone(), "file: URI"),
+    ];
+    for (uri, file, reason) in &cases {
+        let model = external_cube(&root, uri, file);
+        let e = load(&model).unwrap_err();
+        assert!(
+            matches!(e, SceneError::OutsideAsset { .. }),
+            "{uri}: not refused: {e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains(reason) && msg.contains("buffer 0") && msg.contains("--allow-external"),
+            "{uri}: {msg}"
+        );
+        let m = load_with(&model, &trusted).unwrap_or_else(|e| panic!("{uri} allowed: {e}"));
+        assert_eq!(m.model.triangle_count(), 12, "{uri}");
+    }
+    // Inside the folder, `..` that stays inside is fine.
+    let model = external_cube(&root, "sub/../in.bin", Path::new("in.bin"));
+    assert_eq!(load(&model).unwrap().model.triangle_count(), 12);
+    // A symbolic link inside the folder that points outside.
+    #[cfg(unix)]
+    {
+        std::fs::write(&outside, b"x").unwrap();
+        let model = external_cube(&root, "link.bin", Path::new("real.bin"));
+        let link = root.join("asset/link.bin");
+        let _ = std::fs::remove_file(&link);
+        let real_outside = root.join("real-outside.bin");
+        std::fs::copy(root.join("asset/real.bin"), &real_outside).unwrap();
+        std::os::unix::fs::symlink(&real_outside, &link).unwrap();
+        let e = load(&model).unwrap_err().to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        assert_eq!(load_with(&model, &trusted).unwrap().model.triangle_count(), 12);
+        // A device is never read, even when allowed.
+        if Path::new("/dev/zero").exists() {
+            let model = external_cube(&root, "file:///dev/zero", Path::new("unused.bin"));
+            let e = load_with(&model, &trusted).unwrap_err().to_string();
+            assert!(e.contains("not a regular file"), "{e}");
+        }
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn image_uris_are_contained_even_when_no_material_uses_them() {
+    let root = tmp_dir("contain-img");
+    let model = external_cube(&root, "cube.bin", Path::new("cube.bin"));
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
+    json["images"] = json!([{"uri": "../../etc/passwd"}]);
+    std::fs::write(&model, serde_json::to_vec(&json).unwrap()).unwrap();
+    let e = load(&model).unwrap_err().to_string();
+    assert!(e.contains("image 0") && e.contains("../../etc/passwd"), "{e}");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn image_dimensions_are_checked_before_decoding() {
+    // A PNG header claiming 20000 × 20000 texels over a few bytes of data: refused by the
+    // header alone (decoding it would need 4.8 GB of linear RGB).
+    let mut png = png_bytes(1, 1, &[255, 255, 255]);
+    // IHDR's width and height are at bytes 16..24 (after the 8-byte signature and the chunk's
+    // length and type), followed by the chunk's CRC-32 over type and data (bytes 12..29).
+    png[16..20].copy_from_slice(&20_000u32.to_be_bytes());
+    png[20..24].copy_from_slice(&20_000u32.to_be_bytes());
+    let crc = crc32(&png[12..29]);
+    png[29..33].copy_from_slice(&crc.to_be_bytes());
+    let w = textured_writer(&png, [1.0; 4]);
+    let e = load_w(&w).unwrap_err().to_string();
+    assert!(e.contains("20000 × 20000") && e.contains("--max-image-size"), "{e}");
+    // A real 4 × 4 image against a limit of 2.
+    let w = textured_writer(&png_bytes(4, 4, &[128; 48]), [1.0; 4]);
+    let small = LoadOptions {
+        max_image_side: 2,
+        ..LoadOptions::default()
+    };
+    let doc = Document::from_bytes_with(&w.to_gltf_embedded(), "t.gltf", None, &small).unwrap();
+    let e = doc.load_scene().unwrap_err().to_string();
+    assert!(e.contains("4 × 4") && e.contains("2 × 2"), "{e}");
+    assert!(load_w(&w).unwrap().model.materials[0].texture.is_some());
+}
+
+/// CRC-32 (ISO 3309, the PNG chunk checksum), bitwise.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
