@@ -231,7 +231,32 @@ pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>>
     Ok(bytes)
 }
 
+/// On Ctrl-C, SIGTERM or SIGHUP: remove the table being written (if any) and exit with 130,
+/// the shell's code for an interrupted command. Tables already renamed into place stay.
+fn handle_interrupts() {
+    let installed = ctrlc::set_handler(|| {
+        let removed = facetlod::bake::write::remove_live_temporaries();
+        let detail = match removed.as_slice() {
+            [] => String::new(),
+            files => format!(
+                "; removed {}",
+                files
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        eprintln!("\nfacetlod: interrupted{detail}");
+        std::process::exit(130);
+    });
+    if let Err(e) = installed {
+        eprintln!("facetlod: warning: no interrupt handler ({e}); a killed bake may leave a .tmp file");
+    }
+}
+
 fn main() -> ExitCode {
+    handle_interrupts();
     match run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -1,7 +1,8 @@
 //! The `facetlod` binary as a person or a build script runs it: `--help` with examples
 //! everywhere, one-line errors with a non-zero exit status, batch bakes that continue past a
 //! failing model, the README's `facetlod bake` demo, `select --json` equal to the runtime,
-//! identical bytes whatever `--jobs`, and a bake killed midway leaving the old table intact.
+//! identical bytes whatever `--jobs`, and a bake killed or interrupted midway leaving the old
+//! table intact.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -374,15 +375,10 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn a_bake_killed_midway_leaves_the_old_table_intact() {
-    let dir = scratch("kill");
-    let mut args = vec!["bake", "-o", "t.facetlod"];
-    args.extend_from_slice(TINY);
-    assert!(run(&dir, &args).status.success());
-    let old = std::fs::read(dir.join("t.facetlod")).expect("old table");
-    // A slow bake of other settings (so it is not skipped) into the same table, killed once it
-    // has started its grid loop: SPEC's full default grid.
+/// Starts a slow bake into `dir/t.facetlod` (SPEC's full default grid, one thread), waits until
+/// it is in its grid loop, then stops it: `signal` None kills it (SIGKILL), else
+/// `kill -<signal>` (TERM, INT, HUP). Returns its exit status and the stderr that followed.
+fn stop_a_bake(dir: &Path, signal: Option<&str>) -> (std::process::ExitStatus, String) {
     let mut child = Command::new(BIN)
         .args([
             "bake",
@@ -395,7 +391,7 @@ fn a_bake_killed_midway_leaves_the_old_table_intact() {
             "--jobs",
             "1",
         ])
-        .current_dir(&dir)
+        .current_dir(dir)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -410,31 +406,64 @@ fn a_bake_killed_midway_leaves_the_old_table_intact() {
             break;
         }
     }
+    assert!(saw_progress, "the bake reported progress before it was stopped");
     // The bake is now in its grid loop (the table is written only at the very end).
     std::thread::sleep(std::time::Duration::from_millis(500));
-    child.kill().expect("kill");
+    match signal {
+        None => child.kill().expect("kill"),
+        Some(sig) => {
+            let ok = Command::new("kill")
+                .arg(format!("-{sig}"))
+                .arg(child.id().to_string())
+                .status()
+                .expect("kill(1)");
+            assert!(ok.success());
+        }
+    }
     let status = child.wait().expect("wait");
-    assert!(
-        saw_progress,
-        "the bake reported progress before it was killed"
-    );
-    assert!(!status.success(), "the bake was killed, not finished");
-    assert_eq!(
-        std::fs::read(dir.join("t.facetlod")).unwrap(),
-        old,
-        "old table damaged"
-    );
-    facetlod_tables::Table::open(&old).expect("still valid");
-    let names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(
-        names,
-        vec!["t.facetlod".to_string()],
-        "no partial file is left"
-    );
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    (status, rest.join("\n"))
+}
+
+#[test]
+fn a_bake_killed_or_interrupted_midway_leaves_the_old_table_intact() {
+    let dir = scratch("kill");
+    let mut args = vec!["bake", "-o", "t.facetlod"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let old = std::fs::read(dir.join("t.facetlod")).expect("old table");
+    // A slow bake of other settings (so it is not skipped) into the same table, stopped midway
+    // by SIGKILL (no handler runs) and by the signals the handler catches.
+    let signals: &[Option<&str>] = if cfg!(unix) {
+        &[None, Some("TERM"), Some("INT")]
+    } else {
+        &[None]
+    };
+    for &signal in signals {
+        let (status, rest) = stop_a_bake(&dir, signal);
+        assert!(!status.success(), "{signal:?}: stopped, not finished");
+        if signal.is_some() {
+            // The handler's exit: 130, with a line saying so.
+            assert_eq!(status.code(), Some(130), "{signal:?}: {rest}");
+            assert!(rest.contains("facetlod: interrupted"), "{signal:?}: {rest}");
+        }
+        assert_eq!(
+            std::fs::read(dir.join("t.facetlod")).unwrap(),
+            old,
+            "{signal:?}: old table damaged"
+        );
+        facetlod_tables::Table::open(&old).expect("still valid");
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(
+            names,
+            vec!["t.facetlod".to_string()],
+            "{signal:?}: no partial file is left"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

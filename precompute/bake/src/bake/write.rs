@@ -2,10 +2,75 @@
 //! disk, and the file is renamed over the target. A bake that fails or is killed midway never
 //! leaves a partial table under the target name and never damages an existing one (a killed
 //! process may leave its `.tmp-<pid>` file behind; the next bake of the same target removes
-//! stale temporaries of its own name).
+//! stale temporaries of its own name). A program that handles Ctrl-C or SIGTERM calls
+//! [`remove_live_temporaries`] before it exits, so that even that file goes. After the rename the
+//! directory is synced too, so that a power cut cannot leave the new name pointing at nothing.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// The temporaries being written now; `closed` once they were removed for an exit.
+struct Live {
+    files: Vec<PathBuf>,
+    closed: bool,
+}
+
+impl Live {
+    const fn new() -> Self {
+        Self {
+            files: Vec::new(),
+            closed: false,
+        }
+    }
+
+    /// Registers `tmp` as being written; `false` once closed.
+    fn register(&mut self, tmp: &Path) -> bool {
+        if !self.closed {
+            self.files.push(tmp.to_path_buf());
+        }
+        !self.closed
+    }
+
+    fn unregister(&mut self, tmp: &Path) {
+        self.files.retain(|f| f != tmp);
+    }
+
+    /// Closes the registry and removes its files; returns those removed.
+    fn remove_all(&mut self) -> Vec<PathBuf> {
+        self.closed = true;
+        std::mem::take(&mut self.files)
+            .into_iter()
+            .filter(|f| std::fs::remove_file(f).is_ok())
+            .collect()
+    }
+}
+
+static LIVE: Mutex<Live> = Mutex::new(Live::new());
+
+fn live() -> std::sync::MutexGuard<'static, Live> {
+    LIVE.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Removes every temporary file this process is writing now and refuses new writes; returns
+/// the files removed. For a signal handler about to exit the process: a write that has not
+/// started fails with an error instead of leaving a file behind. Any thread may call it.
+pub fn remove_live_temporaries() -> Vec<PathBuf> {
+    live().remove_all()
+}
+
+/// Syncs a directory (after a rename in it) where the platform allows it.
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::fs::File::open(dir)?.sync_all()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        Ok(())
+    }
+}
 
 /// An I/O error while writing a table, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -86,6 +151,13 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     }
     remove_stale_temporaries(target);
     let tmp = temp_path(target);
+    if !live().register(&tmp) {
+        return Err(WriteError {
+            path: tmp,
+            what: "not written: the process is exiting",
+            source: std::io::Error::from(std::io::ErrorKind::Interrupted),
+        });
+    }
     let result = (|| {
         let mut file = std::fs::File::create(&tmp).map_err(|source| WriteError {
             path: tmp.clone(),
@@ -104,11 +176,21 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
             path: target.to_path_buf(),
             what: "cannot rename the temporary file into place",
             source,
+        })?;
+        let dir = match target.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        sync_dir(dir).map_err(|source| WriteError {
+            path: dir.to_path_buf(),
+            what: "cannot sync the directory after the rename",
+            source,
         })
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
+    live().unregister(&tmp);
     result
 }
 
@@ -181,6 +263,24 @@ mod tests {
         std::fs::write(temp_path(&target).join("x"), b"block").unwrap();
         assert!(write_atomic(&target, b"new").is_err());
         assert_eq!(std::fs::read(&target).unwrap(), b"old");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn live_temporaries_are_removed_on_request() {
+        // A registry of its own: closing the process-wide one would stop the other tests'
+        // writes.
+        let dir = scratch("live");
+        let tmp = dir.join("d.facetlod.tmp-live");
+        std::fs::write(&tmp, b"partial").unwrap();
+        let mut reg = Live::new();
+        assert!(reg.register(&tmp));
+        let done = dir.join("done.tmp");
+        assert!(reg.register(&done));
+        reg.unregister(&done);
+        assert_eq!(reg.remove_all(), vec![tmp.clone()]);
+        assert!(!tmp.exists());
+        assert!(!reg.register(&dir.join("late.tmp")), "closed: no new write");
         let _ = std::fs::remove_dir_all(&dir);
     }
 
