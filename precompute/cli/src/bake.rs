@@ -12,7 +12,7 @@ use super::BakeArgs;
 use facetlod::bake::batch::{self, BatchRequest, Layers};
 use facetlod::bake::config::RawConfig;
 use facetlod::bake::hash::hex;
-use facetlod::bake::{self, BakeOptions, BakeOutcome, BakeReport, Progress};
+use facetlod::bake::{self, memory, BakeOptions, BakeOutcome, BakeReport, Progress};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -164,6 +164,14 @@ fn print_report(r: &BakeReport, jobs: usize) {
         );
     }
     let t = &r.timings;
+    let peak = match peak_rss() {
+        Some(rss) => format!(", peak RSS {}", memory::human(rss)),
+        None => String::new(),
+    };
+    outln!(
+        "  memory: estimated peak {}{peak}",
+        memory::human(r.memory_estimate)
+    );
     outln!(
         "  time {} wall on {jobs} thread{}: load {}, rendering {}, edge refinement {}, metric {}, \
          writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, {} to all samples)",
@@ -179,6 +187,14 @@ fn print_report(r: &BakeReport, jobs: usize) {
         r.refinement.pixels,
         r.refinement.full_pixels
     );
+}
+
+/// This process's peak resident memory so far (Linux `VmHWM`), if known.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
@@ -217,10 +233,18 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         Some(0) | None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         Some(n) => n,
     };
+    let max_memory = match a.max_memory.as_deref().map(str::trim) {
+        None => memory::default_limit(),
+        Some(n) if n.eq_ignore_ascii_case("none") => None,
+        Some(text) => {
+            Some(memory::parse_size(text).map_err(|e| anyhow::anyhow!("--max-memory: {e}"))?)
+        }
+    };
     let opts = BakeOptions {
         jobs: threads,
         force: a.force,
         load: a.load.options()?,
+        max_memory,
     };
     let reporter = Reporter::new(a.quiet);
     let total = jobs.len();

@@ -143,6 +143,10 @@ pub struct BakeArgs {
     /// Print the effective settings as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Memory limit: a bake renders fewer views at once to stay under it and refuses to start
+    /// when its estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
+    #[arg(long, value_name = "SIZE", help_heading = "Input limits")]
+    pub max_memory: Option<String>,
     /// What loading may read.
     #[command(flatten)]
     pub load: LoadArgs,
@@ -251,7 +255,9 @@ fn handle_interrupts() {
         std::process::exit(130);
     });
     if let Err(e) = installed {
-        eprintln!("facetlod: warning: no interrupt handler ({e}); a killed bake may leave a .tmp file");
+        eprintln!(
+            "facetlod: warning: no interrupt handler ({e}); a killed bake may leave a .tmp file"
+        );
     }
 }
 

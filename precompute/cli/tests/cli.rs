@@ -406,7 +406,10 @@ fn stop_a_bake(dir: &Path, signal: Option<&str>) -> (std::process::ExitStatus, S
             break;
         }
     }
-    assert!(saw_progress, "the bake reported progress before it was stopped");
+    assert!(
+        saw_progress,
+        "the bake reported progress before it was stopped"
+    );
     // The bake is now in its grid loop (the table is written only at the very end).
     std::thread::sleep(std::time::Duration::from_millis(500));
     match signal {

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::config::{BakeSettings, ViewAggregation};
+use super::memory::MemoryPlan;
 use super::{scatter, BakeError, Chain, Progress};
 use crate::camera::{self, Camera, Projection};
 use crate::metric::{MetricError, MetricPlan, MetricSettings, Viewing};
@@ -158,6 +159,7 @@ pub(super) struct GridBake<'a> {
     metric_settings: MetricSettings,
     directions: [glam::Vec3; 24],
     grid: facetlod_tables::Grid,
+    memory: Option<&'a MemoryPlan>,
 }
 
 impl<'a> GridBake<'a> {
@@ -188,7 +190,14 @@ impl<'a> GridBake<'a> {
                 cameras: s.camera_distances.len(),
                 lods: chain.lods.len(),
             },
+            memory: None,
         }
+    }
+
+    /// Renders as many views at once per distance as `plan` says (default: two per thread).
+    pub(super) fn with_memory_plan(mut self, plan: &'a MemoryPlan) -> Self {
+        self.memory = Some(plan);
+        self
     }
 
     /// Values per view and camera distance: `values[lod][light][obs]`.
@@ -224,7 +233,7 @@ impl<'a> GridBake<'a> {
             },
         };
         for (ci, &dist) in self.s.camera_distances.iter().enumerate() {
-            let results = self.distance(dist, &mut out.stats)?;
+            let results = self.distance(ci, dist, &mut out.stats)?;
             self.reduce(ci, results, &mut out)?;
         }
         self.progress.end();
@@ -237,6 +246,7 @@ impl<'a> GridBake<'a> {
     /// split render/refine/metric. The per-view results come in view order.
     fn distance(
         &self,
+        ci: usize,
         dist: f64,
         stats: &mut LoopStats,
     ) -> Result<Vec<Result<Vec<f64>, BakeError>>, BakeError> {
@@ -247,7 +257,12 @@ impl<'a> GridBake<'a> {
             .map_err(metric_error(self.name, dist))?;
         stats.metric += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
-        let chunk_len = 2 * rayon::current_num_threads().max(1);
+        // The views in flight: memory, not results, depends on it (results are per view).
+        let chunk_len = self
+            .memory
+            .and_then(|m| m.views_at_once(ci))
+            .unwrap_or(2 * rayon::current_num_threads().max(1))
+            .max(1);
         let mut results = Vec::with_capacity(self.s.views.len());
         for chunk in self.s.views.chunks(chunk_len) {
             let t = Instant::now();

@@ -21,6 +21,7 @@ pub mod chain;
 pub mod config;
 mod grid;
 pub mod hash;
+pub mod memory;
 pub mod write;
 
 use std::path::{Path, PathBuf};
@@ -102,6 +103,8 @@ pub struct BakeOptions {
     pub force: bool,
     /// What loading the models may read (URI containment, file and image limits).
     pub load: LoadOptions,
+    /// Memory limit in bytes ([`memory::plan`]); None: none.
+    pub max_memory: Option<u64>,
 }
 
 /// Progress reporting (the CLI draws a bar or prints lines; tests pass [`NoProgress`]).
@@ -229,6 +232,14 @@ pub enum BakeError {
     /// The thread pool.
     #[error("cannot start {0} worker threads")]
     Threads(usize),
+    /// The bake's estimated peak memory is over the limit ([`memory::plan`]).
+    #[error("{name}: {over}")]
+    Memory {
+        /// The job.
+        name: String,
+        /// The estimate and the limit.
+        over: memory::OverLimit,
+    },
 }
 
 /// A loaded LOD chain: the models to compare and the reference they are compared against.
@@ -306,6 +317,8 @@ pub struct BakeReport {
     pub timings: Timings,
     /// Loader warnings.
     pub warnings: Vec<String>,
+    /// The estimated peak memory in bytes ([`memory::plan`]).
+    pub memory_estimate: u64,
 }
 
 /// The result of one job.
@@ -395,7 +408,15 @@ pub fn bake(
         progress.note(w);
     }
     let load = start.elapsed();
-    let mut baked = bake_chain(&job.name, &chain, &job.settings, hash, opts.jobs, progress)?;
+    let mut baked = bake_chain_within(
+        &job.name,
+        &chain,
+        &job.settings,
+        hash,
+        opts.jobs,
+        opts.max_memory,
+        progress,
+    )?;
     let t_write = Instant::now();
     write::write_atomic(&job.output, &baked.bytes)?;
     baked.timings.write += t_write.elapsed();
@@ -413,6 +434,7 @@ pub fn bake(
         refinement: baked.refinement,
         timings: baked.timings,
         warnings: chain.warnings,
+        memory_estimate: baked.memory_estimate,
     })))
 }
 
@@ -433,6 +455,8 @@ pub struct Baked {
     pub refinement: refine::Refinement,
     /// Time split (`load` and `total` left for the caller).
     pub timings: Timings,
+    /// The estimated peak memory in bytes ([`memory::plan`]).
+    pub memory_estimate: u64,
 }
 
 /// Bakes a loaded chain into table bytes, with `jobs` threads (0 = one per core).
@@ -444,12 +468,36 @@ pub fn bake_chain(
     jobs: usize,
     progress: &dyn Progress,
 ) -> Result<Baked, BakeError> {
+    bake_chain_within(name, chain, s, hash, jobs, None, progress)
+}
+
+/// [`bake_chain`] within `max_memory` bytes: fewer views in flight where the window is large,
+/// and an error before any work when even one view at a time would not fit
+/// ([`memory::plan`]). The table's bytes do not depend on the limit.
+pub fn bake_chain_within(
+    name: &str,
+    chain: &Chain,
+    s: &BakeSettings,
+    hash: [u8; 32],
+    jobs: usize,
+    max_memory: Option<u64>,
+    progress: &dyn Progress,
+) -> Result<Baked, BakeError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .thread_name(|i| format!("facetlod-bake-{i}"))
         .build()
         .map_err(|_| BakeError::Threads(jobs))?;
-    pool.install(|| bake_chain_in_pool(name, chain, s, hash, progress))
+    pool.install(|| {
+        let mem =
+            memory::plan(chain, s, rayon::current_num_threads(), max_memory).map_err(|over| {
+                BakeError::Memory {
+                    name: name.to_owned(),
+                    over,
+                }
+            })?;
+        bake_chain_in_pool(name, chain, s, hash, &mem, progress)
+    })
 }
 
 /// [`bake_chain`] on the current thread pool: the renderers, the grid loop, the table.
@@ -458,12 +506,17 @@ fn bake_chain_in_pool(
     chain: &Chain,
     s: &BakeSettings,
     hash: [u8; 32],
+    mem: &memory::MemoryPlan,
     progress: &dyn Progress,
 ) -> Result<Baked, BakeError> {
     let reference = checked_reference(name, chain)?;
     let renderers = Renderers::new(chain)?;
-    let values = GridBake::new(name, chain, reference, s, &renderers, progress).run()?;
-    finish_table(name, chain, s, hash, values)
+    let values = GridBake::new(name, chain, reference, s, &renderers, progress)
+        .with_memory_plan(mem)
+        .run()?;
+    let mut baked = finish_table(name, chain, s, hash, values)?;
+    baked.memory_estimate = mem.peak;
+    Ok(baked)
 }
 
 /// The chain's reference, after checking it has 1 to [`facetlod_tables::MAX_LODS`] LODs.
@@ -540,6 +593,7 @@ fn finish_table(
         rays: stats.rays + stats.refinement.rays,
         refinement: stats.refinement,
         timings,
+        memory_estimate: 0,
     })
 }
 

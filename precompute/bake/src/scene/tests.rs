@@ -948,7 +948,11 @@ fn uris_leaving_the_models_folder_are_refused_unless_allowed() {
     let cases: Vec<(&str, PathBuf, &str)> = vec![
         ("../outside.bin", "../outside.bin".into(), "climbs out"),
         ("%2e%2e/outside.bin", "../outside.bin".into(), "climbs out"),
-        ("sub/../../outside.bin", "../outside.bin".into(), "climbs out"),
+        (
+            "sub/../../outside.bin",
+            "../outside.bin".into(),
+            "climbs out",
+        ),
         (&abs, outside.clone(), "absolute path"),
         (&file_uri, outside.clone(), "file: URI"),
     ];
@@ -982,7 +986,10 @@ fn uris_leaving_the_models_folder_are_refused_unless_allowed() {
         std::os::unix::fs::symlink(&real_outside, &link).unwrap();
         let e = load(&model).unwrap_err().to_string();
         assert!(e.contains("symbolic link"), "{e}");
-        assert_eq!(load_with(&model, &trusted).unwrap().model.triangle_count(), 12);
+        assert_eq!(
+            load_with(&model, &trusted).unwrap().model.triangle_count(),
+            12
+        );
         // A device is never read, even when allowed.
         if Path::new("/dev/zero").exists() {
             let model = external_cube(&root, "file:///dev/zero", Path::new("unused.bin"));
@@ -1002,7 +1009,10 @@ fn image_uris_are_contained_even_when_no_material_uses_them() {
     json["images"] = json!([{"uri": "../../etc/passwd"}]);
     std::fs::write(&model, serde_json::to_vec(&json).unwrap()).unwrap();
     let e = load(&model).unwrap_err().to_string();
-    assert!(e.contains("image 0") && e.contains("../../etc/passwd"), "{e}");
+    assert!(
+        e.contains("image 0") && e.contains("../../etc/passwd"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&root).ok();
 }
 
@@ -1019,7 +1029,10 @@ fn image_dimensions_are_checked_before_decoding() {
     png[29..33].copy_from_slice(&crc.to_be_bytes());
     let w = textured_writer(&png, [1.0; 4]);
     let e = load_w(&w).unwrap_err().to_string();
-    assert!(e.contains("20000 × 20000") && e.contains("--max-image-size"), "{e}");
+    assert!(
+        e.contains("20000 × 20000") && e.contains("--max-image-size"),
+        "{e}"
+    );
     // A real 4 × 4 image against a limit of 2.
     let w = textured_writer(&png_bytes(4, 4, &[128; 48]), [1.0; 4]);
     let small = LoadOptions {
@@ -1038,7 +1051,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= u32::from(b);
         for _ in 0..8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
