@@ -24,6 +24,10 @@ Examples:
   facetlod bake bunny.glb -l bunny-0.1.glb --config examples/bake.toml --samples 1
   facetlod bake --preset preview --print-config > my-bake.toml";
 
+/// The most worker threads `--jobs` takes (more than any machine's cores; a million threads
+/// would exhaust the process before the bake starts).
+const MAX_JOBS: usize = 1024;
+
 /// Progress as an `indicatif` bar (terminal), plain lines (pipes, logs) or nothing (`--quiet`).
 enum Reporter {
     Bar(Mutex<Option<ProgressBar>>),
@@ -228,6 +232,9 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         output: a.output.clone(),
         output_dir: a.output_dir.clone(),
     };
+    if let Some(n) = a.jobs.filter(|&n| n > MAX_JOBS) {
+        anyhow::bail!("--jobs {n} is more than {MAX_JOBS} threads");
+    }
     let jobs = batch::expand(&request, &layers)?;
     let threads = match a.jobs {
         Some(0) | None => std::thread::available_parallelism().map_or(1, |n| n.get()),

@@ -191,6 +191,22 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
     let out_dir = req.output_dir.clone().unwrap_or_else(|| PathBuf::from("."));
     let single_file = req.manifests.is_empty() && req.inputs.len() == 1 && req.inputs[0].is_file();
     if !single_file {
+        let needs_one = !req.lods.is_empty() || req.reference.is_some();
+        if let ([model], true, true) = (req.inputs.as_slice(), req.manifests.is_empty(), needs_one)
+        {
+            // One model that is not a readable file: name it, not the LOD.
+            let message = match std::fs::metadata(model) {
+                Err(e) => format!("cannot read the model: {e}"),
+                Ok(m) if m.is_dir() => {
+                    "is a folder; --lod and --reference need one model file".into()
+                }
+                Ok(_) => "not a regular file".into(),
+            };
+            return Err(BatchError::Input {
+                path: model.clone(),
+                message,
+            });
+        }
         if !req.lods.is_empty() {
             return Err(BatchError::Input {
                 path: req.lods[0].clone(),

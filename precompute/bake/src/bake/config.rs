@@ -566,7 +566,14 @@ pub(crate) fn toml_message(e: &toml::de::Error, text: &str) -> String {
                 .get(..span.start)
                 .map_or(0, |t| t.matches('\n').count())
                 + 1;
-            format!("line {line}: {message}")
+            // The line itself, so that the key is named even where the message does not.
+            let source = text.lines().nth(line - 1).unwrap_or("").trim();
+            if source.is_empty() {
+                format!("line {line}: {message}")
+            } else {
+                let source = crate::scene::uri::shortened(source);
+                format!("line {line} (`{source}`): {message}")
+            }
         }
         None => message,
     }
