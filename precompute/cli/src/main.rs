@@ -206,7 +206,13 @@ where
                 .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
                 .filter(|l| !l.is_empty())
                 .collect();
-            let message = message.join(" ");
+            // Long values (a 100 kB argument) are cut to 80 characters with `…`.
+            let message = message
+                .join(" ")
+                .split(' ')
+                .map(facetlod::scene::uri::shortened)
+                .collect::<Vec<_>>()
+                .join(" ");
             let message = message.trim_start_matches("error: ");
             let message = if message.is_empty() {
                 "invalid arguments"

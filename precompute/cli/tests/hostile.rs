@@ -291,6 +291,8 @@ fn valid_table(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("ok.facetlod")).unwrap()
 }
 
+// Pushed one at a time, in sections, so that each case reads on its own.
+#[allow(clippy::vec_init_then_push)]
 fn corpus(table: &[u8]) -> Vec<Case> {
     use Expect::*;
     let mut c = Vec::new();
@@ -879,6 +881,28 @@ fn corpus(table: &[u8]) -> Vec<Case> {
         ],
         Error("16"),
     ));
+    // Not a number: clap's own error, which would echo the whole value.
+    let long = "x".repeat(100_000);
+    c.push(Case {
+        name: "a 100 kB option value".into(),
+        files: vec![],
+        args: ["select", "ok.facetlod", "--distance", "4", "--light", "100"]
+            .iter()
+            .map(|a| a.to_string())
+            .chain([
+                "--observer".into(),
+                "0.5".into(),
+                "--threshold".into(),
+                long,
+            ])
+            .collect(),
+        expect: Error("--threshold"),
+    });
+    c.push(option_case(
+        "bake --generate-lods with 30 ratios",
+        &["bake", "m.glb", "--generate-lods", &["0.5"; 30].join(",")],
+        Error("16"),
+    ));
     let mut same = vec![
         "bake",
         "m.glb",
@@ -995,6 +1019,148 @@ fn every_hostile_input_gets_a_clear_answer_within_bounded_memory() {
     assert!(
         peak <= PEAK_RSS_BOUND,
         "peak RSS {peak} bytes over {PEAK_RSS_BOUND}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A procedural cylinder as a GLB.
+fn cylinder_glb(radius: f32, half_height: f32, segments: u32) -> Vec<u8> {
+    let m = facetlod::procedural::cylinder_with(radius, half_height, segments, true);
+    let p: Vec<[f32; 3]> = m.positions.iter().map(|v| v.to_array()).collect();
+    let n: Vec<[f32; 3]> = m.normals.iter().map(|v| v.to_array()).collect();
+    let idx: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+    let mut w = GltfWriter::new();
+    w.add_triangle_mesh(&p, Some(&n), &idx, json!({"name": m.name}));
+    w.to_glb()
+}
+
+/// This process's child's resident set in bytes (Linux), sampled while it runs.
+fn rss_of(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+}
+
+/// The soak test: one batch bake of a folder of generated models (`FACETLOD_SOAK_MODELS`,
+/// default 200, one in 20 of them broken) on `--preset preview` (`FACETLOD_SOAK_ARGS` adds
+/// flags, e.g. `--viewport-height 120` for a shorter run): every good table is written, every
+/// bad model is listed by name, and the resident memory sampled over the run stays flat (the
+/// last quarter's peak within 10 % + 16 MiB of the first quarter's). About 50 minutes on 2 cores
+/// at the defaults:
+///
+/// ```text
+/// cargo test --release -p facetlod --test hostile -- --ignored --nocapture soak
+/// ```
+#[test]
+#[ignore = "a soak run of minutes; see docs/reliability.md"]
+fn soak_a_batch_bake_of_many_models_with_some_broken() {
+    let count: usize = std::env::var("FACETLOD_SOAK_MODELS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200);
+    let extra: Vec<String> = std::env::var("FACETLOD_SOAK_ARGS")
+        .map(|v| v.split_whitespace().map(str::to_owned).collect())
+        .unwrap_or_default();
+    let root = std::env::temp_dir().join(format!("facetlod-soak-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let models = root.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    let mut good = Vec::new();
+    let mut bad = Vec::new();
+    for i in 0..count {
+        let name = format!("m{i:03}");
+        // Every model has a coarser LOD beside it (`NAME-0.5.glb`, the folder convention).
+        let segments = 24 + (i as u32 % 40);
+        let lod = cylinder_glb(1.0, 1.0 + 0.01 * i as f32, segments / 2);
+        std::fs::write(models.join(format!("{name}-0.5.glb")), lod).unwrap();
+        let model = if i % 20 == 7 {
+            bad.push(name.clone());
+            match (i / 20) % 4 {
+                0 => b"not a model".to_vec(),
+                1 => {
+                    let mut g = cylinder_glb(1.0, 1.0, segments);
+                    g.truncate(g.len() / 2);
+                    g
+                }
+                2 => glb(2, None, &[(JSON_CHUNK, b"{\"asset\": 7}")]),
+                _ => {
+                    let mut g = cylinder_glb(1.0, 1.0, segments);
+                    g[4] = 9; // container version 9
+                    g
+                }
+            }
+        } else {
+            good.push(name.clone());
+            cylinder_glb(1.0, 1.0 + 0.01 * i as f32, segments)
+        };
+        std::fs::write(models.join(format!("{name}.glb")), model).unwrap();
+    }
+    let out_dir = root.join("tables");
+    let child = Command::new(BIN)
+        .args([
+            "bake",
+            "models",
+            "--output-dir",
+            "tables",
+            "--preset",
+            "preview",
+            "--quiet",
+        ])
+        .args(&extra)
+        .current_dir(&root)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let sampler = std::thread::spawn(move || {
+        let mut samples = Vec::new();
+        while let Some(rss) = rss_of(pid) {
+            samples.push(rss);
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        samples
+    });
+    let started = Instant::now();
+    let out = child.wait_with_output().unwrap();
+    let samples = sampler.join().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.status.success(), "bad models must fail the batch");
+    for name in &good {
+        let table = std::fs::read(out_dir.join(format!("{name}.facetlod")))
+            .unwrap_or_else(|e| panic!("{name}: no table: {e}"));
+        facetlod_tables::Table::open(&table).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    for name in &bad {
+        assert!(
+            !out_dir.join(format!("{name}.facetlod")).exists(),
+            "{name}: a broken model got a table"
+        );
+        assert!(
+            stderr.lines().any(|l| l.contains(&format!("{name}.glb"))),
+            "{name} not listed: {stderr}"
+        );
+    }
+    let quarter = (samples.len() / 4).max(1);
+    let first = samples[..quarter].iter().copied().max().unwrap_or(0);
+    let last = samples[samples.len() - quarter..]
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(0);
+    eprintln!(
+        "soak: {count} models ({} broken) in {:.0} s; {} RSS samples, peak {:.1} MiB in the \
+         first quarter, {:.1} MiB in the last",
+        bad.len(),
+        started.elapsed().as_secs_f64(),
+        samples.len(),
+        first as f64 / (1 << 20) as f64,
+        last as f64 / (1 << 20) as f64
+    );
+    assert!(
+        last <= first + first / 10 + (16 << 20),
+        "memory grew over the run: {first} → {last} bytes"
     );
     let _ = std::fs::remove_dir_all(&root);
 }

@@ -68,6 +68,19 @@ pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, Bak
             lods,
             reference,
         } => {
+            // Counted before anything is loaded (a list of 100 LOD files is refused at once).
+            let count = 1 + match lods {
+                LodSource::Files(f) => f.len(),
+                LodSource::Generate(r) => r.len(),
+                LodSource::Embedded => 0,
+            };
+            if count > facetlod_tables::MAX_LODS {
+                return Err(BakeError::TooManyLods {
+                    name: file_stem(model),
+                    count,
+                    max: facetlod_tables::MAX_LODS,
+                });
+            }
             let reference = reference.as_deref();
             let mut same = Vec::new();
             let chain = match lods {
