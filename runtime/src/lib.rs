@@ -33,6 +33,9 @@
 //! # Ok::<(), facetlod_runtime::Error>(())
 //! ```
 //!
+//! Another display than the table's (a 4K monitor, a TV, a phone) converts by equal pixels per
+//! degree with [`Display`] and [`Selector::display_query`] (SPEC §4).
+//!
 //! Bad input never panics: see [`Selector::select`], [`Selector::probability`], [`Projection`] and
 //! [`Hysteresis::select`] for what NaN, infinite, zero and negative values give. Per-view tables are
 //! selected on the *nearest* of the 24 views to [`Query::view_direction`] (see `docs/runtime.md`).
@@ -40,11 +43,13 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod display;
 mod hysteresis;
 mod ln;
 mod projection;
 mod selector;
 
+pub use display::Display;
 /// The error of [`Selector::open`]: why bytes are not a valid table (`Copy`, `Display`,
 /// `core::error::Error`).
 pub use facetlod_tables::TableError as Error;

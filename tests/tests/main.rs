@@ -6,5 +6,6 @@
 mod bunny_bake;
 mod convergence;
 mod cylinder_trends;
+mod display_pitch;
 mod silhouettes;
 mod spot_masking;

@@ -39,6 +39,7 @@ pub fn stdout_result(result: std::io::Result<()>) {
 
 mod bake;
 mod check;
+mod display;
 // Some plotting helpers serve only the figure examples (`examples/`, which include this file).
 #[allow(dead_code)]
 mod figure;

@@ -14,7 +14,9 @@ Examples:
   facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 12 --threshold 0.25
   facetlod select bunny.facetlod --light 30 --observer 0.7 --distance 8 --fov 90 --viewport 1440 --threshold 0.1
   facetlod select bunny.facetlod --light 100 --observer 0.5 --world-distance 30 --radius 1.5 --threshold 0.25
-  facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 6 --threshold 0.25 --json";
+  facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 6 --threshold 0.25 --json
+  facetlod select bunny.facetlod --display desktop-4k-27 --distance 12 --threshold 0.25
+  facetlod select bunny.facetlod --display tv-4k-65 --observer 3 --distance 12 --threshold 0.25";
 
 /// `facetlod select`.
 #[derive(Debug, Args)]
@@ -22,11 +24,14 @@ pub struct SelectArgs {
     /// The table file.
     pub table: PathBuf,
     /// Light level L in cd/m² (display luminance of a white surface lit head-on).
-    #[arg(long, value_name = "L")]
-    pub light: f32,
+    #[arg(long, value_name = "L", required_unless_present = "display")]
+    pub light: Option<f32>,
     /// Observer distance d in metres (eye to screen).
-    #[arg(long, value_name = "M")]
-    pub observer: f32,
+    #[arg(long, value_name = "M", required_unless_present = "display")]
+    pub observer: Option<f32>,
+    /// The display (default: the table's own pitch).
+    #[command(flatten)]
+    pub display: crate::display::DisplayArgs,
     /// Camera distance D in bounding radii (at the table's projection unless --fov/--viewport).
     #[arg(long, value_name = "D", required_unless_present = "world_distance")]
     pub distance: Option<f32>,
@@ -73,6 +78,9 @@ pub struct SelectOutput {
     pub triangles: u32,
     /// The interpolated probability of every LOD.
     pub probabilities: Vec<f32>,
+    /// The viewing condition (light, observer, display pitch) and the observer distance on the
+    /// table's axis.
+    pub viewing: crate::display::Resolved,
 }
 
 /// Runs the query through the runtime crate.
@@ -94,7 +102,10 @@ pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
              --viewport > 0, --radius > 0)"
         );
     }
-    let mut q = Query::new(a.light, a.observer, d_ref);
+    let viewing = a
+        .display
+        .resolve(&selector, a.light, a.observer, None, None)?;
+    let mut q = Query::new(viewing.light, viewing.table_observer, d_ref);
     if let Some(v) = &a.view_dir {
         q = q.with_view_direction(check::direction("--view-dir", v)?);
     }
@@ -113,12 +124,11 @@ pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
         reference_camera_distance: d_ref,
         triangles: selector.table().triangle_count(sel.lod).unwrap_or(0),
         probabilities,
+        viewing,
     })
 }
 
 pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
-    check::positive("--light", a.light.into())?;
-    check::positive("--observer", a.observer.into())?;
     check::probability("--threshold", a.threshold.into())?;
     for (name, v) in [
         ("--distance", a.distance),
@@ -163,5 +173,15 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
         out.reference_camera_distance,
         all.join(", ")
     );
+    let v = &out.viewing;
+    if v.table_observer != v.observer {
+        outln!(
+            "  display pitch {:.3} mm at {} m: the table's observer distance {:.3} m (equal pixels \
+             per degree)",
+            v.pixel_pitch * 1000.0,
+            v.observer,
+            v.table_observer
+        );
+    }
     Ok(())
 }

@@ -19,7 +19,8 @@ pub(super) const EXAMPLES: &str = "\
 Examples:
   facetlod tune bunny.facetlod --threshold 0.25
   facetlod tune bunny.facetlod --threshold 0.05,0.1,0.25,0.5 --light 300 --observer 0.7 --plot tune.png
-  facetlod tune bunny.facetlod --budget 20000          # smallest threshold averaging ≤ 20000 triangles";
+  facetlod tune bunny.facetlod --budget 20000          # smallest threshold averaging ≤ 20000 triangles
+  facetlod tune bunny.facetlod --threshold 0.25 --display phone-6   # a phone's pitch, distance and light";
 
 /// The most camera distances a sweep takes (`--steps`): far more than a plot can show.
 const MAX_STEPS: usize = 100_000;
@@ -38,12 +39,15 @@ pub struct TuneArgs {
         required_unless_present = "budget"
     )]
     pub threshold: Vec<f32>,
-    /// Light level L in cd/m² (default 100: a typical SDR white).
-    #[arg(long, value_name = "L", default_value_t = 100.0)]
-    pub light: f32,
-    /// Observer distance d in metres (default 0.5).
-    #[arg(long, value_name = "M", default_value_t = 0.5)]
-    pub observer: f32,
+    /// Light level L in cd/m² (default 100: a typical SDR white, or the --display preset's).
+    #[arg(long, value_name = "L")]
+    pub light: Option<f32>,
+    /// Observer distance d in metres (default 0.5, or the --display preset's).
+    #[arg(long, value_name = "M")]
+    pub observer: Option<f32>,
+    /// The display (default: the table's own pitch).
+    #[command(flatten)]
+    pub display: crate::display::DisplayArgs,
     /// Write a PNG plot of probability against camera distance per LOD, with the thresholds.
     #[arg(long, value_name = "PNG")]
     pub plot: Option<PathBuf>,
@@ -78,8 +82,6 @@ fn print_report(r: &ThresholdReport, tris: &[f64]) {
 }
 
 pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
-    crate::check::positive("--light", a.light.into())?;
-    crate::check::positive("--observer", a.observer.into())?;
     for &t in &a.threshold {
         check::probability("--threshold", t.into())?;
     }
@@ -92,14 +94,18 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let sweep = Sweep::new(selector, a.light, a.observer, a.steps);
+    let v = a
+        .display
+        .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
+    let sweep = Sweep::new(selector, v.light, v.table_observer, a.steps);
     let tris: Vec<f64> = sweep.triangles().to_vec();
     let (d0, d1) = sweep.range();
     let reports: Vec<ThresholdReport> = a.threshold.iter().map(|&t| sweep.analyse(t)).collect();
     let budget = a.budget.map(|b| (b, sweep.budget(b)));
     if a.json {
         let v = serde_json::json!({
-            "light": a.light, "observer": a.observer,
+            "light": v.light, "observer": v.observer,
+            "pixel_pitch": v.pixel_pitch, "table_observer": v.table_observer,
             "sweep": { "from": d0, "to": d1, "steps": a.steps, "spacing": "log" },
             "triangles": tris,
             "thresholds": reports,
@@ -111,10 +117,18 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
             "{}: L = {} cd/m², d = {} m, camera distance D from {d0} to {d1} bounding radii \
              ({} log-spaced steps)",
             a.table.display(),
-            a.light,
-            a.observer,
+            v.light,
+            v.observer,
             a.steps
         );
+        if v.table_observer != v.observer {
+            outln!(
+                "  display pitch {:.3} mm: the table's observer distance {:.3} m (equal pixels per \
+                 degree)",
+                v.pixel_pitch * 1000.0,
+                v.table_observer
+            );
+        }
         for r in &reports {
             print_report(r, &tris);
         }
@@ -133,10 +147,15 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.plot {
         let mut plot = LinePlot {
             title: format!(
-                "{}: L = {} cd/m², d = {} m",
+                "{}: L = {} cd/m², d = {} m{}",
                 a.table.display(),
-                a.light,
-                a.observer
+                v.light,
+                v.observer,
+                if v.table_observer == v.observer {
+                    String::new()
+                } else {
+                    format!(", pitch {:.3} mm", v.pixel_pitch * 1000.0)
+                }
             ),
             x_label: "camera distance D (bounding radii)".into(),
             y_label: "probability of visibility".into(),

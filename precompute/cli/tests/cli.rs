@@ -314,6 +314,35 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
         assert_eq!(v["outside_grid"].as_bool(), Some(rt.outside_grid));
     }
 
+    // --display: the preset's pitch, distance and light, converted by the runtime's `Display`.
+    let o = run(
+        &dir,
+        &[
+            "select",
+            "facetlod-demo.facetlod",
+            "--display",
+            "desktop-4k-27",
+            "--distance",
+            "5",
+            "--threshold",
+            "0.3",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let monitor = facetlod_runtime::Display::from_panel(27.0, 3840.0, 2160.0, 200.0);
+    let q = selector.display_query(&monitor, 0.6, 100.0, 5.0);
+    let rt = selector.select(&q, 0.3);
+    assert_eq!(v["lod"].as_u64(), Some(rt.lod as u64));
+    assert_eq!(
+        v["probability"].as_f64().map(|p| p as f32),
+        Some(rt.probability)
+    );
+    let table_d = v["viewing"]["table_observer"].as_f64().unwrap() as f32;
+    assert_eq!(table_d, q.observer_distance);
+    assert!((table_d / 0.6 - 0.277 / 0.1557).abs() < 0.01, "{table_d}");
+
     // inspect in words and JSON.
     let o = run(&dir, &["inspect", "facetlod-demo.facetlod"]);
     let text = stdout(&o);
