@@ -62,3 +62,33 @@ impl Rng {
         (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
     }
 }
+
+/// `png` (a valid PNG) with its header claiming `width × height` texels, the header chunk's
+/// CRC-32 recomputed so that a decoder reads the claim: a small file that says it is huge.
+/// IHDR's width and height are at bytes 16..24 (after the 8-byte signature and the chunk's
+/// length and type), followed by the CRC over type and data (bytes 12..29).
+pub fn png_claiming(mut png: Vec<u8>, width: u32, height: u32) -> Vec<u8> {
+    if png.len() >= 33 {
+        png[16..20].copy_from_slice(&width.to_be_bytes());
+        png[20..24].copy_from_slice(&height.to_be_bytes());
+        let crc = crc32(&png[12..29]);
+        png[29..33].copy_from_slice(&crc.to_be_bytes());
+    }
+    png
+}
+
+/// CRC-32 (ISO 3309, the PNG chunk checksum), bitwise.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}

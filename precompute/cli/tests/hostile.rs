@@ -153,30 +153,9 @@ fn png(w: u32, h: u32) -> Vec<u8> {
     out.into_inner()
 }
 
-/// CRC-32 (ISO 3309, PNG's chunk checksum), bitwise.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
-}
-
 /// A 1 × 1 PNG whose header claims `side × side` texels (with a valid header CRC).
 fn png_claiming(side: u32) -> Vec<u8> {
-    let mut p = png(1, 1);
-    p[16..20].copy_from_slice(&side.to_be_bytes());
-    p[20..24].copy_from_slice(&side.to_be_bytes());
-    let crc = crc32(&p[12..29]);
-    p[29..33].copy_from_slice(&crc.to_be_bytes());
-    p
+    facetlod::test_util::png_claiming(png(1, 1), side, side)
 }
 
 /// A GLB container from raw parts: header (magic, version, declared length) and chunks.

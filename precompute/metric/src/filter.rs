@@ -40,6 +40,24 @@ pub fn min_padding(pixels_per_degree: f64) -> usize {
     (pixels_per_degree / 2.0).ceil().max(0.0) as usize
 }
 
+/// The padding SPEC §2.6 needs for every viewing in `viewings`: `ceil(ppd_max / 2)`.
+fn padding_for<'a>(viewings: impl IntoIterator<Item = &'a Viewing>) -> Result<usize, MetricError> {
+    let mut ppd_max: f64 = 0.0;
+    for v in viewings {
+        v.validate()?;
+        ppd_max = ppd_max.max(v.pixels_per_degree());
+    }
+    Ok(min_padding(ppd_max))
+}
+
+/// The 2-3-5-smooth padded size of a `width × height` image with `min_pad` pixels on each side.
+fn padded_size(width: usize, height: usize, min_pad: usize) -> (usize, usize) {
+    (
+        smooth_size(width + 2 * min_pad),
+        smooth_size(height + 2 * min_pad),
+    )
+}
+
 /// The smallest integer ≥ `n` whose only prime factors are 2, 3 and 5 (SPEC §2.6).
 pub fn smooth_size(n: usize) -> usize {
     let mut m = n.max(1);
@@ -96,8 +114,7 @@ impl SignalPlan {
         if width == 0 || height == 0 {
             return Err(MetricError::EmptyImage);
         }
-        let pw = smooth_size(width + 2 * min_pad);
-        let ph = smooth_size(height + 2 * min_pad);
+        let (pw, ph) = padded_size(width, height, min_pad);
         let mut real = RealFftPlanner::<f32>::new();
         let mut cplx = FftPlanner::<f32>::new();
         let r2c = real.plan_fft_forward(pw);
@@ -133,12 +150,17 @@ impl SignalPlan {
         height: usize,
         viewings: impl IntoIterator<Item = &'a Viewing>,
     ) -> Result<Self, MetricError> {
-        let mut ppd_max: f64 = 0.0;
-        for v in viewings {
-            v.validate()?;
-            ppd_max = ppd_max.max(v.pixels_per_degree());
-        }
-        Self::new(width, height, min_padding(ppd_max))
+        Self::new(width, height, padding_for(viewings)?)
+    }
+
+    /// The padded size `(PW, PH)` that [`SignalPlan::for_viewings`] would plan, without planning
+    /// the FFTs (for memory estimates).
+    pub fn padded_size_for<'a>(
+        width: usize,
+        height: usize,
+        viewings: impl IntoIterator<Item = &'a Viewing>,
+    ) -> Result<(usize, usize), MetricError> {
+        Ok(padded_size(width, height, padding_for(viewings)?))
     }
 
     /// Image width.

@@ -181,8 +181,25 @@ pub unsafe extern "C" fn facetlod_triangle_count(table: *const FacetlodTable, lo
         .unwrap_or(0)
 }
 
-fn write_selection(out: *mut FacetlodSelection, s: facetlod_runtime::Selection) {
-    // SAFETY: callers checked `out` is non-null; it points to writable storage by contract.
+/// The selector in `table` and `out`, or `NullPointer` when either is null; then `select`'s
+/// answer written to `out`.
+///
+/// # Safety
+/// `table` as for [`selector`]; `out` null or writable.
+unsafe fn select_into(
+    table: *const FacetlodTable,
+    out: *mut FacetlodSelection,
+    select: impl FnOnce(&Selector<'_>) -> facetlod_runtime::Selection,
+) -> FacetlodStatus {
+    // SAFETY: forwarded contract.
+    let Some(s) = (unsafe { selector(table) }) else {
+        return FacetlodStatus::NullPointer;
+    };
+    if out.is_null() {
+        return FacetlodStatus::NullPointer;
+    }
+    let s = select(s);
+    // SAFETY: `out` is non-null and writable by contract.
     unsafe {
         out.write(FacetlodSelection {
             lod: s.lod as u32,
@@ -190,6 +207,7 @@ fn write_selection(out: *mut FacetlodSelection, s: facetlod_runtime::Selection) 
             outside_grid: u32::from(s.outside_grid),
         })
     };
+    FacetlodStatus::Ok
 }
 
 /// The coarsest LOD whose probability at (light `light` cd/m², observer `observer` m, camera
@@ -207,17 +225,11 @@ pub unsafe extern "C" fn facetlod_select(
     out: *mut FacetlodSelection,
 ) -> FacetlodStatus {
     // SAFETY: forwarded contract.
-    let Some(s) = (unsafe { selector(table) }) else {
-        return FacetlodStatus::NullPointer;
-    };
-    if out.is_null() {
-        return FacetlodStatus::NullPointer;
+    unsafe {
+        select_into(table, out, |s| {
+            s.select(&Query::new(light, observer, camera_distance), threshold)
+        })
     }
-    write_selection(
-        out,
-        s.select(&Query::new(light, observer, camera_distance), threshold),
-    );
-    FacetlodStatus::Ok
 }
 
 /// [`facetlod_select`] with a view direction (object space, centre → camera) for per-view tables.
@@ -236,17 +248,10 @@ pub unsafe extern "C" fn facetlod_select_view(
     threshold: f32,
     out: *mut FacetlodSelection,
 ) -> FacetlodStatus {
-    // SAFETY: forwarded contract.
-    let Some(s) = (unsafe { selector(table) }) else {
-        return FacetlodStatus::NullPointer;
-    };
-    if out.is_null() {
-        return FacetlodStatus::NullPointer;
-    }
     let q =
         Query::new(light, observer, camera_distance).with_view_direction([view_x, view_y, view_z]);
-    write_selection(out, s.select(&q, threshold));
-    FacetlodStatus::Ok
+    // SAFETY: forwarded contract.
+    unsafe { select_into(table, out, |s| s.select(&q, threshold)) }
 }
 
 /// The interpolated probability of LOD `lod` at the query.
@@ -311,19 +316,15 @@ pub unsafe extern "C" fn facetlod_select_hysteresis(
     margin: f32,
     out: *mut FacetlodSelection,
 ) -> FacetlodStatus {
-    // SAFETY: forwarded contract.
-    let Some(s) = (unsafe { selector(table) }) else {
-        return FacetlodStatus::NullPointer;
-    };
-    if state.is_null() || out.is_null() {
+    if state.is_null() {
         return FacetlodStatus::NullPointer;
     }
-    // SAFETY: an initialised Hysteresis by contract (its every bit pattern written by
-    // `facetlod_hysteresis_init` or this function).
+    // SAFETY: an initialised Hysteresis by contract (written by `facetlod_hysteresis_init` or
+    // this function).
     let h = unsafe { &mut *state.cast::<Hysteresis>() };
     let q = Query::new(light, observer, camera_distance);
-    write_selection(out, h.select(s, &q, threshold, margin));
-    FacetlodStatus::Ok
+    // SAFETY: forwarded contract.
+    unsafe { select_into(table, out, |s| h.select(s, &q, threshold, margin)) }
 }
 
 /// The camera distance at the table's reference projection of an object whose bounding sphere

@@ -122,11 +122,9 @@ pub fn plan(
     for &d in &s.camera_distances {
         let n = camera::window_size(&proj, d);
         let n2 = (n * n) as u64;
-        let (pw, ph) = match SignalPlan::for_viewings(n, n, &cells) {
-            Ok(p) => (p.padded_width() as u64, p.padded_height() as u64),
-            // Invalid settings are reported by the bake itself; estimate without padding.
-            Err(_) => (n as u64, n as u64),
-        };
+        // Invalid settings are reported by the bake itself; estimate without padding.
+        let (pw, ph) = SignalPlan::padded_size_for(n, n, &cells).unwrap_or((n, n));
+        let (pw, ph) = (pw as u64, ph as u64);
         let bins = (pw / 2 + 1) * ph;
         let plan_bytes = cells.len() as u64 * 4 * bins;
         let masking = if s.masking {

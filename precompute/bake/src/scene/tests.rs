@@ -1020,13 +1020,7 @@ fn image_uris_are_contained_even_when_no_material_uses_them() {
 fn image_dimensions_are_checked_before_decoding() {
     // A PNG header claiming 20000 × 20000 texels over a few bytes of data: refused by the
     // header alone (decoding it would need 4.8 GB of linear RGB).
-    let mut png = png_bytes(1, 1, &[255, 255, 255]);
-    // IHDR's width and height are at bytes 16..24 (after the 8-byte signature and the chunk's
-    // length and type), followed by the chunk's CRC-32 over type and data (bytes 12..29).
-    png[16..20].copy_from_slice(&20_000u32.to_be_bytes());
-    png[20..24].copy_from_slice(&20_000u32.to_be_bytes());
-    let crc = crc32(&png[12..29]);
-    png[29..33].copy_from_slice(&crc.to_be_bytes());
+    let png = crate::test_util::png_claiming(png_bytes(1, 1, &[255, 255, 255]), 20_000, 20_000);
     let w = textured_writer(&png, [1.0; 4]);
     let e = load_w(&w).unwrap_err().to_string();
     assert!(
@@ -1043,20 +1037,4 @@ fn image_dimensions_are_checked_before_decoding() {
     let e = doc.load_scene().unwrap_err().to_string();
     assert!(e.contains("4 × 4") && e.contains("2 × 2"), "{e}");
     assert!(load_w(&w).unwrap().model.materials[0].texture.is_some());
-}
-
-/// CRC-32 (ISO 3309, the PNG chunk checksum), bitwise.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
 }
