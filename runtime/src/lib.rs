@@ -48,6 +48,7 @@ mod hysteresis;
 mod ln;
 mod projection;
 mod selector;
+mod switch;
 
 pub use display::Display;
 /// The error of [`Selector::open`]: why bytes are not a valid table (`Copy`, `Display`,
@@ -60,3 +61,4 @@ pub use facetlod_tables::{
 pub use hysteresis::Hysteresis;
 pub use projection::{camera_distance_in_radii, Projection};
 pub use selector::{Estimate, Query, Selection, Selector};
+pub use switch::{Switches, SWITCH_SWEEP_STEPS};

@@ -38,6 +38,23 @@ impl Projection {
         libm::sqrtf(1.0 + (d - 1.0) * (d + 1.0) * self.scale_sq)
     }
 
+    /// The inverse of [`reference_distance`](Self::reference_distance): the camera distance `D` (in
+    /// bounding radii) at this projection that matches `D_ref` on the table's axis,
+    /// `sqrt(1 + (D_ref² − 1) / scale²)`. The same values pass through unchanged (`D_ref ≤ 1`, `+∞`,
+    /// NaN); an invalid projection gives NaN. Engines that switch LODs by distance use it to place
+    /// a table's switch distances in their own camera.
+    #[inline]
+    pub fn distance_for_reference(&self, reference_distance: f32) -> f32 {
+        let d = reference_distance;
+        if self.scale_sq.is_nan() {
+            return f32::NAN;
+        }
+        if !(d > 1.0 && d < f32::INFINITY) {
+            return d;
+        }
+        libm::sqrtf(1.0 + (d - 1.0) * (d + 1.0) / self.scale_sq)
+    }
+
     /// `D_ref` for an object whose bounding sphere (the one the table was baked with, scaled to the
     /// world) has radius `bounding_radius`, its centre `world_distance` from the camera (same units).
     #[inline]

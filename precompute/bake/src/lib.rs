@@ -3,8 +3,8 @@
 //! re-exported as [`metric`]), and write a table that the `facetlod-runtime` crate reads in place.
 //!
 //! One module per pipeline stage (see `docs/architecture.md`):
-//! [`scene`] → [`lod`] → [`camera`] → [`render`] → [`metric`] → [`bake`], and [`tune`] on the
-//! baked table. The `facetlod` binary (package `facetlod`) is a thin command line over them.
+//! [`scene`] → [`lod`] → [`camera`] → [`render`] → [`metric`] → [`bake`], and [`tune`] and
+//! [`export`] on the baked table. The `facetlod` binary (package `facetlod`) is a thin command line over them.
 //!
 //! ```no_run
 //! use facetlod::bake::{self, config::Preset, ChainSource, NoProgress};
@@ -19,6 +19,7 @@
 
 pub mod bake;
 pub mod camera;
+pub mod export;
 pub mod lod;
 pub mod procedural;
 pub mod render;

@@ -31,6 +31,18 @@ pub enum DisplayPreset {
     Phone6,
 }
 
+impl DisplayPreset {
+    /// The panel's height in pixels (a game's viewport height on it, full screen).
+    pub fn panel_height_px(self) -> f32 {
+        match self {
+            Self::Desktop1080p24 | Self::Phone6 => 1080.0,
+            Self::Desktop1440p27 => 1440.0,
+            Self::Desktop4k27 | Self::Tv4k65 => 2160.0,
+            Self::Handheld800p7 => 800.0,
+        }
+    }
+}
+
 /// What a preset stands for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Viewing {

@@ -40,6 +40,7 @@ pub fn stdout_result(result: std::io::Result<()>) {
 mod bake;
 mod check;
 mod display;
+mod export;
 // Some plotting helpers serve only the figure examples (`examples/`, which include this file).
 #[allow(dead_code)]
 mod figure;
@@ -69,6 +70,7 @@ Examples:
   facetlod inspect bunny.facetlod
   facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 12 --threshold 0.25
   facetlod tune bunny.facetlod --threshold 0.1,0.25,0.5 --plot tune.png
+  facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/";
 
 /// The `facetlod` command line.
@@ -95,6 +97,9 @@ pub enum Command {
     /// Threshold tuning: switch distances, triangles drawn, a plot, a triangle budget.
     #[command(after_help = tune::EXAMPLES, allow_negative_numbers = true)]
     Tune(tune::TuneArgs),
+    /// Switch distances for an engine: Unity, Unreal, Godot, Bevy, three.js, glTF, JSON, CSV.
+    #[command(after_help = export::EXAMPLES, allow_negative_numbers = true)]
+    Export(export::ExportArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
@@ -228,6 +233,7 @@ where
         Command::Inspect(a) => inspect::run(a),
         Command::Select(a) => select::run(a),
         Command::Tune(a) => tune::run(a),
+        Command::Export(a) => export::run(a),
         Command::Signal(a) => signal::run(a),
     }
 }

@@ -50,6 +50,9 @@ typedef enum FacetlodStatus {
   FACETLOD_STATUS_INVALID_AXIS = 12,
   // An LOD index past the table's LODs.
   FACETLOD_STATUS_NO_SUCH_LOD = 13,
+  // The output array is shorter than needed (what fits was written; the length says how many
+  // are needed).
+  FACETLOD_STATUS_BUFFER_TOO_SMALL = 14,
 } FacetlodStatus;
 
 // Caller-owned storage for an opened table (fill it with [`facetlod_table_open`]). It borrows
@@ -161,6 +164,32 @@ enum FacetlodStatus facetlod_select_hysteresis(const struct FacetlodTable *table
                                                float threshold,
                                                float margin,
                                                struct FacetlodSelection *out);
+
+// A static, NUL-terminated English description of `status` (never null; `"unknown status"` for
+// a value outside the enum).
+const char *facetlod_status_str(uint32_t status);
+
+// The switch distances `D_1 … D_{n−1}` of a table with `n` LODs at light `light` (cd/m²),
+// observer `observer` (m) and threshold `threshold`: `D_j` is the camera distance (bounding
+// radii at the table's projection) from which the runtime selects LOD `j` or coarser to the far
+// end of the camera axis, `INFINITY` when LOD `j` is never reached (see the Rust
+// `Selector::switch_distances`). Writes `min(n − 1, capacity)` values to `out` and `n − 1` to
+// `*out_len`; `BufferTooSmall` when `capacity < n − 1` (`out` may be null when `capacity` is 0,
+// to ask for the length). `*out_monotone` (if not null) is 1 when the runtime's choice never
+// decreased with distance, so that selecting by these distances is exactly the runtime's
+// selection.
+//
+// # Safety
+// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` null or
+// writable; `out_monotone` null or writable.
+enum FacetlodStatus facetlod_switch_distances(const struct FacetlodTable *table,
+                                              float light,
+                                              float observer,
+                                              float threshold,
+                                              float *out,
+                                              size_t capacity,
+                                              size_t *out_len,
+                                              uint32_t *out_monotone);
 
 // The camera distance at the table's reference projection of an object whose bounding sphere
 // has world radius `radius`, its centre `world_distance` from a camera with vertical field of

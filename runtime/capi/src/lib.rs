@@ -81,6 +81,32 @@ pub enum FacetlodStatus {
     InvalidAxis = 12,
     /// An LOD index past the table's LODs.
     NoSuchLod = 13,
+    /// The output array is shorter than needed (what fits was written; the length says how many
+    /// are needed).
+    BufferTooSmall = 14,
+}
+
+impl FacetlodStatus {
+    /// The status's description, as a NUL-terminated string.
+    const fn message(self) -> &'static core::ffi::CStr {
+        match self {
+            Self::Ok => c"success",
+            Self::NullPointer => c"a pointer argument was null",
+            Self::Truncated => c"truncated table: fewer bytes than its header says",
+            Self::BadMagic => c"not a facetlod table (bad magic)",
+            Self::UnsupportedVersion => c"unsupported table format version",
+            Self::BadHeaderSize => c"bad table header size",
+            Self::TrailingBytes => c"more bytes than the table's header says",
+            Self::ChecksumMismatch => c"table checksum mismatch (a damaged file)",
+            Self::UnknownFlags => c"unknown table header flags",
+            Self::InvalidLayout => c"inconsistent table counts, sizes or reserved bytes",
+            Self::OverLimit => c"more axis points or LODs than the format allows",
+            Self::InvalidMetadata => c"a table metadata field out of range",
+            Self::InvalidAxis => c"a table axis value out of its domain or not increasing",
+            Self::NoSuchLod => c"LOD index past the table's LODs",
+            Self::BufferTooSmall => c"output array too short",
+        }
+    }
 }
 
 impl From<Error> for FacetlodStatus {
@@ -325,6 +351,87 @@ pub unsafe extern "C" fn facetlod_select_hysteresis(
     let q = Query::new(light, observer, camera_distance);
     // SAFETY: forwarded contract.
     unsafe { select_into(table, out, |s| h.select(s, &q, threshold, margin)) }
+}
+
+/// A static, NUL-terminated English description of `status` (never null; `"unknown status"` for
+/// a value outside the enum).
+#[no_mangle]
+pub extern "C" fn facetlod_status_str(status: u32) -> *const core::ffi::c_char {
+    const ALL: [FacetlodStatus; 15] = {
+        use FacetlodStatus::*;
+        [
+            Ok,
+            NullPointer,
+            Truncated,
+            BadMagic,
+            UnsupportedVersion,
+            BadHeaderSize,
+            TrailingBytes,
+            ChecksumMismatch,
+            UnknownFlags,
+            InvalidLayout,
+            OverLimit,
+            InvalidMetadata,
+            InvalidAxis,
+            NoSuchLod,
+            BufferTooSmall,
+        ]
+    };
+    ALL.iter()
+        .find(|s| **s as u32 == status)
+        .map_or(c"unknown status", |s| s.message())
+        .as_ptr()
+}
+
+/// The switch distances `D_1 … D_{n−1}` of a table with `n` LODs at light `light` (cd/m²),
+/// observer `observer` (m) and threshold `threshold`: `D_j` is the camera distance (bounding
+/// radii at the table's projection) from which the runtime selects LOD `j` or coarser to the far
+/// end of the camera axis, `INFINITY` when LOD `j` is never reached (see the Rust
+/// `Selector::switch_distances`). Writes `min(n − 1, capacity)` values to `out` and `n − 1` to
+/// `*out_len`; `BufferTooSmall` when `capacity < n − 1` (`out` may be null when `capacity` is 0,
+/// to ask for the length). `*out_monotone` (if not null) is 1 when the runtime's choice never
+/// decreased with distance, so that selecting by these distances is exactly the runtime's
+/// selection.
+///
+/// # Safety
+/// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` null or
+/// writable; `out_monotone` null or writable.
+#[no_mangle]
+pub unsafe extern "C" fn facetlod_switch_distances(
+    table: *const FacetlodTable,
+    light: f32,
+    observer: f32,
+    threshold: f32,
+    out: *mut f32,
+    capacity: usize,
+    out_len: *mut usize,
+    out_monotone: *mut u32,
+) -> FacetlodStatus {
+    // SAFETY: forwarded contract.
+    let Some(s) = (unsafe { selector(table) }) else {
+        return FacetlodStatus::NullPointer;
+    };
+    if out_len.is_null() || (out.is_null() && capacity > 0) {
+        return FacetlodStatus::NullPointer;
+    }
+    let out: &mut [f32] = if capacity == 0 {
+        &mut []
+    } else {
+        // SAFETY: `capacity` writable floats at a non-null `out` by contract.
+        unsafe { core::slice::from_raw_parts_mut(out, capacity) }
+    };
+    let sw = s.switch_distances(light, observer, threshold, out);
+    // SAFETY: non-null and writable by contract.
+    unsafe { out_len.write(sw.needed) };
+    if !out_monotone.is_null() {
+        // SAFETY: non-null and writable by contract.
+        unsafe { out_monotone.write(u32::from(sw.monotone)) };
+    }
+    if sw.written < sw.needed {
+        FacetlodStatus::BufferTooSmall
+    } else {
+        FacetlodStatus::Ok
+    }
 }
 
 /// The camera distance at the table's reference projection of an object whose bounding sphere

@@ -179,5 +179,19 @@ fn c_programs_get_the_rust_runtimes_answers() {
             assert_eq!(word(1), rt.probability.to_bits(), "{name}: query {i} {v:?}");
             assert_eq!(word(2) == 1, rt.outside_grid, "{name}: query {i} {v:?}");
         }
+        // The switch distances of the first 200 queries' (light, observer, threshold), bit for bit.
+        let sw = std::fs::read(work.join(format!("a_{name}.bin.switch"))).unwrap();
+        let n = selector.lod_count() - 1;
+        assert_eq!(sw.len(), 200 * n * 4, "{name}");
+        for (i, (v, rec)) in q.iter().zip(sw.chunks(4 * n)).enumerate() {
+            let mut ds = vec![0.0f32; n];
+            selector.switch_distances(v[0], v[1], v[3], &mut ds);
+            let c: Vec<u32> = rec
+                .chunks(4)
+                .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
+                .collect();
+            let r: Vec<u32> = ds.iter().map(|d| d.to_bits()).collect();
+            assert_eq!(c, r, "{name}: switch distances of query {i} {v:?}");
+        }
     }
 }

@@ -1,4 +1,5 @@
-//! A tiny glTF 2.0 writer for test fixtures (glTF 2.0 specification, §3 and §4.4 GLB).
+//! A tiny glTF 2.0 writer (glTF 2.0 specification, §3 and §4.4 GLB): the LOD chains of
+//! `facetlod export --format gltf` ([`crate::export::gltf`]) and test fixtures.
 //!
 //! Tests across the workspace use it to build small models in code — good ones and deliberately
 //! broken ones (truncated, bad indices, NaN positions, missing buffers…) — instead of shipping

@@ -18,7 +18,6 @@ mod accessor;
 mod bounds;
 mod document;
 mod glb;
-#[cfg(any(test, feature = "test-util"))]
 pub mod gltf_writer;
 mod graph;
 mod material;

@@ -5,6 +5,8 @@
  * usage: capi_test TABLE QUERIES OUT
  *   QUERIES: records of 4 little-endian floats (light, observer, camera distance, threshold)
  *   OUT:     per query, the LOD (uint32), the probability (float) and outside_grid (uint32)
+ *   OUT.switch: for the first 200 queries, the switch distances at its (light, observer,
+ *            threshold): lod_count - 1 floats each
  */
 #include "facetlod.h"
 
@@ -73,6 +75,47 @@ static void check_errors(const unsigned char *bytes, size_t len) {
     CHECK(s.lod == 0 && s.probability == 1.0f && s.outside_grid == 1);
 }
 
+static void check_switch_distances(void) {
+    float d[16];
+    size_t len = 99;
+    unsigned monotone = 7;
+    uint32_t n = facetlod_lod_count(&table);
+    CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, d, 16, &len, &monotone) ==
+          FACETLOD_STATUS_OK);
+    CHECK(len == n - 1 && (monotone == 0 || monotone == 1));
+    /* Each finite switch is where the selection reaches that LOD or coarser. */
+    for (size_t j = 0; j < len; j++) {
+        FacetlodSelection at;
+        if (j > 0) CHECK(d[j] >= d[j - 1]);
+        if (!isinf(d[j])) {
+            CHECK(facetlod_select(&table, 100, 0.5f, d[j], 0.25f, &at) == FACETLOD_STATUS_OK);
+            CHECK(at.lod >= j + 1);
+        }
+    }
+    /* Asking for the length, a short array, and null pointers. */
+    CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, NULL, 0, &len, NULL) ==
+          (n > 1 ? FACETLOD_STATUS_BUFFER_TOO_SMALL : FACETLOD_STATUS_OK));
+    CHECK(len == n - 1);
+    CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, NULL, 4, &len, NULL) ==
+          FACETLOD_STATUS_NULL_POINTER);
+    CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, d, 16, NULL, NULL) ==
+          FACETLOD_STATUS_NULL_POINTER);
+    CHECK(facetlod_switch_distances(NULL, 100, 0.5f, 0.25f, d, 16, &len, NULL) ==
+          FACETLOD_STATUS_NULL_POINTER);
+    /* NaN: LOD 0 everywhere. */
+    CHECK(facetlod_switch_distances(&table, NAN, 0.5f, 0.25f, d, 16, &len, NULL) ==
+          FACETLOD_STATUS_OK);
+    CHECK(isinf(d[0]));
+    /* Every status has a message. */
+    for (uint32_t st = 0; st <= FACETLOD_STATUS_BUFFER_TOO_SMALL; st++) {
+        const char *m = facetlod_status_str(st);
+        CHECK(m != NULL && strlen(m) > 0 && strcmp(m, "unknown status") != 0);
+    }
+    CHECK(strcmp(facetlod_status_str(1000), "unknown status") == 0);
+    CHECK(strcmp(facetlod_status_str(FACETLOD_STATUS_CHECKSUM_MISMATCH),
+                 "table checksum mismatch (a damaged file)") == 0);
+}
+
 static void check_hysteresis(void) {
     FacetlodHysteresis h;
     FacetlodSelection plain, hyst;
@@ -109,8 +152,12 @@ int main(int argc, char **argv) {
     CHECK(facetlod_triangle_count(&table, 0) > facetlod_triangle_count(&table, 1));
     check_errors(bytes, len);
     check_hysteresis();
+    check_switch_distances();
     FILE *out = fopen(argv[3], "wb");
-    if (!out) return 2;
+    char switch_path[4096];
+    snprintf(switch_path, sizeof switch_path, "%s.switch", argv[3]);
+    FILE *switch_out = fopen(switch_path, "wb");
+    if (!out || !switch_out) return 2;
     size_t n = qlen / 16;
     for (size_t i = 0; i < n; i++) {
         float q[4];
@@ -120,8 +167,16 @@ int main(int argc, char **argv) {
         fwrite(&s.lod, 4, 1, out);
         fwrite(&s.probability, 4, 1, out);
         fwrite(&s.outside_grid, 4, 1, out);
+        if (i < 200) {
+            float d[16];
+            size_t len = 0;
+            CHECK(facetlod_switch_distances(&table, q[0], q[1], q[3], d, 16, &len, NULL) ==
+                  FACETLOD_STATUS_OK);
+            fwrite(d, 4, len, switch_out);
+        }
     }
     fclose(out);
+    fclose(switch_out);
     free(bytes);
     free(queries);
     if (failures) {

@@ -1,0 +1,273 @@
+//! `facetlod export TABLE --format F --threshold T`: a table's switch distances for one viewing
+//! condition, in the units and files of Unity, Unreal, Godot, Bevy, three.js and glTF, or as
+//! JSON/CSV ([`facetlod::export`]; formulas in `docs/export.md`).
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use facetlod::bake::{self, ChainSource, LodSource};
+use facetlod::export::{self, ExportSettings, Format, Output, SwitchPlan};
+use facetlod::scene::Bounds;
+use facetlod_runtime::Selector;
+
+use crate::check;
+
+pub(super) const EXAMPLES: &str = "\
+Examples:
+  facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
+  facetlod export bunny.facetlod --format unreal --threshold 0.25 --fov 60 --viewport 1440 -o set_lods.py
+  facetlod export bunny.facetlod --format godot --threshold 0.25 --radius 0.8 -o bunny-lods.tscn
+  facetlod export bunny.facetlod --format threejs --threshold 0.25 --model bunny.glb --display phone-6
+  facetlod export bunny.facetlod --format gltf --threshold 0.25 --model bunny.glb --lod bunny-0.5.glb \\
+      --lod bunny-0.1.glb -o bunny-lod.glb
+  facetlod export facetlod-demo.facetlod --format json --threshold 0.25 --demo";
+
+/// `--format`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FormatArg {
+    /// Unity LODGroup prefab YAML (+ `.meta.yaml`: the importer's lODScreenPercentages).
+    Unity,
+    /// Unreal editor Python script setting the LOD screen sizes (+ `.json`).
+    Unreal,
+    /// Godot 4 `.tscn` fragment with visibility ranges (needs the radius).
+    Godot,
+    /// Bevy `VisibilityRange`s as a `.scn.ron` fragment (+ `.json`; needs the radius).
+    Bevy,
+    /// three.js `LOD.addLevel` arguments as JSON (needs the radius).
+    Threejs,
+    /// The LOD chain as one GLB with MSFT_lod and screen coverages (needs the models).
+    Gltf,
+    /// Every number and the table slice, as JSON.
+    Json,
+    /// One row per exported LOD.
+    Csv,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Unity => Format::Unity,
+            FormatArg::Unreal => Format::Unreal,
+            FormatArg::Godot => Format::Godot,
+            FormatArg::Bevy => Format::Bevy,
+            FormatArg::Threejs => Format::Threejs,
+            FormatArg::Gltf => Format::Gltf,
+            FormatArg::Json => Format::Json,
+            FormatArg::Csv => Format::Csv,
+        }
+    }
+}
+
+/// `facetlod export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The table file.
+    pub table: PathBuf,
+    /// The engine or file format.
+    #[arg(long, short, value_enum)]
+    pub format: FormatArg,
+    /// Visibility threshold τ: each LOD is used from where its probability is ≤ τ.
+    #[arg(long, short, value_name = "T")]
+    pub threshold: f32,
+    /// Hysteresis margin in probability units: moving away an LOD is taken at τ − margin
+    /// (engines with a distance hysteresis or cross-fade get the band between).
+    #[arg(long, value_name = "M", default_value_t = 0.05)]
+    pub margin: f32,
+    /// Light level L in cd/m² (default 100, or the --display preset's).
+    #[arg(long, value_name = "L")]
+    pub light: Option<f32>,
+    /// Observer distance d in metres (default 0.5, or the --display preset's).
+    #[arg(long, value_name = "M")]
+    pub observer: Option<f32>,
+    /// The display (default: the table's own pitch).
+    #[command(flatten)]
+    pub display: crate::display::DisplayArgs,
+    /// The game camera's vertical field of view in degrees (default: the table's).
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f32>,
+    /// The game's viewport height in pixels (default: the --display preset's panel, else the
+    /// table's).
+    #[arg(long, value_name = "PX")]
+    pub viewport: Option<f32>,
+    /// The object's world bounding radius (default: the model's bounding sphere, unscaled).
+    #[arg(long, value_name = "R")]
+    pub radius: Option<f32>,
+    /// LOD 0's model file: its bounding sphere gives the radius and centre; with --format gltf,
+    /// the chain (with --lod / --generate-lods, or its own *_LODn nodes or MSFT_lod).
+    #[arg(long, value_name = "FILE", conflicts_with = "demo")]
+    pub model: Option<PathBuf>,
+    /// An LOD file of the model, finest first (as given to the bake).
+    #[arg(short, long = "lod", value_name = "FILE", requires = "model")]
+    pub lods: Vec<PathBuf>,
+    /// The meshoptimizer ratios the table was baked with (as given to the bake).
+    #[arg(
+        long,
+        value_name = "RATIOS",
+        value_delimiter = ',',
+        conflicts_with = "lods",
+        requires = "model"
+    )]
+    pub generate_lods: Option<Vec<f64>>,
+    /// The built-in demo chain (the table from `facetlod bake` with no model).
+    #[arg(long)]
+    pub demo: bool,
+    /// The output file (extra files of a format go beside it); default: standard output.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// What loading the models may read.
+    #[command(flatten)]
+    pub load: crate::LoadArgs,
+}
+
+/// The path of an extra output: `out` with its extension replaced by `suffix` (`a.yaml` +
+/// `.meta.yaml` → `a.meta.yaml`).
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map_or_else(|| "export".into(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}{suffix}"))
+}
+
+pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
+    let format = Format::from(a.format);
+    check::probability("--threshold", a.threshold.into())?;
+    check::probability("--margin", a.margin.into())?;
+    if let Some(f) = a.fov {
+        if !(f > 0.0 && f < 180.0) {
+            anyhow::bail!("--fov {f} must be in (0, 180) degrees");
+        }
+    }
+    if let Some(h) = a.viewport {
+        check::positive("--viewport", h.into())?;
+    }
+    if let Some(r) = a.radius {
+        check::positive("--radius", r.into())?;
+    }
+    let bytes = super::read_table_file(&a.table)?;
+    let selector =
+        Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let v = a
+        .display
+        .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
+    let load = a.load.options()?;
+    // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
+    let chain = if format == Format::Gltf || a.demo {
+        let source = if a.demo {
+            ChainSource::Demo
+        } else if let Some(model) = &a.model {
+            ChainSource::Files {
+                model: model.clone(),
+                lods: match (&a.generate_lods, a.lods.is_empty()) {
+                    (Some(r), _) => LodSource::Generate(r.clone()),
+                    (None, false) => LodSource::Files(a.lods.clone()),
+                    (None, true) => LodSource::Embedded,
+                },
+                reference: None,
+            }
+        } else {
+            anyhow::bail!(
+                "--format gltf writes the LOD chain: give the models it was baked from \
+                 (--model FILE with --lod FILE.. or --generate-lods), or --demo"
+            );
+        };
+        let chain = bake::load_chain(&source, &load)?;
+        for w in &chain.warnings {
+            eprintln!("warning: {w}");
+        }
+        Some(chain)
+    } else {
+        None
+    };
+    let bounds = match (&chain, &a.model) {
+        (Some(c), _) => c.reference().map(Bounds::of_model),
+        (None, Some(model)) => {
+            let loaded = facetlod::scene::load_with(model, &load)?;
+            for w in &loaded.warnings {
+                eprintln!("warning: {w}");
+            }
+            Some(Bounds::of_model(&loaded.model))
+        }
+        (None, None) => None,
+    };
+    let viewport = a
+        .viewport
+        .or(a.display.display.map(|p| p.panel_height_px()));
+    let settings = ExportSettings {
+        light: v.light,
+        observer: v.table_observer,
+        threshold: a.threshold,
+        margin: a.margin,
+        fov_y_deg: a.fov,
+        viewport_height_px: viewport,
+        radius: a.radius.or(bounds.map(|b| b.radius)),
+        center: bounds.map_or([0.0; 3], |b| b.center.to_array()),
+    };
+    let plan = SwitchPlan::new(&selector, &settings)?;
+    let name = a
+        .model
+        .as_deref()
+        .unwrap_or(&a.table)
+        .file_stem()
+        .map_or_else(|| "object".into(), |s| s.to_string_lossy().into_owned());
+    let name = if a.demo {
+        "facetlod-demo".to_string()
+    } else {
+        name
+    };
+    let outputs = match (&chain, format) {
+        (Some(c), Format::Gltf) => vec![Output {
+            suffix: "",
+            bytes: export::gltf::write(&plan, &name, &c.lods)?,
+        }],
+        _ => export::render(format, &plan, &name)?,
+    };
+    for (lod, why) in &plan.omitted {
+        eprintln!("note: LOD {lod} left out ({why:?})");
+    }
+    if !plan.monotone {
+        eprintln!(
+            "warning: the runtime's choice is not monotone in distance at L = {}, d = {}: the \
+             exported levels are never coarser than it, and finer in places",
+            v.light, v.observer
+        );
+    }
+    match &a.output {
+        None => {
+            if format == Format::Gltf {
+                anyhow::bail!("--format gltf writes a binary GLB: give -o FILE.glb");
+            }
+            for o in &outputs {
+                if o.suffix.is_empty() {
+                    out!("{}", o.text());
+                } else {
+                    eprintln!(
+                        "note: the {} file of this format is written with -o FILE",
+                        o.suffix
+                    );
+                }
+            }
+        }
+        Some(path) => {
+            let mut inputs = vec![a.table.clone()];
+            inputs.extend(a.model.iter().cloned());
+            inputs.extend(a.lods.iter().cloned());
+            for o in &outputs {
+                let target = if o.suffix.is_empty() {
+                    path.clone()
+                } else {
+                    beside(path, o.suffix)
+                };
+                if let Some(i) = inputs.iter().find(|i| bake::write::same_file(i, &target)) {
+                    anyhow::bail!(
+                        "{}: the output would replace the input {}; choose another -o",
+                        target.display(),
+                        i.display()
+                    );
+                }
+                bake::write::write_atomic(&target, &o.bytes)?;
+                eprintln!("wrote {}", target.display());
+            }
+        }
+    }
+    Ok(())
+}
