@@ -40,6 +40,11 @@ pub struct ThresholdReport {
     pub average_triangles: f64,
     /// That as a fraction of LOD 0's count.
     pub fraction_of_lod0: f64,
+    /// For engines that switch by distance: `D_j` for LODs 1.., the distance from which the
+    /// runtime selects LOD `j` or coarser to the sweep's end (`Selector::switch_distances`;
+    /// `+∞`, JSON `null`, when never). Equal to the intervals' ends when the choice never
+    /// decreases with distance.
+    pub switch_distances: Vec<f32>,
 }
 
 /// A log-spaced sweep of camera distances over a table's camera axis at one light level and
@@ -152,9 +157,13 @@ impl<'a> Sweep<'a> {
             to: last,
         });
         let average = lods.iter().map(|&l| self.tris[l]).sum::<f64>() / lods.len().max(1) as f64;
+        let mut switch_distances = vec![0.0; self.selector.lod_count().saturating_sub(1)];
+        self.selector
+            .switch_distances(self.light, self.observer, t, &mut switch_distances);
         ThresholdReport {
             threshold: t,
             intervals,
+            switch_distances,
             average_triangles: average,
             fraction_of_lod0: if self.tris.first().is_some_and(|&t| t > 0.0) {
                 average / self.tris[0]

@@ -73,6 +73,22 @@ fn print_report(r: &ThresholdReport, tris: &[f64]) {
             i.to
         );
     }
+    let switches: Vec<String> = r
+        .switch_distances
+        .iter()
+        .enumerate()
+        .map(|(j, d)| {
+            if d.is_finite() {
+                format!("LOD {} at D {d:.3}", j + 1)
+            } else {
+                format!("LOD {} never", j + 1)
+            }
+        })
+        .collect();
+    outln!(
+        "  switch distances for engines (LOD j or coarser from D on; `facetlod export`): {}",
+        switches.join(", ")
+    );
     outln!(
         "  average triangles drawn over the sweep: {:.0} = {:.1} % of always drawing LOD 0 ({})",
         r.average_triangles,

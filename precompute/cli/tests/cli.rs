@@ -132,6 +132,7 @@ fn help_has_examples_everywhere() {
         &["inspect"],
         &["select"],
         &["tune"],
+        &["export"],
         &["signal"],
     ] {
         let mut args: Vec<&str> = sub.to_vec();
@@ -804,4 +805,99 @@ fn table_reads_are_bounded_to_regular_files_of_a_tables_size() {
         assert!(e.contains("not a regular file"), "{e}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn export_writes_every_format_from_the_runtimes_switch_distances() {
+    let dir = scratch("export");
+    let mut args = vec!["bake"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let table = "facetlod-demo.facetlod";
+    let bytes = std::fs::read(dir.join(table)).unwrap();
+    let selector = Selector::open(&bytes).unwrap();
+    let base = [
+        table,
+        "--threshold",
+        "0.25",
+        "--light",
+        "100",
+        "--observer",
+        "0.5",
+    ];
+    let export = |extra: &[&str]| {
+        let mut a = vec!["export"];
+        a.extend_from_slice(&base);
+        a.extend_from_slice(extra);
+        run(&dir, &a)
+    };
+    // JSON on stdout: the table-axis switch distances are the runtime's, bit for bit.
+    let o = export(&["--format", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let mut d = vec![0f32; selector.lod_count() - 1];
+    selector.switch_distances(100.0, 0.5, 0.25, &mut d);
+    let levels = doc["levels"].as_array().unwrap();
+    assert!(levels.len() >= 2, "{doc}");
+    for l in &levels[1..] {
+        let lod = l["lod"].as_u64().unwrap() as usize;
+        let begin: f32 = l["begin_table"].to_string().parse().unwrap();
+        assert_eq!(begin, d[lod - 1], "LOD {lod}");
+    }
+    // tune prints the same distances.
+    let o = run(
+        &dir,
+        &[
+            "tune",
+            table,
+            "--threshold",
+            "0.25",
+            "--light",
+            "100",
+            "--observer",
+            "0.5",
+        ],
+    );
+    assert!(
+        stdout(&o).contains("switch distances for engines"),
+        "{}",
+        stdout(&o)
+    );
+    // Every format to a file, the second files beside the first.
+    for (format, file, beside) in [
+        ("unity", "u.yaml", Some("u.meta.yaml")),
+        ("unreal", "set_lods.py", Some("set_lods.json")),
+        ("godot", "g.tscn", None),
+        ("bevy", "b.scn.ron", Some("b.scn.json")),
+        ("threejs", "t.json", None),
+        ("gltf", "demo-lod.glb", None),
+        ("csv", "c.csv", None),
+    ] {
+        let o = export(&["--format", format, "--demo", "-o", file]);
+        assert!(o.status.success(), "{format}: {}", stderr(&o));
+        assert!(dir.join(file).is_file(), "{format}: {file}");
+        if let Some(b) = beside {
+            assert!(dir.join(b).is_file(), "{format}: {b}");
+        }
+    }
+    let glb = std::fs::read(dir.join("demo-lod.glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF");
+    // A world-unit format without a radius, glTF without the chain or to stdout, a bad value,
+    // and an output that names the table: one clear line each, the table kept.
+    for (extra, expect) in [
+        (&["--format", "godot"][..], "--radius"),
+        (&["--format", "gltf", "-o", "x.glb"][..], "--model"),
+        (&["--format", "gltf", "--demo"][..], "-o FILE.glb"),
+        (&["--format", "json", "--margin", "-0.1"][..], "--margin"),
+        (&["--format", "json", "--fov", "190"][..], "--fov"),
+        (
+            &["--format", "csv", "--demo", "-o", table][..],
+            "would replace the input",
+        ),
+    ] {
+        let line = error_line(&export(extra));
+        assert!(line.contains(expect), "{extra:?}: {line}");
+    }
+    assert_eq!(std::fs::read(dir.join(table)).unwrap(), bytes);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,8 +3,8 @@
 //! fraction below which each level gives way to the next (what UnityGLTF and Babylon.js read),
 //! plus `extras.facetlod` with the raw switch distances, L, d, τ and the target projection so any
 //! importer can recompute. The meshes are the chain as the bake saw it (node transforms applied,
-//! positions, normals, texture coordinates) with grey materials of the same luminance; textures
-//! and the original materials stay in the source assets. Sources: `docs/export.md`.
+//! positions and normals) with grey materials of the same luminance; textures, texture
+//! coordinates and the original materials stay in the source assets. Sources: `docs/export.md`.
 
 use serde_json::json;
 
@@ -81,13 +81,12 @@ fn mesh(w: &mut GltfWriter, m: &Model, name: &str) -> usize {
     let positions: Vec<[f32; 3]> = m.positions.iter().map(|p| p.to_array()).collect();
     let pos = w.positions(&positions);
     let normals: Vec<f32> = m.normals.iter().flat_map(|n| n.to_array()).collect();
+    set_target(w, pos, ARRAY_BUFFER);
     let mut attributes = json!({ "POSITION": pos });
     if m.normals.len() == m.positions.len() {
-        attributes["NORMAL"] = json!(w.floats(&normals, "VEC3"));
-    }
-    if m.uvs.len() == m.positions.len() {
-        let uvs: Vec<f32> = m.uvs.iter().flat_map(|u| u.to_array()).collect();
-        attributes["TEXCOORD_0"] = json!(w.floats(&uvs, "VEC2"));
+        let n = w.floats(&normals, "VEC3");
+        set_target(w, n, ARRAY_BUFFER);
+        attributes["NORMAL"] = json!(n);
     }
     let material_count = m.materials.len().max(1);
     let mut primitives = Vec::new();
@@ -104,12 +103,25 @@ fn mesh(w: &mut GltfWriter, m: &Model, name: &str) -> usize {
         }
         let material = material(w, &m.materials.get(mat).cloned().unwrap_or_default());
         let indices = w.indices(&idx);
+        set_target(w, indices, ELEMENT_ARRAY_BUFFER);
         primitives
             .push(json!({ "attributes": attributes, "indices": indices, "material": material }));
     }
     let mesh = w.mesh(primitives);
     w.json_mut()["meshes"][mesh]["name"] = json!(name);
     mesh
+}
+
+/// `bufferView.target` for vertex attributes and indices (glTF 2.0 §5.11.5).
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+
+/// Sets the target of accessor `acc`'s buffer view.
+fn set_target(w: &mut GltfWriter, acc: usize, target: u32) {
+    let j = w.json_mut();
+    if let Some(view) = j["accessors"][acc]["bufferView"].as_u64() {
+        j["bufferViews"][view as usize]["target"] = json!(target);
+    }
 }
 
 /// A grey metallic-roughness material of the renderer's luminance (linear).

@@ -448,3 +448,6 @@ pub(crate) fn provenance(plan: &SwitchPlan, name: &str) -> Vec<String> {
     }
     lines
 }
+
+#[cfg(test)]
+mod tests;
