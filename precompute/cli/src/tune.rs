@@ -20,7 +20,8 @@ Examples:
   facetlod tune bunny.facetlod --threshold 0.25
   facetlod tune bunny.facetlod --threshold 0.05,0.1,0.25,0.5 --light 300 --observer 0.7 --plot tune.png
   facetlod tune bunny.facetlod --budget 20000          # smallest threshold averaging ≤ 20000 triangles
-  facetlod tune bunny.facetlod --threshold 0.25 --display phone-6   # a phone's pitch, distance and light";
+  facetlod tune bunny.facetlod --threshold 0.25 --display phone-6   # a phone's pitch, distance and light
+  facetlod tune bunny.facetlod --threshold 0.25 --compare-displays all   # phone, handheld, monitors, TV side by side";
 
 /// The most camera distances a sweep takes (`--steps`): far more than a plot can show.
 const MAX_STEPS: usize = 100_000;
@@ -57,9 +58,118 @@ pub struct TuneArgs {
     /// Camera distances in the sweep (log-spaced over the table's camera axis).
     #[arg(long, value_name = "N", default_value_t = 512)]
     pub steps: usize,
+    /// Also compare display presets side by side (comma-separated, or `all`): each one's
+    /// switch distances at its pitch, viewing distance and light level, on its panel full screen.
+    #[arg(long, value_name = "PRESET,..|all", value_delimiter = ',')]
+    pub compare_displays: Vec<String>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// One display preset's switch distances for one threshold.
+#[derive(Debug, serde::Serialize)]
+struct DisplayRow {
+    display: String,
+    pixel_pitch: f32,
+    observer: f32,
+    light: f32,
+    table_observer: f32,
+    viewport_px: f32,
+    threshold: f32,
+    /// At the table's reference projection.
+    switch_distances_table: Vec<f32>,
+    /// On the panel full screen with the table's FOV.
+    switch_distances: Vec<f32>,
+}
+
+/// `--compare-displays`: the presets named (or all).
+fn compare_displays(
+    names: &[String],
+    selector: &Selector<'_>,
+    thresholds: &[f32],
+) -> anyhow::Result<Vec<DisplayRow>> {
+    use crate::display::DisplayPreset;
+    use clap::ValueEnum;
+    let presets: Vec<DisplayPreset> = if names.iter().any(|n| n == "all") {
+        DisplayPreset::value_variants().to_vec()
+    } else {
+        names
+            .iter()
+            .map(|n| {
+                DisplayPreset::from_str(n, false).map_err(|_| {
+                    let all: Vec<String> = DisplayPreset::value_variants()
+                        .iter()
+                        .filter_map(|p| p.to_possible_value().map(|v| v.get_name().to_string()))
+                        .collect();
+                    anyhow::anyhow!(
+                        "--compare-displays {}: not a display preset ({}, or all)",
+                        facetlod::scene::uri::shortened(n),
+                        all.join(", ")
+                    )
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    let fov = selector.table().metadata().fov_y_deg.to_radians();
+    let mut rows = Vec::new();
+    for p in presets {
+        let v = p.viewing();
+        let table_observer = selector.table_observer_distance(&v.display, v.observer_m);
+        let h = p.panel_height_px();
+        let projection = selector.projection(fov, h);
+        for &t in thresholds {
+            let mut d = vec![0f32; selector.lod_count().saturating_sub(1)];
+            selector.switch_distances(v.light, table_observer, t, &mut d);
+            rows.push(DisplayRow {
+                display: p
+                    .to_possible_value()
+                    .map_or_else(String::new, |v| v.get_name().to_string()),
+                pixel_pitch: v.display.pixel_pitch_m,
+                observer: v.observer_m,
+                light: v.light,
+                table_observer,
+                viewport_px: h,
+                threshold: t,
+                switch_distances: d
+                    .iter()
+                    .map(|&x| projection.distance_for_reference(x))
+                    .collect(),
+                switch_distances_table: d,
+            });
+        }
+    }
+    Ok(rows)
+}
+
+fn print_displays(rows: &[DisplayRow]) {
+    outln!(
+        "display presets side by side (each at its pitch, viewing distance and light level, full \
+         screen with the table's FOV; D_j = where LOD j or coarser begins, bounding radii):"
+    );
+    for r in rows {
+        let d: Vec<String> = r
+            .switch_distances
+            .iter()
+            .map(|x| {
+                if x.is_finite() {
+                    format!("{x:>8.2}")
+                } else {
+                    format!("{:>8}", "never")
+                }
+            })
+            .collect();
+        outln!(
+            "  {:<17} τ = {:<5} pitch {:.3} mm, {:.2} m, L {:>5.1}, {:>4} px:  D_1.. = {}",
+            r.display,
+            r.threshold,
+            r.pixel_pitch * 1000.0,
+            r.observer,
+            r.light,
+            r.viewport_px,
+            d.join(" ")
+        );
+    }
 }
 
 fn print_report(r: &ThresholdReport, tris: &[f64]) {
@@ -118,6 +228,19 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
     let (d0, d1) = sweep.range();
     let reports: Vec<ThresholdReport> = a.threshold.iter().map(|&t| sweep.analyse(t)).collect();
     let budget = a.budget.map(|b| (b, sweep.budget(b)));
+    let displays = if a.compare_displays.is_empty() {
+        Vec::new()
+    } else {
+        let t = if a.threshold.is_empty() {
+            budget
+                .iter()
+                .filter_map(|(_, r)| r.as_ref().map(|r| r.threshold))
+                .collect()
+        } else {
+            a.threshold.clone()
+        };
+        compare_displays(&a.compare_displays, &selector, &t)?
+    };
     if a.json {
         let v = serde_json::json!({
             "light": v.light, "observer": v.observer,
@@ -126,6 +249,7 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
             "triangles": tris,
             "thresholds": reports,
             "budget": budget.as_ref().map(|(b, r)| serde_json::json!({ "budget": b, "result": r })),
+            "displays": displays,
         });
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -158,6 +282,9 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
                     "budget {b} triangles: not reachable, even τ = 1 (always the coarsest LOD) draws more"
                 ),
             }
+        }
+        if !displays.is_empty() {
+            print_displays(&displays);
         }
     }
     if let Some(path) = &a.plot {

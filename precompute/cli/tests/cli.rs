@@ -863,6 +863,51 @@ fn export_writes_every_format_from_the_runtimes_switch_distances() {
         "{}",
         stdout(&o)
     );
+    // Displays side by side: one row per preset and threshold, each the runtime's switches at the
+    // preset's light level and converted observer distance, on its panel full screen.
+    let o = run(
+        &dir,
+        &[
+            "tune",
+            table,
+            "--threshold",
+            "0.1,0.25",
+            "--compare-displays",
+            "all",
+            "--json",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = doc["displays"].as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    let row = |name: &str| {
+        rows.iter()
+            .find(|r| r["display"] == name && r["threshold"] == 0.25)
+            .unwrap()
+    };
+    for r in rows {
+        let f = |k: &str| r[k].as_f64().unwrap() as f32;
+        let mut d = vec![0f32; selector.lod_count() - 1];
+        selector.switch_distances(f("light"), f("table_observer"), f("threshold"), &mut d);
+        let table: Vec<f32> = r["switch_distances_table"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().map_or(f32::INFINITY, |v| v as f32))
+            .collect();
+        assert_eq!(table, d, "{r}");
+    }
+    assert_ne!(
+        row("phone-6")["switch_distances"],
+        row("tv-4k-65")["switch_distances"],
+        "a phone and a TV switch at different distances"
+    );
+    let line = error_line(&run(
+        &dir,
+        &["tune", table, "-t", "0.25", "--compare-displays", "crt"],
+    ));
+    assert!(line.contains("crt") && line.contains("phone-6"), "{line}");
     // Every format to a file, the second files beside the first.
     for (format, file, beside) in [
         ("unity", "u.yaml", Some("u.meta.yaml")),

@@ -219,3 +219,16 @@ float facetlod_table_observer_distance(const struct FacetlodTable *table,
 #endif  // __cplusplus
 
 #endif  /* FACETLOD_H */
+
+/* The layout this header was generated with: a mismatch fails the build, not the program. */
+#if defined(__cplusplus)
+static_assert(sizeof(FacetlodTable) == FACETLOD_TABLE_SIZE, "FacetlodTable: size");
+static_assert(alignof(FacetlodTable) == 64, "FacetlodTable: alignment");
+static_assert(sizeof(FacetlodHysteresis) == 4, "FacetlodHysteresis: size");
+static_assert(sizeof(FacetlodSelection) == 12, "FacetlodSelection: size");
+#else
+_Static_assert(sizeof(FacetlodTable) == FACETLOD_TABLE_SIZE, "FacetlodTable: size");
+_Static_assert(_Alignof(FacetlodTable) == 64, "FacetlodTable: alignment");
+_Static_assert(sizeof(FacetlodHysteresis) == 4, "FacetlodHysteresis: size");
+_Static_assert(sizeof(FacetlodSelection) == 12, "FacetlodSelection: size");
+#endif

@@ -48,6 +48,11 @@ pub struct FacetlodHysteresis {
 const _: () = assert!(size_of::<Selector<'static>>() <= FACETLOD_TABLE_SIZE);
 const _: () = assert!(align_of::<Selector<'static>>() <= 64);
 const _: () = assert!(size_of::<Hysteresis>() <= 4 && align_of::<Hysteresis>() <= 4);
+// The header's `_Static_assert`s (cbindgen.toml's trailer) state the same layout to C.
+const _: () = assert!(size_of::<FacetlodTable>() == FACETLOD_TABLE_SIZE);
+const _: () = assert!(align_of::<FacetlodTable>() == 64);
+const _: () = assert!(size_of::<FacetlodHysteresis>() == 4);
+const _: () = assert!(size_of::<FacetlodSelection>() == 12);
 
 /// What a call returns.
 #[repr(C)]

@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use facetlod_runtime::{Query, Selector};
+use facetlod_runtime::{Display, Query, Selector};
 use facetlod_tables::{write_table, Metadata, TableInput};
 
 /// splitmix64: a seeded generator (no `rand`).
@@ -182,10 +182,13 @@ fn c_programs_get_the_rust_runtimes_answers() {
         // The switch distances of the first 200 queries' (light, observer, threshold), bit for bit.
         let sw = std::fs::read(work.join(format!("a_{name}.bin.switch"))).unwrap();
         let n = selector.lod_count() - 1;
-        assert_eq!(sw.len(), 200 * n * 4, "{name}");
-        for (i, (v, rec)) in q.iter().zip(sw.chunks(4 * n)).enumerate() {
+        assert_eq!(sw.len(), 200 * (n + 2) * 4, "{name}");
+        for (i, (v, rec)) in q.iter().zip(sw.chunks(4 * (n + 2))).enumerate() {
             let mut ds = vec![0.0f32; n];
             selector.switch_distances(v[0], v[1], v[3], &mut ds);
+            // The display and camera conversions, as the C program computed them.
+            ds.push(selector.table_observer_distance(&Display::new(v[3] / 1000.0, 0.0), v[1]));
+            ds.push(selector.camera_distance(1.5 * v[2], 1.5, 1.2, 1440.0));
             let c: Vec<u32> = rec
                 .chunks(4)
                 .map(|b| u32::from_le_bytes(b.try_into().unwrap()))

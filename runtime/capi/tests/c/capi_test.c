@@ -6,7 +6,9 @@
  *   QUERIES: records of 4 little-endian floats (light, observer, camera distance, threshold)
  *   OUT:     per query, the LOD (uint32), the probability (float) and outside_grid (uint32)
  *   OUT.switch: for the first 200 queries, the switch distances at its (light, observer,
- *            threshold): lod_count - 1 floats each
+ *            threshold): lod_count - 1 floats each, then the display and camera conversions:
+ *            facetlod_table_observer_distance(pitch = threshold / 1000 m, observer) and
+ *            facetlod_camera_distance(world = 1.5 * camera distance, radius 1.5, 1.2 rad, 1440 px)
  */
 #include "facetlod.h"
 
@@ -173,6 +175,11 @@ int main(int argc, char **argv) {
             CHECK(facetlod_switch_distances(&table, q[0], q[1], q[3], d, 16, &len, NULL) ==
                   FACETLOD_STATUS_OK);
             fwrite(d, 4, len, switch_out);
+            float conv[2] = {
+                facetlod_table_observer_distance(&table, q[3] / 1000.0f, q[1]),
+                facetlod_camera_distance(&table, 1.5f * q[2], 1.5f, 1.2f, 1440.0f),
+            };
+            fwrite(conv, 4, 2, switch_out);
         }
     }
     fclose(out);
