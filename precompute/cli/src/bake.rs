@@ -267,19 +267,23 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
                 continue;
             }
         };
-        match bake::bake(&job, &opts, &reporter) {
-            Ok(BakeOutcome::Skipped { output, hash }) => outln!(
-                "{}: unchanged (content hash {}…), kept {} (--force rebakes)",
-                job.name,
-                &hex(&hash)[..16],
-                output.display()
-            ),
+        let written = match bake::bake(&job, &opts, &reporter) {
+            Ok(BakeOutcome::Skipped { output, hash }) => {
+                outln!(
+                    "{}: unchanged (content hash {}…), kept {} (--force rebakes)",
+                    job.name,
+                    &hex(&hash)[..16],
+                    output.display()
+                );
+                Some(output)
+            }
             Ok(BakeOutcome::Baked(report)) => {
                 if a.quiet {
                     outln!("{}: wrote {}", report.name, report.output.display());
                 } else {
                     print_report(&report, threads);
                 }
+                Some(report.output)
             }
             Err(e) => {
                 reporter.end();
@@ -288,6 +292,14 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
                 if total > 1 {
                     eprintln!("facetlod: {}: {e}", job.name);
                 }
+                failures.push((job.name.clone(), e));
+                None
+            }
+        };
+        if let (true, Some(table)) = (a.report, written) {
+            if let Err(e) = crate::report::write_default(&table) {
+                let e = format!("report: {e:#}");
+                eprintln!("facetlod: {}: {e}", job.name);
                 failures.push((job.name.clone(), e));
             }
         }

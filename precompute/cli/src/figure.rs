@@ -239,6 +239,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Line or points.
     pub mark: Mark,
+    /// Its colour (default: the palette's, by position).
+    pub colour: Option<RGBColor>,
 }
 
 impl Series {
@@ -248,6 +250,7 @@ impl Series {
             name: name.into(),
             points,
             mark: Mark::Line,
+            colour: None,
         }
     }
 
@@ -257,6 +260,7 @@ impl Series {
             name: name.into(),
             points,
             mark: Mark::Points,
+            colour: None,
         }
     }
 }
@@ -333,15 +337,18 @@ fn font_available() -> bool {
     })
 }
 
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
+/// Okabe & Ito's colour-blind-safe qualitative palette (blue, vermillion, bluish green, orange,
+/// reddish purple, sky blue, yellow, black), so that curves stay distinguishable for readers with
+/// any common colour-vision deficiency.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(240, 228, 66),
+    RGBColor(0, 0, 0),
 ];
 
 fn finite_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -409,14 +416,42 @@ impl LinePlot {
         write_rgb(path, w as usize, h as usize, rgb)
     }
 
-    fn draw<'a, X, Y>(
+    /// Draws the plot as an SVG document (text as SVG `<text>`, laid out with the same system font
+    /// as the PNGs; without one, no text), for pages that embed it inline.
+    pub fn to_svg(&self) -> Result<String, FigureError> {
+        let (w, h) = (self.size.0.max(64), self.size.1.max(64));
+        let mut svg = String::new();
+        // plotters measures text with the registered font even for SVG output.
+        let text = font_available();
+        {
+            let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+            let plot_err = |e: &dyn std::fmt::Display| FigureError::Plot {
+                path: PathBuf::from("<svg>"),
+                message: e.to_string(),
+            };
+            root.fill(&WHITE).map_err(|e| plot_err(&e))?;
+            let ((x0, x1), (y0, y1)) = self.ranges();
+            match (self.x_log, self.y_log) {
+                (false, false) => self.draw(&root, x0..x1, y0..y1, text),
+                (true, false) => self.draw(&root, (x0..x1).log_scale(), y0..y1, text),
+                (false, true) => self.draw(&root, x0..x1, (y0..y1).log_scale(), text),
+                (true, true) => self.draw(&root, (x0..x1).log_scale(), (y0..y1).log_scale(), text),
+            }
+            .map_err(|e| plot_err(&e))?;
+            root.present().map_err(|e| plot_err(&e))?;
+        }
+        Ok(svg)
+    }
+
+    fn draw<DB, X, Y>(
         &self,
-        root: &DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
         x: X,
         y: Y,
         text: bool,
     ) -> Result<(), String>
     where
+        DB: DrawingBackend,
         X: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
         Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
         X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
@@ -464,7 +499,7 @@ impl LinePlot {
             }
         }
         for (k, s) in self.series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
+            let colour = s.colour.unwrap_or(PALETTE[k % PALETTE.len()]);
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(log_ok).collect();
             let anno = match s.mark {
                 Mark::Line => chart
@@ -480,7 +515,10 @@ impl LinePlot {
                 });
             }
         }
-        if text && (self.series.iter().any(|s| !s.name.is_empty()) || !self.hlines.is_empty()) {
+        if text
+            && (self.series.iter().any(|s| !s.name.is_empty())
+                || self.hlines.iter().any(|h| !h.1.is_empty()))
+        {
             chart
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.85))

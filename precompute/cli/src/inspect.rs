@@ -236,6 +236,74 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
     })
 }
 
+/// The header's settings in words, as `(label, text)` rows (`inspect` prints them; `report` shows
+/// them in a table).
+pub(crate) fn settings_words(table: &Table<'_>) -> Vec<(&'static str, String)> {
+    let m = table.metadata();
+    vec![
+        ("content hash", hex(table.content_hash())),
+        (
+            "projection",
+            format!(
+                "vertical FOV {}°, viewport height {} px (camera distances are at this projection)",
+                m.fov_y_deg, m.viewport_height_px
+            ),
+        ),
+        (
+            "display",
+            format!("pixel pitch {} mm", f64::from(m.pixel_pitch_m) * 1e3),
+        ),
+        (
+            "rendering",
+            format!(
+                "{} shading; light {}; ambient {}; background {}",
+                shading(m.shading),
+                light_words(&m.light),
+                m.ambient,
+                m.background
+            ),
+        ),
+        ("sampling", sampling_words(&m)),
+        (
+            "metric",
+            format!(
+                "psychometric α = {}, β = {}; eccentricity {}°; masking {} (exponent {})",
+                m.alpha,
+                m.beta,
+                m.eccentricity_deg,
+                if m.masking { "on" } else { "off" },
+                m.masking_exponent
+            ),
+        ),
+        (
+            "aggregator",
+            format!(
+                "{} per view; pooling σ = {}°{}",
+                aggregator(m.aggregator),
+                m.pooling_sigma_deg,
+                if m.aggregator == Aggregator::Detect {
+                    ""
+                } else {
+                    " (used by detect only)"
+                }
+            ),
+        ),
+        (
+            "views",
+            format!(
+                "{} rendered; {} over them{}",
+                views_words(&m),
+                view_aggregation(m.view_aggregation),
+                if table.has_per_view() {
+                    "; the 24 per-view values are kept too"
+                } else {
+                    ""
+                }
+            ),
+        ),
+    ]
+}
+
 pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
     if let Some(l) = a.light {
         crate::check::positive("--light", l)?;
@@ -252,7 +320,6 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let m = table.metadata();
     let light: Vec<f32> = table.light_axis().iter().collect();
     let obs: Vec<f32> = table.observer_axis().iter().collect();
     let cam: Vec<f32> = table.camera_axis().iter().collect();
@@ -262,51 +329,9 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
         table.version(),
         bytes.len()
     );
-    outln!("  content hash      {}", hex(table.content_hash()));
-    outln!(
-        "  projection        vertical FOV {}°, viewport height {} px (camera distances are at this projection)",
-        m.fov_y_deg, m.viewport_height_px
-    );
-    outln!(
-        "  display           pixel pitch {} mm",
-        f64::from(m.pixel_pitch_m) * 1e3
-    );
-    outln!(
-        "  rendering         {} shading; light {}; ambient {}; background {}",
-        shading(m.shading),
-        light_words(&m.light),
-        m.ambient,
-        m.background
-    );
-    outln!("  sampling          {}", sampling_words(&m));
-    outln!(
-        "  metric            psychometric α = {}, β = {}; eccentricity {}°; masking {} (exponent {})",
-        m.alpha,
-        m.beta,
-        m.eccentricity_deg,
-        if m.masking { "on" } else { "off" },
-        m.masking_exponent
-    );
-    outln!(
-        "  aggregator        {} per view; pooling σ = {}°{}",
-        aggregator(m.aggregator),
-        m.pooling_sigma_deg,
-        if m.aggregator == Aggregator::Detect {
-            ""
-        } else {
-            " (used by detect only)"
-        }
-    );
-    outln!(
-        "  views             {} rendered; {} over them{}",
-        views_words(&m),
-        view_aggregation(m.view_aggregation),
-        if table.has_per_view() {
-            "; the 24 per-view values are kept too"
-        } else {
-            ""
-        }
-    );
+    for (label, text) in settings_words(&table) {
+        outln!("  {label:<17} {text}");
+    }
     outln!("axes");
     outln!("  light L            (cd/m²)          {}", fmt_axis(&light));
     outln!("  observer distance d (m)             {}", fmt_axis(&obs));

@@ -45,6 +45,7 @@ mod export;
 #[allow(dead_code)]
 mod figure;
 mod inspect;
+mod report;
 mod select;
 mod signal;
 mod tune;
@@ -70,6 +71,7 @@ Examples:
   facetlod inspect bunny.facetlod
   facetlod select bunny.facetlod --light 100 --observer 0.5 --distance 12 --threshold 0.25
   facetlod tune bunny.facetlod --threshold 0.1,0.25,0.5 --plot tune.png
+  facetlod report bunny.facetlod -o bunny.html
   facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/";
 
@@ -100,6 +102,9 @@ pub enum Command {
     /// Switch distances for an engine: Unity, Unreal, Godot, Bevy, three.js, glTF, JSON, CSV.
     #[command(after_help = export::EXAMPLES, allow_negative_numbers = true)]
     Export(export::ExportArgs),
+    /// One self-contained HTML page about a table: summary, plots, LOD map, per-view spread.
+    #[command(after_help = report::EXAMPLES, allow_negative_numbers = true)]
+    Report(report::ReportArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
@@ -149,6 +154,10 @@ pub struct BakeArgs {
     /// Print the effective settings as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Also write an HTML report beside each table (`NAME.html`: τ = 0.25, L = 100 cd/m²,
+    /// d = 0.5 m; `facetlod report` for other settings).
+    #[arg(long)]
+    pub report: bool,
     /// Memory limit: a bake renders fewer views at once to stay under it and refuses to start
     /// when its estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
     #[arg(long, value_name = "SIZE", help_heading = "Input limits")]
@@ -234,6 +243,7 @@ where
         Command::Select(a) => select::run(a),
         Command::Tune(a) => tune::run(a),
         Command::Export(a) => export::run(a),
+        Command::Report(a) => report::run(a),
         Command::Signal(a) => signal::run(a),
     }
 }

@@ -946,3 +946,175 @@ fn export_writes_every_format_from_the_runtimes_switch_distances() {
     assert_eq!(std::fs::read(dir.join(table)).unwrap(), bytes);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A tiny per-view demo table and its report (`--threshold 0.1,0.25`), in `dir`.
+fn demo_report(dir: &Path) -> (Vec<u8>, String) {
+    // TINY's grid with all 24 views (per-view values need them).
+    let mut args = vec!["bake", "--per-view", "-o", "t.facetlod"];
+    let mut tiny = TINY.iter();
+    while let Some(&a) = tiny.next() {
+        if a == "--views" {
+            tiny.next();
+        } else {
+            args.push(a);
+        }
+    }
+    let o = run(dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(
+        dir,
+        &[
+            "report",
+            "t.facetlod",
+            "--threshold",
+            "0.1,0.25",
+            "-o",
+            "r.html",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    (
+        std::fs::read(dir.join("t.facetlod")).unwrap(),
+        std::fs::read_to_string(dir.join("r.html")).unwrap(),
+    )
+}
+
+#[test]
+fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
+    let dir = scratch("report");
+    let (bytes, html) = demo_report(&dir);
+    let selector = Selector::open(&bytes).unwrap();
+    assert!(html.len() < 3_000_000, "{} bytes", html.len());
+    let dom = tl::parse(&html, tl::ParserOptions::default()).expect("parses as HTML");
+    let parser = dom.parser();
+    for id in ["summary", "probability", "lod-map", "views"] {
+        assert!(dom.get_element_by_id(id).is_some(), "section {id}");
+    }
+    // Every switch distance in the summary is the runtime's, for its threshold.
+    let mut checked = 0;
+    for t in dom.query_selector("table.switches").unwrap() {
+        let t = t.get(parser).unwrap().as_tag().unwrap();
+        let tau: f32 = t
+            .attributes()
+            .get("data-threshold")
+            .flatten()
+            .unwrap()
+            .as_utf8_str()
+            .parse()
+            .unwrap();
+        let mut d = vec![0f32; selector.lod_count() - 1];
+        selector.switch_distances(100.0, 0.5, tau, &mut d);
+        for cell in t.query_selector(parser, "td[data-switch]").unwrap() {
+            let cell = cell.get(parser).unwrap().as_tag().unwrap();
+            let attr = |k: &str| {
+                cell.attributes()
+                    .get(k)
+                    .flatten()
+                    .unwrap()
+                    .as_utf8_str()
+                    .into_owned()
+            };
+            let lod: usize = attr("data-lod").parse().unwrap();
+            let want = d[lod - 1];
+            match attr("data-switch").as_str() {
+                "never" => assert!(want.is_infinite()),
+                v => assert_eq!(v.parse::<f32>().unwrap(), want, "τ {tau} LOD {lod}"),
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 2 * (selector.lod_count() - 1));
+    // Plots: the large one, one per (L, d) of the grid, and one LOD map per light level.
+    let table = selector.table();
+    let (nl, no) = (table.light_axis().len(), table.observer_axis().len());
+    // The large plot, one per (L, d), one LOD map per light level and the views' map.
+    assert_eq!(
+        dom.query_selector("svg").unwrap().count(),
+        1 + nl * no + nl + 1
+    );
+    // The hardest views are listed (a per-view table).
+    assert!(dom.get_element_by_id("hardest").is_some());
+    // Nothing outside the page: no scripts, links, images, frames or URLs to fetch.
+    for tag in ["script", "link", "img", "iframe", "object", "embed"] {
+        assert_eq!(dom.query_selector(tag).unwrap().count(), 0, "<{tag}>");
+    }
+    for node in dom.nodes() {
+        if let Some(tag) = node.as_tag() {
+            for (k, v) in tag.attributes().iter() {
+                let v = v.unwrap_or_default();
+                assert!(
+                    !matches!(k.as_ref(), "src" | "href" | "xlink:href" | "srcset"),
+                    "<{} {k}={v}>",
+                    tag.name().as_utf8_str()
+                );
+                if k != "xmlns" {
+                    assert!(!v.contains("://"), "{k}={v}");
+                }
+            }
+        }
+    }
+    assert!(!html.contains("url(") && !html.contains("@import"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_renders_in_a_headless_browser() {
+    let browser = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        });
+    let Some(browser) = browser else {
+        eprintln!("note: no chromium on PATH; the report's browser check is skipped");
+        return;
+    };
+    let dir = scratch("report-browser");
+    demo_report(&dir);
+    let shot = dir.join("shot.png");
+    let url = format!("file://{}", dir.join("r.html").display());
+    let o = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--window-size=1280,2000",
+        ])
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(&url)
+        .output()
+        .expect("browser runs");
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && shot.is_file(), "{log}");
+    // No console messages (the page has no script) and no failed loads.
+    for line in log.lines() {
+        assert!(
+            !line.contains("CONSOLE") && !line.contains("Failed to load"),
+            "{line}"
+        );
+    }
+    // Not blank: text and plots cover part of the page, and the plots' first LOD colour (the
+    // palette's blue, curves and the LOD map) is there.
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let total = (img.width() * img.height()) as f64;
+    let ink = img
+        .pixels()
+        .filter(|p| p.0.iter().any(|&c| c < 200))
+        .count() as f64;
+    let blue = img
+        .pixels()
+        .filter(|p| {
+            (p.0[0] as i32).abs() < 30
+                && (p.0[1] as i32 - 114).abs() < 30
+                && (p.0[2] as i32 - 178).abs() < 30
+        })
+        .count();
+    assert!(ink / total > 0.02, "ink {:.3}", ink / total);
+    assert!(blue > 500, "blue pixels {blue}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
