@@ -85,6 +85,42 @@ fn map_image(path: &Path, img: &Image, colour: impl Fn(f32) -> [u8; 3]) -> Resul
     write_rgb(path, img.width(), img.height(), rgb)
 }
 
+/// `img` through `colour` as a PNG `data:` URI (for pages that embed their pictures).
+pub fn png_data_uri(img: &Image, colour: impl Fn(f32) -> [u8; 3]) -> Result<String, FigureError> {
+    let path = Path::new("<data uri>");
+    check(path, img)?;
+    let mut rgb = Vec::with_capacity(img.data().len() * 3);
+    for &v in img.data() {
+        rgb.extend_from_slice(&colour(v));
+    }
+    let bad = || FigureError::BadImage {
+        path: path.to_path_buf(),
+        width: img.width(),
+        height: img.height(),
+    };
+    let buf = ::image::RgbImage::from_raw(img.width() as u32, img.height() as u32, rgb)
+        .ok_or_else(bad)?;
+    let mut png = std::io::Cursor::new(Vec::new());
+    buf.write_to(&mut png, ::image::ImageFormat::Png)
+        .map_err(|source| FigureError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    Ok(format!(
+        "data:image/png;base64,{}",
+        facetlod::scene::gltf_writer::base64_encode(png.get_ref())
+    ))
+}
+
+/// The grey ramp of [`save_gray`] as a colour map.
+pub fn gray(lo: f32, hi: f32) -> impl Fn(f32) -> [u8; 3] {
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    move |v| {
+        let g = unit_to_u8((v - lo) / span);
+        [g, g, g]
+    }
+}
+
 fn unit_to_u8(t: f32) -> u8 {
     if t.is_nan() {
         return 0;

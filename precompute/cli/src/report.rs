@@ -45,10 +45,34 @@ pub struct ReportArgs {
     /// The HTML file (default: the table's name with `.html`).
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// LOD 0's model file, for the "why" pictures: each LOD at its switch distance from the
+    /// hardest view (with --lod FILE.. or --generate-lods as given to the bake, or its own chain).
+    #[arg(long, value_name = "FILE", conflicts_with = "demo")]
+    pub model: Option<PathBuf>,
+    /// An LOD file of the model, finest first (as given to the bake).
+    #[arg(short, long = "lod", value_name = "FILE", requires = "model")]
+    pub lods: Vec<PathBuf>,
+    /// The meshoptimizer ratios the table was baked with.
+    #[arg(
+        long,
+        value_name = "RATIOS",
+        value_delimiter = ',',
+        conflicts_with = "lods",
+        requires = "model"
+    )]
+    pub generate_lods: Option<Vec<f64>>,
+    /// The built-in demo chain (for tables from `facetlod bake` without a model).
+    #[arg(long)]
+    pub demo: bool,
+    /// What loading the models may read.
+    #[command(flatten)]
+    pub load: crate::LoadArgs,
 }
 
 /// What the page is made for.
 pub(crate) struct Options {
+    /// The chain the table was baked from, for the "why" pictures.
+    pub chain: Option<facetlod::bake::Chain>,
     pub thresholds: Vec<f32>,
     pub light: f32,
     pub observer: f32,
@@ -70,7 +94,46 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| a.table.with_extension("html"));
+    let source = if a.demo {
+        Some(facetlod::bake::ChainSource::Demo)
+    } else {
+        a.model
+            .as_ref()
+            .map(|model| facetlod::bake::ChainSource::Files {
+                model: model.clone(),
+                lods: match (&a.generate_lods, a.lods.is_empty()) {
+                    (Some(r), _) => facetlod::bake::LodSource::Generate(r.clone()),
+                    (None, false) => facetlod::bake::LodSource::Files(a.lods.clone()),
+                    (None, true) => facetlod::bake::LodSource::Embedded,
+                },
+                reference: None,
+            })
+    };
+    let chain = match source {
+        Some(source) => {
+            let chain = facetlod::bake::load_chain(&source, &a.load.options()?)?;
+            for w in &chain.warnings {
+                eprintln!("warning: {w}");
+            }
+            let tris: Vec<u32> = selector.table().triangle_counts().collect();
+            let have: Vec<u32> = chain
+                .lods
+                .iter()
+                .map(|m| m.triangle_count() as u32)
+                .collect();
+            if tris != have {
+                anyhow::bail!(
+                    "the models' triangle counts {have:?} are not the table's {tris:?}: not the \
+                     chain {} was baked from",
+                    a.table.display()
+                );
+            }
+            Some(chain)
+        }
+        None => None,
+    };
     let options = Options {
+        chain,
         thresholds: a.threshold.clone(),
         light: v.light,
         observer: v.observer,
@@ -86,6 +149,7 @@ pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
     let bytes = super::read_table_file(table)?;
     let selector = Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let options = Options {
+        chain: None,
         thresholds: vec![0.25],
         light: 100.0,
         observer: 0.5,
@@ -277,7 +341,13 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
         h += "<p class=\"note\">This table keeps only the view aggregate; bake with \
               <code>--per-view</code> to see which of the 24 views are the hardest.</p>\n";
     }
-    h += "</section>\n<p class=\"note\">Written by facetlod ";
+    h += "</section>\n";
+    if let Some(chain) = &o.chain {
+        h += "<section id=\"why\"><h2>Why the switches are where they are</h2>\n";
+        h += &why(selector, &sweep, o, chain, t0)?;
+        h += "</section>\n";
+    }
+    h += "<p class=\"note\">Written by facetlod ";
     h += env!("CARGO_PKG_VERSION");
     h += "; the numbers are the runtime's and <code>facetlod tune</code>'s.</p>\n</body></html>\n";
     Ok(h)
@@ -477,4 +547,141 @@ fn views(selector: &Selector<'_>, sweep: &Sweep<'_>, o: &Options, t: f32) -> Str
         );
     }
     s + "</table>\n"
+}
+
+/// Each LOD at its switch distance (first threshold) from its hardest view: the reference, the
+/// LOD, the faceting signal and the visibility map, rendered and scored as the bake did
+/// (`BakeSettings::from_metadata`), with the probability the render gives.
+fn why(
+    selector: &Selector<'_>,
+    sweep: &Sweep<'_>,
+    o: &Options,
+    chain: &facetlod::bake::Chain,
+    t: f32,
+) -> anyhow::Result<String> {
+    use facetlod::bake::config::BakeSettings;
+    use facetlod::camera::{Bounds, Camera};
+    use facetlod::metric::MetricPlan;
+    use facetlod::render::{refine, Renderer};
+
+    let table = selector.table();
+    let s = BakeSettings::from_metadata(&table.metadata(), table.has_per_view());
+    let (proj, rs) = (s.projection(), s.render_settings());
+    let reference = chain
+        .reference()
+        .ok_or_else(|| anyhow::anyhow!("the chain has no model"))?;
+    let bounds = Bounds::of_model(reference);
+    let ref_renderer = Renderer::new(reference)?;
+    let viewing = s.viewing(f64::from(o.light), f64::from(o.table_observer));
+    let dirs = facetlod::camera::view_directions();
+    let mut h = format!(
+        "<p>For τ = {t}, each LOD at the distance where it switches in, from the view where its \
+         faceting is most visible, rendered and scored as the bake did (L = {} cd/m², d = {} m \
+         on the table's axis). Grey: the renders; blue–red: the faceting signal (the LOD minus the \
+         reference after the cube-root nonlinearity); dark–yellow: the visibility map.</p>\n",
+        o.light, o.table_observer
+    );
+    let report = sweep.analyse(t);
+    for (j, &d) in report.switch_distances.iter().enumerate() {
+        let lod = j + 1;
+        if !d.is_finite() {
+            continue;
+        }
+        let Some(model) = chain.lods.get(lod) else {
+            continue;
+        };
+        let lod_renderer = Renderer::new(model)?;
+        let views: Vec<usize> = (0..dirs.len())
+            .filter(|&v| table.metadata().renders_view(v))
+            .collect();
+        // The hardest view: from the table's per-view values when it keeps them, else rendered.
+        let score = |k: usize| -> anyhow::Result<(f32, Vec<String>)> {
+            let cam = Camera::new(&bounds, dirs[k], f64::from(d), &proj)?;
+            let mut pair = [
+                ref_renderer.render(&cam, &rs)?,
+                lod_renderer.render(&cam, &rs)?,
+            ];
+            refine::refine_chain(
+                &[&ref_renderer, &lod_renderer],
+                &mut pair,
+                &cam,
+                &rs,
+                refine::PixelKey::new(k, f64::from(d)),
+                s.edge_samples,
+            )?;
+            let [r_ref, r_lod] = pair;
+            let (w, hh) = (r_ref.value.width(), r_ref.value.height());
+            let plan = MetricPlan::new(w, hh, std::slice::from_ref(&viewing), s.metric_settings())?;
+            let mut scratch = plan.scratch();
+            let prepared = plan.prepare_reference(&r_ref.value, &r_ref.coverage, &mut scratch)?;
+            let ev =
+                plan.compare_maps(&prepared, &r_lod.value, &r_lod.coverage, 0, &mut scratch)?;
+            let p = match s.aggregator {
+                facetlod_runtime::Aggregator::Detect => ev.probabilities.detect,
+                facetlod_runtime::Aggregator::Mean => ev.probabilities.mean,
+                facetlod_runtime::Aggregator::Max => ev.probabilities.max,
+                facetlod_runtime::Aggregator::Psum => ev.probabilities.psum,
+            } as f32;
+            let factor = (240 / w.max(1)).max(1);
+            let up = |img: &facetlod::image::Image| crate::figure::upscale(img, factor);
+            let vmax = r_ref
+                .value
+                .data()
+                .iter()
+                .chain(r_lod.value.data())
+                .fold(0f32, |m, &v| m.max(v))
+                .max(1e-6);
+            let signal = scratch.faceting_signal().clone();
+            let smax = crate::figure::max_abs(&signal).max(f32::MIN_POSITIVE);
+            let pics = vec![
+                crate::figure::png_data_uri(&up(&r_ref.value), crate::figure::gray(0.0, vmax))?,
+                crate::figure::png_data_uri(&up(&r_lod.value), crate::figure::gray(0.0, vmax))?,
+                crate::figure::png_data_uri(&up(&signal), |v| crate::figure::diverging(v / smax))?,
+                crate::figure::png_data_uri(&up(&ev.visibility), crate::figure::heat)?,
+            ];
+            Ok((p, pics))
+        };
+        let (k, (p, pics)) = if table.has_per_view() {
+            let k = views
+                .iter()
+                .copied()
+                .max_by(|&a, &b| {
+                    let pv = |v: usize| {
+                        let q = Query::new(o.light, o.table_observer, d)
+                            .with_view_direction(VIEW_DIRECTIONS[v]);
+                        selector.probability(lod, &q).map_or(0.0, |e| e.probability)
+                    };
+                    pv(a).total_cmp(&pv(b)).then(b.cmp(&a))
+                })
+                .unwrap_or(0);
+            (k, score(k)?)
+        } else {
+            let mut best: Option<(usize, (f32, Vec<String>))> = None;
+            for &k in &views {
+                let r = score(k)?;
+                if best.as_ref().is_none_or(|(_, b)| r.0 > b.0) {
+                    best = Some((k, r));
+                }
+            }
+            best.ok_or_else(|| anyhow::anyhow!("the table renders no view"))?
+        };
+        let _ = write!(
+            h,
+            "<figure class=\"why\" data-lod=\"{lod}\" data-view=\"{k}\" data-probability=\"{p}\">\
+             <figcaption>LOD {lod} ({} triangles) at D = {d:.3}, view {k}: probability {p:.3} for \
+             this view (the table's view aggregate is τ = {t} there)</figcaption>",
+            model.triangle_count()
+        );
+        for (pic, label) in pics
+            .iter()
+            .zip(["reference", "LOD", "faceting signal", "visibility"])
+        {
+            let _ = write!(
+                h,
+                "<img src=\"{pic}\" alt=\"{label}, LOD {lod}, view {k}\" title=\"{label}\" width=\"240\" height=\"240\" style=\"image-rendering:pixelated;margin:2px\">"
+            );
+        }
+        h += "</figure>\n";
+    }
+    Ok(h)
 }

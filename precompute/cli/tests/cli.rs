@@ -968,6 +968,7 @@ fn demo_report(dir: &Path) -> (Vec<u8>, String) {
             "t.facetlod",
             "--threshold",
             "0.1,0.25",
+            "--demo",
             "-o",
             "r.html",
         ],
@@ -987,7 +988,7 @@ fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
     let dom = tl::parse(&html, tl::ParserOptions::default()).expect("parses as HTML");
     let parser = dom.parser();
-    for id in ["summary", "probability", "lod-map", "views"] {
+    for id in ["summary", "probability", "lod-map", "views", "why"] {
         assert!(dom.get_element_by_id(id).is_some(), "section {id}");
     }
     // Every switch distance in the summary is the runtime's, for its threshold.
@@ -1034,18 +1035,69 @@ fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
     );
     // The hardest views are listed (a per-view table).
     assert!(dom.get_element_by_id("hardest").is_some());
-    // Nothing outside the page: no scripts, links, images, frames or URLs to fetch.
-    for tag in ["script", "link", "img", "iframe", "object", "embed"] {
+    // Why: each LOD that switches in (first threshold) at its hardest view — the table's
+    // per-view maximum at that distance — with its four pictures embedded.
+    let mut d = vec![0f32; selector.lod_count() - 1];
+    selector.switch_distances(100.0, 0.5, 0.1, &mut d);
+    let figures: Vec<_> = dom.query_selector("figure.why").unwrap().collect();
+    assert_eq!(figures.len(), d.iter().filter(|x| x.is_finite()).count());
+    for f in figures {
+        let f = f.get(parser).unwrap().as_tag().unwrap();
+        let attr = |k: &str| {
+            f.attributes()
+                .get(k)
+                .flatten()
+                .unwrap()
+                .as_utf8_str()
+                .into_owned()
+        };
+        let (lod, view): (usize, usize) = (
+            attr("data-lod").parse().unwrap(),
+            attr("data-view").parse().unwrap(),
+        );
+        let at = |v: usize| {
+            let q = Query::new(100.0, 0.5, d[lod - 1])
+                .with_view_direction(facetlod_runtime::VIEW_DIRECTIONS[v]);
+            selector.probability(lod, &q).unwrap().probability
+        };
+        assert!(
+            (0..24).all(|v| at(v) <= at(view)),
+            "LOD {lod}: view {view} is not the hardest"
+        );
+        let p: f32 = attr("data-probability").parse().unwrap();
+        assert!((0.0..=1.0).contains(&p));
+        let imgs: Vec<_> = f.query_selector(parser, "img").unwrap().collect();
+        assert_eq!(imgs.len(), 4);
+        for i in imgs {
+            let i = i.get(parser).unwrap().as_tag().unwrap();
+            let src = i
+                .attributes()
+                .get("src")
+                .flatten()
+                .unwrap()
+                .as_utf8_str()
+                .into_owned();
+            assert!(
+                src.starts_with("data:image/png;base64,"),
+                "{}",
+                &src[..40.min(src.len())]
+            );
+        }
+    }
+    // Nothing outside the page: no scripts, links, frames or URLs to fetch; pictures are data.
+    for tag in ["script", "link", "iframe", "object", "embed"] {
         assert_eq!(dom.query_selector(tag).unwrap().count(), 0, "<{tag}>");
     }
     for node in dom.nodes() {
         if let Some(tag) = node.as_tag() {
             for (k, v) in tag.attributes().iter() {
                 let v = v.unwrap_or_default();
+                let data = k == "src" && v.starts_with("data:image/png;base64,");
                 assert!(
-                    !matches!(k.as_ref(), "src" | "href" | "xlink:href" | "srcset"),
-                    "<{} {k}={v}>",
-                    tag.name().as_utf8_str()
+                    data || !matches!(k.as_ref(), "src" | "href" | "xlink:href" | "srcset"),
+                    "<{} {k}={}>",
+                    tag.name().as_utf8_str(),
+                    &v[..60.min(v.len())]
                 );
                 if k != "xmlns" {
                     assert!(!v.contains("://"), "{k}={v}");

@@ -783,6 +783,44 @@ impl BakeSettings {
         }
     }
 
+    /// The settings that render and score one view as the bake of a table with header `m` did
+    /// (projection, pitch, sampling, shading, light, metric, views, with the grid axes left at
+    /// SPEC's defaults), so that `signal` and `report` pictures show what the table measured. Each
+    /// `f32` of the header is read back as the shortest decimal that gives it (the config's `0.3`,
+    /// not `0.30000001192…`). The inverse of [`Self::metadata`] on everything it records.
+    pub fn from_metadata(m: &facetlod_tables::Metadata, per_view: bool) -> Self {
+        use facetlod_tables::LightDirection as L;
+        let dec = |x: f32| format!("{x}").parse::<f64>().unwrap_or(f64::from(x));
+        let dir = |v: [f32; 3]| v.map(dec);
+        Self {
+            fov_y_deg: dec(m.fov_y_deg),
+            viewport_height: m.viewport_height_px,
+            samples: m.samples_per_axis,
+            edge_samples: m.edge_samples,
+            shading: m.shading,
+            light: match m.light {
+                L::Headlight => LightSetting::Headlight,
+                L::Camera(v) => LightSetting::Camera(dir(v)),
+                L::Object(v) => LightSetting::Object(dir(v)),
+            },
+            ambient: dec(m.ambient),
+            background: dec(m.background),
+            views: (0..facetlod_tables::VIEW_COUNT)
+                .filter(|&v| m.renders_view(v))
+                .collect(),
+            pixel_pitch: dec(m.pixel_pitch_m),
+            eccentricity: dec(m.eccentricity_deg),
+            alpha: dec(m.alpha),
+            beta: dec(m.beta),
+            masking: m.masking,
+            aggregator: m.aggregator,
+            pooling_sigma_deg: dec(m.pooling_sigma_deg),
+            view_aggregate: m.view_aggregation,
+            per_view,
+            ..Self::default()
+        }
+    }
+
     /// The metric settings of a bake.
     pub fn metric_settings(&self) -> MetricSettings {
         MetricSettings {
@@ -866,6 +904,31 @@ mod tests {
 
     fn parse(text: &str) -> Result<BakeSettings, ConfigError> {
         RawConfig::from_toml(text, Path::new("test.toml"))?.resolve()
+    }
+
+    #[test]
+    fn settings_come_back_from_a_tables_header() {
+        // Non-default values everywhere the header records something.
+        let s = parse(
+            "[render]\nfov_y = 75.0\nviewport_height = 720\nsamples = 3\nedge_samples = 64\n\
+             shading = \"flat\"\nambient = 0.07\nbackground = 0.3\nviews = [0, 5, 23]\n\
+             light_direction = \"camera:0.1,0.7,0.3\"\n\
+             [metric]\npixel_pitch = 0.000155\neccentricity = 2.5\nalpha = 1.5\nbeta = 3.2\n\
+             masking = true\naggregator = \"mean\"\npooling_sigma = 0.4\n\
+             [table]\nview_aggregate = \"max\"\n",
+        )
+        .unwrap();
+        let m = s.metadata([7; 32]);
+        let back = BakeSettings::from_metadata(&m, false);
+        assert_eq!(back.metadata([7; 32]), m);
+        // The decimals, not their f32 expansions, so renders and metric match the bake's.
+        assert_eq!(
+            (back.ambient, back.pooling_sigma_deg, back.pixel_pitch),
+            (0.07, 0.4, 0.000155)
+        );
+        assert_eq!(back.render_settings(), s.render_settings());
+        assert_eq!(back.metric_settings(), s.metric_settings());
+        assert_eq!(back.views, [0, 5, 23]);
     }
 
     #[test]
