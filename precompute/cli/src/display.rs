@@ -141,6 +141,80 @@ impl DisplayArgs {
     }
 }
 
+/// One display preset's switch distances for one threshold (`tune` and `report`
+/// `--compare-displays`).
+#[derive(Debug, serde::Serialize)]
+pub struct DisplayRow {
+    pub display: String,
+    pub pixel_pitch: f32,
+    pub observer: f32,
+    pub light: f32,
+    pub table_observer: f32,
+    pub viewport_px: f32,
+    pub threshold: f32,
+    /// At the table's reference projection.
+    pub switch_distances_table: Vec<f32>,
+    /// On the panel full screen with the table's FOV.
+    pub switch_distances: Vec<f32>,
+}
+
+/// `--compare-displays`: the presets named (or all).
+pub fn compare_displays(
+    names: &[String],
+    selector: &Selector<'_>,
+    thresholds: &[f32],
+) -> anyhow::Result<Vec<DisplayRow>> {
+    let presets: Vec<DisplayPreset> = if names.iter().any(|n| n == "all") {
+        DisplayPreset::value_variants().to_vec()
+    } else {
+        names
+            .iter()
+            .map(|n| {
+                DisplayPreset::from_str(n, false).map_err(|_| {
+                    let all: Vec<String> = DisplayPreset::value_variants()
+                        .iter()
+                        .filter_map(|p| p.to_possible_value().map(|v| v.get_name().to_string()))
+                        .collect();
+                    anyhow::anyhow!(
+                        "--compare-displays {}: not a display preset ({}, or all)",
+                        facetlod::scene::uri::shortened(n),
+                        all.join(", ")
+                    )
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    let fov = selector.table().metadata().fov_y_deg.to_radians();
+    let mut rows = Vec::new();
+    for p in presets {
+        let v = p.viewing();
+        let table_observer = selector.table_observer_distance(&v.display, v.observer_m);
+        let h = p.panel_height_px();
+        let projection = selector.projection(fov, h);
+        for &t in thresholds {
+            let mut d = vec![0f32; selector.lod_count().saturating_sub(1)];
+            selector.switch_distances(v.light, table_observer, t, &mut d);
+            rows.push(DisplayRow {
+                display: p
+                    .to_possible_value()
+                    .map_or_else(String::new, |v| v.get_name().to_string()),
+                pixel_pitch: v.display.pixel_pitch_m,
+                observer: v.observer_m,
+                light: v.light,
+                table_observer,
+                viewport_px: h,
+                threshold: t,
+                switch_distances: d
+                    .iter()
+                    .map(|&x| projection.distance_for_reference(x))
+                    .collect(),
+                switch_distances_table: d,
+            });
+        }
+    }
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,6 +23,7 @@ Examples:
   facetlod report bunny.facetlod -o bunny-report.html
   facetlod report bunny.facetlod --threshold 0.1,0.25 --light 300 --observer 0.7
   facetlod report bunny.facetlod --display phone-6 -o bunny-phone.html
+  facetlod report bunny.facetlod --compare-displays all            # phone, handheld, monitors, TV
   facetlod bake bunny.glb --generate-lods 0.5,0.1 --report       # bunny.facetlod + bunny.html";
 
 /// `facetlod report`.
@@ -64,6 +65,10 @@ pub struct ReportArgs {
     /// The built-in demo chain (for tables from `facetlod bake` without a model).
     #[arg(long)]
     pub demo: bool,
+    /// Also compare display presets side by side (comma-separated, or `all`), as `tune
+    /// --compare-displays`.
+    #[arg(long, value_name = "PRESET,..|all", value_delimiter = ',')]
+    pub compare_displays: Vec<String>,
     /// What loading the models may read.
     #[command(flatten)]
     pub load: crate::LoadArgs,
@@ -73,6 +78,8 @@ pub struct ReportArgs {
 pub(crate) struct Options {
     /// The chain the table was baked from, for the "why" pictures.
     pub chain: Option<facetlod::bake::Chain>,
+    /// Display presets to compare (`--compare-displays`).
+    pub displays: Vec<crate::display::DisplayRow>,
     pub thresholds: Vec<f32>,
     pub light: f32,
     pub observer: f32,
@@ -132,7 +139,13 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
+    let displays = if a.compare_displays.is_empty() {
+        Vec::new()
+    } else {
+        crate::display::compare_displays(&a.compare_displays, &selector, &a.threshold)?
+    };
     let options = Options {
+        displays,
         chain,
         thresholds: a.threshold.clone(),
         light: v.light,
@@ -149,6 +162,7 @@ pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
     let bytes = super::read_table_file(table)?;
     let selector = Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let options = Options {
+        displays: Vec::new(),
         chain: None,
         thresholds: vec![0.25],
         light: 100.0,
@@ -296,6 +310,40 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
                     j + 1
                 );
             }
+        }
+        h += "</table>\n";
+    }
+    if !o.displays.is_empty() {
+        h +=
+            "<h3 id=\"displays\">Display presets side by side</h3>\n<p class=\"note\">Each preset \
+              at its pixel pitch (converted by equal pixels per degree), typical viewing distance \
+              and light level, on its panel full screen with the table's FOV: the camera distance \
+              (bounding radii) where each LOD switches in.</p>\n<table class=\"displays\"><tr>\
+              <th class=\"l\">display</th><th>pitch (mm)</th><th>distance (m)</th><th>L</th>\
+              <th>viewport (px)</th><th>τ</th>";
+        for j in 1..tris.len() {
+            let _ = write!(h, "<th>LOD {j}</th>");
+        }
+        h += "</tr>\n";
+        for r in &o.displays {
+            let _ = write!(
+                h,
+                "<tr><td class=\"l\">{}</td><td>{:.3}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>",
+                esc(&r.display),
+                r.pixel_pitch * 1e3,
+                r.observer,
+                r.light,
+                r.viewport_px,
+                r.threshold
+            );
+            for d in &r.switch_distances {
+                if d.is_finite() {
+                    let _ = write!(h, "<td>{d:.2}</td>");
+                } else {
+                    h += "<td>never</td>";
+                }
+            }
+            h += "</tr>\n";
         }
         h += "</table>\n";
     }

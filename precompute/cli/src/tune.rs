@@ -67,82 +67,7 @@ pub struct TuneArgs {
     pub json: bool,
 }
 
-/// One display preset's switch distances for one threshold.
-#[derive(Debug, serde::Serialize)]
-struct DisplayRow {
-    display: String,
-    pixel_pitch: f32,
-    observer: f32,
-    light: f32,
-    table_observer: f32,
-    viewport_px: f32,
-    threshold: f32,
-    /// At the table's reference projection.
-    switch_distances_table: Vec<f32>,
-    /// On the panel full screen with the table's FOV.
-    switch_distances: Vec<f32>,
-}
-
-/// `--compare-displays`: the presets named (or all).
-fn compare_displays(
-    names: &[String],
-    selector: &Selector<'_>,
-    thresholds: &[f32],
-) -> anyhow::Result<Vec<DisplayRow>> {
-    use crate::display::DisplayPreset;
-    use clap::ValueEnum;
-    let presets: Vec<DisplayPreset> = if names.iter().any(|n| n == "all") {
-        DisplayPreset::value_variants().to_vec()
-    } else {
-        names
-            .iter()
-            .map(|n| {
-                DisplayPreset::from_str(n, false).map_err(|_| {
-                    let all: Vec<String> = DisplayPreset::value_variants()
-                        .iter()
-                        .filter_map(|p| p.to_possible_value().map(|v| v.get_name().to_string()))
-                        .collect();
-                    anyhow::anyhow!(
-                        "--compare-displays {}: not a display preset ({}, or all)",
-                        facetlod::scene::uri::shortened(n),
-                        all.join(", ")
-                    )
-                })
-            })
-            .collect::<anyhow::Result<_>>()?
-    };
-    let fov = selector.table().metadata().fov_y_deg.to_radians();
-    let mut rows = Vec::new();
-    for p in presets {
-        let v = p.viewing();
-        let table_observer = selector.table_observer_distance(&v.display, v.observer_m);
-        let h = p.panel_height_px();
-        let projection = selector.projection(fov, h);
-        for &t in thresholds {
-            let mut d = vec![0f32; selector.lod_count().saturating_sub(1)];
-            selector.switch_distances(v.light, table_observer, t, &mut d);
-            rows.push(DisplayRow {
-                display: p
-                    .to_possible_value()
-                    .map_or_else(String::new, |v| v.get_name().to_string()),
-                pixel_pitch: v.display.pixel_pitch_m,
-                observer: v.observer_m,
-                light: v.light,
-                table_observer,
-                viewport_px: h,
-                threshold: t,
-                switch_distances: d
-                    .iter()
-                    .map(|&x| projection.distance_for_reference(x))
-                    .collect(),
-                switch_distances_table: d,
-            });
-        }
-    }
-    Ok(rows)
-}
-
-fn print_displays(rows: &[DisplayRow]) {
+fn print_displays(rows: &[crate::display::DisplayRow]) {
     outln!(
         "display presets side by side (each at its pitch, viewing distance and light level, full \
          screen with the table's FOV; D_j = where LOD j or coarser begins, bounding radii):"
@@ -239,7 +164,7 @@ pub(super) fn run(a: TuneArgs) -> anyhow::Result<()> {
         } else {
             a.threshold.clone()
         };
-        compare_displays(&a.compare_displays, &selector, &t)?
+        crate::display::compare_displays(&a.compare_displays, &selector, &t)?
     };
     if a.json {
         let v = serde_json::json!({

@@ -969,6 +969,8 @@ fn demo_report(dir: &Path) -> (Vec<u8>, String) {
             "--threshold",
             "0.1,0.25",
             "--demo",
+            "--compare-displays",
+            "phone-6,tv-4k-65",
             "-o",
             "r.html",
         ],
@@ -988,7 +990,14 @@ fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
     let dom = tl::parse(&html, tl::ParserOptions::default()).expect("parses as HTML");
     let parser = dom.parser();
-    for id in ["summary", "probability", "lod-map", "views", "why"] {
+    for id in [
+        "summary",
+        "displays",
+        "probability",
+        "lod-map",
+        "views",
+        "why",
+    ] {
         assert!(dom.get_element_by_id(id).is_some(), "section {id}");
     }
     // Every switch distance in the summary is the runtime's, for its threshold.
@@ -1025,6 +1034,15 @@ fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
         }
     }
     assert_eq!(checked, 2 * (selector.lod_count() - 1));
+    // Two presets × two thresholds side by side.
+    let displays = dom
+        .query_selector("table.displays")
+        .unwrap()
+        .next()
+        .unwrap();
+    let displays = displays.get(parser).unwrap().as_tag().unwrap();
+    let rows = displays.query_selector(parser, "tr").unwrap().count();
+    assert_eq!(rows, 1 + 2 * 2);
     // Plots: the large one, one per (L, d) of the grid, and one LOD map per light level.
     let table = selector.table();
     let (nl, no) = (table.light_axis().len(), table.observer_axis().len());
