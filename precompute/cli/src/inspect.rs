@@ -251,7 +251,7 @@ pub(crate) fn settings_words(table: &Table<'_>) -> Vec<(&'static str, String)> {
         ),
         (
             "display",
-            format!("pixel pitch {} mm", f64::from(m.pixel_pitch_m) * 1e3),
+            format!("pixel pitch {} mm", m.pixel_pitch_m * 1e3),
         ),
         (
             "rendering",
