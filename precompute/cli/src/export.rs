@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::{Args, ValueEnum};
-use facetlod::bake::{self, ChainSource, LodSource};
+use clap::Args;
+use facetlod::bake;
 use facetlod::export::{self, ExportSettings, Format, Output, SwitchPlan};
 use facetlod::scene::Bounds;
 use facetlod_runtime::Selector;
@@ -22,42 +22,6 @@ Examples:
       --lod bunny-0.1.glb -o bunny-lod.glb
   facetlod export facetlod-demo.facetlod --format json --threshold 0.25 --demo";
 
-/// `--format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum FormatArg {
-    /// Unity LODGroup prefab YAML (+ `.meta.yaml`: the importer's lODScreenPercentages).
-    Unity,
-    /// Unreal editor Python script setting the LOD screen sizes (+ `.json`).
-    Unreal,
-    /// Godot 4 `.tscn` fragment with visibility ranges (needs the radius).
-    Godot,
-    /// Bevy `VisibilityRange`s as a `.scn.ron` fragment (+ `.json`; needs the radius).
-    Bevy,
-    /// three.js `LOD.addLevel` arguments as JSON (needs the radius).
-    Threejs,
-    /// The LOD chain as one GLB with MSFT_lod and screen coverages (needs the models).
-    Gltf,
-    /// Every number and the table slice, as JSON.
-    Json,
-    /// One row per exported LOD.
-    Csv,
-}
-
-impl From<FormatArg> for Format {
-    fn from(f: FormatArg) -> Self {
-        match f {
-            FormatArg::Unity => Format::Unity,
-            FormatArg::Unreal => Format::Unreal,
-            FormatArg::Godot => Format::Godot,
-            FormatArg::Bevy => Format::Bevy,
-            FormatArg::Threejs => Format::Threejs,
-            FormatArg::Gltf => Format::Gltf,
-            FormatArg::Json => Format::Json,
-            FormatArg::Csv => Format::Csv,
-        }
-    }
-}
-
 /// `facetlod export`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
@@ -65,7 +29,7 @@ pub struct ExportArgs {
     pub table: PathBuf,
     /// The engine or file format.
     #[arg(long, short, value_enum)]
-    pub format: FormatArg,
+    pub format: Format,
     /// Visibility threshold τ: each LOD is used from where its probability is ≤ τ.
     #[arg(long, short, value_name = "T")]
     pub threshold: f32,
@@ -92,31 +56,13 @@ pub struct ExportArgs {
     /// The object's world bounding radius (default: the model's bounding sphere, unscaled).
     #[arg(long, value_name = "R")]
     pub radius: Option<f32>,
-    /// LOD 0's model file: its bounding sphere gives the radius and centre; with --format gltf,
-    /// the chain (with --lod / --generate-lods, or its own *_LODn nodes or MSFT_lod).
-    #[arg(long, value_name = "FILE", conflicts_with = "demo")]
-    pub model: Option<PathBuf>,
-    /// An LOD file of the model, finest first (as given to the bake).
-    #[arg(short, long = "lod", value_name = "FILE", requires = "model")]
-    pub lods: Vec<PathBuf>,
-    /// The meshoptimizer ratios the table was baked with (as given to the bake).
-    #[arg(
-        long,
-        value_name = "RATIOS",
-        value_delimiter = ',',
-        conflicts_with = "lods",
-        requires = "model"
-    )]
-    pub generate_lods: Option<Vec<f64>>,
-    /// The built-in demo chain (the table from `facetlod bake` with no model).
-    #[arg(long)]
-    pub demo: bool,
+    /// The chain (`--model`, `--lod`, `--generate-lods`, `--demo`): the bounding sphere, and
+    /// the meshes of --format gltf.
+    #[command(flatten)]
+    pub chain: crate::chain::ChainArgs,
     /// The output file (extra files of a format go beside it); default: standard output.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
-    /// What loading the models may read.
-    #[command(flatten)]
-    pub load: crate::LoadArgs,
 }
 
 /// The path of an extra output: `out` with its extension replaced by `suffix` (`a.yaml` +
@@ -129,7 +75,7 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
 }
 
 pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
-    let format = Format::from(a.format);
+    let format = a.format;
     check::probability("--threshold", a.threshold.into())?;
     check::probability("--margin", a.margin.into())?;
     if let Some(f) = a.fov {
@@ -149,39 +95,22 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
     let v = a
         .display
         .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
-    let load = a.load.options()?;
     // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
-    let chain = if format == Format::Gltf || a.demo {
-        let source = if a.demo {
-            ChainSource::Demo
-        } else if let Some(model) = &a.model {
-            ChainSource::Files {
-                model: model.clone(),
-                lods: match (&a.generate_lods, a.lods.is_empty()) {
-                    (Some(r), _) => LodSource::Generate(r.clone()),
-                    (None, false) => LodSource::Files(a.lods.clone()),
-                    (None, true) => LodSource::Embedded,
-                },
-                reference: None,
-            }
-        } else {
-            anyhow::bail!(
+    let chain = if format == Format::Gltf || a.chain.demo {
+        let chain = a.chain.load()?.ok_or_else(|| {
+            anyhow::anyhow!(
                 "--format gltf writes the LOD chain: give the models it was baked from \
                  (--model FILE with --lod FILE.. or --generate-lods), or --demo"
-            );
-        };
-        let chain = bake::load_chain(&source, &load)?;
-        for w in &chain.warnings {
-            eprintln!("warning: {w}");
-        }
+            )
+        })?;
         Some(chain)
     } else {
         None
     };
-    let bounds = match (&chain, &a.model) {
+    let bounds = match (&chain, &a.chain.model) {
         (Some(c), _) => c.reference().map(Bounds::of_model),
         (None, Some(model)) => {
-            let loaded = facetlod::scene::load_with(model, &load)?;
+            let loaded = facetlod::scene::load_with(model, &a.chain.load.options()?)?;
             for w in &loaded.warnings {
                 eprintln!("warning: {w}");
             }
@@ -204,12 +133,13 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
     };
     let plan = SwitchPlan::new(&selector, &settings)?;
     let name = a
+        .chain
         .model
         .as_deref()
         .unwrap_or(&a.table)
         .file_stem()
         .map_or_else(|| "object".into(), |s| s.to_string_lossy().into_owned());
-    let name = if a.demo {
+    let name = if a.chain.demo {
         "facetlod-demo".to_string()
     } else {
         name
@@ -249,8 +179,8 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         }
         Some(path) => {
             let mut inputs = vec![a.table.clone()];
-            inputs.extend(a.model.iter().cloned());
-            inputs.extend(a.lods.iter().cloned());
+            inputs.extend(a.chain.model.iter().cloned());
+            inputs.extend(a.chain.lods.iter().cloned());
             for o in &outputs {
                 let target = if o.suffix.is_empty() {
                     path.clone()

@@ -38,6 +38,7 @@ pub fn stdout_result(result: std::io::Result<()>) {
 }
 
 mod bake;
+mod chain;
 mod check;
 mod display;
 mod export;

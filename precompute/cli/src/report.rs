@@ -46,32 +46,14 @@ pub struct ReportArgs {
     /// The HTML file (default: the table's name with `.html`).
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
-    /// LOD 0's model file, for the "why" pictures: each LOD at its switch distance from the
-    /// hardest view (with --lod FILE.. or --generate-lods as given to the bake, or its own chain).
-    #[arg(long, value_name = "FILE", conflicts_with = "demo")]
-    pub model: Option<PathBuf>,
-    /// An LOD file of the model, finest first (as given to the bake).
-    #[arg(short, long = "lod", value_name = "FILE", requires = "model")]
-    pub lods: Vec<PathBuf>,
-    /// The meshoptimizer ratios the table was baked with.
-    #[arg(
-        long,
-        value_name = "RATIOS",
-        value_delimiter = ',',
-        conflicts_with = "lods",
-        requires = "model"
-    )]
-    pub generate_lods: Option<Vec<f64>>,
-    /// The built-in demo chain (for tables from `facetlod bake` without a model).
-    #[arg(long)]
-    pub demo: bool,
+    /// The chain (`--model`, `--lod`, `--generate-lods`, `--demo`), for the "why" pictures:
+    /// each LOD at its switch distance from the hardest view.
+    #[command(flatten)]
+    pub chain: crate::chain::ChainArgs,
     /// Also compare display presets side by side (comma-separated, or `all`), as `tune
     /// --compare-displays`.
     #[arg(long, value_name = "PRESET,..|all", value_delimiter = ',')]
     pub compare_displays: Vec<String>,
-    /// What loading the models may read.
-    #[command(flatten)]
-    pub load: crate::LoadArgs,
 }
 
 /// What the page is made for.
@@ -101,44 +83,22 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| a.table.with_extension("html"));
-    let source = if a.demo {
-        Some(facetlod::bake::ChainSource::Demo)
-    } else {
-        a.model
-            .as_ref()
-            .map(|model| facetlod::bake::ChainSource::Files {
-                model: model.clone(),
-                lods: match (&a.generate_lods, a.lods.is_empty()) {
-                    (Some(r), _) => facetlod::bake::LodSource::Generate(r.clone()),
-                    (None, false) => facetlod::bake::LodSource::Files(a.lods.clone()),
-                    (None, true) => facetlod::bake::LodSource::Embedded,
-                },
-                reference: None,
-            })
-    };
-    let chain = match source {
-        Some(source) => {
-            let chain = facetlod::bake::load_chain(&source, &a.load.options()?)?;
-            for w in &chain.warnings {
-                eprintln!("warning: {w}");
-            }
-            let tris: Vec<u32> = selector.table().triangle_counts().collect();
-            let have: Vec<u32> = chain
-                .lods
-                .iter()
-                .map(|m| m.triangle_count() as u32)
-                .collect();
-            if tris != have {
-                anyhow::bail!(
-                    "the models' triangle counts {have:?} are not the table's {tris:?}: not the \
-                     chain {} was baked from",
-                    a.table.display()
-                );
-            }
-            Some(chain)
+    let chain = a.chain.load()?;
+    if let Some(chain) = &chain {
+        let tris: Vec<u32> = selector.table().triangle_counts().collect();
+        let have: Vec<u32> = chain
+            .lods
+            .iter()
+            .map(|m| m.triangle_count() as u32)
+            .collect();
+        if tris != have {
+            anyhow::bail!(
+                "the models' triangle counts {have:?} are not the table's {tris:?}: not the \
+                 chain {} was baked from",
+                a.table.display()
+            );
         }
-        None => None,
-    };
+    }
     let displays = if a.compare_displays.is_empty() {
         Vec::new()
     } else {

@@ -37,8 +37,9 @@ pub mod unreal;
 use facetlod_runtime::{Projection, Query, Selector};
 use facetlod_tables::MAX_LODS;
 
-/// An export format.
+/// An export format (with the `clap` feature also a `--format` value: `unity`, `threejs`, …).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Format {
     /// Unity: `LODGroup` prefab YAML and the model importer's `lODScreenPercentages`.
     Unity,
