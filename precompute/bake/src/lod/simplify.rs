@@ -1,13 +1,74 @@
-//! Generated LODs (SPEC §1 (d)): LOD 0 simplified with meshoptimizer at given triangle
-//! ratios, material by material.
+//! Generated LODs (SPEC §1 (d)): LOD 0 simplified with meshoptimizer (Garland & Heckbert 1997,
+//! "Surface Simplification Using Quadric Error Metrics", as meshoptimizer implements it) at given
+//! triangle ratios, material by material.
+//!
+//! meshoptimizer keeps attribute seams (vertices duplicated at one position with different
+//! normals or UVs) watertight by collapsing only along them. On a flat-shaded low-poly model or
+//! one whose every vertex sits on a UV seam nothing can move, and the "simplified" LOD is LOD 0
+//! again. So [`simplify_to`] climbs a ladder and stops at the first rung that reaches the target
+//! (within [`TARGET_MISS`]): (1) the seam-preserving simplifier; (2) the same with meshopt's
+//! `Permissive` flag, which lets collapses cross seams (the kept corner keeps its own normal and
+//! UV); (3) meshopt's sloppy simplifier (vertex clustering, always reaches the target, ignores
+//! topology). A flat-shaded model (every corner's normal its face's) stays flat-shaded: after rung 2 or
+//! 3 each triangle gets its own corners with its face normal.
 
 use std::path::Path;
 
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use super::{invalid, LodChain, LodError, LodOrigin};
 use crate::scene::normals::angle_weighted_normals;
 use crate::scene::{self, LoadOptions, Model};
+
+/// A simplification "reaches" its target when it has at most this many times the target's
+/// triangles. Past it the next rung of the ladder is tried, and a chain warns about it.
+pub const TARGET_MISS: f64 = 1.1;
+
+/// Which rung of the simplification ladder produced an LOD.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// meshopt's seam-preserving quadric simplifier.
+    Regular,
+    /// The same, allowed to collapse across attribute seams (`Permissive`).
+    Permissive,
+    /// meshopt's sloppy (clustering) simplifier.
+    Sloppy,
+}
+
+impl Method {
+    /// The name in messages and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Regular => "meshopt",
+            Method::Permissive => "meshopt permissive",
+            Method::Sloppy => "meshopt sloppy",
+        }
+    }
+}
+
+/// One simplified LOD.
+#[derive(Clone, Debug)]
+pub struct Simplified {
+    /// The model.
+    pub model: Model,
+    /// meshopt's resulting error, relative to the mesh extent.
+    pub relative_error: f32,
+    /// The same in model units.
+    pub absolute_error: f32,
+    /// The rung of the ladder that produced it.
+    pub method: Method,
+    /// The requested triangle count.
+    pub target_triangles: usize,
+}
+
+impl Simplified {
+    /// Whether the result has at most [`TARGET_MISS`] × the target's triangles.
+    pub fn reached(&self) -> bool {
+        self.model.triangle_count() as f64 <= TARGET_MISS * self.target_triangles as f64
+    }
+}
 
 /// meshoptimizer settings for generated LODs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,19 +95,114 @@ impl Default for SimplifyOptions {
     }
 }
 
-/// One simplified LOD: the model, meshopt's relative error and the same in model units.
+/// One simplified LOD at `ratio` (a fraction of `model`'s triangles), by the ladder of
+/// [`simplify_to`].
 pub fn simplify(
     model: &Model,
     ratio: f32,
     options: &SimplifyOptions,
     recompute_normals: bool,
-) -> (Model, f32, f32) {
+) -> Simplified {
+    let target = ((ratio as f64 * model.triangle_count() as f64).round() as usize).max(1);
+    ladder(
+        model,
+        f64::from(ratio),
+        target,
+        options,
+        recompute_normals,
+        &format!("{} simplified to {ratio}", model.name),
+    )
+}
+
+/// One simplified LOD of about `target` triangles: the first rung of the ladder (seam-preserving,
+/// permissive, sloppy; see the module docs) that reaches it within [`TARGET_MISS`], else the
+/// rung with the fewest triangles. Each material is simplified on its own, its borders locked.
+/// `recompute_normals`: the normals were computed (SPEC §1), so compute them again on the new
+/// geometry; otherwise the surviving vertices keep theirs.
+pub fn simplify_to(
+    model: &Model,
+    target: usize,
+    options: &SimplifyOptions,
+    recompute_normals: bool,
+) -> Simplified {
+    let total = model.triangle_count().max(1);
+    let target = target.clamp(1, total);
+    let ratio = target as f64 / total as f64;
+    ladder(
+        model,
+        ratio,
+        target,
+        options,
+        recompute_normals,
+        &format!("{} simplified to {target} triangles", model.name),
+    )
+}
+
+fn ladder(
+    model: &Model,
+    ratio: f64,
+    target: usize,
+    options: &SimplifyOptions,
+    recompute_normals: bool,
+    name: &str,
+) -> Simplified {
     let positions: Vec<[f32; 3]> = model.positions.iter().map(|p| p.to_array()).collect();
+    let reached = |t: &Triangles| t.triangles.len() as f64 <= TARGET_MISS * target as f64;
+    let mut best = run(model, &positions, ratio, options, Method::Regular);
+    if !reached(&best) && !options.permissive {
+        let p = run(model, &positions, ratio, options, Method::Permissive);
+        if p.triangles.len() < best.triangles.len() {
+            best = p;
+        }
+    }
+    if !reached(&best) {
+        let s = run(model, &positions, ratio, options, Method::Sloppy);
+        if !s.triangles.is_empty() && s.triangles.len() < best.triangles.len() {
+            best = s;
+        }
+    }
+    let mut out = model.clone();
+    let method = best.method;
+    out.triangles = best.triangles;
+    out.triangle_materials = best.materials;
+    if method != Method::Regular && is_faceted(model) {
+        facet(&mut out);
+    } else if recompute_normals {
+        out.normals = angle_weighted_normals(&out.positions, &out.triangles);
+    }
+    out.compact();
+    out.name = name.to_owned();
+    let scale = meshopt::simplify_scale_decoder(&positions);
+    Simplified {
+        model: out,
+        relative_error: best.error,
+        absolute_error: best.error * scale,
+        method,
+        target_triangles: target,
+    }
+}
+
+/// The triangles of one rung.
+struct Triangles {
+    triangles: Vec<[u32; 3]>,
+    materials: Vec<u32>,
+    error: f32,
+    method: Method,
+}
+
+/// One rung of the ladder on every material group.
+fn run(
+    model: &Model,
+    positions: &[[f32; 3]],
+    ratio: f64,
+    options: &SimplifyOptions,
+    method: Method,
+) -> Triangles {
     let mut flags = meshopt::SimplifyOptions::None;
     if options.lock_border {
         flags |= meshopt::SimplifyOptions::LockBorder;
     }
-    if options.permissive {
+    if options.permissive || method == Method::Permissive {
         flags |= meshopt::SimplifyOptions::Permissive;
     }
     // Multi-material models: each material's triangles are simplified on their own with their
@@ -58,10 +214,12 @@ pub fn simplify(
     } else {
         (0..nmat as u32).collect()
     };
-    let mut out = model.clone();
-    out.triangles.clear();
-    out.triangle_materials.clear();
-    let mut max_err = 0.0f32;
+    let mut out = Triangles {
+        triangles: Vec::new(),
+        materials: Vec::new(),
+        error: 0.0,
+        method,
+    };
     for &g in &groups {
         let indices: Vec<u32> = model
             .triangles
@@ -74,36 +232,90 @@ pub fn simplify(
             continue;
         }
         let n_tri = indices.len() / 3;
-        let target = ((ratio as f64 * n_tri as f64).round() as usize).max(1) * 3;
+        let target = ((ratio * n_tri as f64).round() as usize).max(1) * 3;
         let gflags = if groups.len() > 1 {
             flags | meshopt::SimplifyOptions::LockBorder
         } else {
             flags
         };
         let mut err = 0.0f32;
-        let result = meshopt::simplify_decoder(
-            &indices,
-            &positions,
-            target,
-            options.target_error,
-            gflags,
-            Some(&mut err),
-        );
-        max_err = max_err.max(err);
+        let result = match method {
+            Method::Regular | Method::Permissive => meshopt::simplify_decoder(
+                &indices,
+                positions,
+                target,
+                options.target_error,
+                gflags,
+                Some(&mut err),
+            ),
+            Method::Sloppy => meshopt::simplify_sloppy_decoder(
+                &indices,
+                positions,
+                target,
+                options.target_error,
+                Some(&mut err),
+            ),
+        };
+        out.error = out.error.max(err);
         for t in result.chunks_exact(3) {
             out.triangles.push([t[0], t[1], t[2]]);
             if groups.len() > 1 {
-                out.triangle_materials.push(g);
+                out.materials.push(g);
             }
         }
     }
-    let scale = meshopt::simplify_scale_decoder(&positions);
-    if recompute_normals {
-        out.normals = angle_weighted_normals(&out.positions, &out.triangles);
+    out
+}
+
+/// Whether `model` is flat-shaded ("faceted"): every corner's normal is its triangle's face
+/// normal (to within 0.5°, which an exporter's rounding stays under).
+fn is_faceted(model: &Model) -> bool {
+    const COS_TOLERANCE: f32 = 0.99996; // cos 0.5°
+    !model.triangles.is_empty()
+        && model.normals.len() == model.positions.len()
+        && model.triangles.iter().all(|t| {
+            let p = t.map(|v| model.positions[v as usize]);
+            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+            face == Vec3::ZERO
+                || t.iter()
+                    .all(|&v| model.normals[v as usize].dot(face) >= COS_TOLERANCE)
+        })
+}
+
+/// Gives every triangle its own three corners with its face normal (UVs kept per corner), so
+/// that a flat-shaded model stays flat-shaded after collapses moved its corners.
+fn facet(model: &mut Model) {
+    let n = model.triangles.len() * 3;
+    let mut positions = Vec::with_capacity(n);
+    let mut normals = Vec::with_capacity(n);
+    let mut uvs = Vec::with_capacity(if model.uvs.is_empty() { 0 } else { n });
+    let mut triangles = Vec::with_capacity(model.triangles.len());
+    for t in &model.triangles {
+        let p = t.map(|v| model.positions[v as usize]);
+        let face = (p[1] - p[0]).cross(p[2] - p[0]);
+        let normal = if face.length_squared() > 0.0 {
+            face.normalize()
+        } else {
+            model.normals.get(t[0] as usize).copied().unwrap_or(Vec3::Z)
+        };
+        let base = positions.len() as u32;
+        for (k, &v) in t.iter().enumerate() {
+            positions.push(p[k]);
+            normals.push(normal);
+            if let Some(uv) = model.uvs.get(v as usize) {
+                uvs.push(*uv);
+            }
+        }
+        triangles.push([base, base + 1, base + 2]);
     }
-    out.compact();
-    out.name = format!("{} simplified to {ratio}", model.name);
-    (out, max_err, max_err * scale)
+    model.positions = positions;
+    model.normals = normals;
+    if uvs.len() == n {
+        model.uvs = uvs;
+    } else {
+        model.uvs.clear();
+    }
+    model.triangles = triangles;
 }
 
 impl LodChain {
@@ -188,22 +400,44 @@ impl LodChain {
         let mut lods = vec![lod0];
         let mut origins = vec![lod0_origin];
         for &ratio in ratios {
-            let (m, rel, abs) = simplify(&lods[0], ratio, options, recompute);
-            let target = ((ratio as f64 * lods[0].triangle_count() as f64).round() as usize).max(1);
-            if m.triangle_count() as f64 > 1.5 * target as f64 {
+            let k = lods.len();
+            let sim = simplify(&lods[0], ratio, options, recompute);
+            let target = sim.target_triangles;
+            let got = sim.model.triangle_count();
+            let lod0 = lods[0].triangle_count().max(1);
+            if !sim.reached() {
                 warnings.push(format!(
-                    "simplifying {:?} to {ratio}: meshopt stopped at {} triangles for a target of \
-                     {target} (UV seams, borders or the error limit hold it)",
+                    "LOD {k} of {:?}: the target was {ratio} × LOD 0 = {target} triangles, but \
+                     {} reached only {got} ({:.3} of LOD 0): seams, borders or the error limit \
+                     hold it",
                     lods[0].name,
-                    m.triangle_count()
+                    sim.method.as_str(),
+                    got as f64 / lod0 as f64
+                ));
+            } else if sim.method != Method::Regular {
+                warnings.push(format!(
+                    "LOD {k} of {:?}: the seam-preserving simplifier could not reach {target} \
+                     triangles (every vertex on a seam or hard edge); {} did ({got})",
+                    lods[0].name,
+                    sim.method.as_str()
                 ));
             }
-            lods.push(m);
+            let previous = lods.last().map_or(0, Model::triangle_count);
+            if got >= previous {
+                warnings.push(format!(
+                    "LOD {k} of {:?} (ratio {ratio}) left out: it has {got} triangles, no fewer \
+                     than LOD {} ({previous}); a chain never holds the same LOD twice",
+                    lods[0].name,
+                    k - 1
+                ));
+                continue;
+            }
+            lods.push(sim.model);
             origins.push(LodOrigin::Generated {
                 ratio,
                 target_triangles: target,
-                relative_error: rel,
-                absolute_error: abs,
+                relative_error: sim.relative_error,
+                absolute_error: sim.absolute_error,
             });
         }
         Self::assemble(reference, reference_origin, lods, origins, warnings)

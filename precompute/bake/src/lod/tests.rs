@@ -350,3 +350,124 @@ fn spot_simplification_keeps_uv_seams_closed() {
     }
     assert!(chain.info[2].triangles < chain.info[1].triangles);
 }
+
+/// `m` with every triangle given its own three corners (each vertex on a seam): with
+/// `face_normals` the corners get the face's normal (a flat-shaded low-poly export), otherwise
+/// they keep the smooth normal and get a UV of their own (a per-triangle atlas, where every
+/// vertex is on a UV seam).
+fn split_corners(m: &Model, face_normals: bool) -> Model {
+    let mut out = Model {
+        name: format!("{} split", m.name),
+        ..Model::default()
+    };
+    for (t, tri) in m.triangles.iter().enumerate() {
+        let p = tri.map(|v| m.positions[v as usize]);
+        let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+        let base = out.positions.len() as u32;
+        for (k, &v) in tri.iter().enumerate() {
+            out.positions.push(p[k]);
+            out.normals.push(if face_normals {
+                face
+            } else {
+                m.normals[v as usize]
+            });
+            let cell = glam::Vec2::new((t % 64) as f32, (t / 64) as f32) / 64.0;
+            let corner = [glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::Y][k] / 80.0;
+            out.uvs.push(cell + corner);
+        }
+        out.triangles.push([base, base + 1, base + 2]);
+    }
+    out
+}
+
+#[test]
+fn a_flat_shaded_low_poly_model_is_simplified_and_stays_flat() {
+    // 320 triangles, no vertex shared: the seam-preserving simplifier cannot move any vertex
+    // (bevy's fox and the Kenney ship of issue 12 are like this).
+    let flat = split_corners(&crate::procedural::icosphere(2), true);
+    let n0 = flat.triangle_count();
+    let chain =
+        LodChain::generate(None, flat.clone(), &[0.5, 0.2], &SimplifyOptions::default()).unwrap();
+    assert_eq!(chain.len(), 3, "{:?}", chain.warnings);
+    for (k, ratio) in [(1, 0.5), (2, 0.2)] {
+        let got = chain.info[k].triangles as f64;
+        let want = ratio * n0 as f64;
+        assert!(
+            got <= TARGET_MISS * want && got > 0.5 * want,
+            "LOD {k}: {got} vs {want}"
+        );
+        let lod = &chain.lods[k];
+        assert!(lod.check().is_ok());
+        // Still flat-shaded: every corner's normal is its face's (unit, outward on a sphere).
+        for t in &lod.triangles {
+            let p = t.map(|v| lod.positions[v as usize]);
+            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+            for &v in t {
+                assert!(lod.normals[v as usize].distance(face) < 1e-5);
+            }
+            assert!(face.dot(p[0] + p[1] + p[2]) > 0.0, "winding kept");
+        }
+    }
+    // The user is told which simplifier did it, LOD by LOD.
+    assert!(
+        chain
+            .warnings
+            .iter()
+            .filter(|w| w.contains("permissive") || w.contains("sloppy"))
+            .count()
+            == 2,
+        "{:?}",
+        chain.warnings
+    );
+    // The first rung alone stays at LOD 0 (why the ladder exists).
+    let positions: Vec<[f32; 3]> = flat.positions.iter().map(|p| p.to_array()).collect();
+    let idx: Vec<u32> = flat.triangles.iter().flatten().copied().collect();
+    let first = meshopt::simplify_decoder(
+        &idx,
+        &positions,
+        idx.len() / 2,
+        1.0,
+        meshopt::SimplifyOptions::None,
+        None,
+    );
+    assert_eq!(first.len(), idx.len());
+}
+
+#[test]
+fn a_model_with_every_vertex_on_a_uv_seam_is_simplified_and_keeps_its_uvs() {
+    let sphere = crate::procedural::icosphere(3);
+    let seams = split_corners(&sphere, false);
+    let n0 = seams.triangle_count();
+    let chain = LodChain::generate(None, seams, &[0.25], &SimplifyOptions::default()).unwrap();
+    assert_eq!(chain.len(), 2, "{:?}", chain.warnings);
+    let lod = &chain.lods[1];
+    let got = lod.triangle_count() as f64;
+    assert!(got <= TARGET_MISS * 0.25 * n0 as f64, "{got} of {n0}");
+    assert_eq!(lod.uvs.len(), lod.positions.len());
+    // Smooth normals kept (the model is not faceted): each is its vertex's direction.
+    for (p, n) in lod.positions.iter().zip(&lod.normals) {
+        assert!(p.normalize().distance(*n) < 1e-4);
+    }
+}
+
+#[test]
+fn a_generated_lod_no_coarser_than_the_last_is_left_out_with_a_warning() {
+    let chain = LodChain::generate(
+        None,
+        uv_sphere(32),
+        &[0.5, 0.5, 0.25],
+        &SimplifyOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(chain.len(), 3, "LOD 0, 0.5, 0.25");
+    let counts = chain.triangle_counts();
+    assert!(counts.windows(2).all(|w| w[1] < w[0]), "{counts:?}");
+    assert!(
+        chain
+            .warnings
+            .iter()
+            .any(|w| w.contains("LOD 2") && w.contains("left out")),
+        "{:?}",
+        chain.warnings
+    );
+}
