@@ -21,6 +21,7 @@ pub mod bake;
 pub mod camera;
 pub mod export;
 pub mod lod;
+pub mod lods;
 pub mod procedural;
 pub mod render;
 pub mod scene;

@@ -26,10 +26,10 @@ Examples:
 
 /// The most worker threads `--jobs` takes (more than any machine's cores; a million threads
 /// would exhaust the process before the bake starts).
-const MAX_JOBS: usize = 1024;
+pub(crate) const MAX_JOBS: usize = 1024;
 
 /// Progress as an `indicatif` bar (terminal), plain lines (pipes, logs) or nothing (`--quiet`).
-enum Reporter {
+pub(crate) enum Reporter {
     Bar(Mutex<Option<ProgressBar>>),
     Plain {
         total: AtomicU64,
@@ -41,7 +41,7 @@ enum Reporter {
 }
 
 impl Reporter {
-    fn new(quiet: bool) -> Self {
+    pub(crate) fn new(quiet: bool) -> Self {
         if quiet {
             Reporter::Quiet
         } else if std::io::stderr().is_terminal() {

@@ -46,6 +46,7 @@ mod export;
 #[allow(dead_code)]
 mod figure;
 mod inspect;
+mod lods;
 mod report;
 mod select;
 mod signal;
@@ -74,6 +75,7 @@ Examples:
   facetlod tune bunny.facetlod --threshold 0.1,0.25,0.5 --plot tune.png
   facetlod report bunny.facetlod -o bunny.html
   facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
+  facetlod lods bunny.glb --at 8,16,32,64 --threshold 0.25 --out-dir lods/
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/";
 
 /// The `facetlod` command line.
@@ -106,6 +108,9 @@ pub enum Command {
     /// One self-contained HTML page about a table: summary, plots, LOD map, per-view spread.
     #[command(after_help = report::EXAMPLES, allow_negative_numbers = true)]
     Report(report::ReportArgs),
+    /// Generate LODs perceptually: the coarsest simplification invisible at each distance.
+    #[command(after_help = lods::EXAMPLES, allow_negative_numbers = true)]
+    Lods(lods::LodsArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
@@ -244,6 +249,7 @@ where
         Command::Select(a) => select::run(a),
         Command::Tune(a) => tune::run(a),
         Command::Export(a) => export::run(a),
+        Command::Lods(a) => lods::run(a),
         Command::Report(a) => report::run(a),
         Command::Signal(a) => signal::run(a),
     }

@@ -121,6 +121,8 @@ pub(super) struct GridValues {
     pub per_view: Option<Vec<f64>>,
     /// Times, rays and refinement counts.
     pub stats: LoopStats,
+    /// Whether a distance stopped early ([`GridBake::stop_above`]): its values are lower bounds.
+    pub lower_bounds: bool,
 }
 
 /// Wall times and counts of the grid loop.
@@ -160,6 +162,7 @@ pub(super) struct GridBake<'a> {
     directions: [glam::Vec3; 24],
     grid: facetlod_tables::Grid,
     memory: Option<&'a MemoryPlan>,
+    stop_above: Option<f64>,
 }
 
 impl<'a> GridBake<'a> {
@@ -191,7 +194,18 @@ impl<'a> GridBake<'a> {
                 lods: chain.lods.len(),
             },
             memory: None,
+            stop_above: None,
         }
+    }
+
+    /// Stops a distance once every rendered LOD's view aggregate in every cell is certainly
+    /// above `threshold`: after the first views (in view order, so the stop does not depend on
+    /// the thread count) whose values alone put the aggregate's lower bound over it (the mean's
+    /// sum so far over the view count, the maximum so far). The values left are those lower
+    /// bounds ([`GridValues::lower_bounds`]).
+    pub(super) fn stop_above(mut self, threshold: f64) -> Self {
+        self.stop_above = Some(threshold);
+        self
     }
 
     /// Renders as many views at once per distance as `plan` says (default: two per thread).
@@ -231,9 +245,11 @@ impl<'a> GridBake<'a> {
                 render: self.renderers.build_time,
                 ..LoopStats::default()
             },
+            lower_bounds: false,
         };
         for (ci, &dist) in self.s.camera_distances.iter().enumerate() {
-            let results = self.distance(ci, dist, &mut out.stats)?;
+            let (results, stopped) = self.distance(ci, dist, &mut out.stats)?;
+            out.lower_bounds |= stopped;
             self.reduce(ci, results, &mut out)?;
         }
         self.progress.end();
@@ -249,7 +265,7 @@ impl<'a> GridBake<'a> {
         ci: usize,
         dist: f64,
         stats: &mut LoopStats,
-    ) -> Result<Vec<Result<Vec<f64>, BakeError>>, BakeError> {
+    ) -> Result<(Vec<Result<Vec<f64>, BakeError>>, bool), BakeError> {
         let window = camera::window_size(&self.proj, dist);
         // Filters planned once per (window, L, d) and shared by every view and LOD.
         let t_plan = Instant::now();
@@ -278,8 +294,49 @@ impl<'a> GridBake<'a> {
             self.progress
                 .advance((window * window * chunk.len()) as u64, &step);
             results.extend(chunk_results);
+            if let Some(m) = self.stop_after(&results) {
+                results.truncate(m);
+                return Ok((results, true));
+            }
         }
-        Ok(results)
+        Ok((results, false))
+    }
+
+    /// With [`Self::stop_above`]: the first view count whose values put every rendered LOD's
+    /// aggregate lower bound over the threshold (`None`: go on; also on any error, which the
+    /// reduction reports).
+    fn stop_after(&self, results: &[Result<Vec<f64>, BakeError>]) -> Option<usize> {
+        let threshold = self.stop_above?;
+        let n = self.s.views.len() as f64;
+        let per_cell = self.per_cell();
+        let mut acc = vec![0.0f64; self.grid.lods * per_cell];
+        for (m, r) in results.iter().enumerate() {
+            let values = r.as_ref().ok()?;
+            let values: Vec<f64> = values
+                .iter()
+                .map(|v| {
+                    if v.is_finite() {
+                        v.clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    }
+                })
+                .collect();
+            accumulate(&mut acc, &values, self.s.view_aggregate, m == 0);
+            let bound = |v: f64| match self.s.view_aggregate {
+                ViewAggregation::Mean => v / n,
+                ViewAggregation::Max => v,
+            };
+            let over = self.renderers.rendered.iter().all(|&li| {
+                acc[li * per_cell..(li + 1) * per_cell]
+                    .iter()
+                    .all(|&v| bound(v) > threshold)
+            });
+            if over && m + 1 < self.s.views.len() {
+                return Some(m + 1);
+            }
+        }
+        None
     }
 
     /// Places the cameras of `chunk` and renders every (view, model) pair in parallel.
@@ -423,6 +480,7 @@ impl<'a> GridBake<'a> {
             }
         }
         if aggregation == ViewAggregation::Mean {
+            // Over every view of the settings: a stopped distance's sum gives its lower bound.
             let n = self.s.views.len() as f64;
             acc.iter_mut().for_each(|v| *v /= n);
         }

@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 use crate::lod::LodError;
 use crate::render::refine;
 use crate::scene::{LoadOptions, Model};
-use config::BakeSettings;
+pub use config::{BakeSettings, Preset};
 use grid::{GridBake, GridValues, Renderers};
 
 /// What a bake reads: the built-in demo or model files.
@@ -500,6 +500,49 @@ pub fn bake_chain_within(
     })
 }
 
+/// The view-aggregated probabilities of `chain` over `s`'s grid, in the table's order
+/// ([`facetlod_tables::Grid::index`]) and clamped as the table stores them, without encoding a
+/// table: what [`crate::lods`] evaluates per candidate LOD. Runs on the current rayon pool
+/// (`ThreadPool::install` picks the threads); no memory limit.
+pub fn probabilities(
+    name: &str,
+    chain: &Chain,
+    s: &BakeSettings,
+    progress: &dyn Progress,
+) -> Result<Vec<f64>, BakeError> {
+    probabilities_until(name, chain, s, None, progress).map(|(v, _)| v)
+}
+
+/// [`probabilities`] that may stop a distance early once every LOD besides the reference is
+/// certainly over `stop_above` in every cell (see the grid loop's `stop_above`): then the values
+/// of that distance are lower bounds over the threshold and the flag is true. The stop does not
+/// depend on the thread count.
+pub fn probabilities_until(
+    name: &str,
+    chain: &Chain,
+    s: &BakeSettings,
+    stop_above: Option<f64>,
+    progress: &dyn Progress,
+) -> Result<(Vec<f64>, bool), BakeError> {
+    let reference = checked_reference(name, chain)?;
+    let mem = memory::plan(chain, s, rayon::current_num_threads(), None).map_err(|over| {
+        BakeError::Memory {
+            name: name.to_owned(),
+            over,
+        }
+    })?;
+    let renderers = Renderers::new(chain)?;
+    let mut grid =
+        GridBake::new(name, chain, reference, s, &renderers, progress).with_memory_plan(&mem);
+    if let Some(t) = stop_above {
+        grid = grid.stop_above(t);
+    }
+    let out = grid.run()?;
+    let mut values = out.aggregate;
+    clamp_probabilities(&mut values);
+    Ok((values, out.lower_bounds))
+}
+
 /// [`bake_chain`] on the current thread pool: the renderers, the grid loop, the table.
 fn bake_chain_in_pool(
     name: &str,
@@ -561,6 +604,7 @@ fn finish_table(
         mut aggregate,
         mut per_view,
         stats,
+        ..
     } = values;
     clamp_probabilities(&mut aggregate);
     if let Some(pv) = per_view.as_mut() {

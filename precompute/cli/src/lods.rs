@@ -1,0 +1,234 @@
+//! `facetlod lods MODEL`: perceptual LOD generation ([`facetlod::lods`]): for each target camera
+//! distance, the coarsest simplification of the model that is invisible there, written as LOD
+//! files, with an optional table of the generated chain baked in the same run.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use facetlod::bake::config::RawConfig;
+use facetlod::bake::{self, hash::ContentHasher, write};
+use facetlod::lods::pack::{self, Pack};
+use facetlod::lods::{self, Generation, LodsSettings};
+use facetlod::scene::{self, file_stem};
+
+use crate::check;
+
+pub(super) const EXAMPLES: &str = "\
+Examples:
+  facetlod lods bunny.glb                                # LODs for D = 8, 16, 32, 64, 128 -> bunny_LOD1.glb …
+  facetlod lods bunny.glb --at 6,12,24 --threshold 0.1 --out-dir lods/
+  facetlod lods bunny.glb --count 3 --preset preview --table bunny.facetlod
+  facetlod lods ship.glb --pack nodes                    # one ship_lods.glb with ship_LOD0 … nodes";
+
+/// `facetlod lods`.
+#[derive(Debug, Args)]
+pub struct LodsArgs {
+    /// LOD 0's model file (.glb/.gltf).
+    pub model: PathBuf,
+    /// Target camera distances D_k in bounding radii (at the reference projection), increasing:
+    /// LOD k switches in at D_k. Default: 8,16,32,64,128.
+    #[arg(
+        long,
+        value_name = "D,..",
+        value_delimiter = ',',
+        conflicts_with = "count"
+    )]
+    pub at: Option<Vec<f64>>,
+    /// The first N distances of the octave ladder 8, 16, 32, … (instead of --at).
+    #[arg(long, value_name = "N")]
+    pub count: Option<usize>,
+    /// Light level L in cd/m².
+    #[arg(long, value_name = "L", default_value_t = lods::DEFAULT_LIGHT)]
+    pub light: f64,
+    /// Observer distance d in metres.
+    #[arg(long, value_name = "M", default_value_t = lods::DEFAULT_OBSERVER)]
+    pub observer: f64,
+    /// Visibility threshold τ: each LOD's probability at its distance stays ≤ τ.
+    #[arg(long, short, value_name = "T", default_value_t = lods::DEFAULT_THRESHOLD)]
+    pub threshold: f64,
+    /// Metric evaluations per LOD at most.
+    #[arg(long, value_name = "N", default_value_t = lods::DEFAULT_MAX_EVALUATIONS)]
+    pub max_evaluations: usize,
+    /// Where the LOD files go (default: the current directory).
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// How the chain is written: one file per LOD, `_LODn` nodes or `MSFT_lod` in one file.
+    #[arg(long, value_enum, default_value_t = Pack::Files)]
+    pub pack: Pack,
+    /// Also bake the generated chain's table (over the settings' grid) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub table: Option<PathBuf>,
+    /// Worker threads (default: one per core); the output is byte-identical whatever the count.
+    #[arg(short, long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Only the final lines.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// What loading may read.
+    #[command(flatten)]
+    pub load: crate::LoadArgs,
+    /// Rendering and metric settings (and the grid of --table).
+    #[command(flatten)]
+    pub settings: RawConfig,
+}
+
+/// The distances of `--at` / `--count` (default: [`lods::DEFAULT_DISTANCES`]).
+fn distances(a: &LodsArgs) -> anyhow::Result<Vec<f64>> {
+    match (&a.at, a.count) {
+        (Some(at), _) => Ok(at.clone()),
+        (None, Some(n)) => {
+            if n == 0 || n >= facetlod_tables::MAX_LODS {
+                anyhow::bail!(
+                    "--count {n}: give 1 to {} LODs besides LOD 0",
+                    facetlod_tables::MAX_LODS - 1
+                );
+            }
+            Ok((0..n).map(|k| 8.0 * 2f64.powi(k as i32)).collect())
+        }
+        (None, None) => Ok(lods::DEFAULT_DISTANCES.to_vec()),
+    }
+}
+
+/// Per-evaluation lines on standard error (one per candidate scored), unless quiet.
+struct Lines {
+    quiet: bool,
+}
+
+impl bake::Progress for Lines {
+    fn begin(&self, job: &str, total: u64) {
+        if !self.quiet {
+            eprintln!("{job}: searching (at most {total} metric evaluations)");
+        }
+    }
+    fn advance(&self, amount: u64, what: &str) {
+        if !self.quiet && amount > 0 && !what.is_empty() {
+            eprintln!("  {what}");
+        }
+    }
+    fn note(&self, message: &str) {
+        if !self.quiet {
+            eprintln!("  -> {message}");
+        }
+    }
+    fn end(&self) {}
+}
+
+/// The files of a generation: `(path, bytes)` per output.
+fn outputs(g: &Generation, stem: &str, dir: &Path, pack_as: Pack) -> Vec<(PathBuf, Vec<u8>)> {
+    let chain = g.chain(stem);
+    match pack_as {
+        Pack::Files => chain.lods[1..]
+            .iter()
+            .map(|m| (dir.join(format!("{}.glb", m.name)), pack::lod_glb(m)))
+            .collect(),
+        Pack::Nodes | Pack::MsftLod => vec![(
+            dir.join(format!("{stem}_lods.glb")),
+            pack::chain_glb(&chain.lods, stem, pack_as),
+        )],
+    }
+}
+
+pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
+    check::probability("--threshold", a.threshold)?;
+    if let Some(n) = a.jobs.filter(|&n| n > crate::bake::MAX_JOBS) {
+        anyhow::bail!("--jobs {n} is more than {} threads", crate::bake::MAX_JOBS);
+    }
+    let bake_settings = a.settings.resolve()?;
+    let settings = LodsSettings {
+        distances: distances(&a)?,
+        light: a.light,
+        observer: a.observer,
+        threshold: a.threshold,
+        max_evaluations: a.max_evaluations,
+        ..LodsSettings::new(bake_settings.clone())
+    };
+    settings.validate()?;
+    let load = a.load.options()?;
+    let loaded = scene::load_with(&a.model, &load)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let recompute = loaded.stats.file_normals == 0;
+    let stem = file_stem(&a.model);
+    let dir = a.out_dir.clone().unwrap_or_else(|| PathBuf::from("."));
+    // Nothing written may replace the model (or the table the model).
+    let planned: Vec<PathBuf> = match a.pack {
+        Pack::Files => (1..=settings.distances.len())
+            .map(|k| dir.join(format!("{stem}_LOD{k}.glb")))
+            .collect(),
+        _ => vec![dir.join(format!("{stem}_lods.glb"))],
+    };
+    for p in planned.iter().chain(a.table.iter()) {
+        if write::same_file(p, &a.model) {
+            anyhow::bail!(
+                "{} is the input model; choose another --out-dir or --table",
+                p.display()
+            );
+        }
+    }
+    let jobs = a.jobs.unwrap_or(0);
+    let progress = Lines { quiet: a.quiet };
+    let g = lods::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    let files = if g.lods().next().is_some() {
+        outputs(&g, &stem, &dir, a.pack)
+    } else {
+        Vec::new()
+    };
+    for (path, bytes) in &files {
+        write::write_atomic(path, bytes)?;
+    }
+    for line in g.report_lines() {
+        outln!("{line}");
+    }
+    outln!(
+        "{} LODs in {:.1} s ({} metric evaluations, {} threads)",
+        g.lods().count(),
+        g.seconds,
+        g.evaluations(),
+        if jobs == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            jobs
+        }
+    );
+    for (path, _) in &files {
+        outln!("wrote {}", path.display());
+    }
+    if g.lods().next().is_none() {
+        anyhow::bail!(
+            "no LOD could be made invisible at any of the distances {:?} (τ = {}); nothing \
+             written: try farther distances or a higher threshold",
+            settings.distances,
+            settings.threshold
+        );
+    }
+    if let Some(table) = &a.table {
+        let chain = g.chain(&stem);
+        let mut h = ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &bake_settings);
+        h.file("LOD 0", &a.model, &load)?;
+        h.field(
+            b"lods",
+            format!(
+                "{:?} {} {} {} {}",
+                settings.distances,
+                settings.light,
+                settings.observer,
+                settings.threshold,
+                settings.max_evaluations
+            )
+            .as_bytes(),
+        );
+        let reporter = crate::bake::Reporter::new(a.quiet);
+        let baked = bake::bake_chain(&stem, &chain, &bake_settings, h.finish(), jobs, &reporter)?;
+        write::write_atomic(table, &baked.bytes)?;
+        outln!(
+            "wrote {} ({} LODs, {} bytes)",
+            table.display(),
+            chain.lods.len(),
+            baked.bytes.len()
+        );
+    }
+    Ok(())
+}
