@@ -7,5 +7,6 @@ mod bunny_bake;
 mod convergence;
 mod cylinder_trends;
 mod display_pitch;
+mod lods;
 mod silhouettes;
 mod spot_masking;

@@ -206,6 +206,14 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     }
     if let Some(table) = &a.table {
         let chain = g.chain(&stem);
+        // The table holds the search's own cells: L, d and every D_k on its axes.
+        let (bake_settings, added) = settings.table_settings()?;
+        if !added.is_empty() && !a.quiet {
+            eprintln!(
+                "the table's grid gets the search's cells: {}",
+                added.join(", ")
+            );
+        }
         let mut h = ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &bake_settings);
         h.file("LOD 0", &a.model, &load)?;
         h.field(

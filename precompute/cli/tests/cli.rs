@@ -133,6 +133,7 @@ fn help_has_examples_everywhere() {
         &["select"],
         &["tune"],
         &["export"],
+        &["lods"],
         &["signal"],
     ] {
         let mut args: Vec<&str> = sub.to_vec();
@@ -1186,5 +1187,82 @@ fn report_renders_in_a_headless_browser() {
         .count();
     assert!(ink / total > 0.02, "ink {:.3}", ink / total);
     assert!(blue > 500, "blue pixels {blue}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `facetlod lods` writes one file per LOD (or one packed file), reports a line per LOD, bakes
+/// the chain's table with `--table`, and refuses to write over its input; `facetlod bake MODEL`
+/// without LODs generates them perceptually and says so.
+#[test]
+fn lods_generates_files_and_a_table_and_bake_without_lods_uses_it() {
+    let dir = scratch("lods");
+    write_sphere(&dir.join("ball.gltf"), 24, 48);
+    let fast = [
+        "--preset",
+        "preview",
+        "--viewport-height",
+        "96",
+        "--views",
+        "0,8,16",
+        "--edge-samples",
+        "16",
+    ];
+    let mut args = vec![
+        "lods",
+        "ball.gltf",
+        "--at",
+        "6,24",
+        "--out-dir",
+        "out",
+        "--table",
+        "ball.facetlod",
+    ];
+    args.extend(fast);
+    let o = run(&dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for want in [
+        "LOD 1:",
+        "LOD 2:",
+        "evaluations",
+        "wrote out/ball_LOD1.glb",
+        "wrote ball.facetlod",
+    ] {
+        assert!(out.contains(want), "{want:?} missing in {out}");
+    }
+    for f in ["out/ball_LOD1.glb", "out/ball_LOD2.glb", "ball.facetlod"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // The table's grid got the search's cells, and its chain is LOD 0 + the two files.
+    let bytes = std::fs::read(dir.join("ball.facetlod")).unwrap();
+    let table = facetlod_tables::Table::open(&bytes).unwrap();
+    assert_eq!(table.grid().lods, 3);
+    assert!(
+        table.camera_axis().iter().any(|d| d == 6.0)
+            && table.camera_axis().iter().any(|d| d == 24.0)
+    );
+    // --pack nodes: one file with ball_LOD0 … nodes.
+    let mut packed = vec!["lods", "ball.gltf", "--count", "1", "--pack", "nodes", "-q"];
+    packed.extend(fast);
+    let o = run(&dir, &packed);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("ball_lods.glb").is_file());
+    // Never over the input.
+    let mut over = vec!["lods", "ball.gltf", "--table", "ball.gltf"];
+    over.extend(fast);
+    let e = error_line(&run(&dir, &over));
+    assert!(e.contains("input model"), "{e}");
+    // A bake of the bare model makes its own chain.
+    let mut bake = vec!["bake", "ball.gltf", "-o", "auto.facetlod"];
+    bake.extend(fast);
+    let o = run(&dir, &bake);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("generating them perceptually"),
+        "{}",
+        stderr(&o)
+    );
+    let bytes = std::fs::read(dir.join("auto.facetlod")).unwrap();
+    assert!(facetlod_tables::Table::open(&bytes).unwrap().grid().lods >= 2);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -140,6 +140,9 @@ pub(super) struct LoopStats {
     pub refinement: refine::Refinement,
 }
 
+/// Per-view results of one distance, in view order (errors kept per view).
+type ViewResults = Vec<Result<Vec<f64>, BakeError>>;
+
 /// The renders of a chunk of views: `renders[v * per_view + m]` is model `m`
 /// ([`Renderers::render`]) of view `chunk[v]`, seen by `cams[v]`.
 struct ChunkRenders {
@@ -265,7 +268,7 @@ impl<'a> GridBake<'a> {
         ci: usize,
         dist: f64,
         stats: &mut LoopStats,
-    ) -> Result<(Vec<Result<Vec<f64>, BakeError>>, bool), BakeError> {
+    ) -> Result<(ViewResults, bool), BakeError> {
         let window = camera::window_size(&self.proj, dist);
         // Filters planned once per (window, L, d) and shared by every view and LOD.
         let t_plan = Instant::now();

@@ -145,6 +145,21 @@ pub enum BakeError {
         /// LOD 0's file.
         model: PathBuf,
     },
+    /// A model given without LODs whose perceptual generation found none: no simplification
+    /// is invisible at any of the default distances.
+    #[error(
+        "{}: no LODs given, and no simplification is invisible at D = {distances:?} (τ = \
+         {threshold}); give --lod FILE…, --generate-lods RATIOS, or see `facetlod lods --at`",
+        model.display()
+    )]
+    NoInvisibleLod {
+        /// LOD 0's file.
+        model: PathBuf,
+        /// The distances searched.
+        distances: Vec<f64>,
+        /// The threshold.
+        threshold: f64,
+    },
     /// A chain without models (only a [`Chain`] built by hand can be empty).
     #[error("{name}: the LOD chain is empty")]
     EmptyChain {
@@ -403,7 +418,21 @@ pub fn bake(
             hash,
         });
     }
-    let chain = load_chain(&job.source, &opts.load)?;
+    let chain = match load_chain(&job.source, &opts.load) {
+        Err(BakeError::NoLods { model })
+            if matches!(
+                job.source,
+                ChainSource::Files {
+                    lods: LodSource::Embedded,
+                    reference: None,
+                    ..
+                }
+            ) =>
+        {
+            perceptual_chain(&model, job, opts, progress)?
+        }
+        other => other?,
+    };
     for w in &chain.warnings {
         progress.note(w);
     }
@@ -436,6 +465,69 @@ pub fn bake(
         warnings: chain.warnings,
         memory_estimate: baked.memory_estimate,
     })))
+}
+
+/// The chain of a model given without LODs: generated perceptually ([`crate::lods`], its
+/// defaults over the job's rendering and metric), with a notice saying so.
+fn perceptual_chain(
+    model: &Path,
+    job: &BakeJob,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+) -> Result<Chain, BakeError> {
+    let loaded = crate::scene::load_with(model, &opts.load).map_err(LodError::from)?;
+    for w in &loaded.warnings {
+        progress.note(w);
+    }
+    let settings = crate::lods::LodsSettings::new(job.settings.clone());
+    progress.note(&format!(
+        "{}: no LODs given; generating them perceptually (as `facetlod lods` does: D = {:?},          L = {} cd/m², d = {} m, τ = {}); --generate-lods RATIOS for fixed ratios",
+        model.display(),
+        settings.distances,
+        settings.light,
+        settings.observer,
+        settings.threshold
+    ));
+    let recompute = loaded.stats.file_normals == 0;
+    let g = crate::lods::generate(
+        &loaded.model,
+        recompute,
+        &settings,
+        opts.jobs,
+        &NotesOnly(progress),
+    )
+    .map_err(|e| match e {
+        crate::lods::LodsError::Bake(b) => b,
+        other => BakeError::Lod(LodError::Invalid {
+            source_name: model.display().to_string(),
+            reason: other.to_string(),
+        }),
+    })?;
+    let mut chain = g.chain(&crate::scene::file_stem(model));
+    chain.warnings.splice(0..0, loaded.warnings);
+    if chain.lods.len() < 2 {
+        return Err(BakeError::NoInvisibleLod {
+            model: model.to_path_buf(),
+            distances: settings.distances,
+            threshold: settings.threshold,
+        });
+    }
+    for line in g.report_lines().iter().skip(1) {
+        progress.note(&format!("generated {line}"));
+    }
+    Ok(chain)
+}
+
+/// Forwards only the notes (a generation inside a bake has no bar of its own).
+struct NotesOnly<'a>(&'a dyn Progress);
+
+impl Progress for NotesOnly<'_> {
+    fn begin(&self, _: &str, _: u64) {}
+    fn advance(&self, _: u64, _: &str) {}
+    fn note(&self, message: &str) {
+        self.0.note(message);
+    }
+    fn end(&self) {}
 }
 
 /// Loads a chain (models, LODs, reference); `load`: what the loads may read.

@@ -136,6 +136,38 @@ impl LodsSettings {
         Ok(())
     }
 
+    /// The settings of the generated chain's table: [`Self::bake`] with the search's own cells
+    /// (L, d and every `D_k`) added to its axes where missing, so that the table holds the
+    /// values the search aimed at instead of an interpolation of them. Also the additions, in
+    /// words (`"L = 100"`). An error when an axis would pass
+    /// [`facetlod_tables::MAX_AXIS_LEN`] points.
+    pub fn table_settings(&self) -> Result<(BakeSettings, Vec<String>), LodsError> {
+        let mut s = self.bake.clone();
+        let mut added = Vec::new();
+        for (axis, name, values) in [
+            (&mut s.lights, "L", vec![self.light]),
+            (&mut s.observer_distances, "d", vec![self.observer]),
+            (&mut s.camera_distances, "D", self.distances.clone()),
+        ] {
+            for v in values {
+                if !axis.contains(&v) {
+                    axis.push(v);
+                    added.push(format!("{name} = {v}"));
+                }
+            }
+            axis.sort_by(f64::total_cmp);
+            if axis.len() > facetlod_tables::MAX_AXIS_LEN {
+                return Err(LodsError::Settings(format!(
+                    "the table's {name} axis would have {} points with the search's own; a \
+                     table holds at most {}",
+                    axis.len(),
+                    facetlod_tables::MAX_AXIS_LEN
+                )));
+            }
+        }
+        Ok((s, added))
+    }
+
     /// The bake settings of one evaluation: the one cell `(L, d, D)`.
     pub fn probe(&self, distance: f64) -> BakeSettings {
         BakeSettings {
