@@ -74,13 +74,21 @@ pub(crate) struct RawHeader {
     pub view_mask: U32,
     pub edge_span: F32,
     pub edge_difference: F32,
-    pub reserved: [u8; 40],
+    /// 0: no texture; 1: [`crate::PerlinTexture`] in the next fields (all zero without one).
+    pub texture_kind: u8,
+    pub reserved_texture: [u8; 3],
+    pub texture_seed: U32,
+    pub texture_frequency: F32,
+    pub texture_contrast: F32,
+    pub texture_stretch: [F32; 3],
+    pub reserved: [u8; 12],
     pub content_hash: [u8; 32],
 }
 
 const _: () = assert!(core::mem::size_of::<RawHeader>() == HEADER_SIZE);
 const _: () = assert!(core::mem::offset_of!(RawHeader, edge_samples) == 68);
 const _: () = assert!(core::mem::offset_of!(RawHeader, view_mask) == 108);
+const _: () = assert!(core::mem::offset_of!(RawHeader, texture_kind) == 120);
 const _: () = assert!(core::mem::offset_of!(RawHeader, content_hash) == 160);
 
 /// Calls `$m!` with the metadata fields that are stored as one number of the same name.
@@ -121,8 +129,36 @@ impl RawHeader {
         h.refinement_rule = m.refinement_rule;
         let (kind, direction) = m.light.to_raw();
         (h.light_kind, h.light_direction) = (kind, direction.map(F32::new));
+        if let Some(t) = m.texture {
+            h.texture_kind = 1;
+            h.texture_seed = t.seed.into();
+            h.texture_frequency = t.frequency.into();
+            h.texture_contrast = t.contrast.into();
+            h.texture_stretch = t.stretch.map(F32::new);
+        }
         h.content_hash = m.content_hash;
         h
+    }
+
+    /// The texture fields: `Some(None)` for none (every byte zero), `None` when unreadable.
+    fn texture(&self) -> Option<Option<crate::PerlinTexture>> {
+        match self.texture_kind {
+            0 => {
+                let zero = self.texture_seed.get() == 0
+                    && [self.texture_frequency, self.texture_contrast]
+                        .iter()
+                        .chain(&self.texture_stretch)
+                        .all(|f| f.get().to_bits() == 0);
+                zero.then_some(None)
+            }
+            1 => Some(Some(crate::PerlinTexture {
+                frequency: self.texture_frequency.get(),
+                contrast: self.texture_contrast.get(),
+                seed: self.texture_seed.get(),
+                stretch: self.texture_stretch.map(F32::get),
+            })),
+            _ => None,
+        }
     }
 
     /// The stored metadata, or `None` when a value is unknown or out of range
@@ -136,6 +172,7 @@ impl RawHeader {
             masking: [false, true].get(usize::from(h.masking)).copied()?,
             refinement_rule: h.refinement_rule,
             light: LightDirection::from_raw(h.light_kind, h.light_direction.map(F32::get))?,
+            texture: h.texture()?,
             content_hash: h.content_hash,
             ..Metadata::default()
         };

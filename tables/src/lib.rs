@@ -60,8 +60,8 @@ pub use layout::{
     MAX_LODS,
 };
 pub use meta::{
-    Aggregator, LightDirection, Metadata, Shading, UnknownName, ViewAggregation, ALL_VIEWS,
-    REFINEMENT_NONE, REFINEMENT_SPEC,
+    Aggregator, LightDirection, Metadata, PerlinTexture, Shading, UnknownName, ViewAggregation,
+    ALL_VIEWS, REFINEMENT_NONE, REFINEMENT_SPEC,
 };
 pub use reader::{Axis, Table, TableError};
 pub use views::{view_directions, VIEW_COUNT, VIEW_DIRECTIONS};

@@ -178,6 +178,38 @@ pub const REFINEMENT_SPEC: u8 = 1;
 /// View mask with all 24 views (bits 0..24, SPEC §1).
 pub const ALL_VIEWS: u32 = (1 << VIEW_COUNT) - 1;
 
+/// A solid Perlin noise texture on every model of a bake (Qu & Meyer §4's masking example;
+/// Perlin 1985, "An Image Synthesizer"): the albedo is multiplied by `1 + contrast · n(p)`, with
+/// `n` band-limited gradient noise in [−1, 1] evaluated at the hit point in the reference's
+/// bounding-sphere frame, so the reference and every LOD carry the same texture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct PerlinTexture {
+    /// Dominant frequency in cycles per bounding radius, finite > 0.
+    pub frequency: f32,
+    /// Contrast `a` in [0, 1].
+    pub contrast: f32,
+    /// Seed of the gradient lattice.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub seed: u32,
+    /// Anisotropy: a direction (object space) whose length `k > 1` elongates the noise `k` times
+    /// along it (its frequency along the direction divided by `k`); length ≤ 1 (the default, all
+    /// zero) keeps the noise isotropic. Finite.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub stretch: [f32; 3],
+}
+
+impl PerlinTexture {
+    /// Whether every field is in its documented range.
+    pub fn is_valid(&self) -> bool {
+        self.frequency.is_finite()
+            && self.frequency > 0.0
+            && (0.0..=1.0).contains(&self.contrast)
+            && self.stretch.iter().all(|c| c.is_finite())
+    }
+}
+
 /// Settings of the bake that produced a table, stored in its header. [`Metadata::default`] gives the
 /// SPEC defaults (with an all-zero content hash).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -229,6 +261,9 @@ pub struct Metadata {
     /// Edge rule: a (reference, LOD) pair whose per-sample differences in an edge pixel span more than
     /// this gets all `edge_samples` there, finite ≥ 0 (SPEC §1, default 0.025).
     pub edge_difference: f32,
+    /// The solid texture of every model (None, the default: SPEC §1's materials only). Stored in
+    /// bytes that are zero without one, so untextured tables are unchanged.
+    pub texture: Option<PerlinTexture>,
     /// Content hash of the inputs and settings, filled by the bake; stored opaque.
     pub content_hash: [u8; 32],
 }
@@ -258,6 +293,7 @@ impl Default for Metadata {
             view_mask: ALL_VIEWS,
             edge_span: 0.05,
             edge_difference: 0.025,
+            texture: None,
             content_hash: [0; 32],
         }
     }
@@ -298,6 +334,7 @@ impl Metadata {
             ),
             (non_negative(self.edge_span), "edge_span"),
             (non_negative(self.edge_difference), "edge_difference"),
+            (self.texture.is_none_or(|t| t.is_valid()), "texture"),
         ]
         .into_iter()
         .find_map(|(ok, name)| (!ok).then_some(name))

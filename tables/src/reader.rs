@@ -207,9 +207,14 @@ impl<'a> Table<'a> {
             .get(end..file_size - CHECKSUM_SIZE)
             .filter(|_| file_size == size)
             .ok_or(E::InvalidLayout)?;
-        if [&h.reserved[..], &h.reserved_light, padding]
-            .iter()
-            .any(|s| s.iter().any(|&b| b != 0))
+        if [
+            &h.reserved[..],
+            &h.reserved_light,
+            &h.reserved_texture,
+            padding,
+        ]
+        .iter()
+        .any(|s| s.iter().any(|&b| b != 0))
         {
             return Err(E::InvalidLayout);
         }

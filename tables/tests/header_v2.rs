@@ -238,14 +238,69 @@ fn invalid_new_fields_are_rejected() {
 #[test]
 fn reserved_bytes_must_be_zero() {
     let b = table(Metadata::default(), false);
-    for at in (74..76).chain(120..160) {
+    for at in (74..76).chain(121..124).chain(148..160) {
         assert_eq!(
             open_edited(&b, |m| m[at] = 1).unwrap_err(),
             TableError::InvalidLayout,
             "byte {at}"
         );
     }
+    // The texture's bytes (kind 0: no texture) must be zero too; they are metadata.
+    for at in std::iter::once(120).chain(124..148) {
+        assert!(open_edited(&b, |m| m[at] = 1).is_err(), "byte {at}");
+    }
     // The content hash (160..192) is opaque: any value opens.
     let m = open_edited(&b, |m| m[160..192].fill(0x5A)).unwrap();
     assert_eq!(m.content_hash, [0x5A; 32]);
+}
+
+#[test]
+fn the_solid_texture_round_trips_and_leaves_untextured_tables_unchanged() {
+    use facetlod_tables::PerlinTexture;
+    // Without a texture, bytes 120 … 159 stay zero (so every untextured table is unchanged).
+    let plain = table(Metadata::default(), false);
+    assert!(plain[120..160].iter().all(|&b| b == 0));
+    let t = PerlinTexture {
+        frequency: 6.5,
+        contrast: 0.3,
+        seed: 42,
+        stretch: [0.0, 4.0, 0.0],
+    };
+    let textured = table(
+        Metadata {
+            texture: Some(t),
+            ..Metadata::default()
+        },
+        false,
+    );
+    assert_eq!(Table::open(&textured).unwrap().metadata().texture, Some(t));
+    assert_eq!(textured[120], 1);
+    assert_eq!(&textured[124..128], &42u32.to_le_bytes());
+    // Bad values are refused by the reader: an unknown kind, a contrast over 1, stray bytes
+    // with kind 0, a non-zero reserved byte.
+    let bad = [
+        open_edited(&textured, |b| b[120] = 2),
+        open_edited(&textured, |b| put_f32(b, 132, 1.5)),
+        open_edited(&textured, |b| put_f32(b, 128, -1.0)),
+        open_edited(&plain, |b| put_u32(b, 124, 7)),
+        open_edited(&textured, |b| b[121] = 1),
+        open_edited(&plain, |b| b[150] = 1),
+    ];
+    for (i, r) in bad.iter().enumerate() {
+        assert!(r.is_err(), "edit {i} accepted");
+    }
+    // The writer refuses an invalid texture too.
+    let e = write_table(&TableInput {
+        light: vec![10.0],
+        observer: vec![0.5],
+        camera: vec![2.0],
+        triangle_counts: vec![1],
+        metadata: Metadata {
+            texture: Some(PerlinTexture { contrast: 2.0, ..t }),
+            ..Metadata::default()
+        },
+        probabilities: vec![0.0],
+        per_view: None,
+    });
+    assert!(e.is_err());
 }

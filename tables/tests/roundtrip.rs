@@ -60,6 +60,12 @@ fn input(nl: usize, no: usize, nc: usize, lods: usize, per_view: bool, seed: u64
             view_mask: if per_view { ALL_VIEWS } else { 0x00A5_0F01 },
             edge_span: 0.0625,
             edge_difference: 0.03125,
+            texture: Some(facetlod_tables::PerlinTexture {
+                frequency: 3.0,
+                contrast: 0.25,
+                seed: seed as u32,
+                stretch: [0.0, 0.0, 2.0],
+            }),
             content_hash: core::array::from_fn(|i| i as u8 ^ seed as u8),
         },
         probabilities: probs,
@@ -265,7 +271,11 @@ fn header_layout_matches_the_format_document() {
     assert_eq!(f32_at(104), 0.6); // masking exponent
     assert_eq!(u32_at(108), 0x00A5_0F01); // view mask
     assert_eq!((f32_at(112), f32_at(116)), (0.0625, 0.03125)); // edge rule thresholds
-    assert!(b[120..160].iter().all(|&x| x == 0)); // reserved
+    assert_eq!(&b[120..124], &[1, 0, 0, 0]); // texture kind 1 (Perlin), zero
+    assert_eq!(u32_at(124), 9); // texture seed
+    assert_eq!((f32_at(128), f32_at(132)), (3.0, 0.25)); // frequency, contrast
+    assert_eq!((f32_at(136), f32_at(140), f32_at(144)), (0.0, 0.0, 2.0)); // stretch
+    assert!(b[148..160].iter().all(|&x| x == 0)); // reserved
     assert_eq!(&b[160..192], &inp.metadata.content_hash);
     assert_eq!(f32_at(192), 1.0); // first light value
     let tri = 192 + 4 * (2 + 3 + 4);

@@ -17,6 +17,7 @@
 //!   in a fixed order, so images are identical whatever the thread count.
 
 pub mod analytic;
+pub mod noise;
 mod packet;
 #[cfg(test)]
 mod paper_checks;
@@ -38,6 +39,11 @@ use crate::scene::{Material, Model, ModelError};
 /// Errors from building a renderer or rendering.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RenderError {
+    /// A solid texture setting out of range.
+    #[error(
+        "solid texture {0:?}: frequency must be finite and > 0, contrast in [0, 1], stretch finite"
+    )]
+    BadSolidTexture(noise::PerlinTexture),
     /// The model has no (non-degenerate) triangle to trace.
     #[error("model '{model}' has no renderable triangle ({dropped} zero-area triangles dropped)")]
     NoTriangles {
@@ -190,6 +196,9 @@ pub struct RenderSettings {
     pub background: f32,
     /// Ambient term `k_a` (default 0).
     pub ambient: f32,
+    /// A solid Perlin noise texture on every model (default none; [`noise`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub texture: Option<noise::PerlinTexture>,
 }
 
 impl Default for RenderSettings {
@@ -200,6 +209,7 @@ impl Default for RenderSettings {
             samples_per_axis: 2,
             background: 0.18,
             ambient: 0.0,
+            texture: None,
         }
     }
 }
@@ -219,6 +229,9 @@ impl RenderSettings {
                 samples: self.samples_per_axis,
                 max: MAX_SAMPLES_PER_AXIS,
             });
+        }
+        if let Some(t) = self.texture.filter(|t| !t.is_valid()) {
+            return Err(RenderError::BadSolidTexture(t));
         }
         if !self.background.is_finite() || !self.ambient.is_finite() {
             return Err(RenderError::NonFiniteShading {
@@ -512,6 +525,9 @@ impl Renderer {
             let uv = w * tri.uv[0] + u * tri.uv[1] + v * tri.uv[2];
             a *= tex.sample(uv);
         }
+        if let Some(noise) = &ctx.noise {
+            a *= noise.factor_on_ray(ctx.origin, dir, h.t);
+        }
         a * (lambert + ctx.settings.ambient)
     }
 
@@ -725,6 +741,8 @@ pub(crate) struct Frame {
     light: Vec3,
     settings: RenderSettings,
     x0: usize,
+    /// The solid texture in the camera's bounding-sphere frame.
+    noise: Option<noise::SolidNoise>,
 }
 
 impl Frame {
@@ -742,6 +760,9 @@ impl Frame {
             light,
             settings: *settings,
             x0,
+            noise: settings.texture.map(|t| {
+                noise::SolidNoise::new(&t, camera.bounds.center.into(), camera.bounds.radius)
+            }),
         }
     }
 }

@@ -134,6 +134,7 @@ impl Preset {
             pooling_sigma_deg: 0.3,
             view_aggregate: ViewAggregation::Mean,
             per_view: false,
+            texture: None,
         };
         match self {
             Preset::Default => spec,
@@ -327,6 +328,71 @@ pub struct RawRender {
     /// Views to render: all, or indices 0-23 like 0,5,12 [render.views].
     #[cfg_attr(feature = "clap", arg(long, value_name = "all|K,.."))]
     pub views: Option<ViewsSpec>,
+    /// A solid texture on every model (config only; `facetlod mask` sets its own)
+    /// [render.texture = { kind = "perlin", frequency, contrast, seed, stretch }].
+    #[cfg_attr(feature = "clap", arg(skip))]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub texture: Option<RawTexture>,
+}
+
+/// `[render.texture]`: a solid Perlin noise texture (`render::noise`; Qu & Meyer §4).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTexture {
+    /// `"perlin"` (the only kind).
+    pub kind: String,
+    /// Dominant frequency in cycles per bounding radius, > 0.
+    pub frequency: f64,
+    /// Contrast a in [0, 1]: albedo × (1 + a·n).
+    pub contrast: f64,
+    /// Lattice seed (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u32>,
+    /// Anisotropy direction; its length k > 1 elongates the noise k times along it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stretch: Option<[f64; 3]>,
+}
+
+impl RawTexture {
+    /// The validated texture.
+    pub fn resolve(&self) -> Result<crate::render::noise::PerlinTexture, ConfigError> {
+        if self.kind != "perlin" {
+            return Err(invalid(
+                "render.texture.kind",
+                format!("`{}` is not `perlin`", self.kind),
+            ));
+        }
+        let t = crate::render::noise::PerlinTexture {
+            frequency: self.frequency as f32,
+            contrast: self.contrast as f32,
+            seed: self.seed.unwrap_or(0),
+            stretch: self.stretch.unwrap_or_default().map(|c| c as f32),
+        };
+        if !(self.frequency.is_finite() && self.frequency > 0.0) {
+            return Err(invalid(
+                "render.texture.frequency",
+                "must be finite and > 0",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.contrast) {
+            return Err(invalid("render.texture.contrast", "must be in [0, 1]"));
+        }
+        if !t.is_valid() {
+            return Err(invalid("render.texture.stretch", "must be finite"));
+        }
+        Ok(t)
+    }
+
+    /// The layer form of `t`.
+    pub fn from_texture(t: &crate::render::noise::PerlinTexture) -> Self {
+        Self {
+            kind: "perlin".into(),
+            frequency: f64::from(t.frequency),
+            contrast: f64::from(t.contrast),
+            seed: Some(t.seed),
+            stretch: Some(t.stretch.map(f64::from)),
+        }
+    }
 }
 
 /// `[metric]`: display and perceptual constants (SPEC §2).
@@ -516,6 +582,9 @@ impl RawConfig {
         if let Some(v) = &r.views {
             s.views = views(v)?;
         }
+        if let Some(t) = &r.texture {
+            s.texture = Some(t.resolve()?);
+        }
         let m = &self.metric;
         if let Some(v) = m.pixel_pitch {
             s.pixel_pitch = positive("metric.pixel_pitch", v)?;
@@ -701,6 +770,11 @@ pub struct BakeSettings {
     pub view_aggregate: ViewAggregation,
     /// Keep all 24 per-view values.
     pub per_view: bool,
+    /// A solid Perlin noise texture on every model (`render::noise`); none by default. Left out
+    /// of the settings' serialisation when none, so the content hash of untextured bakes is
+    /// unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub texture: Option<crate::render::noise::PerlinTexture>,
 }
 
 impl Default for BakeSettings {
@@ -729,6 +803,7 @@ impl BakeSettings {
             samples_per_axis: self.samples,
             background: self.background as f32,
             ambient: self.ambient as f32,
+            texture: self.texture,
         }
     }
 
@@ -779,6 +854,7 @@ impl BakeSettings {
                 .fold(0u32, |m, &v| m | 1 << v),
             edge_span: crate::render::EDGE_SPAN,
             edge_difference: crate::render::EDGE_DIFFERENCE,
+            texture: self.texture,
             content_hash: hash,
         }
     }
@@ -817,6 +893,7 @@ impl BakeSettings {
             pooling_sigma_deg: dec(m.pooling_sigma_deg),
             view_aggregate: m.view_aggregation,
             per_view,
+            texture: m.texture,
             ..Self::default()
         }
     }
@@ -875,6 +952,7 @@ impl BakeSettings {
                 } else {
                     ViewsSpec::List(self.views.iter().map(|&v| v as i64).collect())
                 }),
+                texture: self.texture.as_ref().map(RawTexture::from_texture),
             },
             metric: RawMetric {
                 pixel_pitch: Some(self.pixel_pitch),
