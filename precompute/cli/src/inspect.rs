@@ -190,7 +190,7 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
     } else {
         serde_json::Value::Null
     };
-    json!({
+    let mut out = json!({
         "file": file.display().to_string(),
         "bytes": table.as_bytes().len(),
         "format_version": table.version(),
@@ -233,7 +233,18 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
             .map(|(i, t)| json!({"lod": i, "triangles": t})).collect::<Vec<_>>(),
         "probabilities": block(None),
         "per_view": per_view,
-    })
+    });
+    // Only textured tables have the key (untextured tables' JSON is unchanged).
+    if let Some(t) = m.texture {
+        out["texture"] = json!({
+            "kind": "perlin",
+            "frequency_cycles_per_radius": short(t.frequency),
+            "contrast": short(t.contrast),
+            "seed": t.seed,
+            "stretch": t.stretch.map(short),
+        });
+    }
+    out
 }
 
 /// The header's settings in words, as `(label, text)` rows (`inspect` prints them; `report` shows
@@ -256,11 +267,16 @@ pub(crate) fn settings_words(table: &Table<'_>) -> Vec<(&'static str, String)> {
         (
             "rendering",
             format!(
-                "{} shading; light {}; ambient {}; background {}",
+                "{} shading; light {}; ambient {}; background {}{}",
                 shading(m.shading),
                 light_words(&m.light),
                 m.ambient,
-                m.background
+                m.background,
+                m.texture.map_or(String::new(), |t| format!(
+                    "; solid Perlin noise texture: {} cycles per radius, contrast {}, seed {}, \
+                     stretch {:?}",
+                    t.frequency, t.contrast, t.seed, t.stretch
+                ))
             ),
         ),
         ("sampling", sampling_words(&m)),

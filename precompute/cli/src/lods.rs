@@ -18,6 +18,7 @@ Examples:
   facetlod lods bunny.glb                                # LODs for D = 8, 16, 32, 64, 128 -> bunny_LOD1.glb …
   facetlod lods bunny.glb --at 6,12,24 --threshold 0.1 --out-dir lods/
   facetlod lods bunny.glb --count 3 --preset preview --table bunny.facetlod
+  facetlod lods bunny.glb --budget 20000 --preset preview   # the fewest LODs averaging ≤ 20,000 triangles
   facetlod lods ship.glb --pack nodes                    # one ship_lods.glb with ship_LOD0 … nodes";
 
 /// `facetlod lods`.
@@ -35,8 +36,13 @@ pub struct LodsArgs {
     )]
     pub at: Option<Vec<f64>>,
     /// The first N distances of the octave ladder 8, 16, 32, … (instead of --at).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", conflicts_with = "budget")]
     pub count: Option<usize>,
+    /// Instead of distances: the chain with the fewest LODs whose average triangles drawn over
+    /// the camera axis (`tune`'s definition) stays under this many, every LOD invisible where it
+    /// switches in (candidates every half octave from D = 4).
+    #[arg(long, value_name = "TRIANGLES", conflicts_with = "at")]
+    pub budget: Option<f64>,
     /// Light level L in cd/m².
     #[arg(long, value_name = "L", default_value_t = lods::DEFAULT_LIGHT)]
     pub light: f64,
@@ -134,8 +140,28 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
         anyhow::bail!("--jobs {n} is more than {} threads", crate::bake::MAX_JOBS);
     }
     let bake_settings = a.settings.resolve()?;
-    let settings = LodsSettings {
-        distances: distances(&a)?,
+    let (near, far) = (
+        bake_settings
+            .camera_distances
+            .first()
+            .copied()
+            .unwrap_or(2.0),
+        bake_settings
+            .camera_distances
+            .last()
+            .copied()
+            .unwrap_or(256.0),
+    );
+    if let Some(b) = a.budget {
+        if !(b.is_finite() && b > 0.0) {
+            anyhow::bail!("--budget {b} must be a positive number of triangles");
+        }
+    }
+    let mut settings = LodsSettings {
+        distances: match a.budget {
+            Some(_) => lods::budget_distances(far),
+            None => distances(&a)?,
+        },
         light: a.light,
         observer: a.observer,
         threshold: a.threshold,
@@ -168,7 +194,34 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     }
     let jobs = a.jobs.unwrap_or(0);
     let progress = Lines { quiet: a.quiet };
-    let g = lods::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
+    let mut g = lods::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
+    if let Some(budget) = a.budget {
+        let Some((keep, average)) = g.cheapest_within(budget, near, far) else {
+            let all: Vec<usize> = (0..g.lods().count()).collect();
+            anyhow::bail!(
+                "--budget {budget}: no chain of invisible LODs gets under it; the finest one \
+                 the search found (all {} LODs, from D = 4 on every half octave) averages {:.0} \
+                 triangles over D = {near} … {far} (LOD 0 has {})",
+                all.len(),
+                g.average_triangles(&all, near, far),
+                loaded.model.triangle_count()
+            );
+        };
+        if keep.is_empty() {
+            anyhow::bail!(
+                "--budget {budget} is not below LOD 0's {} triangles: no LOD is needed",
+                loaded.model.triangle_count()
+            );
+        }
+        g = g.keep(&keep);
+        settings.distances = g.lods().map(|(_, s)| s.distance).collect();
+        outln!(
+            "budget {budget} triangles: {} LODs, switching in at D = {:?}, average {average:.0} \
+             triangles drawn over D = {near} … {far}",
+            keep.len(),
+            settings.distances
+        );
+    }
     std::fs::create_dir_all(&dir)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let files = if g.lods().next().is_some() {

@@ -53,6 +53,25 @@ pub const PROBABILITY_TOLERANCE: f64 = 0.02;
 /// The first guess an octave farther: triangles scale as `D^-1.5` (on the Stanford bunny the
 /// generated chain's counts fall by `D^-0.8` to `D^-2` per octave).
 const PRIOR_EXPONENT: f64 = 1.5;
+/// The candidate switch distances of a `--budget` search: half-octave steps from 4 bounding
+/// radii to `far`, at most `MAX_LODS − 1` of them.
+pub fn budget_distances(far: f64) -> Vec<f64> {
+    (0..facetlod_tables::MAX_LODS as i32 - 1)
+        .map(|k| {
+            // Octaves exactly; the half octaves rounded to 3 decimals (5.657, 11.314, …).
+            let d = 4.0
+                * 2f64.powi(k / 2)
+                * if k % 2 == 1 {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
+            (d * 1000.0).round() / 1000.0
+        })
+        .take_while(|&d| d <= far * (1.0 + 1e-9))
+        .collect()
+}
+
 /// The coarsest target tried (meshopt keeps at least one triangle per material).
 pub const MIN_TRIANGLES: usize = 4;
 
@@ -150,7 +169,8 @@ impl LodsSettings {
             (&mut s.camera_distances, "D", self.distances.clone()),
         ] {
             for v in values {
-                if !axis.contains(&v) {
+                // Equal to an axis point up to f32 rounding (the table stores f32) is on it.
+                if !axis.iter().any(|&x| (x as f32) == (v as f32)) {
                     axis.push(v);
                     added.push(format!("{name} = {v}"));
                 }
@@ -268,6 +288,80 @@ impl Generation {
             lods,
             reference: None,
             warnings: self.warnings(),
+        }
+    }
+
+    /// The average triangles drawn over the camera distances `[near, far]` (uniform in ln D,
+    /// `tune`'s definition) when each generated LOD is drawn from its target distance on: LOD 0
+    /// before the first, LOD k on `[D_k, D_{k+1})`. `keep`: which generated LODs (indices into
+    /// [`Self::lods`]) the chain keeps.
+    pub fn average_triangles(&self, keep: &[usize], near: f64, far: f64) -> f64 {
+        let lods: Vec<(f64, usize)> = self
+            .lods()
+            .map(|(m, s)| (s.distance, m.triangle_count()))
+            .collect();
+        let span = (far / near).ln();
+        if !(span > 0.0) {
+            return self.lod0.triangle_count() as f64;
+        }
+        let mut switches: Vec<(f64, usize)> = keep
+            .iter()
+            .filter_map(|&i| lods.get(i).copied())
+            .map(|(d, t)| (d.clamp(near, far), t))
+            .collect();
+        switches.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut total = 0.0;
+        let (mut from, mut triangles) = (near, self.lod0.triangle_count());
+        for (d, t) in switches {
+            total += triangles as f64 * (d / from).ln();
+            (from, triangles) = (d, t);
+        }
+        total += triangles as f64 * (far / from).ln();
+        total / span
+    }
+
+    /// The chain with the fewest generated LODs whose [`Self::average_triangles`] over
+    /// `[near, far]` is at most `budget` (ties: the lower average), as indices into
+    /// [`Self::lods`] and that average; `None` when even every LOD together is over the budget.
+    /// Each LOD still switches in only where it is invisible, so every switch stays under τ.
+    pub fn cheapest_within(&self, budget: f64, near: f64, far: f64) -> Option<(Vec<usize>, f64)> {
+        let n = self.lods().count().min(20);
+        let mut best: Option<(Vec<usize>, f64)> = None;
+        for mask in 0u32..(1 << n) {
+            let keep: Vec<usize> = (0..n).filter(|i| mask >> i & 1 == 1).collect();
+            let avg = self.average_triangles(&keep, near, far);
+            if avg > budget {
+                continue;
+            }
+            let better = best
+                .as_ref()
+                .is_none_or(|(k, a)| keep.len() < k.len() || (keep.len() == k.len() && avg < *a));
+            if better {
+                best = Some((keep, avg));
+            }
+        }
+        best
+    }
+
+    /// The generation with only the generated LODs `keep` (indices into [`Self::lods`]); the
+    /// other steps are left out.
+    pub fn keep(&self, keep: &[usize]) -> Generation {
+        let mut k = 0;
+        let steps = self
+            .steps
+            .iter()
+            .filter(|s| {
+                if s.lod.is_none() {
+                    return false;
+                }
+                k += 1;
+                keep.contains(&(k - 1))
+            })
+            .cloned()
+            .collect();
+        Generation {
+            steps,
+            ..self.clone()
         }
     }
 

@@ -256,3 +256,40 @@ fn written_chains_load_back_as_the_same_chain() {
         assert!((a - b).abs() < 1e-4, "{a} vs {b}");
     }
 }
+
+#[test]
+fn the_budget_keeps_the_fewest_lods_under_it() {
+    // Three generated LODs of a synthetic generation: 1,000 triangles at D = 4, 300 at 16, 50
+    // at 64, over D = 2 … 256 (7 octaves): LOD 0 (5,120) on the first octave.
+    let lod0 = crate::procedural::icosphere(4);
+    let step = |d: f64, t: usize| Step {
+        distance: d,
+        lod: Some(simplify_to(&lod0, t, &SimplifyOptions::default(), false).model),
+        chosen: None,
+        evaluations: Vec::new(),
+        finer_triangles: 0,
+        seconds: 0.0,
+    };
+    let g = Generation {
+        lod0: lod0.clone(),
+        steps: vec![step(4.0, 1000), step(16.0, 300), step(64.0, 50)],
+        threshold: 0.25,
+        seconds: 0.0,
+    };
+    let t: Vec<f64> = g.lods().map(|(m, _)| m.triangle_count() as f64).collect();
+    let n0 = lod0.triangle_count() as f64;
+    // The closed form, per octave of ln D: (LOD 0 × 1 + T1 × 2 + T2 × 2 + T3 × 2) / 7.
+    let all = (n0 + 2.0 * (t[0] + t[1] + t[2])) / 7.0;
+    assert!((g.average_triangles(&[0, 1, 2], 2.0, 256.0) - all).abs() < 1e-9);
+    assert!((g.average_triangles(&[], 2.0, 256.0) - n0).abs() < 1e-9);
+    // A budget just above the first LOD alone: one LOD, the first.
+    let one = (n0 + 6.0 * t[0]) / 7.0;
+    let (keep, avg) = g.cheapest_within(one + 1.0, 2.0, 256.0).unwrap();
+    assert_eq!(keep, vec![0]);
+    assert!((avg - one).abs() < 1e-9);
+    // Below every chain: none.
+    assert!(g.cheapest_within(all - 1.0, 2.0, 256.0).is_none());
+    // Keeping renumbers: the kept generation has the chosen LODs only.
+    assert_eq!(g.keep(&[0, 2]).lods().count(), 2);
+    assert_eq!(budget_distances(256.0).len(), 13);
+}
