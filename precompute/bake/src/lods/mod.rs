@@ -301,7 +301,7 @@ impl Generation {
             .map(|(m, s)| (s.distance, m.triangle_count()))
             .collect();
         let span = (far / near).ln();
-        if !(span > 0.0) {
+        if span.is_nan() || span <= 0.0 {
             return self.lod0.triangle_count() as f64;
         }
         let mut switches: Vec<(f64, usize)> = keep
