@@ -52,6 +52,12 @@ pub struct LodsArgs {
     /// Visibility threshold τ: each LOD's probability at its distance stays ≤ τ.
     #[arg(long, short, value_name = "T", default_value_t = lods::DEFAULT_THRESHOLD)]
     pub threshold: f64,
+    /// The search ends when its bracket of triangle counts is within this fraction.
+    #[arg(long, value_name = "F", default_value_t = lods::DEFAULT_TOLERANCE)]
+    pub tolerance: f64,
+    /// … or when a candidate meets τ within this probability (0: never).
+    #[arg(long, value_name = "P", default_value_t = lods::PROBABILITY_TOLERANCE)]
+    pub probability_tolerance: f64,
     /// Metric evaluations per LOD at most.
     #[arg(long, value_name = "N", default_value_t = lods::DEFAULT_MAX_EVALUATIONS)]
     pub max_evaluations: usize,
@@ -166,6 +172,8 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
         observer: a.observer,
         threshold: a.threshold,
         max_evaluations: a.max_evaluations,
+        tolerance: a.tolerance,
+        probability_tolerance: a.probability_tolerance,
         ..LodsSettings::new(bake_settings.clone())
     };
     settings.validate()?;
@@ -272,12 +280,14 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
         h.field(
             b"lods",
             format!(
-                "{:?} {} {} {} {}",
+                "{:?} {} {} {} {} {} {}",
                 settings.distances,
                 settings.light,
                 settings.observer,
                 settings.threshold,
-                settings.max_evaluations
+                settings.max_evaluations,
+                settings.tolerance,
+                settings.probability_tolerance
             )
             .as_bytes(),
         );

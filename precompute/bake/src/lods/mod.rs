@@ -91,6 +91,9 @@ pub struct LodsSettings {
     pub max_evaluations: usize,
     /// The search ends when the bracket's triangle counts are within this fraction.
     pub tolerance: f64,
+    /// The search also ends when a candidate meets τ within this (default
+    /// [`PROBABILITY_TOLERANCE`]); 0 turns that stop off.
+    pub probability_tolerance: f64,
     /// Rendering and metric settings (projection, sampling, shading, metric); the grid axes are
     /// replaced by the one cell `(L, d, D_k)` per evaluation.
     pub bake: BakeSettings,
@@ -109,6 +112,7 @@ impl LodsSettings {
             threshold: DEFAULT_THRESHOLD,
             max_evaluations: DEFAULT_MAX_EVALUATIONS,
             tolerance: DEFAULT_TOLERANCE,
+            probability_tolerance: PROBABILITY_TOLERANCE,
             bake,
             simplify: SimplifyOptions::default(),
         }
@@ -151,6 +155,12 @@ impl LodsSettings {
         }
         if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
             return bad(&format!("tolerance {} must be > 0", self.tolerance));
+        }
+        if !(0.0..1.0).contains(&self.probability_tolerance) {
+            return bad(&format!(
+                "probability tolerance {} must be in [0, 1)",
+                self.probability_tolerance
+            ));
         }
         Ok(())
     }
@@ -592,7 +602,7 @@ struct At {
 /// The search at one distance between [`MIN_TRIANGLES`] and the previous LOD's triangles
 /// (exclusive): a bisection on ln T, with a regula-falsi step on logit P where both ends of the
 /// bracket have been scored, that stops when the bracket is within the tolerance, when a
-/// candidate meets τ within [`PROBABILITY_TOLERANCE`], or after the evaluation budget.
+/// candidate meets τ within the probability tolerance, or after the evaluation budget.
 fn search(
     lod0: &Model,
     recompute_normals: bool,
@@ -620,10 +630,9 @@ fn search(
     let (mut p_lo, mut p_hi) = (None::<f64>, finer_probability);
     let stop = (1.0 + settings.tolerance).ln();
     while evaluations.len() < settings.max_evaluations && hi - lo > stop {
-        if best
-            .as_ref()
-            .is_some_and(|(_, b)| settings.threshold - b.probability <= PROBABILITY_TOLERANCE)
-        {
+        if best.as_ref().is_some_and(|(_, b)| {
+            settings.threshold - b.probability <= settings.probability_tolerance
+        }) {
             break;
         }
         let w = hi - lo;
