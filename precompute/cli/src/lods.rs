@@ -178,6 +178,9 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     };
     settings.validate()?;
     let load = a.load.options()?;
+    if !a.model.is_file() {
+        anyhow::bail!("{}: no such file", a.model.display());
+    }
     let loaded = scene::load_with(&a.model, &load)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
