@@ -288,7 +288,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             Err(e) => {
                 reporter.end();
                 // The error and its causes on one line, as `main` prints them.
-                let e = format!("{:#}", anyhow::Error::from(e));
+                let e = crate::one_line(&anyhow::Error::from(e));
                 if total > 1 {
                     eprintln!("facetlod: {}: {e}", job.name);
                 }

@@ -291,12 +291,31 @@ fn handle_interrupts() {
     }
 }
 
+/// The error and its causes on one line, like `{:#}`, but a cause whose text the line already
+/// holds is left out: the library errors put their source in their own message too
+/// (`x.gltf: invalid glTF JSON: expected value at line 1 column 1`), which `{:#}` would print
+/// twice.
+pub(crate) fn one_line(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
 fn main() -> ExitCode {
     handle_interrupts();
     match run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("facetlod: error: {e:#}");
+            eprintln!("facetlod: error: {}", one_line(&e));
             ExitCode::FAILURE
         }
     }
@@ -306,6 +325,17 @@ fn main() -> ExitCode {
 mod tests {
     use super::*;
     use clap::CommandFactory;
+
+    #[test]
+    fn an_error_line_names_each_cause_once() {
+        let e = facetlod::scene::load_bytes(b"garbage", "x.gltf", None).unwrap_err();
+        let line = one_line(&anyhow::Error::from(e).context("loading"));
+        assert_eq!(line.matches("expected value").count(), 1, "{line}");
+        assert!(
+            line.starts_with("loading: x.gltf: invalid glTF JSON"),
+            "{line}"
+        );
+    }
 
     #[test]
     fn the_cli_definition_is_consistent() {
