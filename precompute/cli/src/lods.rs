@@ -19,6 +19,7 @@ Examples:
   facetlod lods bunny.glb --at 6,12,24 --threshold 0.1 --out-dir lods/
   facetlod lods bunny.glb --count 3 --preset preview --table bunny.facetlod
   facetlod lods bunny.glb --budget 20000 --preset preview   # the fewest LODs averaging ≤ 20,000 triangles
+  facetlod lods bunny.glb --display phone-6               # LODs for a phone's pitch, distance and light
   facetlod lods ship.glb --pack nodes                    # one ship_lods.glb with ship_LOD0 … nodes";
 
 /// `facetlod lods`.
@@ -43,12 +44,16 @@ pub struct LodsArgs {
     /// switches in (candidates every half octave from D = 4).
     #[arg(long, value_name = "TRIANGLES", conflicts_with = "at")]
     pub budget: Option<f64>,
-    /// Light level L in cd/m².
-    #[arg(long, value_name = "L", default_value_t = lods::DEFAULT_LIGHT)]
-    pub light: f64,
-    /// Observer distance d in metres.
-    #[arg(long, value_name = "M", default_value_t = lods::DEFAULT_OBSERVER)]
-    pub observer: f64,
+    /// Light level L in cd/m² (default 100, or the --display preset's).
+    #[arg(long, value_name = "L")]
+    pub light: Option<f64>,
+    /// Observer distance d in metres (default 0.6, or the --display preset's).
+    #[arg(long, value_name = "M")]
+    pub observer: Option<f64>,
+    /// A display preset: LODs for its pixel pitch, typical viewing distance and light level
+    /// (--pixel-pitch, --observer and --light override each).
+    #[arg(long, value_enum, value_name = "PRESET")]
+    pub display: Option<crate::display::DisplayPreset>,
     /// Visibility threshold τ: each LOD's probability at its distance stays ≤ τ.
     #[arg(long, short, value_name = "T", default_value_t = lods::DEFAULT_THRESHOLD)]
     pub threshold: f64,
@@ -145,7 +150,19 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     if let Some(n) = a.jobs.filter(|&n| n > crate::bake::MAX_JOBS) {
         anyhow::bail!("--jobs {n} is more than {} threads", crate::bake::MAX_JOBS);
     }
-    let bake_settings = a.settings.resolve()?;
+    let mut bake_settings = a.settings.resolve()?;
+    let preset = a.display.map(crate::display::DisplayPreset::viewing);
+    if let (Some(v), None) = (preset, a.settings.metric.pixel_pitch) {
+        bake_settings.pixel_pitch = f64::from(v.display.pixel_pitch_m);
+    }
+    let light = a
+        .light
+        .or(preset.map(|v| f64::from(v.light)))
+        .unwrap_or(lods::DEFAULT_LIGHT);
+    let observer = a
+        .observer
+        .or(preset.map(|v| f64::from(v.observer_m)))
+        .unwrap_or(lods::DEFAULT_OBSERVER);
     let (near, far) = (
         bake_settings
             .camera_distances
@@ -168,8 +185,8 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
             Some(_) => lods::budget_distances(far),
             None => distances(&a)?,
         },
-        light: a.light,
-        observer: a.observer,
+        light,
+        observer,
         threshold: a.threshold,
         max_evaluations: a.max_evaluations,
         tolerance: a.tolerance,

@@ -1241,6 +1241,29 @@ fn lods_generates_files_and_a_table_and_bake_without_lods_uses_it() {
         table.camera_axis().iter().any(|d| d == 6.0)
             && table.camera_axis().iter().any(|d| d == 24.0)
     );
+    // --display: the search and the table at the preset's pitch, distance and light.
+    let mut phone = vec![
+        "lods",
+        "ball.gltf",
+        "--display",
+        "phone-6",
+        "--at",
+        "24",
+        "--out-dir",
+        "phone",
+        "--table",
+        "phone.facetlod",
+        "-q",
+    ];
+    phone.extend(fast);
+    let o = run(&dir, &phone);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(dir.join("phone.facetlod")).unwrap();
+    let t = facetlod_tables::Table::open(&bytes).unwrap();
+    assert!((t.metadata().pixel_pitch_m - 5.79e-5).abs() < 1e-7);
+    assert!(
+        t.light_axis().iter().any(|l| l == 250.0) && t.observer_axis().iter().any(|d| d == 0.3)
+    );
     // --pack nodes: one file with ball_LOD0 … nodes.
     let mut packed = vec!["lods", "ball.gltf", "--count", "1", "--pack", "nodes", "-q"];
     packed.extend(fast);
