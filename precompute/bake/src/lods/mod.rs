@@ -459,12 +459,9 @@ pub fn generate(
     progress: &dyn Progress,
 ) -> Result<Generation, LodsError> {
     settings.validate()?;
-    settings
-        .bake
-        .views
-        .is_empty()
-        .then(|| LodsError::Settings("no views".into()))
-        .map_or(Ok(()), Err)?;
+    if settings.bake.views.is_empty() {
+        return Err(LodsError::Settings("no views".into()));
+    }
     let model_error = |reason: String| LodsError::Model {
         name: lod0.name.clone(),
         reason,

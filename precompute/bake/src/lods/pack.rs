@@ -11,7 +11,7 @@
 
 use std::io::Cursor;
 
-use serde_json::{json, Value};
+use serde_json::json;
 
 use crate::scene::gltf_writer::GltfWriter;
 use crate::scene::{Material, Model, Texture, Wrap};
@@ -95,20 +95,10 @@ fn write_materials(w: &mut GltfWriter, materials: &[Material]) -> Vec<usize> {
                 let texture = write_texture(w, t);
                 pbr["baseColorTexture"] = json!({"index": texture});
             }
-            let j = w.json_mut();
             let material = json!({"name": format!("material {i}"), "pbrMetallicRoughness": pbr});
-            push(j, "materials", material)
+            w.push("materials", material)
         })
         .collect()
-}
-
-fn push(j: &mut Value, key: &str, item: Value) -> usize {
-    if !j[key].is_array() {
-        j[key] = json!([]);
-    }
-    let a = j[key].as_array_mut().expect("just made an array");
-    a.push(item);
-    a.len() - 1
 }
 
 /// The sRGB encoding of a linear value in [0, 1] (IEC 61966-2-1), the inverse of
@@ -141,18 +131,15 @@ fn write_texture(w: &mut GltfWriter, t: &Texture) -> usize {
         Wrap::ClampToEdge => 33071,
         Wrap::MirroredRepeat => 33648,
     };
-    let j = w.json_mut();
-    let image = push(
-        j,
+    let image = w.push(
         "images",
         json!({"bufferView": view, "mimeType": "image/png"}),
     );
-    let sampler = push(
-        j,
+    let sampler = w.push(
         "samplers",
         json!({"wrapS": wrap(t.wrap_s), "wrapT": wrap(t.wrap_t)}),
     );
-    push(j, "textures", json!({"source": image, "sampler": sampler}))
+    w.push("textures", json!({"source": image, "sampler": sampler}))
 }
 
 /// One mesh with a primitive per material used, each with its own compact vertex arrays.

@@ -87,6 +87,12 @@ impl GltfWriter {
         }
     }
 
+    /// Appends `item` to the top-level array `key` (`"materials"`, `"images"`, …), creating it;
+    /// returns its index.
+    pub fn push(&mut self, key: &str, item: Value) -> usize {
+        push_to(&mut self.json, key, item)
+    }
+
     /// The JSON document, for arbitrary edits (extensions, broken fields…).
     pub fn json_mut(&mut self) -> &mut Value {
         &mut self.json
