@@ -125,7 +125,8 @@ impl RawHeader {
         h.shading = m.shading.to_u8();
         h.aggregator = m.aggregator.to_u8();
         h.view_aggregation = m.view_aggregation.to_u8();
-        h.masking = m.masking.into();
+        // 0: off; 1: SPEC §2.7's single channel; 2: per channel (the metric's `channels`).
+        h.masking = u8::from(m.masking) + u8::from(m.masking && m.masking_channels);
         h.refinement_rule = m.refinement_rule;
         let (kind, direction) = m.light.to_raw();
         (h.light_kind, h.light_direction) = (kind, direction.map(F32::new));
@@ -169,7 +170,8 @@ impl RawHeader {
             shading: Shading::from_u8(h.shading)?,
             aggregator: Aggregator::from_u8(h.aggregator)?,
             view_aggregation: ViewAggregation::from_u8(h.view_aggregation)?,
-            masking: [false, true].get(usize::from(h.masking)).copied()?,
+            masking: [false, true, true].get(usize::from(h.masking)).copied()?,
+            masking_channels: h.masking == 2,
             refinement_rule: h.refinement_rule,
             light: LightDirection::from_raw(h.light_kind, h.light_direction.map(F32::get))?,
             texture: h.texture()?,

@@ -234,6 +234,10 @@ pub struct Metadata {
     pub samples_per_axis: u32,
     /// Whether texture masking was on (SPEC §2.7, default off).
     pub masking: bool,
+    /// With `masking`: masking within the channels of a log-Gabor bank, summed over them (the
+    /// metric's opt-in `channels` stage; default off: SPEC §2.7's single channel). Stored as
+    /// `masking` = 2.
+    pub masking_channels: bool,
     /// Samples `S_edge` of each refined edge pixel, 0 = no refinement (SPEC §1 suggests 256, the
     /// default here; the bake defaults to 512, see `docs/rendering.md`).
     pub edge_samples: u32,
@@ -282,6 +286,7 @@ impl Default for Metadata {
             view_aggregation: ViewAggregation::Mean,
             samples_per_axis: 2,
             masking: false,
+            masking_channels: false,
             edge_samples: 256,
             refinement_rule: REFINEMENT_SPEC,
             light: LightDirection::Headlight,
@@ -335,6 +340,7 @@ impl Metadata {
             (non_negative(self.edge_span), "edge_span"),
             (non_negative(self.edge_difference), "edge_difference"),
             (self.texture.is_none_or(|t| t.is_valid()), "texture"),
+            (self.masking || !self.masking_channels, "masking_channels"),
         ]
         .into_iter()
         .find_map(|(ok, name)| (!ok).then_some(name))

@@ -304,3 +304,40 @@ fn the_solid_texture_round_trips_and_leaves_untextured_tables_unchanged() {
     });
     assert!(e.is_err());
 }
+
+#[test]
+fn the_masking_byte_holds_the_channel_model() {
+    // Byte 63: 0 off, 1 SPEC §2.7's single channel, 2 per channel; 3 and above are unknown.
+    let on = |channels| Metadata {
+        masking: true,
+        masking_channels: channels,
+        ..Metadata::default()
+    };
+    let single = table(on(false), false);
+    let channels = table(on(true), false);
+    assert_eq!((single[63], channels[63]), (1, 2));
+    let m = Table::open(&channels).unwrap().metadata();
+    assert!(m.masking && m.masking_channels);
+    let m = Table::open(&single).unwrap().metadata();
+    assert!(m.masking && !m.masking_channels);
+    for v in 3..=255u8 {
+        assert!(
+            open_edited(&single, |b| b[63] = v).is_err(),
+            "masking byte {v}"
+        );
+    }
+    // Channels without masking cannot be written.
+    let e = write_table(&TableInput {
+        light: vec![10.0],
+        observer: vec![0.5],
+        camera: vec![2.0],
+        triangle_counts: vec![1],
+        metadata: Metadata {
+            masking_channels: true,
+            ..Metadata::default()
+        },
+        probabilities: vec![0.0],
+        per_view: None,
+    });
+    assert!(e.is_err());
+}

@@ -48,6 +48,7 @@ fn input(nl: usize, no: usize, nc: usize, lods: usize, per_view: bool, seed: u64
             view_aggregation: ViewAggregation::Max,
             samples_per_axis: 3,
             masking: true,
+            masking_channels: seed % 2 == 1,
             edge_samples: 512,
             refinement_rule: REFINEMENT_SPEC,
             light: LightDirection::Object([0.25, -1.5, 3.0]),
@@ -260,7 +261,7 @@ fn header_layout_matches_the_format_document() {
     assert_eq!(u32_at(44), 1440);
     assert_eq!(f32_at(48), 0.0002);
     assert_eq!((f32_at(52), f32_at(56)), (1.25, 3.0));
-    assert_eq!(&b[60..64], &[1, 3, 1, 1]);
+    assert_eq!(&b[60..64], &[1, 3, 1, 2]); // …, masking 2: per channel (seed 9 is odd)
     assert_eq!(u32_at(64), 3);
     // Version 2's fields.
     assert_eq!(u32_at(68), 512); // edge_samples

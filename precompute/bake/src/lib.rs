@@ -22,6 +22,7 @@ pub mod camera;
 pub mod export;
 pub mod lod;
 pub mod lods;
+pub mod mask;
 pub mod procedural;
 pub mod render;
 pub mod scene;

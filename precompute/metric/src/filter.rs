@@ -26,6 +26,7 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
 use super::aggregate::{aggregate, aggregate_one};
+use super::channels::CHANNELS;
 use super::contrast::check_image;
 use super::csf::{Csf, CsfParams};
 use super::masking::MaskingMap;
@@ -189,7 +190,7 @@ impl SignalPlan {
         self.inner.padded_width / 2 + 1
     }
 
-    fn dims(&self) -> (usize, usize, usize, usize) {
+    pub(crate) fn dims(&self) -> (usize, usize, usize, usize) {
         let p = &self.inner;
         (p.width, p.height, p.padded_width, p.padded_height)
     }
@@ -266,7 +267,11 @@ fn fft_err(e: realfft::FftError) -> MetricError {
 
 type Dims = (usize, usize, usize, usize);
 
-fn check_dims(what: &'static str, expected: Dims, found: Dims) -> Result<(), MetricError> {
+pub(crate) fn check_dims(
+    what: &'static str,
+    expected: Dims,
+    found: Dims,
+) -> Result<(), MetricError> {
     if expected == found {
         Ok(())
     } else {
@@ -325,7 +330,7 @@ fn transpose_from<T: Copy>(
 /// The forward transform of one zero-padded contrast image, transposed (`data[kx·PH + ky]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Spectrum {
-    dims: Dims,
+    pub(crate) dims: Dims,
     data: Vec<Complex<f32>>,
 }
 
@@ -354,8 +359,8 @@ impl Spectrum {
 
 /// Per-thread scratch for one [`SignalPlan`] size.
 pub struct Workspace {
-    dims: Dims,
-    product: Vec<Complex<f32>>,
+    pub(crate) dims: Dims,
+    pub(crate) product: Vec<Complex<f32>>,
     rows: Vec<Complex<f32>>,
     real_row: Vec<f32>,
     scratch: Vec<Complex<f32>>,
@@ -379,7 +384,7 @@ pub struct CsfFilter {
     viewing: Viewing,
     ppd: f64,
     image_area_deg2: f64,
-    weights: Vec<f32>,
+    pub(crate) weights: Vec<f32>,
 }
 
 impl std::fmt::Debug for CsfFilter {
@@ -481,17 +486,30 @@ impl CsfFilter {
         &self,
         spectrum: &Spectrum,
         ws: &mut Workspace,
-        mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
+        per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
     ) -> Result<(), MetricError> {
         let dims = self.plan.dims();
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
-        let (w, h, pw, ph) = dims;
-        let p = &self.plan.inner;
-        let hw = pw / 2 + 1;
         for ((o, s), &g) in ws.product.iter_mut().zip(&spectrum.data).zip(&self.weights) {
             *o = Complex::new(s.re * g, s.im * g);
         }
+        self.plan.inverse_product(ws, per_row)
+    }
+}
+
+impl SignalPlan {
+    /// The inverse transform of the half spectrum in `ws.product` (transposed, overwritten),
+    /// cropped row by row into `ws.c`, calling `per_row(j, c_row, u_row)` on each row `j` right
+    /// after its inverse transform. The workspace must be this plan's.
+    pub(crate) fn inverse_product(
+        &self,
+        ws: &mut Workspace,
+        mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
+    ) -> Result<(), MetricError> {
+        let (w, h, pw, ph) = self.dims();
+        let p = &self.inner;
+        let hw = pw / 2 + 1;
         p.col_inverse
             .process_with_scratch(&mut ws.product, &mut ws.scratch);
         transpose_from(&ws.product, ph, p.offset_y, &mut ws.rows, hw, h);
@@ -570,14 +588,35 @@ impl CsfFilter {
             None => None,
         };
         let (alpha, beta) = (settings.alpha as f32, settings.beta as f32);
-        self.filter_rows(spectrum, ws, |j, c, u| {
-            if let Some(f) = factors {
-                for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
-                    *c *= f; // SPEC §2.7
-                }
+        if let Some(bank) = masking.and_then(MaskingMap::bank) {
+            // Per channel: u += (|t_k|·f_k/α)^β (the `channels` module), then c is shown as the
+            // single contrast of the same summed exponent, α·u^(1/β).
+            ws.u.fill(0.0);
+            for k in 0..CHANNELS {
+                let f = masking.and_then(|m| m.channel_factors(k)).ok_or(
+                    MetricError::InvalidParameter {
+                        name: "channel",
+                        value: k as f64,
+                    },
+                )?;
+                bank.response(self, spectrum, k, false, ws, |j, c, u| {
+                    psychometric::add_exponents(c, &f[j * w..(j + 1) * w], alpha, beta, u);
+                })?;
             }
-            psychometric::exponents(c, alpha, beta, u);
-        })?;
+            let (c, u) = (&mut ws.c, &ws.u);
+            for (c, &u) in c.iter_mut().zip(u) {
+                *c = alpha * u.max(0.0).powf(1.0 / beta);
+            }
+        } else {
+            self.filter_rows(spectrum, ws, |j, c, u| {
+                if let Some(f) = factors {
+                    for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
+                        *c *= f; // SPEC §2.7
+                    }
+                }
+                psychometric::exponents(c, alpha, beta, u);
+            })?;
+        }
         Ok(Cell {
             footprint,
             aggregator: settings.aggregator,

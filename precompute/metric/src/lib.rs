@@ -23,6 +23,7 @@
 //! ```
 
 pub mod aggregate;
+pub mod channels;
 pub mod contrast;
 pub mod csf;
 pub mod filter;
@@ -39,6 +40,7 @@ use serde::{Deserialize, Serialize};
 use crate::image::Image;
 
 pub use aggregate::{aggregate, aggregate_one, Aggregator, Probabilities};
+pub use channels::ChannelBank;
 pub use contrast::{faceting_contrast, reference_contrast, Footprint};
 pub use csf::{Csf, CsfParams};
 pub use filter::{
@@ -126,6 +128,10 @@ pub struct MetricSettings {
     pub masking_exponent: f64,
     /// σ of the `detect` pooling Gaussian in degrees (SPEC §2.9, default 0.3°).
     pub pooling_sigma_deg: f64,
+    /// Opt-in, with `masking`: mask within the channels of a log-Gabor bank and sum the
+    /// probabilities across them ([`channels`]) instead of SPEC §2.7's single channel.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub masking_channels: bool,
     /// The per-view aggregator a plan's [`MetricPlan::compare`] reports (SPEC §2.9, default
     /// `detect`).
     pub aggregator: Aggregator,
@@ -139,6 +145,7 @@ impl Default for MetricSettings {
             masking: false,
             masking_exponent: DEFAULT_MASKING_EXPONENT,
             pooling_sigma_deg: DEFAULT_POOLING_SIGMA_DEG,
+            masking_channels: false,
             aggregator: Aggregator::Detect,
         }
     }

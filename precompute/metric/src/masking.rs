@@ -4,6 +4,9 @@
 //! on the reference and the viewing condition only, so one [`MaskingMap`] per (view, camera
 //! distance, light, observer distance) serves every LOD.
 
+use std::sync::Arc;
+
+use super::channels::{ChannelBank, CHANNELS};
 use super::filter::{CsfFilter, Spectrum, Workspace};
 use super::MetricError;
 
@@ -12,10 +15,14 @@ pub const DEFAULT_MASKING_EXPONENT: f64 = 0.7;
 
 /// Per-pixel factors `max(1, |c_m|)^(−exponent)` for one reference and one filter.
 #[derive(Clone, Debug, PartialEq)]
+///
+/// With a channel bank ([`MaskingMap::channels`]) the factors are per channel, from the masker's
+/// envelope in each (`channels` module): `CHANNELS` maps, channel-major.
 pub struct MaskingMap {
     width: usize,
     height: usize,
     factor: Vec<f32>,
+    bank: Option<Arc<ChannelBank>>,
 }
 
 impl MaskingMap {
@@ -26,12 +33,7 @@ impl MaskingMap {
         exponent: f64,
         ws: &mut Workspace,
     ) -> Result<Self, MetricError> {
-        if !(exponent.is_finite() && exponent >= 0.0) {
-            return Err(MetricError::InvalidParameter {
-                name: "masking_exponent",
-                value: exponent,
-            });
-        }
+        check_exponent(exponent)?;
         let cm = filter.filter(reference_spectrum, ws)?;
         let e = exponent as f32;
         let factor = cm
@@ -42,10 +44,46 @@ impl MaskingMap {
             width: filter.plan().width(),
             height: filter.plan().height(),
             factor,
+            bank: None,
         })
     }
 
-    /// Row-major per-pixel factors (≤ 1).
+    /// Per-channel factors `max(1, m_k)^(−exponent)` from the masker's envelope `m_k` in each
+    /// channel of `bank` (built for `filter`; see the `channels` module).
+    pub fn channels(
+        bank: Arc<ChannelBank>,
+        filter: &CsfFilter,
+        reference_spectrum: &Spectrum,
+        exponent: f64,
+        ws: &mut Workspace,
+    ) -> Result<Self, MetricError> {
+        check_exponent(exponent)?;
+        let e = exponent as f32;
+        let mut factor = bank.envelopes(filter, reference_spectrum, ws)?;
+        for f in &mut factor {
+            *f = f.max(1.0).powf(-e); // SPEC §2.7's elevation, on the channel's envelope
+        }
+        Ok(Self {
+            width: filter.plan().width(),
+            height: filter.plan().height(),
+            factor,
+            bank: Some(bank),
+        })
+    }
+
+    /// The channel bank of a per-channel map (`None`: SPEC §2.7's single channel).
+    pub fn bank(&self) -> Option<&ChannelBank> {
+        self.bank.as_deref()
+    }
+
+    /// Channel `k`'s factors of a per-channel map, row-major (`None` past the last channel or
+    /// for a single-channel map).
+    pub fn channel_factors(&self, k: usize) -> Option<&[f32]> {
+        let n = self.width * self.height;
+        (self.bank.is_some() && k < CHANNELS).then(|| &self.factor[k * n..(k + 1) * n])
+    }
+
+    /// Row-major per-pixel factors (≤ 1); per channel, channel-major, with a bank.
     pub fn factors(&self) -> &[f32] {
         &self.factor
     }
@@ -53,5 +91,16 @@ impl MaskingMap {
     /// Image size.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
+    }
+}
+
+fn check_exponent(exponent: f64) -> Result<(), MetricError> {
+    if exponent.is_finite() && exponent >= 0.0 {
+        Ok(())
+    } else {
+        Err(MetricError::InvalidParameter {
+            name: "masking_exponent",
+            value: exponent,
+        })
     }
 }

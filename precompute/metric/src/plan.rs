@@ -18,13 +18,15 @@ use crate::contrast::check_image;
 use crate::filter::{CsfFilter, SignalPlan, Spectrum, Workspace};
 use crate::image::Image;
 use crate::nonlinearity::response;
-use crate::{Evaluation, Footprint, MaskingMap, MetricError, MetricSettings, Viewing};
+use crate::{ChannelBank, Evaluation, Footprint, MaskingMap, MetricError, MetricSettings, Viewing};
 
 /// The metric planned for one window size and a list of viewing conditions (cells).
 #[derive(Debug)]
 pub struct MetricPlan {
     signal: SignalPlan,
     filters: Vec<CsfFilter>,
+    /// One channel bank per cell with channel masking on, else empty.
+    banks: Vec<Arc<ChannelBank>>,
     settings: MetricSettings,
 }
 
@@ -62,6 +64,12 @@ impl Scratch {
 }
 
 impl Reference {
+    /// The masking map of cell `cell` (SPEC §2.7, or per channel); `None` with masking off or
+    /// past the last cell.
+    pub fn masking_map(&self, cell: usize) -> Option<&MaskingMap> {
+        self.masking.get(cell)
+    }
+
     /// Image size (width, height).
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
@@ -97,9 +105,18 @@ impl MetricPlan {
             .iter()
             .map(|v| CsfFilter::new(&signal, v))
             .collect::<Result<Vec<_>, _>>()?;
+        let banks = if settings.masking && settings.masking_channels {
+            filters
+                .iter()
+                .map(|f| Arc::new(ChannelBank::new(f)))
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Self {
             signal,
             filters,
+            banks,
             settings,
         })
     }
@@ -158,7 +175,14 @@ impl MetricPlan {
             let Scratch { ws, spectrum, .. } = scratch;
             self.filters
                 .iter()
-                .map(|f| MaskingMap::new(f, spectrum, self.settings.masking_exponent, ws))
+                .enumerate()
+                .map(|(i, f)| {
+                    let e = self.settings.masking_exponent;
+                    match self.banks.get(i) {
+                        Some(b) => MaskingMap::channels(b.clone(), f, spectrum, e, ws),
+                        None => MaskingMap::new(f, spectrum, e, ws),
+                    }
+                })
                 .collect::<Result<Vec<_>, _>>()?
         } else {
             Vec::new()

@@ -35,6 +35,20 @@ pub fn exponents(c: &[f32], alpha: f32, beta: f32, u: &mut [f32]) {
     }
 }
 
+/// Adds `(|c|·f/α)^β` to every `u` (probability summation over channels, each contrast `c`
+/// divided by its masking elevation: `f = max(1, m)^−0.7`).
+pub fn add_exponents(c: &[f32], factor: &[f32], alpha: f32, beta: f32, u: &mut [f32]) {
+    let inv = 1.0 / alpha;
+    for ((u, &c), &f) in u.iter_mut().zip(c).zip(factor) {
+        let t = c.abs() * f * inv;
+        *u += if beta == 3.5 {
+            t * t * t * t.sqrt() // SPEC §2.8: t^3.5
+        } else {
+            t.powf(beta)
+        };
+    }
+}
+
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 const LN2_HI: f32 = 0.693_145_75; // Cody–Waite split of ln 2 (hi has 16 significant bits)
 const LN2_LO: f32 = 1.428_606_8e-6;

@@ -130,6 +130,7 @@ impl Preset {
             alpha: 1.0,
             beta: 3.5,
             masking: false,
+            masking_channels: false,
             aggregator: Aggregator::Detect,
             pooling_sigma_deg: 0.3,
             view_aggregate: ViewAggregation::Mean,
@@ -425,6 +426,15 @@ pub struct RawMetric {
     /// σ of the detect pooling in degrees [metric.pooling_sigma].
     #[cfg_attr(feature = "clap", arg(long, value_name = "DEG"))]
     pub pooling_sigma: Option<f64>,
+    /// With masking: mask within a log-Gabor bank's 36 channels and sum over them, selective in
+    /// frequency and orientation (opt-in; off: SPEC §2.7's single channel)
+    /// [metric.masking_channels].
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "BOOL", num_args = 0..=1, require_equals = true, default_missing_value = "true")
+    )]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub masking_channels: Option<bool>,
 }
 
 /// `[table]`: what the table keeps.
@@ -601,6 +611,9 @@ impl RawConfig {
         if let Some(v) = m.masking {
             s.masking = v;
         }
+        if let Some(v) = m.masking_channels {
+            s.masking_channels = v;
+        }
         if let Some(v) = m.aggregator {
             s.aggregator = v;
         }
@@ -612,6 +625,14 @@ impl RawConfig {
         }
         if let Some(v) = self.table.per_view {
             s.per_view = v;
+        }
+        if s.masking_channels && !s.masking {
+            return Err(invalid(
+                "metric.masking_channels",
+                String::from(
+                    "per-channel masking needs masking on (metric.masking = true, or --masking)",
+                ),
+            ));
         }
         if s.per_view && s.views.len() != VIEW_COUNT {
             return Err(invalid(
@@ -762,6 +783,10 @@ pub struct BakeSettings {
     pub beta: f64,
     /// Texture masking.
     pub masking: bool,
+    /// With `masking`: per-channel masking (`metric::channels`; opt-in). Left out of the
+    /// serialisation when off, so content hashes are unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not", default)]
+    pub masking_channels: bool,
     /// Per-view aggregator.
     pub aggregator: Aggregator,
     /// σ of the `detect` pooling (degrees).
@@ -829,6 +854,7 @@ impl BakeSettings {
             view_aggregation: self.view_aggregate,
             samples_per_axis: self.samples,
             masking: self.masking,
+            masking_channels: self.masking && self.masking_channels,
             edge_samples: self.edge_samples,
             refinement_rule: if self.edge_samples == 0 {
                 facetlod_tables::REFINEMENT_NONE
@@ -889,6 +915,7 @@ impl BakeSettings {
             alpha: dec(m.alpha),
             beta: dec(m.beta),
             masking: m.masking,
+            masking_channels: m.masking_channels,
             aggregator: m.aggregator,
             pooling_sigma_deg: dec(m.pooling_sigma_deg),
             view_aggregate: m.view_aggregation,
@@ -904,6 +931,7 @@ impl BakeSettings {
             alpha: self.alpha,
             beta: self.beta,
             masking: self.masking,
+            masking_channels: self.masking_channels,
             pooling_sigma_deg: self.pooling_sigma_deg,
             aggregator: self.aggregator,
             ..MetricSettings::default()
@@ -962,6 +990,7 @@ impl BakeSettings {
                 masking: Some(self.masking),
                 aggregator: Some(self.aggregator),
                 pooling_sigma: Some(self.pooling_sigma_deg),
+                masking_channels: self.masking_channels.then_some(true),
             },
             table: RawTable {
                 view_aggregate: Some(self.view_aggregate),

@@ -1,0 +1,711 @@
+//! Qu & Meyer §4, second application: the lowest texture contrast that hides an LOD's
+//! faceting. The faceting signal tells which texture can mask it: they use Perlin noise, whose
+//! frequency is easy to control, match its frequency to the signal's and predict the texture's
+//! lower-bound contrast with a contrast-masking function (Watson 1987; SPEC §2.7: threshold
+//! elevation `max(1, |c_m|)^0.7`).
+//!
+//! [`lower_bound`] does that for one LOD at one camera distance:
+//! 1. renders the faceting signal over the views and measures its dominant spatial frequency
+//!    and orientation ([`signal_spectrum`]: the peak of the CSF-weighted energy spectrum,
+//!    refined by the energy centroid within a quarter octave of it);
+//! 2. converts that frequency to the solid noise's frequency on the object
+//!    (cycles per bounding radius at the distance, [`to_object`]);
+//! 3. bisects on the noise contrast `a` for the lowest value whose probability, with masking on,
+//!    is ≤ τ, and puts the closed-form prediction of the masking rule beside it ([`predict`]).
+//!
+//! Masking is per channel by default ([`MaskModel::Channels`], the metric's `channels` stage:
+//! a log-Gabor bank, masking by the masker's envelope within each channel, probability
+//! summation across them), because the paper's premise is that masking is selective in
+//! frequency and orientation. SPEC §2.7's single channel ([`MaskModel::Pointwise`]) does not
+//! mask a noise texture's faceting at all: it divides by the masker's filtered contrast at the
+//! same pixel, whose zero crossings leave the facets fully visible. `docs/metric.md` ("Masking
+//! by texture") shows both.
+//!
+//! ```no_run
+//! use facetlod::bake::{BakeSettings, Chain, NoProgress};
+//! use facetlod::mask::{lower_bound, MaskSettings};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! # let chain: Chain = unimplemented!();
+//! let settings = MaskSettings::new(6.0, BakeSettings::default()); // at D = 6 radii
+//! let r = lower_bound(&chain, &settings, 0, &NoProgress)?;
+//! println!("a* = {:?} at {:.2} cycles per radius", r.a_star, r.noise_frequency);
+//! # Ok(()) }
+//! ```
+
+use rustfft::num_complex::Complex;
+use rustfft::FftPlanner;
+
+use crate::bake::{self, BakeError, BakeSettings, Chain, NoProgress, Progress};
+use crate::camera::{view_directions, Camera};
+use crate::image::Image;
+use crate::metric::channels::{BAND_CENTRES_CPD, ORIENTATIONS};
+use crate::metric::{Csf, CsfParams, MetricPlan};
+use crate::render::noise::PerlinTexture;
+use crate::render::{refine, Renderer};
+use crate::scene::{Bounds, Model};
+
+/// Why [`lower_bound`] cannot answer.
+#[derive(Debug, thiserror::Error)]
+pub enum MaskError {
+    /// Rendering, the metric or the chain.
+    #[error(transparent)]
+    Bake(#[from] BakeError),
+    /// The LOD's faceting signal has no energy to match a noise to (the LOD renders like the
+    /// reference at this distance).
+    #[error(
+        "the LOD's faceting signal at D = {distance} has no energy in any view: nothing to \
+         match a noise to (give a frequency)"
+    )]
+    NoSignal {
+        /// The camera distance.
+        distance: f64,
+    },
+    /// A setting out of range.
+    #[error("{name} = {value} is out of range: {rule}")]
+    Invalid {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        rule: &'static str,
+    },
+}
+
+/// The dominant frequency and orientation of one image's faceting signal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignalSpectrum {
+    /// Dominant frequency in cycles per degree.
+    pub cycles_per_degree: f64,
+    /// Orientation of the dominant frequency vector in the image, degrees in (−90, 90]
+    /// (0: the signal varies along x, i.e. vertical stripes).
+    pub orientation_deg: f64,
+    /// `|Σ E e^{2iθ}| / Σ E` in [0, 1]: 1 for stripes of one orientation, 0 for isotropic.
+    pub anisotropy: f64,
+    /// The CSF-weighted energy `Σ E` (the weight of this view in the overall figure).
+    pub energy: f64,
+}
+
+/// The spectrum of `signal` (`n × n`, row-major) as `(ln ρ, θ, E)` per bin but DC, with
+/// `E = |F|²·S(ρ, θ)²` (Daly's CSF `S`, `ρ` in cycles per degree at `ppd`).
+fn weighted_bins(signal: &[f32], n: usize, ppd: f64, csf: &Csf) -> Vec<(f64, f64, f64)> {
+    let mut data: Vec<Complex<f64>> = signal
+        .iter()
+        .map(|&v| Complex::new(f64::from(v), 0.0))
+        .collect();
+    let fft = FftPlanner::new().plan_fft_forward(n);
+    for row in data.chunks_exact_mut(n) {
+        fft.process(row);
+    }
+    let mut column = vec![Complex::new(0.0, 0.0); n];
+    for x in 0..n {
+        for (y, c) in column.iter_mut().enumerate() {
+            *c = data[y * n + x];
+        }
+        fft.process(&mut column);
+        for (y, c) in column.iter().enumerate() {
+            data[y * n + x] = *c;
+        }
+    }
+    let signed = |k: usize| {
+        if k > n / 2 {
+            k as f64 - n as f64
+        } else {
+            k as f64
+        }
+    };
+    let mut bins = Vec::with_capacity(n * n);
+    for y in 0..n {
+        for x in 0..n {
+            let (fx, fy) = (signed(x) / n as f64, signed(y) / n as f64);
+            let rho = fx.hypot(fy) * ppd;
+            if rho <= 0.0 {
+                continue;
+            }
+            let theta = fy.atan2(fx);
+            let s = csf.sensitivity(rho, theta);
+            let e = data[y * n + x].norm_sqr() * s * s;
+            if e > 0.0 && e.is_finite() {
+                bins.push((rho.ln(), theta, e));
+            }
+        }
+    }
+    bins
+}
+
+/// The CSF-weighted spectrum of `signal` (`n × n`, row-major), with `ppd` pixels per degree:
+/// `E(f) = |F(f)|² · S(ρ, θ)²` with Daly's CSF `S`. The dominant frequency is the peak of `E`
+/// summed in 1/8-octave rings, refined by `E`'s centroid in ln ρ within a quarter octave of it
+/// (a curved surface's facets crowd towards its silhouette, which spreads their energy above
+/// the frequency where the signal is strongest; a narrow band keeps the estimate on the peak);
+/// the orientation is `E`'s doubled-angle mean over that band. `None` for a signal without
+/// energy or a size below 4.
+pub fn signal_spectrum(signal: &[f32], n: usize, ppd: f64, csf: &Csf) -> Option<SignalSpectrum> {
+    if n < 4 || signal.len() != n * n {
+        return None;
+    }
+    let bins = weighted_bins(signal, n, ppd, csf);
+    let total: f64 = bins.iter().map(|b| b.2).sum();
+    if !(total > 0.0) {
+        return None;
+    }
+    let ring = std::f64::consts::LN_2 / 8.0;
+    let lo = bins.iter().map(|b| b.0).fold(f64::INFINITY, f64::min);
+    let mut rings: Vec<f64> = Vec::new();
+    for &(l, _, e) in &bins {
+        let r = ((l - lo) / ring) as usize;
+        if rings.len() <= r {
+            rings.resize(r + 1, 0.0);
+        }
+        rings[r] += e;
+    }
+    let peak = rings
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(r, _)| r);
+    let centre = lo + (peak as f64 + 0.5) * ring;
+    let half = std::f64::consts::LN_2 / 4.0;
+    let (mut sl, mut se, mut c2, mut s2) = (0.0, 0.0, 0.0, 0.0);
+    for &(l, t, e) in bins.iter().filter(|b| (b.0 - centre).abs() <= half) {
+        sl += e * l;
+        se += e;
+        c2 += e * (2.0 * t).cos();
+        s2 += e * (2.0 * t).sin();
+    }
+    Some(SignalSpectrum {
+        cycles_per_degree: (sl / se).exp(),
+        orientation_deg: half_angle(s2, c2),
+        anisotropy: (c2.hypot(s2) / se).min(1.0),
+        energy: total,
+    })
+}
+
+/// The orientation in (−90°, 90°] of a doubled-angle mean `(cos 2θ, sin 2θ)` sum.
+fn half_angle(s2: f64, c2: f64) -> f64 {
+    let o = 0.5 * s2.atan2(c2).to_degrees();
+    if o <= -90.0 {
+        o + 180.0
+    } else {
+        o
+    }
+}
+
+/// Which masking model [`lower_bound`] scores with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MaskModel {
+    /// The metric's channel decomposition (`metric::channels`; the default here).
+    #[default]
+    Channels,
+    /// SPEC §2.7's single channel, pointwise.
+    Pointwise,
+}
+
+/// What [`lower_bound`] searches.
+#[derive(Clone, Debug)]
+pub struct MaskSettings {
+    /// Camera distance D (bounding radii).
+    pub distance: f64,
+    /// Light level L (cd/m²).
+    pub light: f64,
+    /// Observer distance d (m).
+    pub observer: f64,
+    /// Threshold τ.
+    pub threshold: f64,
+    /// The noise frequency in cycles per bounding radius; `None`: matched to the signal's.
+    pub frequency: Option<f64>,
+    /// Lattice seed.
+    pub seed: u32,
+    /// Anisotropic stretch of the noise (see [`PerlinTexture::stretch`]).
+    pub stretch: [f32; 3],
+    /// The search ends when the bracket on `a` is this narrow.
+    pub tolerance: f64,
+    /// The masking model.
+    pub model: MaskModel,
+    /// Rendering and metric settings (views, projection, sampling, metric); masking is turned
+    /// on and the grid replaced by the one cell.
+    pub bake: BakeSettings,
+}
+
+impl MaskSettings {
+    /// Defaults at distance `distance`: L = 100 cd/m², d = 0.6 m, τ = 0.25, matched frequency,
+    /// isotropic noise, `a` to within 0.01, per-channel masking.
+    pub fn new(distance: f64, bake: BakeSettings) -> Self {
+        Self {
+            distance,
+            light: 100.0,
+            observer: 0.6,
+            threshold: 0.25,
+            frequency: None,
+            seed: 0,
+            stretch: [0.0; 3],
+            tolerance: 0.01,
+            model: MaskModel::Channels,
+            bake,
+        }
+    }
+
+    /// Checks the numbers (the bake settings are checked where they come from).
+    pub fn validate(&self) -> Result<(), MaskError> {
+        let check = |name, value: f64, ok: bool, rule| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(MaskError::Invalid { name, value, rule })
+            }
+        };
+        check(
+            "distance",
+            self.distance,
+            self.distance > 1.0,
+            "> 1 bounding radius",
+        )?;
+        check("light", self.light, self.light > 0.0, "> 0 cd/m²")?;
+        check("observer", self.observer, self.observer > 0.0, "> 0 m")?;
+        check(
+            "threshold",
+            self.threshold,
+            (0.0..1.0).contains(&self.threshold),
+            "in [0, 1)",
+        )?;
+        check(
+            "tolerance",
+            self.tolerance,
+            self.tolerance > 0.0 && self.tolerance <= 0.5,
+            "in (0, 0.5]",
+        )?;
+        if let Some(f) = self.frequency {
+            check("frequency", f, f > 0.0, "> 0 cycles per bounding radius")?;
+        }
+        Ok(())
+    }
+
+    /// The one-cell settings with masking on (in the model's form) and the noise at contrast
+    /// `a` (none at `None`).
+    pub fn probe(&self, frequency: f64, contrast: Option<f64>) -> BakeSettings {
+        BakeSettings {
+            lights: vec![self.light],
+            observer_distances: vec![self.observer],
+            camera_distances: vec![self.distance],
+            masking: true,
+            masking_channels: self.model == MaskModel::Channels,
+            per_view: false,
+            texture: contrast.map(|a| PerlinTexture {
+                frequency: frequency as f32,
+                contrast: a as f32,
+                seed: self.seed,
+                stretch: self.stretch,
+            }),
+            ..self.bake.clone()
+        }
+    }
+}
+
+/// The result of [`lower_bound`].
+#[derive(Clone, Debug)]
+pub struct MaskResult {
+    /// The faceting signal's spectrum per rendered view (`None` where it has no energy).
+    pub per_view: Vec<(usize, Option<SignalSpectrum>)>,
+    /// Energy-weighted over the views (frequency: geometric mean; orientation: doubled-angle
+    /// mean in image coordinates).
+    pub overall: SignalSpectrum,
+    /// The noise frequency used, in cycles per bounding radius on the object.
+    pub noise_frequency: f64,
+    /// The signal's dominant frequency converted the same way (cycles per bounding radius).
+    pub signal_frequency: f64,
+    /// The object's radius in pixels and the pixels per degree of the conversion.
+    pub radius_px: f64,
+    /// Pixels per degree at the observer distance.
+    pub pixels_per_degree: f64,
+    /// Probability with masking on and no texture (a = 0).
+    pub p0: f64,
+    /// The lowest contrast with probability ≤ τ (to the tolerance), or `None` when even a = 1
+    /// does not hide the faceting.
+    pub a_star: Option<f64>,
+    /// Probability at `a_star` (at a = 1 when `a_star` is `None`).
+    pub p_star: f64,
+    /// Every `(a, P)` evaluated, in order.
+    pub evaluations: Vec<(f64, f64)>,
+    /// The closed-form prediction of the masking rule (see [`predict`]), where it applies.
+    pub predicted: Option<f64>,
+}
+
+/// The frequency in cycles per degree of `cycles_per_radius` on an object whose bounding
+/// radius spans `radius_px` pixels, seen with `ppd` pixels per degree (the inverse of
+/// [`to_object`]). On the object's silhouette-facing middle; foreshortening raises it elsewhere.
+pub fn to_degrees(cycles_per_radius: f64, radius_px: f64, ppd: f64) -> f64 {
+    cycles_per_radius * ppd / radius_px
+}
+
+/// Cycles per degree to cycles per bounding radius (the object's radius spans `radius_px`).
+pub fn to_object(cycles_per_degree: f64, radius_px: f64, ppd: f64) -> f64 {
+    cycles_per_degree * radius_px / ppd
+}
+
+/// The closed-form masking rule (SPEC §2.7 applied to the pooled response): with `p0` the
+/// probability without the texture, the psychometric function `P = 1 − exp(−(R/α)^β)` gives
+/// the response `R_0`; a masker of threshold-unit contrast `a · c1` divides it by
+/// `max(1, a·c1)^e`, so `P ≤ τ` needs `a ≥ (R_0 / R_τ)^(1/e) / c1`. `c1`: the noise's contrast
+/// in threshold units at a = 1 where the signal is (see [`MaskResult::predicted`]).
+pub fn predict(p0: f64, threshold: f64, alpha: f64, beta: f64, c1: f64, exponent: f64) -> f64 {
+    let response = |p: f64| alpha * (-(1.0 - p.clamp(0.0, 1.0 - 1e-12)).ln()).powf(1.0 / beta);
+    let (r0, rt) = (response(p0), response(threshold));
+    if r0 <= rt {
+        return 0.0;
+    }
+    (r0 / rt).powf(1.0 / exponent) / c1.max(f64::MIN_POSITIVE)
+}
+
+/// The lowest noise contrast that hides LOD `chain.lods[1]`'s faceting against the reference
+/// (LOD 0) at `settings`' cell, with `jobs` threads (0 = one per core).
+pub fn lower_bound(
+    chain: &Chain,
+    settings: &MaskSettings,
+    jobs: usize,
+    progress: &dyn Progress,
+) -> Result<MaskResult, MaskError> {
+    settings.validate()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|_| BakeError::Threads(jobs))?;
+    pool.install(|| lower_bound_in_pool(chain, settings, progress))
+}
+
+fn lower_bound_in_pool(
+    chain: &Chain,
+    settings: &MaskSettings,
+    progress: &dyn Progress,
+) -> Result<MaskResult, MaskError> {
+    let reference = chain.reference().ok_or_else(|| BakeError::EmptyChain {
+        name: "mask".into(),
+    })?;
+    let s = &settings.bake;
+    let ppd = s
+        .viewing(settings.light, settings.observer)
+        .pixels_per_degree();
+    let (per_view, overall) = measure(chain, settings)?;
+    let overall = overall.ok_or(MaskError::NoSignal {
+        distance: settings.distance,
+    })?;
+    let radius_px = s.projection().projected_radius_px(settings.distance);
+    let signal_frequency = to_object(overall.cycles_per_degree, radius_px, ppd);
+    let noise_frequency = settings.frequency.unwrap_or(signal_frequency);
+    let mut evaluations = Vec::new();
+    let mut score = |a: Option<f64>| -> Result<f64, BakeError> {
+        let probe = settings.probe(noise_frequency, a);
+        let v = bake::probabilities("mask", chain, &probe, &NoProgress)?;
+        let p = v.get(1).copied().unwrap_or(1.0);
+        let a = a.unwrap_or(0.0);
+        evaluations.push((a, p));
+        progress.advance(1, &format!("a = {a:.4}: P = {p:.3}"));
+        Ok(p)
+    };
+    progress.begin(
+        "contrast",
+        2 + (1.0 / settings.tolerance).log2().ceil() as u64,
+    );
+    let p0 = score(None)?;
+    let tau = settings.threshold;
+    let (a_star, p_star) = if p0 <= tau {
+        (Some(0.0), p0)
+    } else {
+        let p1 = score(Some(1.0))?;
+        if p1 > tau {
+            (None, p1)
+        } else {
+            let (mut lo, mut hi, mut p_hi) = (0.0, 1.0, p1);
+            while hi - lo > settings.tolerance {
+                let mid = 0.5 * (lo + hi);
+                let p = score(Some(mid))?;
+                if p <= tau {
+                    (hi, p_hi) = (mid, p);
+                } else {
+                    lo = mid;
+                }
+            }
+            (Some(hi), p_hi)
+        }
+    };
+    progress.end();
+    let predicted =
+        noise_contrast_at_signal(reference, settings, noise_frequency, &overall)?.map(|c1| {
+            predict(
+                p0,
+                tau,
+                s.alpha,
+                s.beta,
+                c1,
+                crate::metric::DEFAULT_MASKING_EXPONENT,
+            )
+        });
+    Ok(MaskResult {
+        per_view,
+        overall,
+        noise_frequency,
+        signal_frequency,
+        radius_px,
+        pixels_per_degree: ppd,
+        p0,
+        a_star,
+        p_star,
+        evaluations,
+        predicted,
+    })
+}
+
+fn render_error(model: &str) -> impl FnOnce(crate::render::RenderError) -> BakeError {
+    let model = model.to_owned();
+    move |source| BakeError::Render { model, source }
+}
+
+fn camera(
+    reference: &Model,
+    view: usize,
+    settings: &MaskSettings,
+    bake: &BakeSettings,
+) -> Result<Camera, BakeError> {
+    let directions = view_directions();
+    let direction = directions.get(view).copied().unwrap_or(directions[0]);
+    Camera::new(
+        &Bounds::of_model(reference),
+        direction,
+        settings.distance,
+        &bake.projection(),
+    )
+    .map_err(|source| BakeError::Camera {
+        model: "mask".into(),
+        distance: settings.distance,
+        source,
+    })
+}
+
+/// The reference and the LOD of a chain for [`lower_bound`] and [`pictures`].
+fn pair(chain: &Chain) -> Result<(&Model, &Model), BakeError> {
+    match (chain.reference(), chain.lods.get(1)) {
+        (Some(r), Some(l)) => Ok((r, l)),
+        _ => Err(BakeError::EmptyChain {
+            name: "mask".into(),
+        }),
+    }
+}
+
+/// The faceting signal's spectrum in each view of the settings at the distance, and their
+/// energy-weighted combination (step 1 of [`lower_bound`]): the difference of the renderer's
+/// values inside either footprint, at the bake's base sampling.
+#[allow(clippy::type_complexity)]
+pub fn measure(
+    chain: &Chain,
+    settings: &MaskSettings,
+) -> Result<(Vec<(usize, Option<SignalSpectrum>)>, Option<SignalSpectrum>), BakeError> {
+    let (reference, lod) = pair(chain)?;
+    let s = &settings.bake;
+    let ppd = s
+        .viewing(settings.light, settings.observer)
+        .pixels_per_degree();
+    let window = crate::camera::window_size(&s.projection(), settings.distance);
+    let csf = Csf::new(&CsfParams {
+        adaptation_luminance: settings.light,
+        image_area_deg2: (window as f64 / ppd).powi(2),
+        distance_m: settings.observer,
+        eccentricity_deg: s.eccentricity,
+    });
+    let (r_ref, r_lod) = (
+        Renderer::new(reference).map_err(render_error("reference"))?,
+        Renderer::new(lod).map_err(render_error("LOD"))?,
+    );
+    let rs = s.render_settings();
+    let mut per_view = Vec::with_capacity(s.views.len());
+    for &k in &s.views {
+        let cam = camera(reference, k, settings, s)?;
+        let a = r_ref.render(&cam, &rs).map_err(render_error("reference"))?;
+        let b = r_lod.render(&cam, &rs).map_err(render_error("LOD"))?;
+        let diff: Vec<f32> = a
+            .value
+            .data()
+            .iter()
+            .zip(b.value.data())
+            .zip(a.coverage.data().iter().zip(b.coverage.data()))
+            .map(|((&x, &y), (&ca, &cb))| if ca > 0.0 || cb > 0.0 { x - y } else { 0.0 })
+            .collect();
+        per_view.push((k, signal_spectrum(&diff, cam.window, ppd, &csf)));
+    }
+    let overall = combine(per_view.iter().filter_map(|(_, s)| *s));
+    Ok((per_view, overall))
+}
+
+/// The energy-weighted combination of per-view spectra.
+fn combine(views: impl Iterator<Item = SignalSpectrum>) -> Option<SignalSpectrum> {
+    let (mut e, mut l, mut c2, mut s2) = (0.0, 0.0, 0.0, 0.0);
+    for v in views {
+        e += v.energy;
+        l += v.energy * v.cycles_per_degree.ln();
+        let t = 2.0 * v.orientation_deg.to_radians();
+        c2 += v.energy * v.anisotropy * t.cos();
+        s2 += v.energy * v.anisotropy * t.sin();
+    }
+    (e > 0.0).then(|| SignalSpectrum {
+        cycles_per_degree: (l / e).exp(),
+        orientation_deg: half_angle(s2, c2),
+        anisotropy: c2.hypot(s2) / e,
+        energy: e,
+    })
+}
+
+/// The channel of the metric's bank nearest a frequency and orientation (band by log
+/// distance, orientation on the 180° circle).
+pub fn nearest_channel(cycles_per_degree: f64, orientation_deg: f64) -> usize {
+    let band = (0..BAND_CENTRES_CPD.len())
+        .min_by(|&a, &b| {
+            let d = |i: usize| (cycles_per_degree / BAND_CENTRES_CPD[i]).ln().abs();
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or(0);
+    let step = 180.0 / ORIENTATIONS as f64;
+    let o = (orientation_deg.rem_euclid(180.0) / step).round() as usize % ORIENTATIONS;
+    band * ORIENTATIONS + o
+}
+
+/// `c1` of [`predict`]: the median over the reference's covered pixels of the masker's
+/// threshold-unit contrast `max(1, m)` with the noise at a = 1, in the first view of the
+/// settings; per channel, in the channel nearest the signal's dominant frequency and
+/// orientation.
+fn noise_contrast_at_signal(
+    reference: &Model,
+    settings: &MaskSettings,
+    frequency: f64,
+    signal: &SignalSpectrum,
+) -> Result<Option<f64>, BakeError> {
+    let s = settings.probe(frequency, Some(1.0));
+    let Some(&k) = s.views.first() else {
+        return Ok(None);
+    };
+    let cam = camera(reference, k, settings, &s)?;
+    let r = Renderer::new(reference)
+        .and_then(|r| r.render(&cam, &s.render_settings()))
+        .map_err(render_error("reference"))?;
+    let metric_error = |source| BakeError::Metric {
+        model: "reference".into(),
+        distance: settings.distance,
+        source,
+    };
+    let viewing = s.viewing(settings.light, settings.observer);
+    let plan = MetricPlan::new(
+        cam.window,
+        cam.window,
+        std::slice::from_ref(&viewing),
+        s.metric_settings(),
+    )
+    .map_err(metric_error)?;
+    let mut scratch = plan.scratch();
+    let prepared = plan
+        .prepare_reference(&r.value, &r.coverage, &mut scratch)
+        .map_err(metric_error)?;
+    let Some(map) = prepared.masking_map(0) else {
+        return Ok(None);
+    };
+    let factors = match map.bank() {
+        Some(_) => map.channel_factors(nearest_channel(
+            signal.cycles_per_degree,
+            signal.orientation_deg,
+        )),
+        None => Some(map.factors()),
+    };
+    let Some(f) = factors else {
+        return Ok(None);
+    };
+    let exponent = crate::metric::DEFAULT_MASKING_EXPONENT as f32;
+    let mut c: Vec<f32> = f
+        .iter()
+        .zip(r.coverage.data())
+        .filter(|(_, &cov)| cov > 0.0)
+        .map(|(&x, _)| x.max(f32::MIN_POSITIVE).powf(-1.0 / exponent))
+        .collect();
+    if c.is_empty() {
+        return Ok(None);
+    }
+    c.sort_by(f32::total_cmp);
+    Ok(Some(f64::from(c[c.len() / 2])))
+}
+
+/// One view's pictures at one contrast, as the bake measures it (converged sampling, the
+/// metric with masking in the settings' model).
+#[derive(Clone, Debug)]
+pub struct MaskPictures {
+    /// The reference's value `v` (with the texture).
+    pub reference: Image,
+    /// The LOD's value `v`.
+    pub lod: Image,
+    /// The faceting signal `C`.
+    pub signal: Image,
+    /// The visibility map `P(x)`.
+    pub visibility: Image,
+    /// The pooled visibility map (its maximum is the view's `detect` value).
+    pub pooled_visibility: Image,
+    /// The view's probability under the settings' aggregator.
+    pub probability: f64,
+}
+
+/// The pictures of view `view` with the noise at contrast `contrast` (`None`: no texture) at
+/// frequency `frequency` (cycles per bounding radius).
+pub fn pictures(
+    chain: &Chain,
+    settings: &MaskSettings,
+    view: usize,
+    frequency: f64,
+    contrast: Option<f64>,
+) -> Result<MaskPictures, BakeError> {
+    let (reference, lod) = pair(chain)?;
+    let s = settings.probe(frequency, contrast);
+    let cam = camera(reference, view, settings, &s)?;
+    let rs = s.render_settings();
+    let (a, b) = (
+        Renderer::new(reference).map_err(render_error("reference"))?,
+        Renderer::new(lod).map_err(render_error("LOD"))?,
+    );
+    let mut renders = [
+        a.render(&cam, &rs).map_err(render_error("reference"))?,
+        b.render(&cam, &rs).map_err(render_error("LOD"))?,
+    ];
+    refine::refine_chain(
+        &[&a, &b],
+        &mut renders,
+        &cam,
+        &rs,
+        refine::PixelKey::new(view, settings.distance),
+        s.edge_samples,
+    )
+    .map_err(render_error("LOD"))?;
+    let [r, l] = renders;
+    let metric_error = |source| BakeError::Metric {
+        model: "LOD".into(),
+        distance: settings.distance,
+        source,
+    };
+    let viewing = s.viewing(settings.light, settings.observer);
+    let plan = MetricPlan::new(
+        cam.window,
+        cam.window,
+        std::slice::from_ref(&viewing),
+        s.metric_settings(),
+    )
+    .map_err(metric_error)?;
+    let mut scratch = plan.scratch();
+    let prepared = plan
+        .prepare_reference(&r.value, &r.coverage, &mut scratch)
+        .map_err(metric_error)?;
+    let ev = plan
+        .compare_maps(&prepared, &l.value, &l.coverage, 0, &mut scratch)
+        .map_err(metric_error)?;
+    Ok(MaskPictures {
+        signal: scratch.faceting_signal().clone(),
+        probability: ev.probabilities.get(s.aggregator),
+        reference: r.value,
+        lod: l.value,
+        visibility: ev.visibility,
+        pooled_visibility: ev.pooled_visibility,
+    })
+}
+
+#[cfg(test)]
+mod tests;
