@@ -326,7 +326,10 @@ pub struct MaskResult {
     pub p_star: f64,
     /// Every `(a, P)` evaluated, in order.
     pub evaluations: Vec<(f64, f64)>,
-    /// The closed-form prediction of the masking rule (see [`predict`]), where it applies.
+    /// The closed-form prediction of the masking rule (see [`predict`]), with `c1` the noise's
+    /// threshold-unit contrast at a = 1 in the signal's channel, its median weighted by the
+    /// signal's energy, in the view with the most signal. It assumes the whole signal sits at
+    /// that contrast, so it is a first guess for the bisection, not a bound.
     pub predicted: Option<f64>,
 }
 
@@ -377,9 +380,6 @@ fn lower_bound_in_pool(
     settings: &MaskSettings,
     progress: &dyn Progress,
 ) -> Result<MaskResult, MaskError> {
-    let reference = chain.reference().ok_or_else(|| BakeError::EmptyChain {
-        name: "mask".into(),
-    })?;
     let s = &settings.bake;
     let ppd = s
         .viewing(settings.light, settings.observer)
@@ -429,16 +429,18 @@ fn lower_bound_in_pool(
     };
     progress.end();
     let predicted =
-        noise_contrast_at_signal(reference, settings, noise_frequency, &overall)?.map(|c1| {
-            predict(
-                p0,
-                tau,
-                s.alpha,
-                s.beta,
-                c1,
-                crate::metric::DEFAULT_MASKING_EXPONENT,
-            )
-        });
+        noise_contrast_at_signal(chain, settings, noise_frequency, &per_view, &overall)?.map(
+            |c1| {
+                predict(
+                    p0,
+                    tau,
+                    s.alpha,
+                    s.beta,
+                    c1,
+                    crate::metric::DEFAULT_MASKING_EXPONENT,
+                )
+            },
+        );
     Ok(MaskResult {
         per_view,
         overall,
@@ -566,24 +568,35 @@ pub fn nearest_channel(cycles_per_degree: f64, orientation_deg: f64) -> usize {
     band * ORIENTATIONS + o
 }
 
-/// `c1` of [`predict`]: the median over the reference's covered pixels of the masker's
-/// threshold-unit contrast `max(1, m)` with the noise at a = 1, in the first view of the
-/// settings; per channel, in the channel nearest the signal's dominant frequency and
-/// orientation.
+/// `c1` of [`predict`]: the masker's threshold-unit contrast `max(1, m)` with the noise at
+/// a = 1, its median over the pixels weighted by the faceting signal's energy there (where the
+/// facets are is where the masking counts), in the view whose signal has the most energy; per
+/// channel, in the channel nearest the signal's dominant frequency and orientation.
 fn noise_contrast_at_signal(
-    reference: &Model,
+    chain: &Chain,
     settings: &MaskSettings,
     frequency: f64,
+    per_view: &[(usize, Option<SignalSpectrum>)],
     signal: &SignalSpectrum,
 ) -> Result<Option<f64>, BakeError> {
+    let (reference, lod) = pair(chain)?;
     let s = settings.probe(frequency, Some(1.0));
-    let Some(&k) = s.views.first() else {
+    let Some(k) = per_view
+        .iter()
+        .filter_map(|(k, v)| v.map(|v| (*k, v.energy)))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(k, _)| k)
+    else {
         return Ok(None);
     };
     let cam = camera(reference, k, settings, &s)?;
+    let rs = s.render_settings();
     let r = Renderer::new(reference)
-        .and_then(|r| r.render(&cam, &s.render_settings()))
+        .and_then(|r| r.render(&cam, &rs))
         .map_err(render_error("reference"))?;
+    let l = Renderer::new(lod)
+        .and_then(|r| r.render(&cam, &rs))
+        .map_err(render_error("LOD"))?;
     let metric_error = |source| BakeError::Metric {
         model: "reference".into(),
         distance: settings.distance,
@@ -615,17 +628,28 @@ fn noise_contrast_at_signal(
         return Ok(None);
     };
     let exponent = crate::metric::DEFAULT_MASKING_EXPONENT as f32;
-    let mut c: Vec<f32> = f
+    // (contrast, weight = the signal's energy at the pixel), sorted by contrast.
+    let mut c: Vec<(f32, f64)> = f
         .iter()
-        .zip(r.coverage.data())
-        .filter(|(_, &cov)| cov > 0.0)
-        .map(|(&x, _)| x.max(f32::MIN_POSITIVE).powf(-1.0 / exponent))
+        .zip(r.value.data().iter().zip(l.value.data()))
+        .map(|(&x, (&a, &b))| {
+            let m = x.max(f32::MIN_POSITIVE).powf(-1.0 / exponent);
+            (m, f64::from(a - b).powi(2))
+        })
+        .filter(|&(_, w)| w > 0.0)
         .collect();
-    if c.is_empty() {
+    let total: f64 = c.iter().map(|p| p.1).sum();
+    if !(total > 0.0) {
         return Ok(None);
     }
-    c.sort_by(f32::total_cmp);
-    Ok(Some(f64::from(c[c.len() / 2])))
+    c.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut acc = 0.0;
+    Ok(c.iter()
+        .find(|p| {
+            acc += p.1;
+            acc >= 0.5 * total
+        })
+        .map(|p| f64::from(p.0)))
 }
 
 /// One view's pictures at one contrast, as the bake measures it (converged sampling, the

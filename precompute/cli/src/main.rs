@@ -47,6 +47,7 @@ mod export;
 mod figure;
 mod inspect;
 mod lods;
+mod mask;
 mod report;
 mod select;
 mod signal;
@@ -76,7 +77,8 @@ Examples:
   facetlod report bunny.facetlod -o bunny.html
   facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
   facetlod lods bunny.glb --at 8,16,32,64 --threshold 0.25 --out-dir lods/
-  facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/";
+  facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/
+  facetlod mask bunny.glb --lod bunny-0.1.glb --distance 8 --out-dir mask/";
 
 /// The `facetlod` command line.
 #[derive(Debug, Parser)]
@@ -111,6 +113,9 @@ pub enum Command {
     /// Generate LODs perceptually: the coarsest simplification invisible at each distance.
     #[command(after_help = lods::EXAMPLES, allow_negative_numbers = true)]
     Lods(lods::LodsArgs),
+    /// The lowest noise-texture contrast that hides an LOD's faceting at a distance (Qu & Meyer §4).
+    #[command(after_help = mask::EXAMPLES, allow_negative_numbers = true)]
+    Mask(mask::MaskArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
@@ -250,6 +255,7 @@ where
         Command::Tune(a) => tune::run(a),
         Command::Export(a) => export::run(a),
         Command::Lods(a) => lods::run(a),
+        Command::Mask(a) => mask::run(a),
         Command::Report(a) => report::run(a),
         Command::Signal(a) => signal::run(a),
     }

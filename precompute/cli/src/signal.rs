@@ -217,7 +217,7 @@ fn save(
 }
 
 /// The spectrum's log-magnitude picture, centred (DC in the middle).
-fn spectrum_image(c: &Image, viewing: &metric::Viewing) -> anyhow::Result<Image> {
+pub(super) fn spectrum_image(c: &Image, viewing: &metric::Viewing) -> anyhow::Result<Image> {
     let plan = SignalPlan::for_viewings(c.width(), c.height(), [viewing])?;
     let mut ws = plan.workspace();
     let s = plan.forward(c, &mut ws)?;

@@ -135,6 +135,7 @@ fn help_has_examples_everywhere() {
         &["export"],
         &["lods"],
         &["signal"],
+        &["mask"],
     ] {
         let mut args: Vec<&str> = sub.to_vec();
         args.push("--help");
@@ -544,6 +545,64 @@ fn signal_writes_every_picture() {
         "visibility.exr",
     ] {
         assert!(dir.join("sig").join(f).is_file(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn mask_reports_the_lower_bound_and_writes_the_pictures() {
+    let dir = scratch("mask");
+    write_sphere(&dir.join("ball.gltf"), 24, 48);
+    write_sphere(&dir.join("ball-lod.gltf"), 8, 16);
+    let args = [
+        "mask",
+        "ball.gltf",
+        "--lod",
+        "ball-lod.gltf",
+        "--distance",
+        "8",
+        "--viewport-height",
+        "96",
+        "--views",
+        "0,5",
+        "--tolerance",
+        "0.1",
+        "--out-dir",
+        "m",
+    ];
+    let o = run(&dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("faceting signal:") && out.contains("P without the texture"),
+        "{out}"
+    );
+    // Either a lower bound or the plain statement that none exists.
+    assert!(
+        out.contains("a* = ") || out.contains("no contrast ≤ 1 hides the faceting"),
+        "{out}"
+    );
+    for f in [
+        "reference.png",
+        "masked-reference.png",
+        "masked-lod.png",
+        "visibility.png",
+        "masked-visibility.png",
+        "comparison-renders.png",
+        "comparison-visibility.png",
+    ] {
+        assert!(dir.join("m").join(f).is_file(), "{f} missing");
+    }
+    // Bad values are refused by name.
+    for (flag, value) in [("--distance", "0.5"), ("--threshold", "2"), ("--view", "7")] {
+        let mut bad: Vec<&str> = args.to_vec();
+        match bad.iter().position(|a| *a == flag) {
+            Some(i) => bad[i + 1] = value,
+            None => bad.extend([flag, value]),
+        }
+        let o = run(&dir, &bad);
+        assert!(!o.status.success(), "{flag} {value} accepted");
+        assert!(error_line(&o).contains(flag), "{flag}: {}", error_line(&o));
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

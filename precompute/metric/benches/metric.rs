@@ -9,7 +9,9 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use facetlod_metric::image::Image;
 use facetlod_metric::pooling::{GaussianPool, PoolScratch};
-use facetlod_metric::{Aggregator, CsfFilter, Footprint, MetricSettings, SignalPlan, Viewing};
+use facetlod_metric::{
+    Aggregator, ChannelBank, CsfFilter, Footprint, MaskingMap, MetricSettings, SignalPlan, Viewing,
+};
 
 /// An 16-segment flat-shaded disc against the smooth one (the faceting signal of a cylinder's
 /// cap seen head-on), with a weak gain so that probabilities are not saturated.
@@ -108,6 +110,56 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("metric/filter planning {label}"), |b| {
             b.iter(|| CsfFilter::new(&plan, black_box(&viewings[1])).expect("filter"))
         });
+        if n == 512 {
+            // Masking, SPEC §2.7's single channel against the opt-in channel bank (36 log-Gabor
+            // channels): the map once per reference and cell, then each masked cell (the
+            // signal's own spectrum serves as the masker here).
+            let bank = std::sync::Arc::new(ChannelBank::new(&filter));
+            c.bench_function(&format!("metric/masking map pointwise {label}"), |b| {
+                b.iter(|| {
+                    MaskingMap::new(&filter, black_box(&spectrum), 0.7, &mut ws).expect("map")
+                })
+            });
+            c.bench_function(&format!("metric/masking map channels {label}"), |b| {
+                b.iter(|| {
+                    MaskingMap::channels(bank.clone(), &filter, black_box(&spectrum), 0.7, &mut ws)
+                        .expect("map")
+                })
+            });
+            c.bench_function(&format!("metric/channel bank planning {label}"), |b| {
+                b.iter(|| ChannelBank::new(black_box(&filter)))
+            });
+            let masked = MetricSettings {
+                masking: true,
+                ..detect
+            };
+            for (name, map) in [
+                (
+                    "pointwise",
+                    MaskingMap::new(&filter, &spectrum, 0.7, &mut ws),
+                ),
+                (
+                    "channels",
+                    MaskingMap::channels(bank.clone(), &filter, &spectrum, 0.7, &mut ws),
+                ),
+            ] {
+                let map = map.expect("map");
+                c.bench_function(&format!("metric/cell masked {name} d=0.5 m {label}"), |b| {
+                    b.iter(|| {
+                        filter
+                            .evaluate(
+                                black_box(&spectrum),
+                                &footprint,
+                                Some(&map),
+                                &masked,
+                                &mut ws,
+                            )
+                            .map(|cell| cell.probability())
+                            .expect("cell")
+                    })
+                });
+            }
+        }
     }
 }
 

@@ -78,6 +78,10 @@ fn the_cylinders_dominant_frequency_is_its_facets_projected_frequency() {
         let spacing = xs[i] - xs[i - 1];
         let expected = ppd / spacing;
         let got = spectrum.expect("energy");
+        eprintln!(
+            "view {k}: {:.2} cpd measured, {expected:.2} from the geometry",
+            got.cycles_per_degree
+        );
         // Within 10 % (the bound): the estimate is the peak ring's centroid, 1/8-octave
         // rings, on a window of about 100 px.
         assert!(
@@ -138,6 +142,10 @@ fn masking_falls_with_contrast_the_bisection_crosses_tau_and_is_frequency_select
     }
     assert!(last < 0.5 * r.p0, "a = 1 masks: {last} vs {}", r.p0);
     let a = r.a_star.expect("the matched noise hides the facets");
+    eprintln!(
+        "matched {f:.2} cycles/radius: p0 {:.3}, a* {a:.3} (P {:.3}), predicted {:?}",
+        r.p0, r.p_star, r.predicted
+    );
     // Crosses τ within the tolerance: a* meets it, a* − tolerance does not.
     assert!(r.p_star <= s.threshold && a > s.tolerance, "{r:?}");
     let below = p(a - s.tolerance, f);
@@ -150,6 +158,7 @@ fn masking_falls_with_contrast_the_bisection_crosses_tau_and_is_frequency_select
         ..s.clone()
     };
     let rf = lower_bound(&c, &far, 0, &NoProgress).unwrap();
+    eprintln!("far: a* {:?}, P {:.3}", rf.a_star, rf.p_star);
     assert!(
         rf.a_star.is_none_or(|af| af > a),
         "far {:?} vs matched {a}",
