@@ -146,7 +146,7 @@ pub fn signal_spectrum(signal: &[f32], n: usize, ppd: f64, csf: &Csf) -> Option<
     }
     let bins = weighted_bins(signal, n, ppd, csf);
     let total: f64 = bins.iter().map(|b| b.2).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return None;
     }
     let ring = std::f64::consts::LN_2 / 8.0;
@@ -639,7 +639,7 @@ fn noise_contrast_at_signal(
         .filter(|&(_, w)| w > 0.0)
         .collect();
     let total: f64 = c.iter().map(|p| p.1).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Ok(None);
     }
     c.sort_by(|x, y| x.0.total_cmp(&y.0));
