@@ -20,8 +20,8 @@ fn bunny_chain() -> Option<(PathBuf, Vec<PathBuf>)> {
     Some((model, lods))
 }
 
-/// The preview grid (3 × 3 × 5 cells, H = 360, 1 sample), on 6 of the 24 views to keep the
-/// three bakes of this test inside CI's time.
+/// The preview grid (3 × 3 × 8 cells, H = 360; the means below use the first 5 distances), on 6 of the 24 views to keep this test inside
+/// CI's time (one bake of this grid; the determinism and skip checks run on two far distances).
 fn settings() -> BakeSettings {
     BakeSettings {
         views: vec![0, 4, 9, 13, 18, 22],
@@ -111,37 +111,42 @@ fn bunny_preview_bake_select_determinism_and_skip() {
         "the queries exercise several LODs: {distinct:?}"
     );
 
-    // Determinism: one thread gives the same bytes.
+    // A changed setting changes the hash, so the table is rebaked. The changed grid keeps two
+    // far distances (D = 8 and 32: windows of 1/16 and 1/256 of D = 2's area), so the bakes
+    // below cost about a tenth of the first.
+    let mut changed = settings();
+    changed.camera_distances = vec![8.0, 32.0];
+    let jc = job(model.clone(), lods.clone(), out2.clone(), changed.clone());
+    assert!(matches!(
+        bake(&jc, &opts(2, false), &NoProgress).expect("bake"),
+        BakeOutcome::Baked(_)
+    ));
+    let small = std::fs::read(&out2).expect("written");
+    assert_ne!(small, bytes);
+
+    // Determinism: one thread gives the same bytes (6 views × 2 distances × 5 LODs, every
+    // parallel stage of the grid loop).
     let out1 = dir.join("bunny-j1.facetlod");
-    let j1 = job(model.clone(), lods.clone(), out1.clone(), settings());
+    let j1 = job(model, lods, out1.clone(), changed);
     assert!(matches!(
         bake(&j1, &opts(1, false), &NoProgress).expect("bake"),
         BakeOutcome::Baked(_)
     ));
     assert_eq!(
         std::fs::read(&out1).expect("written"),
-        bytes,
+        small,
         "--jobs 1 and --jobs 2 differ"
     );
 
     // Skip when unchanged; --force rebakes to the same bytes.
     assert!(matches!(
-        bake(&j, &opts(2, false), &NoProgress).expect("bake"),
+        bake(&jc, &opts(2, false), &NoProgress).expect("bake"),
         BakeOutcome::Skipped { .. }
     ));
     assert!(matches!(
         bake(&j1, &opts(2, true), &NoProgress).expect("bake"),
         BakeOutcome::Baked(_)
     ));
-    assert_eq!(std::fs::read(&out1).expect("written"), bytes);
-    // A changed setting changes the hash, so the table is rebaked.
-    let mut changed = settings();
-    changed.camera_distances = vec![2.0, 8.0];
-    let jc = job(model, lods, out2.clone(), changed);
-    assert!(matches!(
-        bake(&jc, &opts(2, false), &NoProgress).expect("bake"),
-        BakeOutcome::Baked(_)
-    ));
-    assert_ne!(std::fs::read(&out2).expect("written"), bytes);
+    assert_eq!(std::fs::read(&out1).expect("written"), small);
     let _ = std::fs::remove_dir_all(&dir);
 }

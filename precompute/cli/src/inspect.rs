@@ -234,6 +234,10 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
         "probabilities": block(None),
         "per_view": per_view,
     });
+    // Only tables masked per channel have the key (other tables' JSON is unchanged).
+    if m.masking_channels {
+        out["masking_channels"] = json!(true);
+    }
     // Only textured tables have the key (untextured tables' JSON is unchanged).
     if let Some(t) = m.texture {
         out["texture"] = json!({
@@ -287,7 +291,11 @@ pub(crate) fn settings_words(table: &Table<'_>) -> Vec<(&'static str, String)> {
                 m.alpha,
                 m.beta,
                 m.eccentricity_deg,
-                if m.masking { "on" } else { "off" },
+                match (m.masking, m.masking_channels) {
+                    (false, _) => "off",
+                    (true, false) => "on",
+                    (true, true) => "on, per channel",
+                },
                 m.masking_exponent
             ),
         ),
