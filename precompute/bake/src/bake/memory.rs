@@ -8,7 +8,8 @@
 //!   bins of the padded FFT size P_w × P_h,
 //! - per worker thread: the FFT workspace and spectrum (`16·S + 8·(P_w/2 + 1)·N`), the contrast,
 //!   pooling and response images and the prepared (and patched) reference, `42·N²`, and with
-//!   masking one `4·N²` map per cell,
+//!   masking one `4·N²` map per cell (36 with per-channel masking, whose bank also holds
+//!   `54·S` bytes per cell in the plan),
 //! - the renders of the views in flight: `views × models per view × 12·N²` (value, coverage and
 //!   sample spread, `f32` each).
 //!
@@ -126,11 +127,17 @@ pub fn plan(
         let (pw, ph) = SignalPlan::padded_size_for(n, n, &cells).unwrap_or((n, n));
         let (pw, ph) = (pw as u64, ph as u64);
         let bins = (pw / 2 + 1) * ph;
-        let plan_bytes = cells.len() as u64 * 4 * bins;
-        let masking = if s.masking {
-            cells.len() as u64 * 4 * n2
-        } else {
-            0
+        let channels = s.masking && s.masking_channels;
+        // Per cell: the CSF weights, and with channel masking the bank's 6 radial and 6 angular
+        // `f32` weights and 6 `i8` half-plane signs per bin.
+        let plan_bytes = cells.len() as u64 * (4 + if channels { 54 } else { 0 }) * bins;
+        let masking = match (s.masking, channels) {
+            (false, _) => 0,
+            (true, false) => cells.len() as u64 * 4 * n2,
+            // One envelope map per channel and cell.
+            (true, true) => {
+                cells.len() as u64 * 4 * n2 * facetlod_metric::channels::CHANNELS as u64
+            }
         };
         let worker = 16 * bins + 8 * (pw / 2 + 1) * n as u64 + WORKER_BYTES_PER_PX * n2 + masking;
         let per_view_bytes = with_overhead(per_view * RENDER_BYTES_PER_PX * n2);
