@@ -6,10 +6,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use facetlod::bake::chain::load_chain;
 use facetlod::bake::config::RawConfig;
-use facetlod::bake::{self, ChainSource, LodSource};
+use facetlod::bake::{self, Chain};
 use facetlod::mask::{self, MaskModel, MaskSettings};
+use facetlod::scene::file_stem;
 
 use crate::{check, figure};
 
@@ -37,8 +37,9 @@ pub enum ModelArg {
 pub struct MaskArgs {
     /// LOD 0's model file (.glb/.gltf): the reference.
     pub model: PathBuf,
-    /// The LOD whose faceting the texture should hide.
-    #[arg(short, long, value_name = "FILE")]
+    /// The LOD whose faceting the texture should hide: a file, or N = LOD N of the model's own
+    /// chain (*_LODn nodes or MSFT_lod) when no file named N exists (as `signal` reads it).
+    #[arg(short, long, value_name = "FILE|N")]
     pub lod: PathBuf,
     /// Camera distance D in bounding radii (> 1).
     #[arg(long, value_name = "D")]
@@ -169,29 +170,25 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         }
     }
     let load = a.load.options()?;
-    for p in [&a.model, &a.lod] {
-        if !p.is_file() {
-            anyhow::bail!("{}: no such file", p.display());
-        }
+    if !a.model.is_file() {
+        anyhow::bail!("{}: no such file", a.model.display());
     }
-    let chain = load_chain(
-        &ChainSource::Files {
-            model: a.model.clone(),
-            lods: LodSource::Files(vec![a.lod.clone()]),
-            reference: None,
-        },
-        &load,
-    )?;
-    for w in &chain.warnings {
-        eprintln!("warning: {w}");
-    }
+    // `--lod FILE`, or `--lod N` for LOD N of the model's own chain, as `signal` reads it.
+    let models = crate::signal::load_models(&a.model, &a.lod, None, &load)?;
+    let chain = Chain {
+        names: vec![file_stem(&a.model), models.lod_label.clone()],
+        lods: vec![models.reference, models.lod],
+        reference: None,
+        warnings: Vec::new(),
+    };
+    let models_label = chain.names[1].clone();
     let progress = Lines { quiet: a.quiet };
     let r = mask::lower_bound(&chain, &s, a.jobs.unwrap_or(0), &progress)?;
     let o = &r.overall;
     outln!(
         "{} vs {} at D = {}, L = {} cd/m², d = {} m, τ = {} ({} masking, {} views)",
         a.model.display(),
-        a.lod.display(),
+        models_label,
         s.distance,
         s.light,
         s.observer,

@@ -99,12 +99,12 @@ impl LodArg {
     }
 }
 
-/// The two models `signal` compares.
-struct Models {
-    reference: Model,
-    lod: Model,
+/// The two models `signal` (and `mask`) compare.
+pub(super) struct Models {
+    pub(super) reference: Model,
+    pub(super) lod: Model,
     /// The LOD in messages: its file, or `MODEL LOD n`.
-    lod_label: String,
+    pub(super) lod_label: String,
 }
 
 /// The model's own LOD chain exactly as `facetlod bake` finds it for a model without LOD files
@@ -134,17 +134,23 @@ fn embedded_chain(
     Ok(Err(format!("*_LODn nodes: {named}; MSFT_lod: {msft}")))
 }
 
-/// Loads the reference and the LOD `--lod` names (printing the loader's warnings).
-fn load_models(a: &SignalArgs) -> anyhow::Result<Models> {
-    match LodArg::parse(&a.lod) {
+/// Loads the reference and the LOD `--lod` names (printing the loader's warnings): `lod` read
+/// by [`LodArg::parse`].
+pub(super) fn load_models(
+    model: &Path,
+    lod: &Path,
+    reference: Option<&Path>,
+    load: &LoadOptions,
+) -> anyhow::Result<Models> {
+    match LodArg::parse(lod) {
         LodArg::File(path) => {
             let chain = bake::load_chain(
                 &ChainSource::Files {
-                    model: a.model.clone(),
+                    model: model.to_path_buf(),
                     lods: LodSource::Files(vec![path.clone()]),
-                    reference: a.reference.clone(),
+                    reference: reference.map(Path::to_path_buf),
                 },
-                &a.load.options()?,
+                load,
             )?;
             for w in &chain.warnings {
                 eprintln!("warning: {w}");
@@ -165,17 +171,14 @@ fn load_models(a: &SignalArgs) -> anyhow::Result<Models> {
             })
         }
         LodArg::Embedded(n) => {
-            let m = a.model.display();
-            let (chain, source) =
-                embedded_chain(&a.model, a.reference.as_deref(), &a.load.options()?)?.map_err(
-                    |why| {
-                        anyhow::anyhow!(
-                        "{m}: --lod {n}: the model has no LOD chain of its own to index ({why}); \
+            let m = model.display();
+            let (chain, source) = embedded_chain(model, reference, load)?.map_err(|why| {
+                anyhow::anyhow!(
+                    "{m}: --lod {n}: the model has no LOD chain of its own to index ({why}); \
                          give --lod FILE, or a model with nodes named *_LOD0, *_LOD1, … or \
                          MSFT_lod"
-                    )
-                    },
-                )?;
+                )
+            })?;
             let len = chain.len();
             if n >= len {
                 anyhow::bail!(
@@ -252,7 +255,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         ..RawConfig::default()
     };
     let s = file.overlay(&flags)?.resolve()?;
-    let models = load_models(&a)?;
+    let models = load_models(&a.model, &a.lod, a.reference.as_deref(), &a.load.options()?)?;
     let (reference, lod) = (&models.reference, &models.lod);
     let proj = s.projection();
     let rs = s.render_settings();

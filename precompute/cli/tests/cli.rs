@@ -604,6 +604,14 @@ fn mask_reports_the_lower_bound_and_writes_the_pictures() {
         assert!(!o.status.success(), "{flag} {value} accepted");
         assert!(error_line(&o).contains(flag), "{flag}: {}", error_line(&o));
     }
+    // `--lod N` picks LOD N of the model's own chain, as `signal` does.
+    write_lod_nodes(&dir.join("chain.gltf"), &[(24, 48), (8, 16)]);
+    let mut own: Vec<&str> = args.to_vec();
+    own[1] = "chain.gltf";
+    own[3] = "1";
+    let o = run(&dir, &own);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("LOD 1 of"), "{}", stdout(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
