@@ -482,6 +482,44 @@ fn camera(
     })
 }
 
+/// The metric planned for one camera's window at the settings' one cell, with the reference
+/// render `r` prepared (its masking maps made); errors name `model`.
+fn prepared_reference(
+    cam: &Camera,
+    settings: &MaskSettings,
+    s: &BakeSettings,
+    r: &crate::render::Render,
+    model: &str,
+) -> Result<(MetricPlan, crate::metric::Scratch, crate::metric::Reference), BakeError> {
+    let metric_error = |source| BakeError::Metric {
+        model: model.into(),
+        distance: settings.distance,
+        source,
+    };
+    let viewing = s.viewing(settings.light, settings.observer);
+    let plan = MetricPlan::new(
+        cam.window,
+        cam.window,
+        std::slice::from_ref(&viewing),
+        s.metric_settings(),
+    )
+    .map_err(metric_error)?;
+    let mut scratch = plan.scratch();
+    let prepared = plan
+        .prepare_reference(&r.value, &r.coverage, &mut scratch)
+        .map_err(metric_error)?;
+    Ok((plan, scratch, prepared))
+}
+
+/// The view whose faceting signal has the most energy (`None` when none has any).
+pub fn strongest_view(per_view: &[(usize, Option<SignalSpectrum>)]) -> Option<usize> {
+    per_view
+        .iter()
+        .filter_map(|(k, v)| v.map(|v| (*k, v.energy)))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .map(|(k, _)| k)
+}
+
 /// The reference and the LOD of a chain for [`lower_bound`] and [`pictures`].
 fn pair(chain: &Chain) -> Result<(&Model, &Model), BakeError> {
     match (chain.reference(), chain.lods.get(1)) {
@@ -581,12 +619,7 @@ fn noise_contrast_at_signal(
 ) -> Result<Option<f64>, BakeError> {
     let (reference, lod) = pair(chain)?;
     let s = settings.probe(frequency, Some(1.0));
-    let Some(k) = per_view
-        .iter()
-        .filter_map(|(k, v)| v.map(|v| (*k, v.energy)))
-        .max_by(|x, y| x.1.total_cmp(&y.1))
-        .map(|(k, _)| k)
-    else {
+    let Some(k) = strongest_view(per_view) else {
         return Ok(None);
     };
     let cam = camera(reference, k, settings, &s)?;
@@ -597,23 +630,7 @@ fn noise_contrast_at_signal(
     let l = Renderer::new(lod)
         .and_then(|r| r.render(&cam, &rs))
         .map_err(render_error("LOD"))?;
-    let metric_error = |source| BakeError::Metric {
-        model: "reference".into(),
-        distance: settings.distance,
-        source,
-    };
-    let viewing = s.viewing(settings.light, settings.observer);
-    let plan = MetricPlan::new(
-        cam.window,
-        cam.window,
-        std::slice::from_ref(&viewing),
-        s.metric_settings(),
-    )
-    .map_err(metric_error)?;
-    let mut scratch = plan.scratch();
-    let prepared = plan
-        .prepare_reference(&r.value, &r.coverage, &mut scratch)
-        .map_err(metric_error)?;
+    let (_, _, prepared) = prepared_reference(&cam, settings, &s, &r, "reference")?;
     let Some(map) = prepared.masking_map(0) else {
         return Ok(None);
     };
@@ -701,26 +718,14 @@ pub fn pictures(
     )
     .map_err(render_error("LOD"))?;
     let [r, l] = renders;
-    let metric_error = |source| BakeError::Metric {
-        model: "LOD".into(),
-        distance: settings.distance,
-        source,
-    };
-    let viewing = s.viewing(settings.light, settings.observer);
-    let plan = MetricPlan::new(
-        cam.window,
-        cam.window,
-        std::slice::from_ref(&viewing),
-        s.metric_settings(),
-    )
-    .map_err(metric_error)?;
-    let mut scratch = plan.scratch();
-    let prepared = plan
-        .prepare_reference(&r.value, &r.coverage, &mut scratch)
-        .map_err(metric_error)?;
+    let (plan, mut scratch, prepared) = prepared_reference(&cam, settings, &s, &r, "reference")?;
     let ev = plan
         .compare_maps(&prepared, &l.value, &l.coverage, 0, &mut scratch)
-        .map_err(metric_error)?;
+        .map_err(|source| BakeError::Metric {
+            model: "LOD".into(),
+            distance: settings.distance,
+            source,
+        })?;
     Ok(MaskPictures {
         signal: scratch.faceting_signal().clone(),
         probability: ev.probabilities.get(s.aggregator),

@@ -3,7 +3,7 @@
 //! faceting signal's frequency, that hides an LOD's faceting at one camera distance, with the
 //! pictures before and after.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use facetlod::bake::config::RawConfig;
@@ -11,6 +11,7 @@ use facetlod::bake::{self, Chain};
 use facetlod::mask::{self, MaskModel, MaskSettings};
 use facetlod::scene::file_stem;
 
+use crate::signal::save;
 use crate::{check, figure};
 
 pub(super) const EXAMPLES: &str = "\
@@ -149,16 +150,6 @@ fn settings(a: &MaskArgs) -> anyhow::Result<MaskSettings> {
     Ok(s)
 }
 
-fn save(
-    path: &Path,
-    r: Result<(), figure::FigureError>,
-    written: &mut Vec<PathBuf>,
-) -> anyhow::Result<()> {
-    r.map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    written.push(path.to_path_buf());
-    Ok(())
-}
-
 pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     let s = settings(&a)?;
     if let Some(k) = a.view {
@@ -260,13 +251,11 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         outln!("closed-form prediction (masking rule, median noise contrast): a ≈ {p:.3}");
     }
     // The pictures: the view with the most signal energy unless given.
-    let view = a.view.unwrap_or_else(|| {
-        r.per_view
-            .iter()
-            .filter_map(|(k, v)| v.map(|v| (*k, v.energy)))
-            .max_by(|x, y| x.1.total_cmp(&y.1))
-            .map_or(s.bake.views[0], |(k, _)| k)
-    });
+    let view = a
+        .view
+        .or_else(|| mask::strongest_view(&r.per_view))
+        .or(s.bake.views.first().copied())
+        .unwrap_or(0);
     let plain = mask::pictures(&chain, &s, view, r.noise_frequency, None)?;
     let masked = mask::pictures(&chain, &s, view, r.noise_frequency, Some(shown))?;
     std::fs::create_dir_all(&a.out_dir).map_err(|e| {

@@ -209,7 +209,8 @@ pub(super) fn load_models(
     }
 }
 
-fn save(
+/// Records a written picture in `written`, or names the file in the error.
+pub(super) fn save(
     path: &Path,
     r: Result<(), figure::FigureError>,
     written: &mut Vec<PathBuf>,
