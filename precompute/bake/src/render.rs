@@ -746,6 +746,28 @@ pub(crate) struct Frame {
 }
 
 impl Frame {
+    /// The ray direction through image point `(x, y)`, in pixels from the window's centre
+    /// (y down).
+    #[inline(always)]
+    fn direction(&self, x: f64, y: f64) -> Vec3A {
+        self.right * x as f32 - self.up * y as f32 + self.forward
+    }
+
+    /// The frustum of the pixel square `[px, px + 1] × [py, py + 1]` (image coordinates as in
+    /// [`Frame::direction`]): every direction `direction(x, y)` with `(x, y)` in the square
+    /// lies in it, rounding included ([`packet::PixelFrustum`]).
+    fn pixel_frustum(&self, px: f64, py: f64) -> packet::PixelFrustum {
+        packet::PixelFrustum::new(
+            self.origin,
+            [
+                self.direction(px, py),
+                self.direction(px + 1.0, py),
+                self.direction(px + 1.0, py + 1.0),
+                self.direction(px, py + 1.0),
+            ],
+        )
+    }
+
     /// The constants of `camera` and `settings` for window columns from `x0` on, with the light
     /// direction `light` (see [`light_direction`]).
     fn new(camera: &Camera, settings: &RenderSettings, light: Vec3, x0: usize) -> Self {

@@ -10,7 +10,7 @@
 //! lower BVH slot, so the hit does not depend on traversal order or on which other rays share
 //! the packet.
 
-use glam::Vec3A;
+use glam::{BVec4A, Vec3A, Vec4};
 
 use super::{Hit, Renderer};
 
@@ -94,30 +94,33 @@ fn safe_inverse(x: f32) -> f32 {
 }
 
 /// Lanes whose ray enters the box `[lo, hi]` (given relative to the origin) before its
-/// current `tmax`; also the smallest entry distance over those lanes.
+/// current `tmax`; also the smallest entry distance over those lanes. Four lanes at a time as
+/// `Vec4`s, whose `min`/`max` are [`fmin`]/[`fmax`] (`minps`/`maxps` on x86-64).
 #[inline(always)]
 fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32) {
-    let mut enter = [0.0f32; LANES];
-    let mut ok = [false; LANES];
-    for l in 0..LANES {
-        let (x0, x1) = (lo.x * ix[l], hi.x * ix[l]);
-        let (y0, y1) = (lo.y * iy[l], hi.y * iy[l]);
-        let (z0, z1) = (lo.z * iz[l], hi.z * iz[l]);
-        let tn = fmax(fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmin(z0, z1)), 0.0);
-        let tf = fmin(
-            fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmax(z0, z1)),
-            tmax[l],
-        );
-        ok[l] = tn <= tf;
-        enter[l] = if ok[l] { tn } else { f32::INFINITY };
-    }
     let mut mask = 0u32;
-    let mut tmin = f32::INFINITY;
-    for l in 0..LANES {
-        mask |= (ok[l] as u32) << l;
-        tmin = fmin(tmin, enter[l]);
+    let mut tmin = Vec4::INFINITY;
+    for g in (0..LANES).step_by(4) {
+        let lanes = g..g + 4;
+        let (ix, iy, iz) = (
+            Vec4::from_slice(&ix[lanes.clone()]),
+            Vec4::from_slice(&iy[lanes.clone()]),
+            Vec4::from_slice(&iz[lanes.clone()]),
+        );
+        let (x0, x1) = (ix * lo.x, ix * hi.x);
+        let (y0, y1) = (iy * lo.y, iy * hi.y);
+        let (z0, z1) = (iz * lo.z, iz * hi.z);
+        let tn = x0.min(x1).max(y0.min(y1)).max(z0.min(z1)).max(Vec4::ZERO);
+        let tf = x0
+            .max(x1)
+            .min(y0.max(y1))
+            .min(z0.max(z1))
+            .min(Vec4::from_slice(&tmax[lanes]));
+        let ok = tn.cmple(tf);
+        mask |= ok.bitmask() << g;
+        tmin = tmin.min(Vec4::select(ok, tn, Vec4::INFINITY));
     }
-    (mask, tmin)
+    (mask, tmin.min_element())
 }
 
 /// The packet's inverse directions as intervals over its active lanes:
@@ -184,7 +187,7 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     let mut iy = [0.0f32; LANES];
     let mut iz = [0.0f32; LANES];
     let mut tmax = [f32::NEG_INFINITY; LANES];
-    let mut slot = [u32::MAX; LANES];
+    let mut slot = [NO_SLOT; LANES];
     let mut hu = [0.0f32; LANES];
     let mut hv = [0.0f32; LANES];
     for l in 0..LANES {
@@ -280,7 +283,7 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
         }
     }
     for l in 0..LANES {
-        out[l] = if slot[l] != u32::MAX {
+        out[l] = if slot[l] != NO_SLOT {
             Hit {
                 slot: slot[l],
                 t: tmax[l],
@@ -293,7 +296,12 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     }
 }
 
-/// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA).
+/// A lane without a hit.
+const NO_SLOT: u32 = u32::MAX;
+
+/// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA), four lanes
+/// at a time as `Vec4`s (SSE2 on x86-64, NEON on aarch64, scalar elsewhere), each operation
+/// in the same order as the scalar formula, so every lane gets the same bits as it.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn intersect(
@@ -311,29 +319,233 @@ fn intersect(
     let (e1, e2, ng) = (tri.e1, tri.e2, tri.ng);
     let ngc = ng.dot(c);
     let s32 = s as u32;
-    for l in 0..LANES {
-        let (dx, dy, dz) = (p.dx[l], p.dy[l], p.dz[l]);
+    let eps = Vec4::splat(-EDGE_EPS);
+    for g in (0..LANES).step_by(4) {
+        let lanes = g..g + 4;
+        let dx = Vec4::from_slice(&p.dx[lanes.clone()]);
+        let dy = Vec4::from_slice(&p.dy[lanes.clone()]);
+        let dz = Vec4::from_slice(&p.dz[lanes.clone()]);
         // r = d × c
         let rx = dy * c.z - dz * c.y;
         let ry = dz * c.x - dx * c.z;
         let rz = dx * c.y - dy * c.x;
-        let inv_det = 1.0 / (ng.x * dx + ng.y * dy + ng.z * dz);
+        let inv_det = Vec4::ONE / (dx * ng.x + dy * ng.y + dz * ng.z);
         let u = (rx * e2.x + ry * e2.y + rz * e2.z) * inv_det;
         let v = (rx * e1.x + ry * e1.y + rz * e1.z) * inv_det;
-        let w = 1.0 - u - v;
+        let w = Vec4::ONE - u - v;
         // Watertight in practice: Möller–Trumbore's rounding can let a ray through the shared
         // edge or vertex of two triangles (both tests fail by an ulp) onto the back of the
         // object; a tolerance of EDGE_EPS in barycentric units closes those cracks (a ray
         // within it of an edge hits both triangles at the same t and the lower slot wins).
-        let inside = u >= -EDGE_EPS && v >= -EDGE_EPS && w >= -EDGE_EPS;
-        let t = ngc * inv_det;
-        let closer = t < tmax[l] || (t == tmax[l] && s32 < slot[l]);
-        let take = inside && inv_det != 0.0 && t >= 0.0 && closer;
-        if take {
-            tmax[l] = t;
-            slot[l] = s32;
-            hu[l] = u;
-            hv[l] = v;
+        let inside = u.cmpge(eps) & v.cmpge(eps) & w.cmpge(eps);
+        let t = inv_det * ngc;
+        let valid = inside & inv_det.cmpne(Vec4::ZERO) & t.cmpge(Vec4::ZERO);
+        let tm = Vec4::from_slice(&tmax[lanes.clone()]);
+        let mut take = (valid & t.cmplt(tm)).bitmask();
+        // A tie in t (a ray through a shared edge) goes to the lower slot.
+        let ties = (valid & t.cmpeq(tm)).bitmask();
+        if ties != 0 {
+            for k in 0..4 {
+                if ties & (1 << k) != 0 && s32 < slot[g + k] {
+                    take |= 1 << k;
+                }
+            }
         }
+        if take == 0 {
+            continue;
+        }
+        let mask = BVec4A::from_array([take & 1 != 0, take & 2 != 0, take & 4 != 0, take & 8 != 0]);
+        Vec4::select(mask, t, tm).write_to_slice(&mut tmax[lanes.clone()]);
+        Vec4::select(mask, u, Vec4::from_slice(&hu[lanes.clone()]))
+            .write_to_slice(&mut hu[lanes.clone()]);
+        Vec4::select(mask, v, Vec4::from_slice(&hv[lanes.clone()]))
+            .write_to_slice(&mut hv[lanes.clone()]);
+        for k in 0..4 {
+            if take & (1 << k) != 0 {
+                slot[g + k] = s32;
+            }
+        }
+    }
+}
+
+/// Most triangles [`pixel_triangles`] looks at before it gives up: past it, the per-packet
+/// traversal ([`trace`]) costs less than testing every candidate.
+pub(crate) const MAX_CANDIDATES: usize = 192;
+
+/// Relative margin of [`PixelFrustum`]'s tests, far above `f32` rounding (≈ 6e-8 per
+/// operation) and the 1e-6 barycentric tolerance of [`intersect`], so no hit is ever culled.
+const FRUSTUM_MARGIN: f32 = 1e-5;
+
+/// A triangle a pixel's frustum may reach: its BVH slot and a lower bound of the `t` of any
+/// hit on it by a ray of the frustum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Candidate {
+    pub tenter: f32,
+    pub slot: u32,
+}
+
+/// The rays through one pixel: from `origin`, with directions in the convex hull of the four
+/// corner directions (a pixel's samples `right·x − up·y + forward` are affine in (x, y), so
+/// every one lies in the hull of the corners' up to rounding, which the margin covers).
+pub(crate) struct PixelFrustum {
+    origin: Vec3A,
+    /// Inward unit normals of the four side planes through the origin.
+    planes: [Vec3A; 4],
+    /// Longest corner direction: `t ≥ distance / max |d|` for a hit at that distance.
+    max_len: f32,
+}
+
+impl PixelFrustum {
+    /// The frustum of the corner directions `corners`, in order around the pixel.
+    pub fn new(origin: Vec3A, corners: [Vec3A; 4]) -> Self {
+        let centre = corners[0] + corners[1] + corners[2] + corners[3];
+        let mut planes = [Vec3A::ZERO; 4];
+        for (k, plane) in planes.iter_mut().enumerate() {
+            let n = corners[k].cross(corners[(k + 1) % 4]).normalize_or_zero();
+            *plane = if n.dot(centre) < 0.0 { -n } else { n };
+        }
+        let max_len = corners.iter().map(|c| c.length()).fold(0.0f32, f32::max);
+        Self {
+            origin,
+            planes,
+            max_len,
+        }
+    }
+
+    /// Whether some ray of the frustum may meet the box `[lo, hi]` (widened by the margin), and
+    /// a lower bound of the `t` at which it would.
+    #[inline(always)]
+    fn reaches(&self, lo: Vec3A, hi: Vec3A) -> Option<f32> {
+        let (lo, hi) = self.inside(lo, hi)?;
+        // Nearest point of the box to the origin.
+        let near = Vec3A::ZERO.clamp(lo, hi);
+        Some(near.length() / self.max_len * (1.0 - FRUSTUM_MARGIN))
+    }
+
+    /// The box `[lo, hi]` widened by the margin and relative to the origin, when some ray of
+    /// the frustum may meet it.
+    #[inline(always)]
+    fn inside(&self, lo: Vec3A, hi: Vec3A) -> Option<(Vec3A, Vec3A)> {
+        let pad =
+            (hi - lo + (hi - self.origin).abs().max((lo - self.origin).abs())) * FRUSTUM_MARGIN;
+        let (lo, hi) = (lo - pad - self.origin, hi + pad - self.origin);
+        for n in &self.planes {
+            // The box corner farthest along n: the box is outside when even it is behind (by
+            // more than the margin; |p|₁ ≥ |p|₂, so the test only rejects less).
+            let p = Vec3A::select(n.cmpge(Vec3A::ZERO), hi, lo);
+            if n.dot(p) < -FRUSTUM_MARGIN * p.abs().element_sum() {
+                return None;
+            }
+        }
+        Some((lo, hi))
+    }
+}
+
+/// The triangles of `r`'s BVH that the pixel frustum `f` may reach (their boxes, widened by
+/// the margin, meet it), sorted by their entry bound (then slot), into `out`. `false` (and
+/// `out` unspecified) when the leaves the frustum reaches hold more than [`MAX_CANDIDATES`]
+/// triangles, or the BVH is deeper than the stack.
+pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Candidate>) -> bool {
+    out.clear();
+    let nodes = &r.bvh.nodes;
+    if nodes.is_empty() {
+        return true;
+    }
+    if r.depth + 2 > STACK {
+        return false;
+    }
+    let mut stack = [0u32; STACK];
+    let mut sp = 0usize;
+    if f.inside(nodes[0].aabb.min, nodes[0].aabb.max).is_some() {
+        stack[0] = 0;
+        sp = 1;
+    }
+    let mut triangles = 0usize;
+    while sp > 0 {
+        sp -= 1;
+        let node = &nodes[stack[sp] as usize];
+        if node.prim_count > 0 {
+            triangles += node.prim_count as usize;
+            if triangles > MAX_CANDIDATES {
+                return false;
+            }
+            for slot in node.first_index..node.first_index + node.prim_count {
+                let t = &r.rt[slot as usize];
+                // obvhs's layout: e1 = v0 − v1, e2 = v2 − v0. Rebuilding v1 and v2 rounds by
+                // about an ulp of the coordinates, which the extra pad covers.
+                let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
+                let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
+                let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
+                if let Some(tenter) = f.reaches(lo, hi) {
+                    out.push(Candidate { tenter, slot });
+                }
+            }
+            continue;
+        }
+        let li = node.first_index as usize;
+        for c in [li, li + 1] {
+            let child = &nodes[c];
+            if sp < STACK && f.inside(child.aabb.min, child.aabb.max).is_some() {
+                stack[sp] = c as u32;
+                sp += 1;
+            }
+        }
+    }
+    out.sort_unstable_by(|a, b| a.tenter.total_cmp(&b.tenter).then(a.slot.cmp(&b.slot)));
+    true
+}
+
+/// Closest hits of the packet's active rays among the triangles `candidates` (from
+/// [`pixel_triangles`] for a frustum holding every ray of the packet): the same as [`trace`]'s,
+/// since the candidates include every triangle any of the rays can hit and ties go to the
+/// lower slot.
+pub(crate) fn trace_candidates(
+    r: &Renderer,
+    candidates: &[Candidate],
+    p: &Packet,
+    out: &mut [Hit; LANES],
+) {
+    let mut tmax = [f32::NEG_INFINITY; LANES];
+    let mut slot = [NO_SLOT; LANES];
+    let mut hu = [0.0f32; LANES];
+    let mut hv = [0.0f32; LANES];
+    for (l, t) in tmax.iter_mut().enumerate() {
+        if p.active & (1 << l) != 0 {
+            *t = f32::INFINITY;
+        }
+    }
+    if p.active != 0 {
+        for c in candidates {
+            let mut far = f32::NEG_INFINITY;
+            for &t in &tmax {
+                far = fmax(far, t);
+            }
+            // Sorted by entry: every later triangle is behind every lane's hit too.
+            if c.tenter > far {
+                break;
+            }
+            intersect(
+                r,
+                c.slot as usize,
+                p.origin,
+                p,
+                &mut tmax,
+                &mut slot,
+                &mut hu,
+                &mut hv,
+            );
+        }
+    }
+    for l in 0..LANES {
+        out[l] = if slot[l] != NO_SLOT {
+            Hit {
+                slot: slot[l],
+                t: tmax[l],
+                u: hu[l],
+                v: hv[l],
+            }
+        } else {
+            Hit::MISS
+        };
     }
 }

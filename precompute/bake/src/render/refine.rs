@@ -152,6 +152,26 @@ impl Refinement {
 /// stage of 32 points and a full set of 256 are both stratified, and the second stage reuses the
 /// first's samples.
 pub fn sobol(k: u32) -> (u32, u32) {
+    match SOBOL_POINTS.get(k as usize) {
+        Some(&p) => p,
+        None => sobol_point(k),
+    }
+}
+
+/// The first [`MAX_EDGE_SAMPLES`] points of [`sobol`], computed at compile time: the
+/// refinement's inner loop reads them instead of running the generator matrix per point.
+static SOBOL_POINTS: [(u32, u32); MAX_EDGE_SAMPLES as usize] = {
+    let mut t = [(0u32, 0u32); MAX_EDGE_SAMPLES as usize];
+    let mut k = 0;
+    while k < t.len() {
+        t[k] = sobol_point(k as u32);
+        k += 1;
+    }
+    t
+};
+
+/// [`sobol`]'s point `k`, from the generator matrices.
+const fn sobol_point(k: u32) -> (u32, u32) {
     let x = k.reverse_bits();
     let (mut y, mut v, mut bits) = (0u32, 1u32 << 31, k);
     while bits != 0 {
@@ -302,17 +322,24 @@ impl Renderer {
         let unit = |bits: u32| f64::from(bits) / 4_294_967_296.0;
         let mut out = [Hit::MISS; packet::LANES];
         let mut acc = PixelSamples::default();
+        // Every point of the pixel lies in its square: the triangles that square's frustum may
+        // reach are gathered once, and each packet tests only them (the same hits as a
+        // traversal per packet, without repeating the traversal 32 times).
+        let mut candidates = Vec::new();
+        let gathered = packet::pixel_triangles(self, &ctx.pixel_frustum(px, py), &mut candidates);
         let mut k = range.start;
         while k < range.end {
             let lanes = ((range.end - k) as usize).min(packet::LANES);
             let mut rays = packet::Packet::empty(ctx.origin);
             for lane in 0..lanes {
                 let (x, y) = sobol(k + lane as u32);
-                let x = px + unit(x ^ sx);
-                let y = py + unit(y ^ sy);
-                rays.set(lane, ctx.right * x as f32 - ctx.up * y as f32 + ctx.forward);
+                rays.set(lane, ctx.direction(px + unit(x ^ sx), py + unit(y ^ sy)));
             }
-            packet::trace(self, &rays, &mut out);
+            if gathered {
+                packet::trace_candidates(self, &candidates, &rays, &mut out);
+            } else {
+                packet::trace(self, &rays, &mut out);
+            }
             // Summed in sample order: the result does not depend on the packet grouping.
             for (lane, h) in out.iter().take(lanes).enumerate() {
                 let (v, hit) = if h.slot != u32::MAX {

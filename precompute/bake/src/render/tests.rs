@@ -57,6 +57,77 @@ fn packets_agree_with_obvhs_single_ray_traversal() {
     }
 }
 
+/// The refinement's per-pixel path (the triangles a pixel's frustum may reach, then each
+/// packet against them only) must give every lane exactly the hit of the full traversal: the same
+/// slot, `t` and barycentrics, bit for bit, for points anywhere in the pixel square, its
+/// borders included, at near and far distances (where the gathering gives up past
+/// `MAX_CANDIDATES` triangles and the traversal takes over).
+#[test]
+fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
+    let mut rng = Rng(11);
+    let (mut gathered, mut given_up, mut hits) = (0, 0, 0);
+    for model in [
+        procedural::icosphere(5),
+        procedural::cylinder(256, true),
+        procedural::uv_sphere(40, 80),
+    ] {
+        let r = Renderer::new(&model).unwrap();
+        for (vi, view) in view_directions().iter().enumerate().step_by(3) {
+            for d in [2.0, 6.0, 64.0] {
+                let cam = camera_for(&model, *view, d);
+                let settings = RenderSettings::default();
+                let light = light_direction(&settings, &cam).unwrap();
+                let ctx = Frame::new(&cam, &settings, light, 0);
+                let n = cam.window;
+                for _ in 0..40 {
+                    // Mostly pixels near the silhouette, where the refinement runs.
+                    let i = (rng.next_u64() % n as u64) as usize;
+                    let j = n / 2 + (rng.next_u64() % (n as u64 / 4 + 1)) as usize;
+                    let (px, py) = (i as f64 - ctx.half, j.min(n - 1) as f64 - ctx.half);
+                    let mut candidates = Vec::new();
+                    let frustum = ctx.pixel_frustum(px, py);
+                    if !packet::pixel_triangles(&r, &frustum, &mut candidates) {
+                        given_up += 1;
+                        continue;
+                    }
+                    gathered += 1;
+                    for k in 0..4 {
+                        let mut p = packet::Packet::empty(ctx.origin);
+                        for lane in 0..packet::LANES {
+                            // The first packet holds the square's corners and border points.
+                            let (x, y) = if k == 0 {
+                                ((lane % 4) as f64 / 3.0, (lane / 4) as f64 / 3.0)
+                            } else {
+                                (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                            };
+                            p.set(lane, ctx.direction(px + x, py + y));
+                        }
+                        let (mut a, mut b) =
+                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+                        packet::trace(&r, &p, &mut a);
+                        packet::trace_candidates(&r, &candidates, &p, &mut b);
+                        for lane in 0..packet::LANES {
+                            let (a, b) = (a[lane], b[lane]);
+                            assert_eq!(
+                                (a.slot, a.t.to_bits(), a.u.to_bits(), a.v.to_bits()),
+                                (b.slot, b.t.to_bits(), b.u.to_bits(), b.v.to_bits()),
+                                "{} view {vi} D {d} pixel ({i}, {j}) lane {lane}",
+                                model.name
+                            );
+                            hits += usize::from(a.slot != u32::MAX);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Both paths of the refinement were exercised, on hits and misses.
+    assert!(
+        gathered > 500 && given_up > 10 && hits > 5_000,
+        "{gathered} {given_up} {hits}"
+    );
+}
+
 #[test]
 fn barycentrics_weight_vertices_one_and_two() {
     let model = procedural::icosphere(1);
