@@ -64,10 +64,18 @@ fn table() -> Vec<u8> {
     .expect("table")
 }
 
-/// This crate's static library. `cargo test` builds only the rlib, so it is built here, by the
-/// cargo that runs the test, into a target directory of its own (the outer build's directory is
-/// locked while it runs).
+/// This crate's static library. The `cargo test` that built this test built the library with
+/// all its crate types, `staticlib` included, into the directory of this executable
+/// (`target/<profile>/deps`), so that one is used: it is the same compilation as the rlib the
+/// test links. Where it is not there (another build tool), it is built here, by the cargo that
+/// runs the test, into a target directory of its own (the outer build's is locked meanwhile).
 fn static_library() -> PathBuf {
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(|d| d.join("libfacetlod_capi.a")));
+    if let Some(lib) = beside.filter(|p| p.is_file()) {
+        return lib;
+    }
     let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("capi-build");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
