@@ -186,17 +186,11 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     let mut ix = [0.0f32; LANES];
     let mut iy = [0.0f32; LANES];
     let mut iz = [0.0f32; LANES];
-    let mut tmax = [f32::NEG_INFINITY; LANES];
-    let mut slot = [NO_SLOT; LANES];
-    let mut hu = [0.0f32; LANES];
-    let mut hv = [0.0f32; LANES];
+    let mut hits = Closest::new(p);
     for l in 0..LANES {
         ix[l] = safe_inverse(p.dx[l]);
         iy[l] = safe_inverse(p.dy[l]);
         iz[l] = safe_inverse(p.dz[l]);
-        if p.active & (1 << l) != 0 {
-            tmax[l] = f32::INFINITY;
-        }
     }
     let mut ib: InvBounds = [
         f32::INFINITY,
@@ -230,7 +224,14 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
         let mut stack: [(u32, f32); STACK] = [(0, 0.0); STACK];
         let mut sp = 0usize;
         let root = &nodes[0];
-        let (m, t0) = box_mask(root.aabb.min - o, root.aabb.max - o, &ix, &iy, &iz, &tmax);
+        let (m, t0) = box_mask(
+            root.aabb.min - o,
+            root.aabb.max - o,
+            &ix,
+            &iy,
+            &iz,
+            &hits.tmax,
+        );
         if m != 0 {
             stack[0] = (0, t0);
             sp = 1;
@@ -239,10 +240,7 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             sp -= 1;
             let (ni, tenter) = stack[sp];
             // Skip a node every ray has since found a hit in front of.
-            let mut far = f32::NEG_INFINITY;
-            for &t in &tmax {
-                far = fmax(far, t);
-            }
+            let far = hits.far();
             if tenter > far {
                 continue;
             }
@@ -251,14 +249,14 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
                 let start = node.first_index as usize;
                 let end = start + node.prim_count as usize;
                 for s in start..end {
-                    intersect(r, s, o, p, &mut tmax, &mut slot, &mut hu, &mut hv);
+                    intersect(r, s, p, &mut hits);
                 }
                 continue;
             }
             let li = node.first_index as usize;
             let (a, b) = (&nodes[li], &nodes[li + 1]);
-            let (ma, ta) = child_mask(a, o, &ib, far, &ix, &iy, &iz, &tmax);
-            let (mb, tb) = child_mask(b, o, &ib, far, &ix, &iy, &iz, &tmax);
+            let (ma, ta) = child_mask(a, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
+            let (mb, tb) = child_mask(b, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
             // Push the farther child first so the nearer one is visited next.
             let mut push = |idx: usize, t: f32, sp: &mut usize| {
                 if *sp < stack.len() {
@@ -282,40 +280,74 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
             }
         }
     }
-    for l in 0..LANES {
-        out[l] = if slot[l] != NO_SLOT {
-            Hit {
-                slot: slot[l],
-                t: tmax[l],
-                u: hu[l],
-                v: hv[l],
-            }
-        } else {
-            Hit::MISS
-        };
-    }
+    hits.write(out);
 }
 
 /// A lane without a hit.
 const NO_SLOT: u32 = u32::MAX;
 
+/// Each lane's closest hit so far: distance, BVH slot and barycentrics.
+struct Closest {
+    tmax: F,
+    slot: [u32; LANES],
+    hu: F,
+    hv: F,
+}
+
+impl Closest {
+    /// No hits yet: active lanes search to infinity, inactive ones nowhere.
+    #[inline(always)]
+    fn new(p: &Packet) -> Self {
+        let mut tmax = [f32::NEG_INFINITY; LANES];
+        for (l, t) in tmax.iter_mut().enumerate() {
+            if p.active & (1 << l) != 0 {
+                *t = f32::INFINITY;
+            }
+        }
+        Self {
+            tmax,
+            slot: [NO_SLOT; LANES],
+            hu: [0.0; LANES],
+            hv: [0.0; LANES],
+        }
+    }
+
+    /// The largest current hit distance over the lanes.
+    #[inline(always)]
+    fn far(&self) -> f32 {
+        let mut far = f32::NEG_INFINITY;
+        for &t in &self.tmax {
+            far = fmax(far, t);
+        }
+        far
+    }
+
+    /// The hits as [`Hit`]s ([`Hit::MISS`] where a lane found none).
+    #[inline(always)]
+    fn write(&self, out: &mut [Hit; LANES]) {
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = if self.slot[l] != NO_SLOT {
+                Hit {
+                    slot: self.slot[l],
+                    t: self.tmax[l],
+                    u: self.hu[l],
+                    v: self.hv[l],
+                }
+            } else {
+                Hit::MISS
+            };
+        }
+    }
+}
+
 /// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA), four lanes
 /// at a time as `Vec4`s (SSE2 on x86-64, NEON on aarch64, scalar elsewhere), each operation
 /// in the same order as the scalar formula, so every lane gets the same bits as it.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn intersect(
-    r: &Renderer,
-    s: usize,
-    o: Vec3A,
-    p: &Packet,
-    tmax: &mut F,
-    slot: &mut [u32; LANES],
-    hu: &mut F,
-    hv: &mut F,
-) {
+fn intersect(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
+    let Closest { tmax, slot, hu, hv } = hits;
     let tri = &r.rt[s];
-    let c = tri.v0 - o;
+    let c = tri.v0 - p.origin;
     let (e1, e2, ng) = (tri.e1, tri.e2, tri.ng);
     let ngc = ng.dot(c);
     let s32 = s as u32;
@@ -505,47 +537,15 @@ pub(crate) fn trace_candidates(
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
-    let mut tmax = [f32::NEG_INFINITY; LANES];
-    let mut slot = [NO_SLOT; LANES];
-    let mut hu = [0.0f32; LANES];
-    let mut hv = [0.0f32; LANES];
-    for (l, t) in tmax.iter_mut().enumerate() {
-        if p.active & (1 << l) != 0 {
-            *t = f32::INFINITY;
-        }
-    }
+    let mut hits = Closest::new(p);
     if p.active != 0 {
         for c in candidates {
-            let mut far = f32::NEG_INFINITY;
-            for &t in &tmax {
-                far = fmax(far, t);
-            }
             // Sorted by entry: every later triangle is behind every lane's hit too.
-            if c.tenter > far {
+            if c.tenter > hits.far() {
                 break;
             }
-            intersect(
-                r,
-                c.slot as usize,
-                p.origin,
-                p,
-                &mut tmax,
-                &mut slot,
-                &mut hu,
-                &mut hv,
-            );
+            intersect(r, c.slot as usize, p, &mut hits);
         }
     }
-    for l in 0..LANES {
-        out[l] = if slot[l] != NO_SLOT {
-            Hit {
-                slot: slot[l],
-                t: tmax[l],
-                u: hu[l],
-                v: hv[l],
-            }
-        } else {
-            Hit::MISS
-        };
-    }
+    hits.write(out);
 }

@@ -286,12 +286,13 @@ impl Renderer {
             .zip(sums.par_chunks_mut(PIXELS_PER_TASK))
             .zip(values.par_chunks_mut(PIXELS_PER_TASK * slots))
             .zip(hit.par_chunks_mut(PIXELS_PER_TASK * slots))
-            .for_each(|(((chunk, out), values), hit)| {
+            // One candidate buffer per rayon worker, reused from pixel to pixel.
+            .for_each_init(Vec::new, |candidates, (((chunk, out), values), hit)| {
                 let per_pixel = values.chunks_mut(slots).zip(hit.chunks_mut(slots));
                 for ((&p, slot), (v, h)) in chunk.iter().zip(out.iter_mut()).zip(per_pixel) {
                     let (i, j) = (p as usize % n, p as usize / n);
                     let keep = keep.then_some((v, h));
-                    *slot = self.pixel(ctx, key, range.clone(), i, j, keep);
+                    *slot = self.pixel(ctx, key, range.clone(), (i, j), candidates, keep);
                 }
             });
         let kept = if keep {
@@ -307,14 +308,15 @@ impl Renderer {
     }
 
     /// Samples `range` of pixel `(i, j)`: the scrambled sequence points, traced in packets;
-    /// `keep` receives each sample's value and hit.
+    /// `candidates` is scratch for the pixel's triangles; `keep` receives each sample's value
+    /// and hit.
     fn pixel(
         &self,
         ctx: &Frame,
         key: PixelKey,
         range: std::ops::Range<u32>,
-        i: usize,
-        j: usize,
+        (i, j): (usize, usize),
+        candidates: &mut Vec<packet::Candidate>,
         mut keep: Option<(&mut [f32], &mut [bool])>,
     ) -> PixelSamples {
         let (sx, sy) = key.scramble(i, j);
@@ -325,8 +327,7 @@ impl Renderer {
         // Every point of the pixel lies in its square: the triangles that square's frustum may
         // reach are gathered once, and each packet tests only them (the same hits as a
         // traversal per packet, without repeating the traversal 32 times).
-        let mut candidates = Vec::new();
-        let gathered = packet::pixel_triangles(self, &ctx.pixel_frustum(px, py), &mut candidates);
+        let gathered = packet::pixel_triangles(self, &ctx.pixel_frustum(px, py), candidates);
         let mut k = range.start;
         while k < range.end {
             let lanes = ((range.end - k) as usize).min(packet::LANES);
@@ -336,7 +337,7 @@ impl Renderer {
                 rays.set(lane, ctx.direction(px + unit(x ^ sx), py + unit(y ^ sy)));
             }
             if gathered {
-                packet::trace_candidates(self, &candidates, &rays, &mut out);
+                packet::trace_candidates(self, candidates, &rays, &mut out);
             } else {
                 packet::trace(self, &rays, &mut out);
             }
