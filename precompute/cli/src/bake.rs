@@ -12,7 +12,7 @@ use super::BakeArgs;
 use facetlod::bake::batch::{self, BatchRequest, Layers};
 use facetlod::bake::config::RawConfig;
 use facetlod::bake::hash::hex;
-use facetlod::bake::{self, memory, BakeOptions, BakeOutcome, BakeReport, Progress};
+use facetlod::bake::{self, cost, memory, BakeOptions, BakeOutcome, BakeReport, Progress};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -86,7 +86,7 @@ impl Progress for Reporter {
                 done.store(0, Ordering::Relaxed);
                 last_decile.store(0, Ordering::Relaxed);
                 *lock(j) = job.to_string();
-                eprintln!("{job}: baking ({total} pixel-views)");
+                eprintln!("{job}: baking");
             }
             Reporter::Quiet => {}
         }
@@ -125,6 +125,21 @@ impl Progress for Reporter {
             Reporter::Plain { .. } => eprintln!("warning: {message}"),
             Reporter::Quiet => {}
         }
+    }
+
+    fn estimated(&self, job: &str, estimate: &cost::TimeEstimate, peak_memory: Option<u64>) {
+        if matches!(self, Reporter::Quiet) {
+            return;
+        }
+        let memory = peak_memory
+            .map(|m| format!(", peak memory about {}", memory::human(m)))
+            .unwrap_or_default();
+        let threads = estimate.threads;
+        eprintln!(
+            "{job}: estimated {} on {threads} thread{}{memory}",
+            cost::human(estimate.wall()),
+            if threads == 1 { "" } else { "s" }
+        );
     }
 
     fn end(&self) {
@@ -177,10 +192,12 @@ fn print_report(r: &BakeReport, jobs: usize) {
         memory::human(r.memory_estimate)
     );
     outln!(
-        "  time {} wall on {jobs} thread{}: load {}, rendering {}, edge refinement {}, metric {}, \
-         writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, {} to all samples)",
+        "  time {} wall on {jobs} thread{} (estimated {}): load {}, rendering {}, edge \
+         refinement {}, metric {}, writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, \
+         {} to all samples)",
         secs(t.total),
         if jobs == 1 { "" } else { "s" },
+        cost::human(r.time_estimate),
         secs(t.load),
         secs(t.render),
         secs(t.refine),

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::config::{BakeSettings, ViewAggregation};
+use super::cost::{self, TimeEstimate};
 use super::memory::MemoryPlan;
 use super::{scatter, BakeError, Chain, Progress};
 use crate::camera::{self, Camera, Projection};
@@ -123,6 +124,8 @@ pub(super) struct GridValues {
     pub stats: LoopStats,
     /// Whether a distance stopped early ([`GridBake::stop_above`]): its values are lower bounds.
     pub lower_bounds: bool,
+    /// The time estimate made before the loop ([`GridBake::with_probe`]).
+    pub estimate: TimeEstimate,
 }
 
 /// Wall times and counts of the grid loop.
@@ -166,6 +169,7 @@ pub(super) struct GridBake<'a> {
     grid: facetlod_tables::Grid,
     memory: Option<&'a MemoryPlan>,
     stop_above: Option<f64>,
+    probe: bool,
 }
 
 impl<'a> GridBake<'a> {
@@ -198,7 +202,16 @@ impl<'a> GridBake<'a> {
             },
             memory: None,
             stop_above: None,
+            probe: false,
         }
+    }
+
+    /// Measures the chain's refinement on a small window before the loop
+    /// ([`Self::probe_refinement`]), so that the time estimate reported to the progress (and
+    /// the progress units) follow this model's silhouettes rather than the default's.
+    pub(super) fn with_probe(mut self) -> Self {
+        self.probe = true;
+        self
     }
 
     /// Stops a distance once every rendered LOD's view aggregate in every cell is certainly
@@ -222,21 +235,60 @@ impl<'a> GridBake<'a> {
         self.grid.lights * self.grid.observers
     }
 
-    /// Work units of the whole loop: pixels × views summed over distances.
-    fn total_work(&self) -> u64 {
-        self.s
-            .camera_distances
-            .iter()
-            .map(|&d| {
-                let n = camera::window_size(&self.proj, d) as u64;
-                n * n * self.s.views.len() as u64
-            })
-            .sum()
+    /// The loop's estimated time: with [`Self::with_probe`] and a bake longer than
+    /// [`PROBE_ABOVE`], from this chain's refinement on a small window, else from the default
+    /// density of refinement rays.
+    fn estimate(&self) -> Result<TimeEstimate, BakeError> {
+        let with = |per_radius: f64| {
+            cost::estimate(
+                self.s,
+                self.renderers.per_view(),
+                self.renderers.rendered.len(),
+                rayon::current_num_threads(),
+                per_radius,
+            )
+        };
+        let prior = with(cost::DEFAULT_REFINE_RAYS_PER_RADIUS);
+        if !self.probe || prior.wall() < PROBE_ABOVE {
+            return Ok(prior);
+        }
+        Ok(with(self.probe_refinement()?))
     }
 
-    /// Runs every camera distance, reporting progress.
+    /// Refinement rays per view and pixel of projected radius: the chain rendered and refined
+    /// at a distance where the bounding sphere is [`PROBE_RADIUS_PX`] pixels in radius, from
+    /// [`PROBE_VIEWS`] views spread over the settings' (a small share of a bake's time: a few
+    /// thousand edge pixels).
+    fn probe_refinement(&self) -> Result<f64, BakeError> {
+        if self.s.edge_samples == 0 || self.s.views.is_empty() {
+            return Ok(0.0);
+        }
+        let dist = (self.proj.focal_px() / PROBE_RADIUS_PX).hypot(1.0);
+        let r_px = self.proj.projected_radius_px(dist);
+        let k = PROBE_VIEWS.min(self.s.views.len());
+        let views: Vec<usize> = (0..k)
+            .map(|i| self.s.views[i * self.s.views.len() / k])
+            .collect();
+        let mut renders = self.render_chunk(&views, dist)?;
+        let mut stats = refine::Refinement::default();
+        self.refine_chunk(&views, dist, &mut renders, &mut stats)?;
+        Ok(stats.rays as f64 / (k as f64 * r_px))
+    }
+
+    /// Runs every camera distance, reporting the estimate and the progress (in estimated
+    /// microseconds of CPU time, so that the bar's rate and ETA follow the work).
     pub(super) fn run(&self) -> Result<GridValues, BakeError> {
-        self.progress.begin(self.name, self.total_work());
+        let estimate = self.estimate()?;
+        self.progress
+            .estimated(self.name, &estimate, self.memory.map(|m| m.peak));
+        let views = self.s.views.len().max(1) as f64;
+        let units: Vec<u64> = estimate
+            .distances
+            .iter()
+            .map(|d| ((d.cpu_seconds() * 1e6 / views).ceil() as u64).max(1))
+            .collect();
+        let total = units.iter().map(|u| u * self.s.views.len() as u64).sum();
+        self.progress.begin(self.name, total);
         let block = self.grid.block_len();
         let mut out = GridValues {
             aggregate: vec![0.0f64; block],
@@ -249,9 +301,10 @@ impl<'a> GridBake<'a> {
                 ..LoopStats::default()
             },
             lower_bounds: false,
+            estimate,
         };
         for (ci, &dist) in self.s.camera_distances.iter().enumerate() {
-            let (results, stopped) = self.distance(ci, dist, &mut out.stats)?;
+            let (results, stopped) = self.distance(ci, dist, units[ci], &mut out.stats)?;
             out.lower_bounds |= stopped;
             self.reduce(ci, results, &mut out)?;
         }
@@ -267,6 +320,7 @@ impl<'a> GridBake<'a> {
         &self,
         ci: usize,
         dist: f64,
+        units_per_view: u64,
         stats: &mut LoopStats,
     ) -> Result<(ViewResults, bool), BakeError> {
         let window = camera::window_size(&self.proj, dist);
@@ -295,7 +349,7 @@ impl<'a> GridBake<'a> {
             let chunk_results = self.compare_chunk(&plan, dist, &renders, &patches);
             stats.metric += t.elapsed();
             self.progress
-                .advance((window * window * chunk.len()) as u64, &step);
+                .advance(units_per_view * chunk.len() as u64, &step);
             results.extend(chunk_results);
             if let Some(m) = self.stop_after(&results) {
                 results.truncate(m);
@@ -492,6 +546,17 @@ impl<'a> GridBake<'a> {
     }
 }
 
+/// Projected radius (pixels) of the refinement probe's window: small enough to cost a fraction
+/// of a second, large enough that its edge pixels follow the silhouettes' length.
+const PROBE_RADIUS_PX: f64 = 32.0;
+
+/// Views of the refinement probe.
+const PROBE_VIEWS: usize = 3;
+
+/// Bakes estimated (with the default refinement density) under this are not probed: the
+/// probe would be a noticeable share of them, and their estimate matters little.
+const PROBE_ABOVE: Duration = Duration::from_secs(5);
+
 /// Adds one view's `values` to `acc`: the sum for the mean (divided once all views are in),
 /// or the running maximum (`first`: the first view, which replaces `acc`).
 fn accumulate(acc: &mut [f64], values: &[f64], aggregation: ViewAggregation, first: bool) {
@@ -501,5 +566,37 @@ fn accumulate(acc: &mut [f64], values: &[f64], aggregation: ViewAggregation, fir
             ViewAggregation::Max if first => *v,
             ViewAggregation::Max => a.max(*v),
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::config::Preset;
+    use crate::bake::{load_chain, ChainSource, NoProgress};
+
+    #[test]
+    fn the_probe_predicts_the_refinement_rays() {
+        let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
+        let mut s = Preset::Preview.settings();
+        s.camera_distances = vec![3.0, 6.0];
+        s.views = (0..24).step_by(4).collect();
+        s.lights = vec![100.0];
+        s.observer_distances = vec![0.5];
+        let renderers = Renderers::new(&chain).unwrap();
+        let reference = chain.reference().unwrap();
+        let grid = GridBake::new("demo", &chain, reference, &s, &renderers, &NoProgress);
+        let rho = grid.probe_refinement().unwrap();
+        let e = cost::estimate(&s, renderers.per_view(), renderers.rendered.len(), 1, rho);
+        let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
+        let measured = grid.run().unwrap().stats.refinement.rays as f64;
+        // The estimate scales the probe's rays per pixel of radius by the projected radius; on
+        // the shared models' preview bakes it came within 25 % of the rays traced (demo +6 %,
+        // fandisk −23 %). 35 % leaves room for this smaller grid's six views.
+        let ratio = predicted / measured;
+        assert!(
+            (ratio - 1.0).abs() < 0.35,
+            "predicted {predicted}, traced {measured}"
+        );
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! Memory grows with the window's area: at camera distance D the window is N × N pixels
 //! ([`camera::window_size`]). What is alive at the peak of one distance is
-//! - every model with its BVH (≈ [`BYTES_PER_TRIANGLE`] per triangle),
+//! - every model with its BVH (≈ [`BYTES_PER_TRIANGLE`] per triangle) and its textures (one
+//!   `f32` of luminance per texel, each texture counted once however many models share it),
 //! - the metric plan: one CSF filter per cell, `4·S` bytes each, with `S = (P_w/2 + 1)·P_h`
 //!   bins of the padded FFT size P_w × P_h,
 //! - per worker thread: the FFT workspace and spectrum (`16·S + 8·(P_w/2 + 1)·N`), the contrast,
@@ -113,7 +114,7 @@ pub fn plan(
         .chain(chain.reference.iter())
         .map(|m| m.triangle_count() as u64)
         .sum();
-    let models_fixed = BASE_BYTES + triangles * BYTES_PER_TRIANGLE;
+    let models_fixed = BASE_BYTES + triangles * BYTES_PER_TRIANGLE + texture_bytes(chain);
     // Models rendered per view: the reference and every LOD but LOD 0 when it is the reference.
     let per_view = (chain.lods.len() + usize::from(chain.reference.is_some())) as u64;
     let cells = s.cells();
@@ -173,6 +174,26 @@ pub fn plan(
         .max()
         .unwrap_or(models_fixed);
     Ok(MemoryPlan { distances, peak })
+}
+
+/// Bytes of the chain's decoded textures, each counted once (LODs may share one `Arc`).
+fn texture_bytes(chain: &Chain) -> u64 {
+    let mut seen: Vec<*const crate::scene::Texture> = Vec::new();
+    let mut bytes = 0u64;
+    let textures = chain
+        .lods
+        .iter()
+        .chain(chain.reference.iter())
+        .flat_map(|m| m.materials.iter())
+        .filter_map(|m| m.texture.as_ref());
+    for t in textures {
+        let ptr = std::sync::Arc::as_ptr(t);
+        if !seen.contains(&ptr) {
+            seen.push(ptr);
+            bytes += 4 * t.texels.len() as u64;
+        }
+    }
+    bytes
 }
 
 /// `bytes` in KiB, MiB, GiB or TiB with one decimal.

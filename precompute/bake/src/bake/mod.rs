@@ -19,6 +19,7 @@
 pub mod batch;
 pub mod chain;
 pub mod config;
+pub mod cost;
 mod grid;
 pub mod hash;
 pub mod memory;
@@ -117,6 +118,9 @@ pub trait Progress: Sync {
     fn note(&self, message: &str);
     /// The job is over.
     fn end(&self);
+    /// Before a job's work: its estimated wall time ([`cost`]) and peak memory
+    /// ([`memory::plan`], where planned). Nothing by default.
+    fn estimated(&self, _job: &str, _estimate: &cost::TimeEstimate, _peak_memory: Option<u64>) {}
 }
 
 /// Reports nothing.
@@ -334,6 +338,8 @@ pub struct BakeReport {
     pub warnings: Vec<String>,
     /// The estimated peak memory in bytes ([`memory::plan`]).
     pub memory_estimate: u64,
+    /// The grid loop's wall time, estimated before it started ([`cost`]).
+    pub time_estimate: Duration,
 }
 
 /// The result of one job.
@@ -464,6 +470,7 @@ pub fn bake(
         timings: baked.timings,
         warnings: chain.warnings,
         memory_estimate: baked.memory_estimate,
+        time_estimate: baked.time_estimate,
     })))
 }
 
@@ -481,7 +488,8 @@ fn perceptual_chain(
     }
     let settings = crate::lods::LodsSettings::new(job.settings.clone());
     progress.note(&format!(
-        "{}: no LODs given; generating them perceptually (as `facetlod lods` does: D = {:?},          L = {} cd/m², d = {} m, τ = {}); --generate-lods RATIOS for fixed ratios",
+        "{}: no LODs given; generating them perceptually (as `facetlod lods` does: D = {:?}, \
+         L = {} cd/m², d = {} m, τ = {}); --generate-lods RATIOS for fixed ratios",
         model.display(),
         settings.distances,
         settings.light,
@@ -549,6 +557,8 @@ pub struct Baked {
     pub timings: Timings,
     /// The estimated peak memory in bytes ([`memory::plan`]).
     pub memory_estimate: u64,
+    /// The grid loop's wall time, estimated before it started ([`cost`]).
+    pub time_estimate: Duration,
 }
 
 /// Bakes a loaded chain into table bytes, with `jobs` threads (0 = one per core).
@@ -648,6 +658,7 @@ fn bake_chain_in_pool(
     let renderers = Renderers::new(chain)?;
     let values = GridBake::new(name, chain, reference, s, &renderers, progress)
         .with_memory_plan(mem)
+        .with_probe()
         .run()?;
     let mut baked = finish_table(name, chain, s, hash, values)?;
     baked.memory_estimate = mem.peak;
@@ -696,6 +707,7 @@ fn finish_table(
         mut aggregate,
         mut per_view,
         stats,
+        estimate,
         ..
     } = values;
     clamp_probabilities(&mut aggregate);
@@ -730,6 +742,7 @@ fn finish_table(
         refinement: stats.refinement,
         timings,
         memory_estimate: 0,
+        time_estimate: estimate.wall(),
     })
 }
 

@@ -1,0 +1,257 @@
+//! A bake's time, estimated before it starts (`docs/reliability.md`, "Time"): the work of each
+//! camera distance counted from the settings and the chain, at per-thread rates measured on
+//! this project's machine.
+//!
+//! Per view at camera distance D (window N × N, projected radius `r_px`, `m` models per view,
+//! `k` LODs compared with the reference, `c` cells):
+//! * base rays `m · s² · N²` at [`BASE_RAY_NS`];
+//! * refinement rays `ρ · r_px` at [`REFINE_RAY_NS`]: the edge pixels lie along the
+//!   silhouettes and creases, whose length grows with the projected radius. `ρ`, the rays per
+//!   view and pixel of radius, depends on the model (a cylinder's silhouette is a quarter of a
+//!   bunny's ears and folds); the bake measures it on a small window first
+//!   (`GridBake::probe_refinement`, a few views, well under a second), and
+//!   [`DEFAULT_REFINE_RAYS_PER_RADIUS`] stands in without a probe;
+//! * the metric: per compared LOD one forward FFT and `c` cells, a forward transform costing a
+//!   multiple of `P·log₂P` for the padded transform of `P = P_w·P_h` pixels ([`FORWARD_NS`]),
+//!   a cell the same for its CSF multiply and inverse transform ([`CELL_FFT_NS`]) plus a
+//!   multiple of the window's `N²` pixels for the psychometric function and the pooling
+//!   ([`CELL_PIXEL_NS`]); more with masking.
+//!
+//! The wall time is the CPU time over the threads: every phase of the grid loop keeps all of
+//! them busy (views and models in parallel, then pixels).
+
+use super::config::BakeSettings;
+use crate::camera;
+use facetlod_metric::SignalPlan;
+
+/// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included): 62–85 ns on the
+/// shared models' preview bakes (bunny 71, spot 62, demo 85), portable build.
+pub const BASE_RAY_NS: f64 = 72.0;
+
+/// CPU nanoseconds per refinement ray (the per-pixel candidate gathering included): 89–141 ns
+/// (fandisk 89, demo 92, teapot 96, spot 100, bunny preview 123, bunny default 141).
+pub const REFINE_RAY_NS: f64 = 105.0;
+
+/// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal (1024² window
+/// padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`).
+pub const FORWARD_NS: f64 = 0.23;
+
+/// CPU nanoseconds per `P·log₂P` of one `detect` cell's CSF multiply and inverse transform
+/// (1024² window padded to 1215²: 19.0 ms a cell, half of it these).
+pub const CELL_FFT_NS: f64 = 0.31;
+
+/// CPU nanoseconds per window pixel of one cell's psychometric function and pooling (the
+/// other half).
+pub const CELL_PIXEL_NS: f64 = 9.0;
+
+/// Masking's factor on a cell (`docs/benchmarks/metric.md#masking`, pointwise).
+const MASKED_CELL_FACTOR: f64 = 1.2;
+
+/// Per-channel masking: CPU nanoseconds per `P·log₂P` of a masked cell (36 channels;
+/// `docs/benchmarks/metric.md#masking`: a masked cell 92 ms, its masking map 300 ms, the bank
+/// 123 ms at 512² padded to 720²).
+pub const CHANNEL_CELL_NS: f64 = 9.4;
+
+/// Per-channel masking: the reference's 36-channel masking map, per cell and view.
+const CHANNEL_MAP_NS: f64 = 30.6;
+
+/// Per-channel masking: the channel bank, per cell and camera distance.
+const CHANNEL_BANK_NS: f64 = 12.5;
+
+/// Refinement rays per view and pixel of projected radius without a probe: the shared
+/// bunny's (about 49 edge pixels per pixel of radius, three quarters of them to all 512
+/// points for the reference and 2.5 of its 4 LODs: ≈ 60,000 rays).
+pub const DEFAULT_REFINE_RAYS_PER_RADIUS: f64 = 60_000.0;
+
+/// Share of the threads' time the grid loop keeps busy (measured: 1.9 of 2 threads).
+const EFFICIENCY: f64 = 0.95;
+
+/// The estimated work of one camera distance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DistanceCost {
+    /// Camera distance D (bounding radii).
+    pub distance: f64,
+    /// Window side N (pixels).
+    pub window: usize,
+    /// Base rays of every view and model.
+    pub base_rays: f64,
+    /// Refinement rays of every view (estimated).
+    pub refine_rays: f64,
+    /// CPU seconds of the base rendering, the refinement and the metric.
+    pub cpu: [f64; 3],
+}
+
+impl DistanceCost {
+    /// CPU seconds of this distance.
+    pub fn cpu_seconds(&self) -> f64 {
+        self.cpu.iter().sum()
+    }
+}
+
+/// A bake's estimated time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeEstimate {
+    /// Per camera distance, in the settings' order.
+    pub distances: Vec<DistanceCost>,
+    /// Threads it was estimated for.
+    pub threads: usize,
+    /// Refinement rays per view and pixel of radius used (probed or the default).
+    pub refine_rays_per_radius: f64,
+}
+
+impl TimeEstimate {
+    /// Estimated CPU seconds of the grid loop.
+    pub fn cpu_seconds(&self) -> f64 {
+        self.distances.iter().map(DistanceCost::cpu_seconds).sum()
+    }
+
+    /// Estimated wall time of the grid loop on [`TimeEstimate::threads`] threads.
+    pub fn wall(&self) -> std::time::Duration {
+        let threads = self.threads.max(1) as f64;
+        let efficiency = if self.threads > 1 { EFFICIENCY } else { 1.0 };
+        let s = self.cpu_seconds() / (threads * efficiency);
+        std::time::Duration::from_secs_f64(if s.is_finite() { s.max(0.0) } else { 0.0 })
+    }
+}
+
+/// `P·log₂P` of a padded transform of `pw × ph` pixels.
+fn fft_units(pw: usize, ph: usize) -> f64 {
+    let p = (pw * ph).max(2) as f64;
+    p * p.log2()
+}
+
+/// The estimate for `s`'s grid with `models` renders per view (the reference and the LODs
+/// rendered), `compared` LODs compared with the reference per view, on `threads` threads;
+/// `refine_rays_per_radius` from a probe or [`DEFAULT_REFINE_RAYS_PER_RADIUS`].
+pub fn estimate(
+    s: &BakeSettings,
+    models: usize,
+    compared: usize,
+    threads: usize,
+    refine_rays_per_radius: f64,
+) -> TimeEstimate {
+    let proj = s.projection();
+    let cells = s.cells();
+    let c = cells.len() as f64;
+    let views = s.views.len() as f64;
+    let spp = f64::from(s.samples) * f64::from(s.samples);
+    let per_radius = if s.edge_samples == 0 {
+        0.0
+    } else {
+        refine_rays_per_radius.max(0.0)
+    };
+    let channels = s.masking && s.masking_channels;
+    let distances = s
+        .camera_distances
+        .iter()
+        .map(|&d| {
+            let n = camera::window_size(&proj, d);
+            let r_px = proj.projected_radius_px(d).min(n as f64);
+            let base_rays = views * models as f64 * spp * (n * n) as f64;
+            // The edge pixels cannot outnumber the window's pixels (each costs at most
+            // S_edge points for every model).
+            let cap = views * (n * n) as f64 * models as f64 * f64::from(s.edge_samples);
+            let refine_rays = (views * per_radius * r_px).min(cap);
+            let (pw, ph) = SignalPlan::padded_size_for(n, n, &cells).unwrap_or((n, n));
+            let u = fft_units(pw, ph);
+            let plain_cell = CELL_FFT_NS * u + CELL_PIXEL_NS * (n * n) as f64;
+            let cell = match (s.masking, channels) {
+                (false, _) => plain_cell,
+                (true, false) => MASKED_CELL_FACTOR * plain_cell,
+                (true, true) => CHANNEL_CELL_NS * u,
+            };
+            let mut metric_ns = views * compared as f64 * (FORWARD_NS * u + c * cell);
+            if s.masking {
+                // The reference's masking maps, per view (and the channel bank per distance).
+                let map = if channels {
+                    CHANNEL_MAP_NS * u
+                } else {
+                    plain_cell
+                };
+                metric_ns += views * (FORWARD_NS * u + c * map);
+                if channels {
+                    metric_ns += c * u * CHANNEL_BANK_NS;
+                }
+            }
+            DistanceCost {
+                distance: d,
+                window: n,
+                base_rays,
+                refine_rays,
+                cpu: [
+                    base_rays * BASE_RAY_NS * 1e-9,
+                    refine_rays * REFINE_RAY_NS * 1e-9,
+                    metric_ns * 1e-9,
+                ],
+            }
+        })
+        .collect();
+    TimeEstimate {
+        distances,
+        threads: threads.max(1),
+        refine_rays_per_radius: per_radius,
+    }
+}
+
+/// A duration as a person reads it: `850 ms`, `42 s`, `5 min 27 s`, `2 h 05 min`.
+pub fn human(d: std::time::Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 1.0 {
+        format!("{:.0} ms", s * 1e3)
+    } else if s < 60.0 {
+        format!("{s:.0} s")
+    } else if s < 3600.0 {
+        let m = (s / 60.0).floor();
+        format!("{m:.0} min {:02.0} s", (s - 60.0 * m).floor())
+    } else {
+        let h = (s / 3600.0).floor();
+        format!("{h:.0} h {:02.0} min", ((s - 3600.0 * h) / 60.0).floor())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::config::Preset;
+
+    #[test]
+    fn the_estimate_counts_the_work_of_the_settings() {
+        let s = Preset::Preview.settings();
+        let e = estimate(&s, 5, 4, 2, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        assert_eq!(e.distances.len(), s.camera_distances.len());
+        // Base rays: the bake's own count (the demo's preview bake reports 88.5 M base rays:
+        // 246.4 M rays in all, 157.9 M of them refining).
+        let base: f64 = e.distances.iter().map(|d| d.base_rays).sum();
+        assert!((base / 88.5e6 - 1.0).abs() < 2e-3, "{base}");
+        // The refinement scales with the projected radius: D = 2's share against D = 4's is
+        // r_px(2)/r_px(4) = sqrt(15/3).
+        let ratio = e.distances[0].refine_rays / e.distances[1].refine_rays;
+        assert!((ratio - 5f64.sqrt()).abs() < 1e-9, "{ratio}");
+        // Twice the threads, about half the wall time; no refinement, less time.
+        let one = estimate(&s, 5, 4, 1, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        let r = one.wall().as_secs_f64() / e.wall().as_secs_f64();
+        assert!((1.8..2.0).contains(&r), "{r}");
+        let mut plain = s.clone();
+        plain.edge_samples = 0;
+        let p = estimate(&plain, 5, 4, 2, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        assert!(p.distances.iter().all(|d| d.refine_rays == 0.0));
+        assert!(p.wall() < e.wall());
+        // Masking costs more metric time; per-channel masking much more.
+        let mut masked = s.clone();
+        masked.masking = true;
+        let m = estimate(&masked, 5, 4, 2, 0.0);
+        masked.masking_channels = true;
+        let ch = estimate(&masked, 5, 4, 2, 0.0);
+        let metric = |e: &TimeEstimate| e.distances.iter().map(|d| d.cpu[2]).sum::<f64>();
+        assert!(metric(&m) > metric(&p) && metric(&ch) > 5.0 * metric(&m));
+    }
+
+    #[test]
+    fn durations_read_as_people_write_them() {
+        use std::time::Duration;
+        assert_eq!(human(Duration::from_millis(850)), "850 ms");
+        assert_eq!(human(Duration::from_secs_f64(42.4)), "42 s");
+        assert_eq!(human(Duration::from_secs(327)), "5 min 27 s");
+        assert_eq!(human(Duration::from_secs(7500)), "2 h 05 min");
+    }
+}
