@@ -345,6 +345,14 @@ impl Closest {
 /// in the same order as the scalar formula, so every lane gets the same bits as it.
 #[inline(always)]
 fn intersect(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
+    intersect_beyond(r, s, p, f32::NEG_INFINITY, hits);
+}
+
+/// [`intersect`] for a triangle no lane can hit before `tenter`: a group of four lanes whose
+/// hits are all nearer than that is skipped (it could take no hit from it: `t ≥ tenter >
+/// tmax`, not even a tie).
+#[inline(always)]
+fn intersect_beyond(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
     let Closest { tmax, slot, hu, hv } = hits;
     let tri = &r.rt[s];
     let c = tri.v0 - p.origin;
@@ -354,6 +362,10 @@ fn intersect(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
     let eps = Vec4::splat(-EDGE_EPS);
     for g in (0..LANES).step_by(4) {
         let lanes = g..g + 4;
+        let tm = Vec4::from_slice(&tmax[lanes.clone()]);
+        if tm.cmpge(Vec4::splat(tenter)).bitmask() == 0 {
+            continue;
+        }
         let dx = Vec4::from_slice(&p.dx[lanes.clone()]);
         let dy = Vec4::from_slice(&p.dy[lanes.clone()]);
         let dz = Vec4::from_slice(&p.dz[lanes.clone()]);
@@ -372,7 +384,6 @@ fn intersect(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
         let inside = u.cmpge(eps) & v.cmpge(eps) & w.cmpge(eps);
         let t = inv_det * ngc;
         let valid = inside & inv_det.cmpne(Vec4::ZERO) & t.cmpge(Vec4::ZERO);
-        let tm = Vec4::from_slice(&tmax[lanes.clone()]);
         let mut take = (valid & t.cmplt(tm)).bitmask();
         // A tie in t (a ray through a shared edge) goes to the lower slot.
         let ties = (valid & t.cmpeq(tm)).bitmask();
@@ -421,8 +432,11 @@ pub(crate) struct Candidate {
 /// every one lies in the hull of the corners' up to rounding, which the margin covers).
 pub(crate) struct PixelFrustum {
     origin: Vec3A,
-    /// Inward unit normals of the four side planes through the origin.
-    planes: [Vec3A; 4],
+    /// Inward unit normals of the four side planes through the origin, as one `Vec4` per
+    /// axis (plane k in lane k): the four planes are tested at once.
+    nx: Vec4,
+    ny: Vec4,
+    nz: Vec4,
     /// Longest corner direction: `t ≥ distance / max |d|` for a hit at that distance.
     max_len: f32,
 }
@@ -439,7 +453,9 @@ impl PixelFrustum {
         let max_len = corners.iter().map(|c| c.length()).fold(0.0f32, f32::max);
         Self {
             origin,
-            planes,
+            nx: Vec4::from_array(planes.map(|n| n.x)),
+            ny: Vec4::from_array(planes.map(|n| n.y)),
+            nz: Vec4::from_array(planes.map(|n| n.z)),
             max_len,
         }
     }
@@ -454,6 +470,24 @@ impl PixelFrustum {
         Some(near.length() / self.max_len * (1.0 - FRUSTUM_MARGIN))
     }
 
+    /// Whether some ray of the frustum may hit the triangle `v` (its corners rebuilt to within
+    /// `ulps` per axis): false only when all three corners lie behind one side plane by more
+    /// than the margin, relative to their distance and the triangle's size, which covers
+    /// [`intersect`]'s barycentric tolerance (1e-6 of an edge) and its rounding.
+    #[inline(always)]
+    fn may_meet_triangle(&self, v: [Vec3A; 3], ulps: Vec3A) -> bool {
+        let p = v.map(|v| v - self.origin);
+        let size = (p[1] - p[0]).abs().max((p[2] - p[0]).abs()).element_sum();
+        let pad = ulps.element_sum();
+        // Per plane (lane): whether this corner is behind it by more than the slack.
+        let behind = |p: Vec3A| {
+            let d = self.nx * p.x + self.ny * p.y + self.nz * p.z;
+            let slack = FRUSTUM_MARGIN * (p.abs().element_sum() + size) + pad;
+            d.cmplt(Vec4::splat(-slack))
+        };
+        !(behind(p[0]) & behind(p[1]) & behind(p[2])).any()
+    }
+
     /// The box `[lo, hi]` widened by the margin and relative to the origin, when some ray of
     /// the frustum may meet it.
     #[inline(always)]
@@ -461,13 +495,16 @@ impl PixelFrustum {
         let pad =
             (hi - lo + (hi - self.origin).abs().max((lo - self.origin).abs())) * FRUSTUM_MARGIN;
         let (lo, hi) = (lo - pad - self.origin, hi + pad - self.origin);
-        for n in &self.planes {
-            // The box corner farthest along n: the box is outside when even it is behind (by
-            // more than the margin; |p|₁ ≥ |p|₂, so the test only rejects less).
-            let p = Vec3A::select(n.cmpge(Vec3A::ZERO), hi, lo);
-            if n.dot(p) < -FRUSTUM_MARGIN * p.abs().element_sum() {
-                return None;
-            }
+        // Per plane (lane) n, the box corner p farthest along n: the box is outside when even
+        // it is behind (by more than the margin; |p|₁ ≥ |p|₂, so the test only rejects less).
+        let zero = Vec4::ZERO;
+        let px = Vec4::select(self.nx.cmpge(zero), Vec4::splat(hi.x), Vec4::splat(lo.x));
+        let py = Vec4::select(self.ny.cmpge(zero), Vec4::splat(hi.y), Vec4::splat(lo.y));
+        let pz = Vec4::select(self.nz.cmpge(zero), Vec4::splat(hi.z), Vec4::splat(lo.z));
+        let d = self.nx * px + self.ny * py + self.nz * pz;
+        let l1 = px.abs() + py.abs() + pz.abs();
+        if d.cmplt(-FRUSTUM_MARGIN * l1).any() {
+            return None;
         }
         Some((lo, hi))
     }
@@ -508,7 +545,12 @@ pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Cand
                 let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
                 let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
                 let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
-                if let Some(tenter) = f.reaches(lo, hi) {
+                let Some(tenter) = f.reaches(lo, hi) else {
+                    continue;
+                };
+                // A thin or diagonal triangle's box can meet the frustum where the triangle
+                // does not: cull it when all three corners are behind one side plane.
+                if f.may_meet_triangle([t.v0, v1, v2], ulps) {
                     out.push(Candidate { tenter, slot });
                 }
             }
@@ -544,7 +586,7 @@ pub(crate) fn trace_candidates(
             if c.tenter > hits.far() {
                 break;
             }
-            intersect(r, c.slot as usize, p, &mut hits);
+            intersect_beyond(r, c.slot as usize, p, c.tenter, &mut hits);
         }
     }
     hits.write(out);

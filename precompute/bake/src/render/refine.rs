@@ -191,22 +191,6 @@ struct PixelSamples {
     hits: u32,
 }
 
-/// Each first-stage sample of every edge pixel of one model, pixel-major (`stride` per pixel):
-/// what the second stage's test compares between the reference and an LOD.
-#[derive(Clone, Debug, Default)]
-struct StageSamples {
-    stride: usize,
-    values: Vec<f32>,
-    hit: Vec<bool>,
-}
-
-impl StageSamples {
-    fn pixel(&self, q: usize) -> (&[f32], &[bool]) {
-        let r = q * self.stride..(q + 1) * self.stride;
-        (&self.values[r.clone()], &self.hit[r])
-    }
-}
-
 impl Renderer {
     /// Renders the window pixels `pixels` (indices `j · N + i`) with the first `samples` points
     /// of the per-pixel scrambled sequence (as [`refine_chain`] does, without its first stage)
@@ -223,7 +207,7 @@ impl Renderer {
     ) -> Result<u64, RenderError> {
         check_samples(samples)?;
         let ctx = self.frame(camera, settings, render, pixels)?;
-        let (traced, _) = self.sample_pixels(&ctx, key, 0..samples, pixels, false);
+        let traced = self.sample_pixels(&ctx, key, 0..samples, pixels);
         for (&p, t) in pixels.iter().zip(&traced) {
             let inv = 1.0 / f64::from(samples);
             render.value.data_mut()[p as usize] = (t.sum * inv) as f32;
@@ -264,52 +248,31 @@ impl Renderer {
         ))
     }
 
-    /// Traces samples `range` of every pixel of `pixels`, in parallel over pixels; with `keep`,
-    /// also returns each sample.
+    /// Traces samples `range` of every pixel of `pixels`, in parallel over pixels.
     fn sample_pixels(
         &self,
         ctx: &Frame,
         key: PixelKey,
         range: std::ops::Range<u32>,
         pixels: &[u32],
-        keep: bool,
-    ) -> (Vec<PixelSamples>, StageSamples) {
+    ) -> Vec<PixelSamples> {
         let n = ctx.window.max(1);
-        let stride = if keep { range.len() } else { 0 };
-        // Without `keep` the buffers hold one unused slot per pixel, so the chunks still zip.
-        let slots = stride.max(1);
         let mut sums = vec![PixelSamples::default(); pixels.len()];
-        let mut values = vec![0.0f32; pixels.len() * slots];
-        let mut hit = vec![false; pixels.len() * slots];
         pixels
             .par_chunks(PIXELS_PER_TASK)
             .zip(sums.par_chunks_mut(PIXELS_PER_TASK))
-            .zip(values.par_chunks_mut(PIXELS_PER_TASK * slots))
-            .zip(hit.par_chunks_mut(PIXELS_PER_TASK * slots))
             // One candidate buffer per rayon worker, reused from pixel to pixel.
-            .for_each_init(Vec::new, |candidates, (((chunk, out), values), hit)| {
-                let per_pixel = values.chunks_mut(slots).zip(hit.chunks_mut(slots));
-                for ((&p, slot), (v, h)) in chunk.iter().zip(out.iter_mut()).zip(per_pixel) {
+            .for_each_init(Vec::new, |candidates, (chunk, out)| {
+                for (&p, slot) in chunk.iter().zip(out.iter_mut()) {
                     let (i, j) = (p as usize % n, p as usize / n);
-                    let keep = keep.then_some((v, h));
-                    *slot = self.pixel(ctx, key, range.clone(), (i, j), candidates, keep);
+                    *slot = self.pixel(ctx, key, range.clone(), (i, j), candidates);
                 }
             });
-        let kept = if keep {
-            StageSamples {
-                stride,
-                values,
-                hit,
-            }
-        } else {
-            StageSamples::default()
-        };
-        (sums, kept)
+        sums
     }
 
     /// Samples `range` of pixel `(i, j)`: the scrambled sequence points, traced in packets;
-    /// `candidates` is scratch for the pixel's triangles; `keep` receives each sample's value
-    /// and hit.
+    /// `candidates` is scratch for the pixel's triangles.
     fn pixel(
         &self,
         ctx: &Frame,
@@ -317,49 +280,104 @@ impl Renderer {
         range: std::ops::Range<u32>,
         (i, j): (usize, usize),
         candidates: &mut Vec<packet::Candidate>,
-        mut keep: Option<(&mut [f32], &mut [bool])>,
     ) -> PixelSamples {
-        let (sx, sy) = key.scramble(i, j);
-        let (px, py) = (i as f64 - ctx.half, j as f64 - ctx.half);
-        let unit = |bits: u32| f64::from(bits) / 4_294_967_296.0;
-        let mut out = [Hit::MISS; packet::LANES];
-        let mut acc = PixelSamples::default();
+        let points = PixelPoints::new(ctx, key, (i, j));
         // Every point of the pixel lies in its square: the triangles that square's frustum may
         // reach are gathered once, and each packet tests only them (the same hits as a
         // traversal per packet, without repeating the traversal 32 times).
-        let gathered = packet::pixel_triangles(self, &ctx.pixel_frustum(px, py), candidates);
+        let gathered =
+            packet::pixel_triangles(self, &ctx.pixel_frustum(points.px, points.py), candidates);
+        let mut acc = PixelSamples::default();
+        let mut out = [Hit::MISS; packet::LANES];
         let mut k = range.start;
         while k < range.end {
             let lanes = ((range.end - k) as usize).min(packet::LANES);
-            let mut rays = packet::Packet::empty(ctx.origin);
-            for lane in 0..lanes {
-                let (x, y) = sobol(k + lane as u32);
-                rays.set(lane, ctx.direction(px + unit(x ^ sx), py + unit(y ^ sy)));
-            }
-            if gathered {
-                packet::trace_candidates(self, candidates, &rays, &mut out);
-            } else {
-                packet::trace(self, &rays, &mut out);
-            }
-            // Summed in sample order: the result does not depend on the packet grouping.
-            for (lane, h) in out.iter().take(lanes).enumerate() {
-                let (v, hit) = if h.slot != u32::MAX {
-                    (self.shade(ctx, h, rays.dir(lane)), true)
-                } else {
-                    (ctx.settings.background, false)
-                };
-                acc.sum += f64::from(v);
-                acc.hits += u32::from(hit);
-                if let Some((values, hits)) = keep.as_mut() {
-                    let s = (k - range.start) as usize + lane;
-                    if let (Some(vs), Some(hs)) = (values.get_mut(s), hits.get_mut(s)) {
-                        (*vs, *hs) = (v, hit);
-                    }
-                }
-            }
+            let rays = points.packet(ctx, k, lanes);
+            self.shade_packet(
+                ctx,
+                candidates,
+                gathered,
+                &rays,
+                lanes,
+                &mut out,
+                |_, v, hit| acc.add(v, hit),
+            );
             k += lanes as u32;
         }
         acc
+    }
+
+    /// Traces the packet `rays` (its first `lanes` lanes) against this model's pixel
+    /// candidates (the BVH where `gathered` is false) and shades each lane: `f(lane, value,
+    /// hit)`, in lane order, so sums over it are in sample order whatever the grouping.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn shade_packet(
+        &self,
+        ctx: &Frame,
+        candidates: &[packet::Candidate],
+        gathered: bool,
+        rays: &packet::Packet,
+        lanes: usize,
+        out: &mut [Hit; packet::LANES],
+        mut f: impl FnMut(usize, f32, bool),
+    ) {
+        if gathered {
+            packet::trace_candidates(self, candidates, rays, out);
+        } else {
+            packet::trace(self, rays, out);
+        }
+        for (lane, h) in out.iter().take(lanes).enumerate() {
+            if h.slot != u32::MAX {
+                f(lane, self.shade(ctx, h, rays.dir(lane)), true);
+            } else {
+                f(lane, ctx.settings.background, false);
+            }
+        }
+    }
+}
+
+/// The scrambled sequence's points of one pixel: its corner in image coordinates and its
+/// digital shift.
+struct PixelPoints {
+    px: f64,
+    py: f64,
+    sx: u32,
+    sy: u32,
+}
+
+impl PixelPoints {
+    fn new(ctx: &Frame, key: PixelKey, (i, j): (usize, usize)) -> Self {
+        let (sx, sy) = key.scramble(i, j);
+        Self {
+            px: i as f64 - ctx.half,
+            py: j as f64 - ctx.half,
+            sx,
+            sy,
+        }
+    }
+
+    /// The rays through points `k .. k + lanes`.
+    #[inline]
+    fn packet(&self, ctx: &Frame, k: u32, lanes: usize) -> packet::Packet {
+        let unit = |bits: u32| f64::from(bits) / 4_294_967_296.0;
+        let mut rays = packet::Packet::empty(ctx.origin);
+        for lane in 0..lanes {
+            let (x, y) = sobol(k + lane as u32);
+            rays.set(
+                lane,
+                ctx.direction(self.px + unit(x ^ self.sx), self.py + unit(y ^ self.sy)),
+            );
+        }
+        rays
+    }
+}
+
+impl PixelSamples {
+    #[inline]
+    fn add(&mut self, value: f32, hit: bool) {
+        self.sum += f64::from(value);
+        self.hits += u32::from(hit);
     }
 }
 
@@ -442,58 +460,52 @@ pub fn refine_chain(
         return Ok(ChainRefinement::default());
     }
     let first = first_stage_samples(samples);
+    // Every model's frame is the camera's (checked against each render); one serves all.
     let frames = renderers
         .iter()
         .zip(renders.iter())
         .map(|(r, render)| r.frame(camera, settings, render, &pixels))
         .collect::<Result<Vec<_>, _>>()?;
-    // Stage 1: every model, every edge pixel, the first points (each sample kept for the test).
-    let (mut sums, kept): (Vec<Vec<PixelSamples>>, Vec<StageSamples>) = renderers
-        .par_iter()
-        .zip(frames.par_iter())
-        .map(|(r, ctx)| r.sample_pixels(ctx, key, 0..first, &pixels, true))
-        .unzip();
-    // Stage 2, per (reference, LOD) pair: the pixels where that LOD's difference to the
-    // reference is discontinuous. `full[m]`: the edge pixels (indices into `pixels`) where
-    // model m gets all points; the reference's is the union of the LODs'.
+    let ctx = &frames[0];
     let models = renders.len();
-    let mut full = vec![vec![false; pixels.len()]; models];
-    if samples > first {
-        let (reference, lods) = full.split_at_mut(1);
-        for (m, lod_full) in lods.iter_mut().enumerate() {
-            for (q, f) in lod_full.iter_mut().enumerate() {
-                if difference_is_discontinuous(kept[0].pixel(q), kept[m + 1].pixel(q)) {
-                    *f = true;
-                    reference[0][q] = true;
+    let n = ctx.window.max(1);
+    // Per edge pixel q and model m, at `q * models + m`: the first stage's sums, the second's,
+    // and whether m went on to all points.
+    let slots = pixels.len() * models;
+    let mut stage1 = vec![PixelSamples::default(); slots];
+    let mut stage2 = vec![PixelSamples::default(); slots];
+    let mut full = vec![false; slots];
+    let chunk = PIXELS_PER_TASK * models;
+    pixels
+        .par_chunks(PIXELS_PER_TASK)
+        .zip(stage1.par_chunks_mut(chunk))
+        .zip(stage2.par_chunks_mut(chunk))
+        .zip(full.par_chunks_mut(chunk))
+        // One scratch per rayon worker, reused from pixel to pixel.
+        .for_each_init(
+            || ChainScratch::new(models, first),
+            |scratch, (((ps, s1), s2), f)| {
+                let per_pixel = s1
+                    .chunks_mut(models)
+                    .zip(s2.chunks_mut(models))
+                    .zip(f.chunks_mut(models));
+                for (&p, ((s1, s2), f)) in ps.iter().zip(per_pixel) {
+                    let ij = (p as usize % n, p as usize / n);
+                    let out = PixelOut { s1, s2, full: f };
+                    chain_pixel(renderers, ctx, key, ij, (first, samples), scratch, out);
                 }
-            }
-        }
-    }
-    let lists: Vec<Vec<usize>> = full
-        .iter()
-        .map(|f| (0..pixels.len()).filter(|&q| f[q]).collect())
-        .collect();
-    let stage2: Vec<Vec<PixelSamples>> = renderers
-        .par_iter()
-        .zip(frames.par_iter())
-        .zip(lists.par_iter())
-        .map(|((r, ctx), list)| {
-            let ps: Vec<u32> = list.iter().map(|&q| pixels[q]).collect();
-            r.sample_pixels(ctx, key, first..samples, &ps, false).0
-        })
-        .collect();
+            },
+        );
     let mut rays = pixels.len() as u64 * u64::from(first) * models as u64;
-    for list in &lists {
-        rays += list.len() as u64 * u64::from(samples - first);
-    }
+    rays += full.iter().filter(|&&f| f).count() as u64 * u64::from(samples - first);
     // The reference's first-stage estimate where it went on but an LOD did not: that LOD is
     // compared with the same points as its own estimate.
     let inv_first = 1.0 / f64::from(first);
     let mut patches = vec![Vec::new(); models];
     for (m, patch) in patches.iter_mut().enumerate().skip(1) {
         for (q, &p) in pixels.iter().enumerate() {
-            if full[0][q] && !full[m][q] {
-                let t = &sums[0][q];
+            if full[q * models] && !full[q * models + m] {
+                let t = &stage1[q * models];
                 patch.push(Patch {
                     pixel: p,
                     value: (t.sum * inv_first) as f32,
@@ -502,43 +514,155 @@ pub fn refine_chain(
             }
         }
     }
-    for ((m1, m2), list) in sums.iter_mut().zip(&stage2).zip(&lists) {
-        for (&q, t) in list.iter().zip(m2) {
-            m1[q].sum += t.sum;
-            m1[q].hits += t.hits;
+    // Each model's estimate: all points where it went on, else the first stage's.
+    for (q, &p) in pixels.iter().enumerate() {
+        for (m, render) in renders.iter_mut().enumerate() {
+            let i = q * models + m;
+            let (sum, hits, count) = if full[i] {
+                let (a, b) = (&stage1[i], &stage2[i]);
+                (a.sum + b.sum, a.hits + b.hits, samples)
+            } else {
+                (stage1[i].sum, stage1[i].hits, first)
+            };
+            let inv = 1.0 / f64::from(count);
+            render.value.data_mut()[p as usize] = (sum * inv) as f32;
+            render.coverage.data_mut()[p as usize] = (f64::from(hits) * inv) as f32;
         }
     }
-    write_back(renders, &pixels, &sums, &full, first, samples);
+    let full_pixels = if samples > first {
+        (0..pixels.len()).filter(|&q| full[q * models]).count()
+    } else {
+        pixels.len()
+    };
     Ok(ChainRefinement {
         stats: Refinement {
             pixels: pixels.len() as u64,
-            full_pixels: if samples > first {
-                lists[0].len() as u64
-            } else {
-                pixels.len() as u64
-            },
+            full_pixels: full_pixels as u64,
             rays,
         },
         reference_patches: patches,
     })
 }
 
-/// Writes the refined estimates: `samples` points where `full[m][q]`, else `first`.
-fn write_back(
-    renders: &mut [Render],
-    pixels: &[u32],
-    traced: &[Vec<PixelSamples>],
-    full: &[Vec<bool>],
-    first: u32,
-    samples: u32,
-) {
-    for ((render, traced), full) in renders.iter_mut().zip(traced).zip(full) {
-        for (q, (&p, t)) in pixels.iter().zip(traced).enumerate() {
-            let count = if full[q] { samples } else { first };
-            let inv = 1.0 / f64::from(count);
-            render.value.data_mut()[p as usize] = (t.sum * inv) as f32;
-            render.coverage.data_mut()[p as usize] = (f64::from(t.hits) * inv) as f32;
+/// Per-worker buffers of [`refine_chain`]: each model's candidate triangles of the current
+/// pixel (gathered once, for both stages) and its first-stage samples (`first` per model).
+struct ChainScratch {
+    candidates: Vec<Vec<packet::Candidate>>,
+    gathered: Vec<bool>,
+    values: Vec<f32>,
+    hits: Vec<bool>,
+    first: usize,
+}
+
+impl ChainScratch {
+    fn new(models: usize, first: u32) -> Self {
+        let first = first as usize;
+        Self {
+            candidates: vec![Vec::new(); models],
+            gathered: vec![false; models],
+            values: vec![0.0; models * first],
+            hits: vec![false; models * first],
+            first,
         }
+    }
+
+    /// Model m's first-stage samples.
+    fn kept(&self, m: usize) -> (&[f32], &[bool]) {
+        let r = m * self.first..(m + 1) * self.first;
+        (&self.values[r.clone()], &self.hits[r])
+    }
+}
+
+/// One edge pixel's results in [`refine_chain`], one slot per model.
+struct PixelOut<'a> {
+    s1: &'a mut [PixelSamples],
+    s2: &'a mut [PixelSamples],
+    full: &'a mut [bool],
+}
+
+/// Both stages of edge pixel `(i, j)` for every model ([`refine_chain`]'s steps 1 and 2, with
+/// `(first, samples)` points): the pixel's candidates are gathered once per model and serve
+/// both stages, and each packet of points is built once and traced for every model that needs
+/// it. Each model's sums run in sample order, as with one model at a time.
+fn chain_pixel(
+    renderers: &[&Renderer],
+    ctx: &Frame,
+    key: PixelKey,
+    (i, j): (usize, usize),
+    (first, samples): (u32, u32),
+    scratch: &mut ChainScratch,
+    out: PixelOut<'_>,
+) {
+    let points = PixelPoints::new(ctx, key, (i, j));
+    let frustum = ctx.pixel_frustum(points.px, points.py);
+    let ChainScratch {
+        candidates,
+        gathered,
+        values,
+        hits,
+        ..
+    } = &mut *scratch;
+    for ((r, c), g) in renderers
+        .iter()
+        .zip(candidates.iter_mut())
+        .zip(gathered.iter_mut())
+    {
+        *g = packet::pixel_triangles(r, &frustum, c);
+    }
+    let mut hit_buf = [Hit::MISS; packet::LANES];
+    let f = first as usize;
+    let mut k = 0u32;
+    while k < first {
+        let lanes = ((first - k) as usize).min(packet::LANES);
+        let rays = points.packet(ctx, k, lanes);
+        for (m, r) in renderers.iter().enumerate() {
+            let base = m * f + k as usize;
+            let (vs, hs) = (
+                &mut values[base..base + lanes],
+                &mut hits[base..base + lanes],
+            );
+            let acc = &mut out.s1[m];
+            r.shade_packet(
+                ctx,
+                &candidates[m],
+                gathered[m],
+                &rays,
+                lanes,
+                &mut hit_buf,
+                |l, v, h| {
+                    acc.add(v, h);
+                    (vs[l], hs[l]) = (v, h);
+                },
+            );
+        }
+        k += lanes as u32;
+    }
+    if samples <= first {
+        return;
+    }
+    for m in 1..renderers.len() {
+        if difference_is_discontinuous(scratch.kept(0), scratch.kept(m)) {
+            out.full[m] = true;
+            out.full[0] = true;
+        }
+    }
+    if !out.full[0] {
+        return;
+    }
+    let mut k = first;
+    while k < samples {
+        let lanes = ((samples - k) as usize).min(packet::LANES);
+        let rays = points.packet(ctx, k, lanes);
+        for (m, r) in renderers.iter().enumerate() {
+            if out.full[m] {
+                let acc = &mut out.s2[m];
+                let (c, g) = (&scratch.candidates[m], scratch.gathered[m]);
+                r.shade_packet(ctx, c, g, &rays, lanes, &mut hit_buf, |_, v, h| {
+                    acc.add(v, h)
+                });
+            }
+        }
+        k += lanes as u32;
     }
 }
 
