@@ -642,6 +642,10 @@ impl Cell<'_> {
             ws,
         } = self;
         if aggregator == Aggregator::Detect {
+            // A pooled maximum certainly past saturation gives exactly 1.0 below.
+            if pool.saturates(&ws.u, width, height) {
+                return 1.0;
+            }
             let pooled_max = pool.max_pooled(&ws.u, width, height, &mut ws.pool);
             -(-f64::from(pooled_max).max(0.0)).exp_m1()
         } else {

@@ -28,6 +28,15 @@ const DERICHE: [(f64, f64, f64, f64); 2] = [
 /// Below this σ (pixels) the exact sampled kernel is used instead of the recursion.
 pub const IIR_MIN_SIGMA: f64 = 2.0;
 
+/// A pooled exponent from which the `detect` probability `1 − exp(−x)` is exactly 1.0 in `f64`:
+/// `exp(−45) ≈ 2.9e-20` is far below half an ulp of 1 (5.6e-17), and libm's `expm1` returns −1
+/// outright below −56·ln 2 ≈ −38.8 (`GaussianPool::saturates`).
+pub const SATURATED: f64 = 45.0;
+
+/// The recursive kernel's error bound relative to `max u` (1.2e-3, module docs) plus `f32`
+/// rounding (the sections' few ulps per step over the kernel's memory, ≈ 1e-5), rounded up.
+const IIR_BOUND: f64 = 2e-3;
+
 /// One second-order section: causal `y[n] = b0 x[n] + b1 x[n−1] + a1 y[n−1] + a2 y[n−2]`,
 /// anti-causal `y[n] = c1 x[n+1] + c2 x[n+2] + a1 y[n+1] + a2 y[n+2]`.
 #[derive(Clone, Copy, Debug)]
@@ -105,6 +114,61 @@ impl GaussianPool {
         }
         self.run(u, w, h, s);
         s.a.iter().copied().fold(0.0, f32::max)
+    }
+
+    /// Whether [`GaussianPool::max_pooled`] of `u` (non-negative exponents, `w × h`) is
+    /// certainly at least [`SATURATED`], from a lower bound at the largest `u`: the exact
+    /// Gaussian-weighted sum over a window of ±4σ around it (every term is ≥ 0, so a truncated
+    /// sum is below the full one) less the fast kernel's error bound. A cell where it holds has
+    /// `detect` probability exactly 1.0 without pooling: the pooled map is skipped, not
+    /// approximated. Costs one pass over `u` and `(8σ + 1)²` multiply-adds.
+    pub fn saturates(&self, u: &[f32], w: usize, h: usize) -> bool {
+        if w == 0 || h == 0 || u.len() != w * h {
+            return false;
+        }
+        let (mut umax, mut at) = (f32::NEG_INFINITY, 0usize);
+        for (i, &v) in u.iter().enumerate() {
+            if v > umax {
+                (umax, at) = (v, i);
+            }
+        }
+        let umax = f64::from(umax);
+        if !(umax >= SATURATED && umax.is_finite()) {
+            return false;
+        }
+        let (x0, y0) = ((at % w) as i64, (at / w) as i64);
+        // The weights the bound is against, and the share of max u it may be off by.
+        let (weights, slack): (Vec<f64>, f64) = match &self.kind {
+            Kind::Identity => return true,
+            // The kernel itself; f32 sums of (2r + 1)² terms round by far less than 1e-4.
+            Kind::Fir(k) => (k.iter().map(|&v| f64::from(v)).collect(), 1e-4),
+            // The sampled Gaussian normalised over the lattice, the recursion's reference.
+            Kind::Iir(_) => {
+                let full = (8.0 * self.sigma).ceil() as i64;
+                let g = |n: i64| (-((n * n) as f64) / (2.0 * self.sigma * self.sigma)).exp();
+                let total: f64 = (-full..=full).map(g).sum();
+                let r = (4.0 * self.sigma).ceil() as i64;
+                ((-r..=r).map(|n| g(n) / total).collect(), IIR_BOUND)
+            }
+        };
+        let r = (weights.len() / 2) as i64;
+        let mut lower = 0.0f64;
+        for (dy, &gy) in weights.iter().enumerate() {
+            let y = y0 + dy as i64 - r;
+            if y < 0 || y >= h as i64 {
+                continue;
+            }
+            let row = &u[y as usize * w..][..w];
+            let mut acc = 0.0f64;
+            for (dx, &gx) in weights.iter().enumerate() {
+                let x = x0 + dx as i64 - r;
+                if x >= 0 && x < w as i64 {
+                    acc += gx * f64::from(row[x as usize]);
+                }
+            }
+            lower += gy * acc;
+        }
+        lower - slack * umax >= SATURATED
     }
 
     /// `G_σ ∗ u` into `out` (row-major `w × h`; the recursive kernel's tiny negative lobes can
@@ -338,6 +402,49 @@ mod tests {
             s ^= s << 17;
             (s >> 40) as f32 / (1u64 << 24) as f32
         }
+    }
+
+    #[test]
+    fn saturation_is_claimed_only_where_the_pooled_maximum_is_past_it() {
+        // The claim's consequence: a detect probability of exactly 1.0 from that maximum on.
+        for x in [SATURATED, 60.0, 1e3, 1e30, f64::INFINITY] {
+            assert_eq!(-(-x).exp_m1(), 1.0, "{x}");
+        }
+        let mut claimed = 0;
+        for (k, sigma) in [0.0, 1.3, 2.5, 6.0, 14.0].into_iter().enumerate() {
+            let (w, h) = (96, 80);
+            let pool = GaussianPool::new(sigma);
+            let mut s = PoolScratch::default();
+            // Maps scaled across the saturation point: a broad bright blob (pooling keeps most
+            // of it), a single spike (pooling spreads it) and sparse noise; each at several
+            // gains, so the claim is tested on both sides of the line.
+            for shape in 0..3 {
+                let mut r = rng(7 + 13 * k as u64 + shape);
+                let base: Vec<f32> = (0..w * h)
+                    .map(|i| {
+                        let (x, y) = ((i % w) as f32, (i / w) as f32);
+                        match shape {
+                            0 => (-((x - 70.0).powi(2) + (y - 20.0).powi(2)) / 800.0).exp(),
+                            1 => f32::from(i == 40 * w + 3),
+                            _ => (r() - 0.6).max(0.0),
+                        }
+                    })
+                    .collect();
+                for gain in [10.0f32, 40.0, 47.0, 55.0, 80.0, 300.0, 1e4, 1e6] {
+                    let u: Vec<f32> = base.iter().map(|v| v * gain).collect();
+                    let pooled = f64::from(pool.max_pooled(&u, w, h, &mut s));
+                    if pool.saturates(&u, w, h) {
+                        claimed += 1;
+                        assert!(
+                            pooled >= SATURATED,
+                            "σ {sigma} shape {shape} ×{gain}: {pooled}"
+                        );
+                    }
+                }
+            }
+        }
+        // Not vacuous: the blob and the noise saturate at the larger gains for every σ.
+        assert!(claimed >= 20, "{claimed}");
     }
 
     #[test]

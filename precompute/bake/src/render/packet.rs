@@ -439,6 +439,8 @@ pub(crate) struct PixelFrustum {
     nz: Vec4,
     /// Longest corner direction: `t ≥ distance / max |d|` for a hit at that distance.
     max_len: f32,
+    /// The corner directions.
+    corners: [Vec3A; 4],
 }
 
 impl PixelFrustum {
@@ -457,6 +459,7 @@ impl PixelFrustum {
             ny: Vec4::from_array(planes.map(|n| n.y)),
             nz: Vec4::from_array(planes.map(|n| n.z)),
             max_len,
+            corners,
         }
     }
 
@@ -486,6 +489,49 @@ impl PixelFrustum {
             d.cmplt(Vec4::splat(-slack))
         };
         !(behind(p[0]) & behind(p[1]) & behind(p[2])).any()
+    }
+
+    /// Whether [`intersect`]'s barycentric test may pass for some ray of the frustum: false
+    /// when one barycentric coordinate is below −[`EDGE_EPS`] for every direction in the
+    /// frustum by a wide margin (the triangle's projection misses the pixel square).
+    ///
+    /// For a direction `d`, [`intersect`]'s `u = d·(c × e2) / d·ng`, `v = d·(c × e1) / d·ng`
+    /// and `w = 1 − u − v` are ratios of linear functions of `d`. Where `d·ng` keeps its sign
+    /// over the four corners it keeps it over their hull, and `u < −m` is then the linear
+    /// condition `sign·(d·(c × e2) + m·d·ng) < 0`: it holds on the whole hull when it holds at
+    /// the corners. The corners are evaluated in `f64`; the margin `m` is 1e-6 plus 1e-4 of the
+    /// largest `|d|·|c|·(|e1| + |e2|) / |d·ng|` over the hull — the scale of a coordinate's
+    /// rounding and of its change under a relative 1e-5 change of direction (the frustum
+    /// margin), which leaves about ten times what `f32` rounding can move a coordinate. Grazing
+    /// triangles (`|d·ng|` under 1e-3 of `|d|·|ng|` at some corner) are kept.
+    #[inline]
+    fn barycentrics_may_pass(&self, t: &obvhs::rt_triangle::RtTriangle) -> bool {
+        let c = (t.v0 - self.origin).as_dvec3();
+        let (e1, e2, ng) = (t.e1.as_dvec3(), t.e2.as_dvec3(), t.ng.as_dvec3());
+        let (ce2, ce1) = (c.cross(e2), c.cross(e1));
+        let ng_len = ng.length();
+        let (mut dets, mut d_max) = ([0.0f64; 4], 0.0f64);
+        let mut nums = [[0.0f64; 3]; 4];
+        for (k, d) in self.corners.iter().enumerate() {
+            let d = d.as_dvec3();
+            let det = d.dot(ng);
+            let len = d.length();
+            if det.abs() < 1e-3 * len * ng_len {
+                return true;
+            }
+            dets[k] = det;
+            d_max = d_max.max(len);
+            // u·det, v·det and w·det: d·(c × e2) is (d × c)·e2, as intersect computes u.
+            let (un, vn) = (d.dot(ce2), d.dot(ce1));
+            nums[k] = [un, vn, det - un - vn];
+        }
+        let sign = dets[0].signum();
+        if dets.iter().any(|d| d.signum() != sign) {
+            return true;
+        }
+        let det_min = dets.iter().fold(f64::INFINITY, |a, d| a.min(d.abs()));
+        let m = 1e-6 + 1e-4 * d_max * c.length() * (e1.length() + e2.length()) / det_min;
+        !(0..3).any(|b| (0..4).all(|k| sign * nums[k][b] < -m * dets[k].abs()))
     }
 
     /// The box `[lo, hi]` widened by the margin and relative to the origin, when some ray of
@@ -550,7 +596,7 @@ pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Cand
                 };
                 // A thin or diagonal triangle's box can meet the frustum where the triangle
                 // does not: cull it when all three corners are behind one side plane.
-                if f.may_meet_triangle([t.v0, v1, v2], ulps) {
+                if f.may_meet_triangle([t.v0, v1, v2], ulps) && f.barycentrics_may_pass(t) {
                     out.push(Candidate { tenter, slot });
                 }
             }
