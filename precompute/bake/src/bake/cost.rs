@@ -24,13 +24,14 @@ use super::config::BakeSettings;
 use crate::camera;
 use facetlod_metric::SignalPlan;
 
-/// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included): 62–85 ns on the
-/// shared models' preview bakes (bunny 71, spot 62, demo 85), portable build.
-pub const BASE_RAY_NS: f64 = 72.0;
+/// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included): 49–85 ns on the
+/// shared models' bakes (fandisk 49, spot 62, bunny 62–71, demo 81–85), portable build.
+pub const BASE_RAY_NS: f64 = 70.0;
 
-/// CPU nanoseconds per refinement ray (the per-pixel candidate gathering included): 89–141 ns
-/// (fandisk 89, demo 92, teapot 96, spot 100, bunny preview 123, bunny default 141).
-pub const REFINE_RAY_NS: f64 = 105.0;
+/// CPU nanoseconds per refinement ray (the per-pixel candidate gathering included), since the
+/// per-pixel chain refinement of 2026-12-17: bunny default grid 85, bunny preview 95–117
+/// (`docs/reliability.md#time` has the others).
+pub const REFINE_RAY_NS: f64 = 95.0;
 
 /// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal (1024² window
 /// padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`).
@@ -40,9 +41,11 @@ pub const FORWARD_NS: f64 = 0.23;
 /// (1024² window padded to 1215²: 19.0 ms a cell, half of it these).
 pub const CELL_FFT_NS: f64 = 0.31;
 
-/// CPU nanoseconds per window pixel of one cell's psychometric function and pooling (the
-/// other half).
-pub const CELL_PIXEL_NS: f64 = 9.0;
+/// CPU nanoseconds per window pixel of one cell's psychometric function and pooling: 9 ns where
+/// the cell is pooled (the other half of the 19.0 ms), about half that on average over a bake's
+/// cells, many of which are saturated and skip the pooling (`facetlod_metric`'s
+/// `GaussianPool::saturates`; fitted to the bunny's default bake: 51.6 s of metric).
+pub const CELL_PIXEL_NS: f64 = 4.5;
 
 /// Masking's factor on a cell (`docs/benchmarks/metric.md#masking`, pointwise).
 const MASKED_CELL_FACTOR: f64 = 1.2;
