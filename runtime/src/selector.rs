@@ -91,12 +91,14 @@ struct Slot {
     off: [u32; 2],
 }
 
-/// One axis, bracketed without a search or a data-dependent branch (the one bracket algorithm): its keys
-/// (ln of the value on a logarithmic axis, the value on a linear one) padded with +∞, a [`Slot`] per count.
+/// One axis, bracketed without a search or a data-dependent branch (the one bracket algorithm): its values
+/// padded with +∞, which a query's value is counted against, and a [`Slot`] per count, whose weights are
+/// in keys (ln of the value on a logarithmic axis, the value on a linear one). The count needs no
+/// logarithm (ln is increasing), so the corner reads it decides do not wait for the query's ln.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Keys {
-    k: [f32; MAX_AXIS_LEN],
+    v: [f32; MAX_AXIS_LEN],
     slots: [Slot; MAX_AXIS_LEN + 1],
     first: f32,
     last: f32,
@@ -107,8 +109,10 @@ impl Keys {
     /// `stride`: bytes between consecutive points' values.
     fn new(axis: Axis<'_>, log: bool, stride: usize) -> Self {
         let mut k = [f32::INFINITY; MAX_AXIS_LEN];
-        for (key, v) in k.iter_mut().zip(axis.iter()) {
+        let mut values = [f32::INFINITY; MAX_AXIS_LEN];
+        for ((key, value), v) in k.iter_mut().zip(values.iter_mut()).zip(axis.iter()) {
             *key = if log { ln(v) } else { v };
+            *value = v;
         }
         let n = axis.len();
         let last = n.saturating_sub(1);
@@ -127,28 +131,29 @@ impl Keys {
                 _ => {}
             }
         }
-        let last = k.get(last).copied().unwrap_or(0.0);
+        let last = values.get(last).copied().unwrap_or(0.0);
         Self {
-            k,
+            v: values,
             slots,
-            first: k[0],
+            first: values[0],
             last,
             len: n,
         }
     }
 
-    /// Bracket of key `x` (not NaN): the two points' offsets, the weight on the second (exactly 0 or 1,
-    /// i.e. exactly the end value, outside the axis) and whether `x` is outside.
+    /// Bracket of value `x` (not NaN) with key `key` (its ln on a logarithmic axis, −∞ for x ≤ 0; `x`
+    /// on a linear one): the two points' offsets, the weight on the second (exactly 0 or 1, i.e.
+    /// exactly the end value, outside the axis) and whether `x` is outside.
     #[inline(always)]
-    fn bracket(&self, x: f32) -> ([u32; 2], f32, bool) {
-        // +∞ also counts the +∞ padding: those slots equal the last. `xc` is finite: `(x − 0) · 0` = 0.
+    fn bracket(&self, x: f32, key: f32) -> ([u32; 2], f32, bool) {
+        // +∞ also counts the +∞ padding: those slots equal the last. `kc` is finite: `(k − 0) · 0` = 0.
         let s = self.slots.get(self.count(x)).copied().unwrap_or_default();
-        let xc = x.clamp(f32::MIN, f32::MAX);
-        let t = ((xc - s.from) * s.scale + s.bias).clamp(0.0, 1.0);
+        let kc = key.clamp(f32::MIN, f32::MAX);
+        let t = ((kc - s.from) * s.scale + s.bias).clamp(0.0, 1.0);
         (s.off, t, (x < self.first) | (x > self.last))
     }
 
-    /// Number of keys ≤ `x` (not NaN): a fixed-length compare of the first 8, 16 or 32 keys (a few
+    /// Number of axis values ≤ `x` (not NaN): a fixed-length compare of the first 8, 16 or 32 (a few
     /// SIMD compares, a move-mask and a population count).
     #[inline(always)]
     fn count(&self, x: f32) -> usize {
@@ -160,9 +165,9 @@ impl Keys {
             k.iter().fold(0u32, |c, &k| c + u32::from(k <= x)) as usize
         }
         match self.len {
-            0..=8 => le::<8>(&self.k, x),
-            9..=16 => le::<16>(&self.k, x),
-            _ => le::<MAX_AXIS_LEN>(&self.k, x),
+            0..=8 => le::<8>(&self.v, x),
+            9..=16 => le::<16>(&self.v, x),
+            _ => le::<MAX_AXIS_LEN>(&self.v, x),
         }
     }
 }
@@ -284,9 +289,9 @@ impl<'a> Selector<'a> {
             return None;
         }
         let [kl, ko, kc] = &self.keys;
-        let (ol, tl, xl) = kl.bracket(log_key(light));
-        let (oo, to, xo) = ko.bracket(obs);
-        let (oc, tc, xc) = kc.bracket(log_key(cam));
+        let (ol, tl, xl) = kl.bracket(light, log_key(light));
+        let (oo, to, xo) = ko.bracket(obs, obs);
+        let (oc, tc, xc) = kc.bracket(cam, log_key(cam));
         let base = self.origin + self.block(query.view_direction) * self.block_bytes;
         let pair = |[o0, o1]: [u32; 2], t: f32| [(o0, 1.0 - t), (o1, t)];
         let (mut starts, mut weights) = ([0usize; 8], [0.0f32; 8]);
