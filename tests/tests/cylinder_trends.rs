@@ -31,6 +31,7 @@ fn cylinder_chain_shows_the_paper_trends() {
         lods,
         reference: None,
         warnings: Vec::new(),
+        notes: Vec::new(),
     };
     let baked = bake_chain("demo", &chain, &s, [7; 32], 2, &NoProgress).expect("bake");
     let t = Table::open(&baked.bytes).expect("the table opens");

@@ -90,6 +90,7 @@ fn another_pitch_converts_by_equal_pixels_per_degree() {
         lods,
         reference: None,
         warnings: Vec::new(),
+        notes: Vec::new(),
     };
     let (converted, naive) = errors(&chain, "demo");
     // Only r_a = 0.856·d^0.14 differs: at 1.79× the distance it is 8 % larger, which shifts the

@@ -127,6 +127,17 @@ impl Progress for Reporter {
         }
     }
 
+    fn info(&self, message: &str) {
+        match self {
+            Reporter::Bar(bar) => match lock(bar).as_ref() {
+                Some(pb) => pb.println(message),
+                None => eprintln!("{message}"),
+            },
+            Reporter::Plain { .. } => eprintln!("{message}"),
+            Reporter::Quiet => {}
+        }
+    }
+
     fn estimated(&self, job: &str, estimate: &cost::TimeEstimate, peak_memory: Option<u64>) {
         if matches!(self, Reporter::Quiet) {
             return;

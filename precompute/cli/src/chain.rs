@@ -60,6 +60,9 @@ impl ChainArgs {
         for w in &chain.warnings {
             eprintln!("warning: {w}");
         }
+        for n in &chain.notes {
+            eprintln!("{n}");
+        }
         Ok(Some(chain))
     }
 }

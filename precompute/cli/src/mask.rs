@@ -171,6 +171,7 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         lods: vec![models.reference, models.lod],
         reference: None,
         warnings: Vec::new(),
+        notes: Vec::new(),
     };
     let models_label = chain.names[1].clone();
     let progress = Lines { quiet: a.quiet };

@@ -155,6 +155,9 @@ pub(super) fn load_models(
             for w in &chain.warnings {
                 eprintln!("warning: {w}");
             }
+            for n in &chain.notes {
+                eprintln!("{n}");
+            }
             let mut lods = chain.lods;
             let lod = lods
                 .pop()

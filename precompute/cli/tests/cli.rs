@@ -1352,6 +1352,13 @@ fn lods_generates_files_and_a_table_and_bake_without_lods_uses_it() {
         "{}",
         stderr(&o)
     );
+    // Informational lines (the notice, the generated LODs) are not printed as warnings.
+    assert!(
+        !stderr(&o).contains("warning: ball.gltf: no LODs given")
+            && !stderr(&o).contains("warning: generated"),
+        "{}",
+        stderr(&o)
+    );
     let bytes = std::fs::read(dir.join("auto.facetlod")).unwrap();
     assert!(facetlod_tables::Table::open(&bytes).unwrap().grid().lods >= 2);
     let _ = std::fs::remove_dir_all(&dir);

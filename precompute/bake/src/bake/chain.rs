@@ -19,7 +19,8 @@ fn origin_name(origin: &LodOrigin, fallback: &str, lod0_stem: &str) -> String {
 
 fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
     let lod0_stem = file_stem(model);
-    let mut warnings = c.warnings;
+    let warnings = c.warnings;
+    let mut notes = Vec::new();
     let names: Vec<String> = c
         .lods
         .iter()
@@ -34,7 +35,7 @@ fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
             absolute_error,
         } = info.origin
         {
-            warnings.push(format!(
+            notes.push(format!(
                 "generated {name}: {} triangles (target {target_triangles} = {ratio} × LOD 0), \
                  meshopt error {relative_error:.2e} of the extent ({absolute_error:.3e} model units)",
                 info.triangles
@@ -46,6 +47,7 @@ fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
         lods: c.lods,
         reference: (!c.reference_is_lod0).then_some(c.reference),
         warnings,
+        notes,
     }
 }
 
@@ -61,6 +63,7 @@ pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, Bak
                 lods,
                 reference: None,
                 warnings: Vec::new(),
+                notes: Vec::new(),
             })
         }
         ChainSource::Files {

@@ -114,10 +114,15 @@ pub trait Progress: Sync {
     fn begin(&self, job: &str, total: u64);
     /// `amount` units are done; `what` describes the current step.
     fn advance(&self, amount: u64, what: &str);
-    /// A message (a warning of the loader, a generated LOD's statistics).
+    /// A warning (of the loader, the LOD builder or the bake).
     fn note(&self, message: &str);
     /// The job is over.
     fn end(&self);
+    /// An informational message (a generated LOD's statistics, how a chain was made); by
+    /// default passed to [`Progress::note`].
+    fn info(&self, message: &str) {
+        self.note(message);
+    }
     /// Before a job's work: its estimated wall time ([`cost`]) and peak memory
     /// ([`memory::plan`], where planned). Nothing by default.
     fn estimated(&self, _job: &str, _estimate: &cost::TimeEstimate, _peak_memory: Option<u64>) {}
@@ -271,6 +276,8 @@ pub struct Chain {
     pub reference: Option<Model>,
     /// Loader and LOD-builder warnings.
     pub warnings: Vec<String>,
+    /// Informational messages: the generated LODs' statistics.
+    pub notes: Vec<String>,
 }
 
 impl Chain {
@@ -442,6 +449,9 @@ pub fn bake(
     for w in &chain.warnings {
         progress.note(w);
     }
+    for n in &chain.notes {
+        progress.info(n);
+    }
     let load = start.elapsed();
     let mut baked = bake_chain_within(
         &job.name,
@@ -487,7 +497,7 @@ fn perceptual_chain(
         progress.note(w);
     }
     let settings = crate::lods::LodsSettings::new(job.settings.clone());
-    progress.note(&format!(
+    progress.info(&format!(
         "{}: no LODs given; generating them perceptually (as `facetlod lods` does: D = {:?}, \
          L = {} cd/m², d = {} m, τ = {}); --generate-lods RATIOS for fixed ratios",
         model.display(),
@@ -521,7 +531,7 @@ fn perceptual_chain(
         });
     }
     for line in g.report_lines().iter().skip(1) {
-        progress.note(&format!("generated {line}"));
+        progress.info(&format!("generated {line}"));
     }
     Ok(chain)
 }
@@ -806,6 +816,7 @@ mod tests {
             lods,
             reference: None,
             warnings: Vec::new(),
+            notes: Vec::new(),
         };
         let s = config::Preset::Preview.settings();
         let e = bake_chain("hand", &chain, &s, [0; 32], 1, &NoProgress);

@@ -298,6 +298,7 @@ impl Generation {
             lods,
             reference: None,
             warnings: self.warnings(),
+            notes: Vec::new(),
         }
     }
 
@@ -488,6 +489,7 @@ pub fn generate(
                 lods: vec![lod0.clone(), candidate.clone()],
                 reference: None,
                 warnings: Vec::new(),
+                notes: Vec::new(),
             };
             // A candidate certainly over τ stops after the views that prove it.
             let (values, lower_bound) = bake::probabilities_until(

@@ -31,6 +31,7 @@ fn real_probability(lod0: &Model, candidate: &Model, settings: &LodsSettings, d:
         lods: vec![lod0.clone(), candidate.clone()],
         reference: None,
         warnings: Vec::new(),
+        notes: Vec::new(),
     };
     bake::probabilities("test", &chain, &settings.probe(d), &NoProgress).unwrap()[1]
 }

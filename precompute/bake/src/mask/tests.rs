@@ -45,6 +45,7 @@ fn chain(facets: u32) -> Chain {
         lods: vec![smooth, faceted],
         reference: None,
         warnings: Vec::new(),
+        notes: Vec::new(),
     }
 }
 

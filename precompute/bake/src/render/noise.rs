@@ -293,6 +293,7 @@ mod bake_tests {
             lods,
             reference: None,
             warnings: Vec::new(),
+            notes: Vec::new(),
         };
         let s = crate::bake::BakeSettings {
             viewport_height: 96,
