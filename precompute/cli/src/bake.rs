@@ -57,6 +57,20 @@ impl Reporter {
     }
 }
 
+impl Reporter {
+    /// One line on stderr, above the bar when one is drawn; nothing with `--quiet`.
+    fn line(&self, text: &str) {
+        match self {
+            Reporter::Bar(bar) => match lock(bar).as_ref() {
+                Some(pb) => pb.println(text),
+                None => eprintln!("{text}"),
+            },
+            Reporter::Plain { .. } => eprintln!("{text}"),
+            Reporter::Quiet => {}
+        }
+    }
+}
+
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -117,40 +131,23 @@ impl Progress for Reporter {
     }
 
     fn note(&self, message: &str) {
-        match self {
-            Reporter::Bar(bar) => match lock(bar).as_ref() {
-                Some(pb) => pb.println(format!("warning: {message}")),
-                None => eprintln!("warning: {message}"),
-            },
-            Reporter::Plain { .. } => eprintln!("warning: {message}"),
-            Reporter::Quiet => {}
-        }
+        self.line(&format!("warning: {message}"));
     }
 
     fn info(&self, message: &str) {
-        match self {
-            Reporter::Bar(bar) => match lock(bar).as_ref() {
-                Some(pb) => pb.println(message),
-                None => eprintln!("{message}"),
-            },
-            Reporter::Plain { .. } => eprintln!("{message}"),
-            Reporter::Quiet => {}
-        }
+        self.line(message);
     }
 
     fn estimated(&self, job: &str, estimate: &cost::TimeEstimate, peak_memory: Option<u64>) {
-        if matches!(self, Reporter::Quiet) {
-            return;
-        }
         let memory = peak_memory
             .map(|m| format!(", peak memory about {}", memory::human(m)))
             .unwrap_or_default();
         let threads = estimate.threads;
-        eprintln!(
+        self.line(&format!(
             "{job}: estimated {} on {threads} thread{}{memory}",
             cost::human(estimate.wall()),
             if threads == 1 { "" } else { "s" }
-        );
+        ));
     }
 
     fn end(&self) {
