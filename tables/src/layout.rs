@@ -81,7 +81,8 @@ pub(crate) struct RawHeader {
     pub texture_frequency: F32,
     pub texture_contrast: F32,
     pub texture_stretch: [F32; 3],
-    pub reserved: [u8; 12],
+    pub edge_tolerance: F32,
+    pub reserved: [u8; 8],
     pub content_hash: [u8; 32],
 }
 
@@ -96,7 +97,7 @@ macro_rules! numbers {
     ($m:ident) => {
         $m!(fov_y_deg viewport_height_px pixel_pitch_m alpha beta samples_per_axis edge_samples
             ambient background eccentricity_deg pooling_sigma_deg masking_exponent view_mask edge_span
-            edge_difference)
+            edge_difference edge_tolerance)
     };
 }
 

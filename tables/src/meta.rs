@@ -174,6 +174,12 @@ pub const REFINEMENT_NONE: u8 = 0;
 /// every model; a (reference, LOD) pair whose per-sample differences still disagree on hit/miss
 /// or span more than `edge_difference` gets all `edge_samples` (see the bake's `render::refine`).
 pub const REFINEMENT_SPEC: u8 = 1;
+/// Refinement rule byte: [`REFINEMENT_SPEC`] with a stopping rule: a (reference, LOD) pair that
+/// goes on past the first stage doubles its points per pixel only while the standard error of
+/// its mean difference, estimated from 8 blocks of its points, exceeds `edge_tolerance` (scaled
+/// by `(r_px / 180)²` for objects of projected radius `r_px` < 180 px), up to `edge_samples`
+/// (see the bake's `render::refine`). The default since 2026-12-17.
+pub const REFINEMENT_CONVERGED: u8 = 2;
 
 /// View mask with all 24 views (bits 0..24, SPEC §1).
 pub const ALL_VIEWS: u32 = (1 << VIEW_COUNT) - 1;
@@ -243,6 +249,9 @@ pub struct Metadata {
     pub edge_samples: u32,
     /// [`REFINEMENT_NONE`] exactly when `edge_samples` is 0, else [`REFINEMENT_SPEC`] (the default).
     pub refinement_rule: u8,
+    /// The stopping rule's tolerance (units of `v`): 0 with [`REFINEMENT_NONE`] and
+    /// [`REFINEMENT_SPEC`], finite > 0 with [`REFINEMENT_CONVERGED`] (the bake's default 0.008).
+    pub edge_tolerance: f32,
     /// The light direction setting (SPEC §1, default headlight); camera and object space directions
     /// finite and not all zero.
     pub light: LightDirection,
@@ -289,6 +298,7 @@ impl Default for Metadata {
             masking_channels: false,
             edge_samples: 256,
             refinement_rule: REFINEMENT_SPEC,
+            edge_tolerance: 0.0,
             light: LightDirection::Headlight,
             ambient: 0.0,
             background: 0.18,
@@ -324,7 +334,11 @@ impl Metadata {
             (positive(self.beta), "beta"),
             (self.samples_per_axis > 0, "samples_per_axis"),
             (
-                matches!(rule, (REFINEMENT_NONE, 0) | (REFINEMENT_SPEC, 1..)),
+                match rule {
+                    (REFINEMENT_NONE, 0) | (REFINEMENT_SPEC, 1..) => self.edge_tolerance == 0.0,
+                    (REFINEMENT_CONVERGED, 1..) => positive(self.edge_tolerance),
+                    _ => false,
+                },
                 "refinement_rule",
             ),
             (light_ok, "light_direction"),

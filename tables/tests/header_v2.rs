@@ -238,12 +238,16 @@ fn invalid_new_fields_are_rejected() {
 #[test]
 fn reserved_bytes_must_be_zero() {
     let b = table(Metadata::default(), false);
-    for at in (74..76).chain(121..124).chain(148..160) {
+    for at in (74..76).chain(121..124).chain(152..160) {
         assert_eq!(
             open_edited(&b, |m| m[at] = 1).unwrap_err(),
             TableError::InvalidLayout,
             "byte {at}"
         );
+    }
+    // The stopping rule's tolerance (148..152) must be zero with rule 1: metadata too.
+    for at in 148..152 {
+        assert!(open_edited(&b, |m| m[at] = 1).is_err(), "byte {at}");
     }
     // The texture's bytes (kind 0: no texture) must be zero too; they are metadata.
     for at in std::iter::once(120).chain(124..148) {

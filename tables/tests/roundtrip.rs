@@ -5,7 +5,7 @@
 use facetlod_tables::{
     write_table, Aggregator, AxisName, LightDirection, Metadata, Shading, Table, TableError,
     TableInput, ViewAggregation, WriteError, ALL_VIEWS, FORMAT_VERSION, HEADER_SIZE,
-    REFINEMENT_NONE, REFINEMENT_SPEC, VIEW_COUNT,
+    REFINEMENT_CONVERGED, REFINEMENT_NONE, REFINEMENT_SPEC, VIEW_COUNT,
 };
 
 /// splitmix64: a tiny seeded generator (no `rand`).
@@ -51,6 +51,7 @@ fn input(nl: usize, no: usize, nc: usize, lods: usize, per_view: bool, seed: u64
             masking_channels: seed % 2 == 1,
             edge_samples: 512,
             refinement_rule: REFINEMENT_SPEC,
+            edge_tolerance: 0.0,
             light: LightDirection::Object([0.25, -1.5, 3.0]),
             ambient: 0.125,
             background: 0.5,
@@ -199,6 +200,10 @@ fn every_new_field_round_trips() {
         ("no refinement", |m| {
             m.edge_samples = 0;
             m.refinement_rule = REFINEMENT_NONE;
+        }),
+        ("stopping rule", |m| {
+            m.refinement_rule = REFINEMENT_CONVERGED;
+            m.edge_tolerance = 0.008;
         }),
         ("headlight", |m| m.light = LightDirection::Headlight),
         ("camera light", |m| {
@@ -469,6 +474,20 @@ fn writer_refuses_invalid_input() {
         invalid("refinement_rule")
     );
     assert_eq!(meta(&|m| m.edge_samples = 0), invalid("refinement_rule"));
+    // The stopping rule's tolerance: 0 exactly without it, finite > 0 with it.
+    assert_eq!(
+        meta(&|m| m.edge_tolerance = 0.008),
+        invalid("refinement_rule")
+    );
+    for x in [0.0, -0.0, -1e-3, f32::NAN, f32::INFINITY] {
+        assert_eq!(
+            meta(&|m| {
+                m.refinement_rule = REFINEMENT_CONVERGED;
+                m.edge_tolerance = x;
+            }),
+            invalid("refinement_rule")
+        );
+    }
     for v in [
         [0.0, 0.0, 0.0],
         [-0.0, 0.0, 0.0],

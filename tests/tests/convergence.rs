@@ -4,10 +4,16 @@
 //! and by more than 0.02 on the Stanford bunny's chain, both on the preview grid. A table that
 //! still moves when the sampler gets better measures the sampler, not the faceting.
 //!
+//! The default sampler stops refining a pixel once its estimate has converged (the stopping
+//! rule, `docs/rendering.md`), so doubling its `S_edge` alone could hide an early stop that
+//! errs. The tests compare it with the sampler made better in both ways at once: twice the
+//! samples and no stopping rule (every discontinuous pair to all of them).
+//!
 //! The demo's table is baked on all 24 views, as a user bakes it. The bunny's is baked on 6 of
 //! them (spread over the sphere) to stay within CI's time: a mean over fewer views averages less
-//! noise away, so that is the stricter check; `FACETLOD_ALL_VIEWS=1` bakes all 24 (measured with
-//! the default `S_edge` = 512 → 1024: demo 0.039, bunny 0.011; the demo on the 6 views: 0.074).
+//! noise away, so that is the stricter check; `FACETLOD_ALL_VIEWS=1` bakes all 24. Measured
+//! (2026-12-17, `S_edge` = 512 with the stopping rule against 1024 without): demo 0.039 (the
+//! same as 512 without the rule), bunny on the 6 views 0.017 (the same).
 
 use facetlod::bake::config::{BakeSettings, Preset};
 use facetlod::bake::{bake_chain, load_chain, ChainSource, LodSource, NoProgress};
@@ -46,20 +52,25 @@ fn largest_change(a: &[u8], b: &[u8]) -> (f32, String) {
     worst
 }
 
-/// Bakes `source` on the preview grid at `S_edge` and `2 · S_edge`; the largest change.
+/// Bakes `source` with `base` (the default sampler) and with `2 · S_edge` samples and no
+/// stopping rule; the largest change.
 fn doubling(source: &ChainSource, base: BakeSettings) -> (f32, String) {
     let chain = load_chain(source, &Default::default()).expect("chain");
-    let bake = |edge_samples: u32| {
-        let s = BakeSettings {
-            edge_samples,
-            ..base.clone()
-        };
-        bake_chain("convergence", &chain, &s, [0; 32], 0, &NoProgress)
+    let bake = |s: &BakeSettings| {
+        bake_chain("convergence", &chain, s, [0; 32], 0, &NoProgress)
             .expect("bake")
             .bytes
     };
-    let n = base.edge_samples;
-    let (a, b) = (bake(n), bake(2 * n));
+    assert!(
+        base.edge_tolerance > 0.0,
+        "the default sampler has a stopping rule"
+    );
+    let better = BakeSettings {
+        edge_samples: 2 * base.edge_samples,
+        edge_tolerance: 0.0,
+        ..base.clone()
+    };
+    let (a, b) = (bake(&base), bake(&better));
     largest_change(&a, &b)
 }
 
@@ -79,7 +90,7 @@ fn preview() -> BakeSettings {
 #[test]
 fn doubling_the_edge_samples_changes_the_demo_preview_table_by_at_most_0_05() {
     let (change, cell) = doubling(&ChainSource::Demo, Preset::Preview.settings());
-    println!("demo preview table, S_edge ×2: largest change {change:.4} at {cell}");
+    println!("demo preview table, S_edge ×2 without the stopping rule: largest change {change:.4} at {cell}");
     assert!(change <= 0.05, "largest change {change} at {cell}");
 }
 
@@ -101,6 +112,6 @@ fn doubling_the_edge_samples_changes_the_bunny_preview_table_by_at_most_0_02() {
         reference: None,
     };
     let (change, cell) = doubling(&source, preview());
-    println!("bunny preview table, S_edge ×2: largest change {change:.4} at {cell}");
+    println!("bunny preview table, S_edge ×2 without the stopping rule: largest change {change:.4} at {cell}");
     assert!(change <= 0.02, "largest change {change} at {cell}");
 }

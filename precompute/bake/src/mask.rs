@@ -714,7 +714,7 @@ pub fn pictures(
         &cam,
         &rs,
         refine::PixelKey::new(view, settings.distance),
-        s.edge_samples,
+        s.edge_sampling(),
     )
     .map_err(render_error("LOD"))?;
     let [r, l] = renders;

@@ -109,6 +109,9 @@ pub enum RenderError {
         /// The ambient term.
         ambient: f32,
     },
+    /// The stopping rule's tolerance is negative or not finite.
+    #[error("render settings: edge tolerance = {0} must be finite and ≥ 0")]
+    EdgeToleranceOutOfRange(f64),
     /// `S_edge` is 0 or more than [`MAX_EDGE_SAMPLES`] where refinement needs it.
     #[error("render settings: edge samples = {samples} must be in 1..={max}")]
     EdgeSamplesOutOfRange {
@@ -218,7 +221,8 @@ impl Default for RenderSettings {
 pub const MAX_SAMPLES_PER_AXIS: u32 = 64;
 
 pub use refine::{
-    DEFAULT_EDGE_SAMPLES, EDGE_DIFFERENCE, EDGE_SPAN, MAX_EDGE_SAMPLES, REFINEMENT_RULE,
+    EdgeSampling, DEFAULT_EDGE_SAMPLES, DEFAULT_EDGE_TOLERANCE, EDGE_DIFFERENCE, EDGE_SPAN,
+    MAX_EDGE_SAMPLES, MAX_EDGE_TOLERANCE, REFINEMENT_RULE,
 };
 
 impl RenderSettings {

@@ -101,6 +101,7 @@ fn refinement_rule(rule: u8) -> &'static str {
     match rule {
         facetlod_tables::REFINEMENT_NONE => "none",
         facetlod_tables::REFINEMENT_SPEC => "progressive edge refinement",
+        facetlod_tables::REFINEMENT_CONVERGED => "progressive edge refinement with a stopping rule",
         _ => "unknown",
     }
 }
@@ -112,10 +113,19 @@ fn sampling_words(m: &Metadata) -> String {
     if m.edge_samples == 0 {
         format!("{s}×{s} base samples per pixel, no edge refinement (rule 0)")
     } else {
+        let stop = if m.edge_tolerance > 0.0 {
+            format!(
+                ", doubled from {} until the standard error of the difference is under {}",
+                (m.edge_samples / 8).clamp(1, 128),
+                m.edge_tolerance
+            )
+        } else {
+            String::new()
+        };
         format!(
             "{s}×{s} base samples per pixel, up to {} per edge pixel (rule {}: {}; edge where the \
-             base samples disagree on hit/miss or span more than {}; all samples where an LOD's \
-             difference to the reference spans more than {} inside the pixel)",
+             base samples disagree on hit/miss or span more than {}; more samples where an LOD's \
+             difference to the reference spans more than {} inside the pixel{stop})",
             m.edge_samples,
             m.refinement_rule,
             refinement_rule(m.refinement_rule),
@@ -216,6 +226,7 @@ pub fn to_json(table: &Table<'_>, file: &std::path::Path) -> serde_json::Value {
             "refinement": refinement_rule(m.refinement_rule),
             "edge_span": short(m.edge_span),
             "edge_difference": short(m.edge_difference),
+            "edge_tolerance": short(m.edge_tolerance),
         },
         "alpha": short(m.alpha),
         "beta": short(m.beta),

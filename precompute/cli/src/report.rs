@@ -615,7 +615,7 @@ fn why(
                 &cam,
                 &rs,
                 refine::PixelKey::new(k, f64::from(d)),
-                s.edge_samples,
+                s.edge_sampling(),
             )?;
             let [r_ref, r_lod] = pair;
             let (w, hh) = (r_ref.value.width(), r_ref.value.height());

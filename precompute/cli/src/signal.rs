@@ -288,7 +288,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
         &cam,
         &rs,
         refine::PixelKey::new(a.view, a.distance),
-        s.edge_samples,
+        s.edge_sampling(),
     )
     .map_err(|e| anyhow::anyhow!("rendering the edge pixels: {e}"))?;
     let [r_ref, r_lod] = pair;

@@ -355,7 +355,8 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
         "format version 2",
         "light headlight",
         "background 0.18",
-        "2×2 base samples per pixel, up to 512 per edge pixel (rule 1",
+        "2×2 base samples per pixel, up to 512 per edge pixel (rule 2",
+        "until the standard error of the difference is under 0.008",
         "pooling σ = 0.3°",
         "3 of 24: 0, 8, 16 rendered",
     ] {
@@ -368,7 +369,8 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     assert_eq!(v["format_version"].as_u64(), Some(2));
     assert_eq!(v["light"]["kind"].as_str(), Some("headlight"));
     assert_eq!(v["sampling"]["edge_samples"].as_u64(), Some(512));
-    assert_eq!(v["sampling"]["refinement_rule"].as_u64(), Some(1));
+    assert_eq!(v["sampling"]["refinement_rule"].as_u64(), Some(2));
+    assert_eq!(v["sampling"]["edge_tolerance"].as_f64(), Some(0.008));
     assert_eq!(v["background"].as_f64(), Some(0.18));
     assert_eq!(v["views_rendered"], serde_json::json!([0, 8, 16]));
 

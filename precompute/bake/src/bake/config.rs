@@ -120,6 +120,7 @@ impl Preset {
             viewport_height: 1080,
             samples: 2,
             edge_samples: crate::render::DEFAULT_EDGE_SAMPLES,
+            edge_tolerance: crate::render::DEFAULT_EDGE_TOLERANCE,
             shading: Shading::Phong,
             light: LightSetting::Headlight,
             ambient: 0.0,
@@ -314,6 +315,10 @@ pub struct RawRender {
     /// Samples of each refined edge pixel, 0 = no refinement [render.edge_samples].
     #[cfg_attr(feature = "clap", arg(long, value_name = "N"))]
     pub edge_samples: Option<i64>,
+    /// Stopping tolerance of the edge refinement, in units of v (0 = every discontinuous
+    /// (reference, LOD) pair to all edge samples) [render.edge_tolerance].
+    #[cfg_attr(feature = "clap", arg(long, value_name = "V"))]
+    pub edge_tolerance: Option<f64>,
     /// Shading model [render.shading].
     #[cfg_attr(feature = "clap", arg(long, value_parser = flags::names::<Shading>(Shading::NAMES)))]
     pub shading: Option<Shading>,
@@ -577,6 +582,16 @@ impl RawConfig {
             }
             s.edge_samples = v as u32;
         }
+        if let Some(v) = r.edge_tolerance {
+            let max = crate::render::MAX_EDGE_TOLERANCE;
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(invalid(
+                    "render.edge_tolerance",
+                    format!("{v} is outside 0..={max} (stopping tolerance of the edge refinement)"),
+                ));
+            }
+            s.edge_tolerance = v;
+        }
         if let Some(v) = r.shading {
             s.shading = v;
         }
@@ -763,6 +778,8 @@ pub struct BakeSettings {
     pub samples: u32,
     /// Samples of each refined edge pixel (SPEC §1 `S_edge`; 0 = no refinement).
     pub edge_samples: u32,
+    /// Stopping tolerance of the edge refinement (units of `v`; 0 = no stopping rule).
+    pub edge_tolerance: f64,
     /// Shading model.
     pub shading: Shading,
     /// Light direction.
@@ -815,6 +832,14 @@ impl BakeSettings {
     }
 
     /// The render settings of a bake.
+    /// The edge refinement's sampling ([`crate::render::EdgeSampling`]).
+    pub fn edge_sampling(&self) -> crate::render::EdgeSampling {
+        crate::render::EdgeSampling {
+            samples: self.edge_samples,
+            tolerance: self.edge_tolerance,
+        }
+    }
+
     pub fn render_settings(&self) -> RenderSettings {
         use crate::render::Light;
         let f = |v: [f64; 3]| v.map(|c| c as f32);
@@ -858,8 +883,15 @@ impl BakeSettings {
             edge_samples: self.edge_samples,
             refinement_rule: if self.edge_samples == 0 {
                 facetlod_tables::REFINEMENT_NONE
+            } else if self.edge_tolerance == 0.0 {
+                facetlod_tables::REFINEMENT_SPEC
             } else {
                 crate::render::REFINEMENT_RULE
+            },
+            edge_tolerance: if self.edge_samples == 0 {
+                0.0
+            } else {
+                self.edge_tolerance as f32
             },
             light: match self.light {
                 LightSetting::Headlight => L::Headlight,
@@ -899,6 +931,7 @@ impl BakeSettings {
             viewport_height: m.viewport_height_px,
             samples: m.samples_per_axis,
             edge_samples: m.edge_samples,
+            edge_tolerance: dec(m.edge_tolerance),
             shading: m.shading,
             light: match m.light {
                 L::Headlight => LightSetting::Headlight,
@@ -971,6 +1004,7 @@ impl BakeSettings {
                 viewport_height: Some(i64::from(self.viewport_height)),
                 samples: Some(i64::from(self.samples)),
                 edge_samples: Some(i64::from(self.edge_samples)),
+                edge_tolerance: Some(self.edge_tolerance),
                 shading: Some(self.shading),
                 light_direction: Some(self.light.to_string()),
                 ambient: Some(self.ambient),

@@ -10,7 +10,7 @@
 //!   view and pixel of radius, depends on the model (a cylinder's silhouette is a quarter of a
 //!   bunny's ears and folds); the bake measures it on a small window first
 //!   (`GridBake::probe_refinement`, a few views, well under a second), and
-//!   [`DEFAULT_REFINE_RAYS_PER_RADIUS`] stands in without a probe;
+//!   [`DEFAULT_REFINE_RATE`] stands in without a probe;
 //! * the metric: per compared LOD one forward FFT and `c` cells, a forward transform costing a
 //!   multiple of `P·log₂P` for the padded transform of `P = P_w·P_h` pixels ([`FORWARD_NS`]),
 //!   a cell the same for its CSF multiply and inverse transform ([`CELL_FFT_NS`]) plus a
@@ -61,10 +61,40 @@ const CHANNEL_MAP_NS: f64 = 30.6;
 /// Per-channel masking: the channel bank, per cell and camera distance.
 const CHANNEL_BANK_NS: f64 = 12.5;
 
-/// Refinement rays per view and pixel of projected radius without a probe: the shared
-/// bunny's (about 49 edge pixels per pixel of radius, three quarters of them to all 512
-/// points for the reference and 2.5 of its 4 LODs: ≈ 60,000 rays).
-pub const DEFAULT_REFINE_RAYS_PER_RADIUS: f64 = 60_000.0;
+/// Refinement rays per view and pixel of projected radius without a probe, for the shared
+/// bunny's chain: about 49 edge pixels per pixel of radius, three quarters of them to all 512
+/// points for the reference and 2.5 of its 4 LODs without the stopping rule (≈ 60,000 rays),
+/// about a third of that with it at its full tolerance.
+pub const DEFAULT_REFINE_RATE: RefineRate = RefineRate {
+    converged: 20_000.0,
+    exhaustive: 60_000.0,
+};
+
+/// Refinement rays per view and pixel of projected radius: with the stopping rule's full
+/// tolerance (objects of projected radius ≥ 180 px) and with none (the tolerance shrinks as
+/// `(r_px / 180)²` below, [`crate::render::EdgeSampling::tolerance_at`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineRate {
+    /// With the full tolerance.
+    pub converged: f64,
+    /// Without the stopping rule.
+    pub exhaustive: f64,
+}
+
+impl RefineRate {
+    /// No refinement rays.
+    pub const ZERO: RefineRate = RefineRate {
+        converged: 0.0,
+        exhaustive: 0.0,
+    };
+
+    /// The rate for an object of projected radius `r_px`, between the two as the tolerance.
+    pub fn at(&self, r_px: f64) -> f64 {
+        let s = (r_px / crate::render::refine::CONVERGED_RADIUS_PX).min(1.0);
+        let t = s * s;
+        (self.exhaustive + (self.converged - self.exhaustive) * t).max(0.0)
+    }
+}
 
 /// Share of the threads' time the grid loop keeps busy (measured: 1.9 of 2 threads).
 const EFFICIENCY: f64 = 0.95;
@@ -99,7 +129,7 @@ pub struct TimeEstimate {
     /// Threads it was estimated for.
     pub threads: usize,
     /// Refinement rays per view and pixel of radius used (probed or the default).
-    pub refine_rays_per_radius: f64,
+    pub refine_rate: RefineRate,
 }
 
 impl TimeEstimate {
@@ -125,23 +155,28 @@ fn fft_units(pw: usize, ph: usize) -> f64 {
 
 /// The estimate for `s`'s grid with `models` renders per view (the reference and the LODs
 /// rendered), `compared` LODs compared with the reference per view, on `threads` threads;
-/// `refine_rays_per_radius` from a probe or [`DEFAULT_REFINE_RAYS_PER_RADIUS`].
+/// `rate` from a probe or [`DEFAULT_REFINE_RATE`].
 pub fn estimate(
     s: &BakeSettings,
     models: usize,
     compared: usize,
     threads: usize,
-    refine_rays_per_radius: f64,
+    rate: RefineRate,
 ) -> TimeEstimate {
     let proj = s.projection();
     let cells = s.cells();
     let c = cells.len() as f64;
     let views = s.views.len() as f64;
     let spp = f64::from(s.samples) * f64::from(s.samples);
-    let per_radius = if s.edge_samples == 0 {
-        0.0
+    let rate = if s.edge_samples == 0 {
+        RefineRate::ZERO
+    } else if s.edge_tolerance == 0.0 {
+        RefineRate {
+            converged: rate.exhaustive,
+            ..rate
+        }
     } else {
-        refine_rays_per_radius.max(0.0)
+        rate
     };
     let channels = s.masking && s.masking_channels;
     let distances = s
@@ -154,7 +189,7 @@ pub fn estimate(
             // The edge pixels cannot outnumber the window's pixels (each costs at most
             // S_edge points for every model).
             let cap = views * (n * n) as f64 * models as f64 * f64::from(s.edge_samples);
-            let refine_rays = (views * per_radius * r_px).min(cap);
+            let refine_rays = (views * rate.at(r_px) * r_px).min(cap);
             let (pw, ph) = SignalPlan::padded_size_for(n, n, &cells).unwrap_or((n, n));
             let u = fft_units(pw, ph);
             let plain_cell = CELL_FFT_NS * u + CELL_PIXEL_NS * (n * n) as f64;
@@ -192,7 +227,7 @@ pub fn estimate(
     TimeEstimate {
         distances,
         threads: threads.max(1),
-        refine_rays_per_radius: per_radius,
+        refine_rate: rate,
     }
 }
 
@@ -220,31 +255,42 @@ mod tests {
     #[test]
     fn the_estimate_counts_the_work_of_the_settings() {
         let s = Preset::Preview.settings();
-        let e = estimate(&s, 5, 4, 2, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        let e = estimate(&s, 5, 4, 2, DEFAULT_REFINE_RATE);
         assert_eq!(e.distances.len(), s.camera_distances.len());
         // Base rays: the bake's own count (the demo's preview bake reports 88.5 M base rays:
         // 246.4 M rays in all, 157.9 M of them refining).
         let base: f64 = e.distances.iter().map(|d| d.base_rays).sum();
         assert!((base / 88.5e6 - 1.0).abs() < 2e-3, "{base}");
-        // The refinement scales with the projected radius: D = 2's share against D = 4's is
-        // r_px(2)/r_px(4) = sqrt(15/3).
+        // The refinement scales with the projected radius r_px = 180 / tan 30° / sqrt(D² − 1)
+        // times the rate at it: D = 2 (r_px = 180) gets the converged rate, D = 4 (r_px = 80.5)
+        // one 1 − (80.5 / 180)² of the way to the exhaustive one.
         let ratio = e.distances[0].refine_rays / e.distances[1].refine_rays;
+        let f = 180.0 / (30f64).to_radians().tan();
+        let (r2, r4) = (f / 3f64.sqrt(), f / 15f64.sqrt());
+        let at4 = 60_000.0 - 40_000.0 * (r4 / 180.0).powi(2);
+        let expected = 20_000.0 * r2 / (at4 * r4);
+        assert!((ratio - expected).abs() < 1e-9, "{ratio} vs {expected}");
+        // Without the stopping rule, the exhaustive rate at every radius: sqrt(15/3).
+        let mut exhaustive = s.clone();
+        exhaustive.edge_tolerance = 0.0;
+        let x = estimate(&exhaustive, 5, 4, 2, DEFAULT_REFINE_RATE);
+        let ratio = x.distances[0].refine_rays / x.distances[1].refine_rays;
         assert!((ratio - 5f64.sqrt()).abs() < 1e-9, "{ratio}");
         // Twice the threads, about half the wall time; no refinement, less time.
-        let one = estimate(&s, 5, 4, 1, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        let one = estimate(&s, 5, 4, 1, DEFAULT_REFINE_RATE);
         let r = one.wall().as_secs_f64() / e.wall().as_secs_f64();
         assert!((1.8..2.0).contains(&r), "{r}");
         let mut plain = s.clone();
         plain.edge_samples = 0;
-        let p = estimate(&plain, 5, 4, 2, DEFAULT_REFINE_RAYS_PER_RADIUS);
+        let p = estimate(&plain, 5, 4, 2, DEFAULT_REFINE_RATE);
         assert!(p.distances.iter().all(|d| d.refine_rays == 0.0));
         assert!(p.wall() < e.wall());
         // Masking costs more metric time; per-channel masking much more.
         let mut masked = s.clone();
         masked.masking = true;
-        let m = estimate(&masked, 5, 4, 2, 0.0);
+        let m = estimate(&masked, 5, 4, 2, RefineRate::ZERO);
         masked.masking_channels = true;
-        let ch = estimate(&masked, 5, 4, 2, 0.0);
+        let ch = estimate(&masked, 5, 4, 2, RefineRate::ZERO);
         let metric = |e: &TimeEstimate| e.distances.iter().map(|d| d.cpu[2]).sum::<f64>();
         assert!(metric(&m) > metric(&p) && metric(&ch) > 5.0 * metric(&m));
     }

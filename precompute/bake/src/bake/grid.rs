@@ -148,6 +148,7 @@ type ViewResults = Vec<Result<Vec<f64>, BakeError>>;
 
 /// The renders of a chunk of views: `renders[v * per_view + m]` is model `m`
 /// ([`Renderers::render`]) of view `chunk[v]`, seen by `cams[v]`.
+#[derive(Clone)]
 struct ChunkRenders {
     cams: Vec<Camera>,
     renders: Vec<Render>,
@@ -239,16 +240,16 @@ impl<'a> GridBake<'a> {
     /// [`PROBE_ABOVE`], from this chain's refinement on a small window, else from the default
     /// density of refinement rays.
     fn estimate(&self) -> Result<TimeEstimate, BakeError> {
-        let with = |per_radius: f64| {
+        let with = |rate: cost::RefineRate| {
             cost::estimate(
                 self.s,
                 self.renderers.per_view(),
                 self.renderers.rendered.len(),
                 rayon::current_num_threads(),
-                per_radius,
+                rate,
             )
         };
-        let prior = with(cost::DEFAULT_REFINE_RAYS_PER_RADIUS);
+        let prior = with(cost::DEFAULT_REFINE_RATE);
         if !self.probe || prior.wall() < PROBE_ABOVE {
             return Ok(prior);
         }
@@ -259,9 +260,9 @@ impl<'a> GridBake<'a> {
     /// at a distance where the bounding sphere is [`PROBE_RADIUS_PX`] pixels in radius, from
     /// [`PROBE_VIEWS`] views spread over the settings' (a small share of a bake's time: a few
     /// thousand edge pixels).
-    fn probe_refinement(&self) -> Result<f64, BakeError> {
+    fn probe_refinement(&self) -> Result<cost::RefineRate, BakeError> {
         if self.s.edge_samples == 0 || self.s.views.is_empty() {
-            return Ok(0.0);
+            return Ok(cost::RefineRate::ZERO);
         }
         let dist = (self.proj.focal_px() / PROBE_RADIUS_PX).hypot(1.0);
         let r_px = self.proj.projected_radius_px(dist);
@@ -269,10 +270,30 @@ impl<'a> GridBake<'a> {
         let views: Vec<usize> = (0..k)
             .map(|i| self.s.views[i * self.s.views.len() / k])
             .collect();
-        let mut renders = self.render_chunk(&views, dist)?;
-        let mut stats = refine::Refinement::default();
-        self.refine_chunk(&views, dist, &mut renders, &mut stats)?;
-        Ok(stats.rays as f64 / (k as f64 * r_px))
+        let renders = self.render_chunk(&views, dist)?;
+        // Once with the stopping rule's tolerance as large windows apply it (at 32 px the
+        // rule scales it down), once without the rule (as the smallest windows nearly are).
+        let rate = |tolerance: f64| -> Result<f64, BakeError> {
+            let mut renders = renders.clone();
+            let mut stats = refine::Refinement::default();
+            let sampling = refine::EdgeSampling {
+                tolerance,
+                ..self.s.edge_sampling()
+            };
+            self.refine_chunk(&views, dist, sampling, &mut renders, &mut stats)?;
+            Ok(stats.rays as f64 / (k as f64 * r_px))
+        };
+        let full = self.s.edge_tolerance * (refine::CONVERGED_RADIUS_PX / r_px).max(1.0).powi(2);
+        let exhaustive = rate(0.0)?;
+        let converged = if self.s.edge_tolerance > 0.0 {
+            rate(full)?
+        } else {
+            exhaustive
+        };
+        Ok(cost::RefineRate {
+            converged,
+            exhaustive,
+        })
     }
 
     /// Runs every camera distance, reporting the estimate and the progress (in estimated
@@ -343,7 +364,9 @@ impl<'a> GridBake<'a> {
             stats.render += t.elapsed();
             stats.rays += renders.renders.iter().map(|r| r.rays).sum::<u64>();
             let t = Instant::now();
-            let patches = self.refine_chunk(chunk, dist, &mut renders, &mut stats.refinement)?;
+            let sampling = self.s.edge_sampling();
+            let patches =
+                self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
             stats.refine += t.elapsed();
             let t = Instant::now();
             let chunk_results = self.compare_chunk(&plan, dist, &renders, &patches);
@@ -427,6 +450,7 @@ impl<'a> GridBake<'a> {
         &self,
         chunk: &[usize],
         dist: f64,
+        sampling: refine::EdgeSampling,
         renders: &mut ChunkRenders,
         stats: &mut refine::Refinement,
     ) -> Result<Vec<refine::ChainRefinement>, BakeError> {
@@ -443,7 +467,7 @@ impl<'a> GridBake<'a> {
                     &cams[v],
                     &self.rs,
                     refine::PixelKey::new(chunk[v], dist),
-                    self.s.edge_samples,
+                    sampling,
                 )
                 .map_err(|e| render_error(self.name, e))
             })
@@ -586,8 +610,8 @@ mod tests {
         let renderers = Renderers::new(&chain).unwrap();
         let reference = chain.reference().unwrap();
         let grid = GridBake::new("demo", &chain, reference, &s, &renderers, &NoProgress);
-        let rho = grid.probe_refinement().unwrap();
-        let e = cost::estimate(&s, renderers.per_view(), renderers.rendered.len(), 1, rho);
+        let rate = grid.probe_refinement().unwrap();
+        let e = cost::estimate(&s, renderers.per_view(), renderers.rendered.len(), 1, rate);
         let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
         let measured = grid.run().unwrap().stats.refinement.rays as f64;
         // The estimate scales the probe's rays per pixel of radius by the projected radius; on

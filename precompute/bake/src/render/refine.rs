@@ -37,15 +37,25 @@ use crate::camera::Camera;
 pub const DEFAULT_EDGE_SAMPLES: u32 = 512;
 /// Largest `S_edge` accepted.
 pub const MAX_EDGE_SAMPLES: u32 = 4096;
-/// Version of the edge rule recorded in table headers: 0 = no refinement, 1 = SPEC §1's edge
-/// pixels refined progressively as [`refine_chain`] describes.
-pub const REFINEMENT_RULE: u8 = 1;
+/// Version of the edge rule recorded in table headers with the default stopping rule: 0 = no
+/// refinement, 1 = SPEC §1's edge pixels refined progressively as [`refine_chain`] describes,
+/// every discontinuous pair to all points (tolerance 0), 2 = the same with the stopping rule.
+pub const REFINEMENT_RULE: u8 = 2;
 /// Edge rule: a pixel whose base sample values span more than this is an edge pixel (SPEC §1).
 pub const EDGE_SPAN: f32 = 0.05;
 /// Second stage of the refinement: an (LOD, reference) pair goes on to all `S_edge` points in
 /// a pixel where their per-sample differences span more than this (SPEC §1 uses the same
 /// 0.025 for pixel differences in its rule).
 pub const EDGE_DIFFERENCE: f32 = 0.025;
+/// Default tolerance of the stopping rule ([`EdgeSampling::tolerance`]): a (reference, LOD)
+/// pair whose difference is discontinuous in a pixel stops doubling its points once the standard
+/// error of its mean difference, estimated from [`BLOCKS`] blocks of its points, is at most this
+/// (in units of `v`, scaled down for small objects by [`EdgeSampling::tolerance_at`]).
+pub const DEFAULT_EDGE_TOLERANCE: f64 = 0.008;
+/// Largest stopping tolerance accepted.
+pub const MAX_EDGE_TOLERANCE: f64 = 1.0;
+/// Projected radius (pixels) from which the stopping rule uses all of its tolerance.
+pub const CONVERGED_RADIUS_PX: f64 = 180.0;
 
 /// The seed of one (view, camera distance) of a bake: every pixel's scramble is a hash of it
 /// and the pixel, so the reference and every LOD get the same points, and the bake,
@@ -440,12 +450,16 @@ pub fn refine_chain(
     camera: &Camera,
     settings: &RenderSettings,
     key: PixelKey,
-    samples: u32,
+    sampling: EdgeSampling,
 ) -> Result<ChainRefinement, RenderError> {
+    let samples = sampling.samples;
     if samples == 0 || renders.is_empty() {
         return Ok(ChainRefinement::default());
     }
     check_samples(samples)?;
+    if !(sampling.tolerance.is_finite() && sampling.tolerance >= 0.0) {
+        return Err(RenderError::EdgeToleranceOutOfRange(sampling.tolerance));
+    }
     if renderers.len() != renders.len() {
         return Err(RenderError::RendererCountMismatch {
             renderers: renderers.len(),
@@ -469,71 +483,68 @@ pub fn refine_chain(
     let ctx = &frames[0];
     let models = renders.len();
     let n = ctx.window.max(1);
-    // Per edge pixel q and model m, at `q * models + m`: the first stage's sums, the second's,
-    // and whether m went on to all points.
+    // Per edge pixel q and model m, at `q * models + m`: the model's samples, their count,
+    // and the reference's samples over that count.
     let slots = pixels.len() * models;
-    let mut stage1 = vec![PixelSamples::default(); slots];
-    let mut stage2 = vec![PixelSamples::default(); slots];
-    let mut full = vec![false; slots];
+    let mut total = vec![PixelSamples::default(); slots];
+    let mut count = vec![0u32; slots];
+    let mut reference_at = vec![PixelSamples::default(); slots];
     let chunk = PIXELS_PER_TASK * models;
+    let stages = (first, samples, sampling.tolerance_at(camera));
     pixels
         .par_chunks(PIXELS_PER_TASK)
-        .zip(stage1.par_chunks_mut(chunk))
-        .zip(stage2.par_chunks_mut(chunk))
-        .zip(full.par_chunks_mut(chunk))
+        .zip(total.par_chunks_mut(chunk))
+        .zip(count.par_chunks_mut(chunk))
+        .zip(reference_at.par_chunks_mut(chunk))
         // One scratch per rayon worker, reused from pixel to pixel.
         .for_each_init(
-            || ChainScratch::new(models, first),
-            |scratch, (((ps, s1), s2), f)| {
-                let per_pixel = s1
+            || ChainScratch::new(models, samples),
+            |scratch, (((ps, t), c), r)| {
+                let per_pixel = t
                     .chunks_mut(models)
-                    .zip(s2.chunks_mut(models))
-                    .zip(f.chunks_mut(models));
-                for (&p, ((s1, s2), f)) in ps.iter().zip(per_pixel) {
+                    .zip(c.chunks_mut(models))
+                    .zip(r.chunks_mut(models));
+                for (&p, ((total, count), reference_at)) in ps.iter().zip(per_pixel) {
                     let ij = (p as usize % n, p as usize / n);
-                    let out = PixelOut { s1, s2, full: f };
-                    chain_pixel(renderers, ctx, key, ij, (first, samples), scratch, out);
+                    let out = PixelOut {
+                        total,
+                        count,
+                        reference_at,
+                    };
+                    chain_pixel(renderers, ctx, key, ij, stages, scratch, out);
                 }
             },
         );
-    let mut rays = pixels.len() as u64 * u64::from(first) * models as u64;
-    rays += full.iter().filter(|&&f| f).count() as u64 * u64::from(samples - first);
-    // The reference's first-stage estimate where it went on but an LOD did not: that LOD is
-    // compared with the same points as its own estimate.
-    let inv_first = 1.0 / f64::from(first);
+    let rays = count.iter().map(|&c| u64::from(c)).sum();
+    // The reference's estimate over an LOD's points where the reference went on further for
+    // another LOD: that LOD is compared with the same points as its own estimate.
     let mut patches = vec![Vec::new(); models];
     for (m, patch) in patches.iter_mut().enumerate().skip(1) {
         for (q, &p) in pixels.iter().enumerate() {
-            if full[q * models] && !full[q * models + m] {
-                let t = &stage1[q * models];
+            let (r, l) = (q * models, q * models + m);
+            if count[r] > count[l] {
+                let t = &reference_at[l];
+                let inv = 1.0 / f64::from(count[l]);
                 patch.push(Patch {
                     pixel: p,
-                    value: (t.sum * inv_first) as f32,
-                    coverage: (f64::from(t.hits) * inv_first) as f32,
+                    value: (t.sum * inv) as f32,
+                    coverage: (f64::from(t.hits) * inv) as f32,
                 });
             }
         }
     }
-    // Each model's estimate: all points where it went on, else the first stage's.
+    // Each model's estimate over its own points.
     for (q, &p) in pixels.iter().enumerate() {
         for (m, render) in renders.iter_mut().enumerate() {
             let i = q * models + m;
-            let (sum, hits, count) = if full[i] {
-                let (a, b) = (&stage1[i], &stage2[i]);
-                (a.sum + b.sum, a.hits + b.hits, samples)
-            } else {
-                (stage1[i].sum, stage1[i].hits, first)
-            };
-            let inv = 1.0 / f64::from(count);
-            render.value.data_mut()[p as usize] = (sum * inv) as f32;
-            render.coverage.data_mut()[p as usize] = (f64::from(hits) * inv) as f32;
+            let inv = 1.0 / f64::from(count[i].max(1));
+            render.value.data_mut()[p as usize] = (total[i].sum * inv) as f32;
+            render.coverage.data_mut()[p as usize] = (f64::from(total[i].hits) * inv) as f32;
         }
     }
-    let full_pixels = if samples > first {
-        (0..pixels.len()).filter(|&q| full[q * models]).count()
-    } else {
-        pixels.len()
-    };
+    let full_pixels = (0..pixels.len())
+        .filter(|&q| count[q * models] >= samples)
+        .count();
     Ok(ChainRefinement {
         stats: Refinement {
             pixels: pixels.len() as u64,
@@ -545,124 +556,216 @@ pub fn refine_chain(
 }
 
 /// Per-worker buffers of [`refine_chain`]: each model's candidate triangles of the current
-/// pixel (gathered once, for both stages) and its first-stage samples (`first` per model).
+/// pixel (gathered once, for every stage) and its samples (`stride` = `S_edge` per model).
 struct ChainScratch {
     candidates: Vec<Vec<packet::Candidate>>,
     gathered: Vec<bool>,
     values: Vec<f32>,
     hits: Vec<bool>,
-    first: usize,
+    /// Per model: still going on to the next stage.
+    active: Vec<bool>,
+    stride: usize,
 }
 
 impl ChainScratch {
-    fn new(models: usize, first: u32) -> Self {
-        let first = first as usize;
+    fn new(models: usize, samples: u32) -> Self {
+        let stride = samples as usize;
         Self {
             candidates: vec![Vec::new(); models],
             gathered: vec![false; models],
-            values: vec![0.0; models * first],
-            hits: vec![false; models * first],
-            first,
+            values: vec![0.0; models * stride],
+            hits: vec![false; models * stride],
+            active: vec![false; models],
+            stride,
         }
     }
 
-    /// Model m's first-stage samples.
-    fn kept(&self, m: usize) -> (&[f32], &[bool]) {
-        let r = m * self.first..(m + 1) * self.first;
+    /// Model m's first `n` samples.
+    fn kept(&self, m: usize, n: usize) -> (&[f32], &[bool]) {
+        let r = m * self.stride..m * self.stride + n;
         (&self.values[r.clone()], &self.hits[r])
     }
 }
 
 /// One edge pixel's results in [`refine_chain`], one slot per model.
 struct PixelOut<'a> {
-    s1: &'a mut [PixelSamples],
-    s2: &'a mut [PixelSamples],
-    full: &'a mut [bool],
+    /// The model's samples, over its first `count` points.
+    total: &'a mut [PixelSamples],
+    /// Points traced for the model.
+    count: &'a mut [u32],
+    /// The reference's samples over the model's `count` points (what the model is compared
+    /// with where the reference went on further for another LOD).
+    reference_at: &'a mut [PixelSamples],
 }
 
-/// Both stages of edge pixel `(i, j)` for every model ([`refine_chain`]'s steps 1 and 2, with
+/// Blocks of a stage's points in the stopping rule.
+const BLOCKS: usize = 8;
+
+/// Whether a pair's difference has converged over its `n` points: the standard error of the
+/// mean difference `v_ref − v_lod`, estimated from the spread of its means over [`BLOCKS`]
+/// consecutive blocks of `n / BLOCKS` points (each block a (0, m, 2)-net of the scrambled
+/// sequence when `n` is a power of two), is at most `tolerance`. The blocks of a
+/// net are stratified together, so the estimate over all `n` points errs less than this.
+fn converged(reference: &[f32], lod: &[f32], tolerance: f64) -> bool {
+    let n = reference.len().min(lod.len());
+    let size = n / BLOCKS;
+    if size == 0 || tolerance <= 0.0 {
+        return false;
+    }
+    let mut means = [0.0f64; BLOCKS];
+    for (b, mean) in means.iter_mut().enumerate() {
+        let r = b * size..(b + 1) * size;
+        let d: f64 = reference[r.clone()]
+            .iter()
+            .zip(&lod[r])
+            .map(|(&a, &b)| f64::from(a) - f64::from(b))
+            .sum();
+        *mean = d / size as f64;
+    }
+    let mean = means.iter().sum::<f64>() / BLOCKS as f64;
+    let var =
+        means.iter().map(|m| (m - mean) * (m - mean)).sum::<f64>() / (BLOCKS * (BLOCKS - 1)) as f64;
+    var <= tolerance * tolerance
+}
+
+/// How [`refine_chain`] samples edge pixels: `S_edge` and the stopping rule's tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeSampling {
+    /// `S_edge`: the most points of an edge pixel (0: no refinement).
+    pub samples: u32,
+    /// The stopping rule's tolerance (units of `v`) for an object of projected radius at least
+    /// [`CONVERGED_RADIUS_PX`]; 0 takes every discontinuous pair to all `samples`
+    /// (rule 1, [`facetlod_tables::REFINEMENT_SPEC`]).
+    pub tolerance: f64,
+}
+
+impl EdgeSampling {
+    /// `samples` points with the default stopping rule ([`DEFAULT_EDGE_TOLERANCE`]).
+    pub fn new(samples: u32) -> Self {
+        Self {
+            samples,
+            tolerance: DEFAULT_EDGE_TOLERANCE,
+        }
+    }
+
+    /// `samples` points, every discontinuous pair to all of them (no stopping rule).
+    pub fn exhaustive(samples: u32) -> Self {
+        Self {
+            samples,
+            tolerance: 0.0,
+        }
+    }
+
+    /// The stopping rule's tolerance at `camera`: [`Self::tolerance`] for an object of
+    /// projected radius `r_px` ≥ [`CONVERGED_RADIUS_PX`], scaled by `(r_px / 180)²` below. A
+    /// small object's faceting signal is a few pixels, each of which weighs in the pooled
+    /// response, so their error must be smaller (measured: `docs/rendering.md`, "Stopping
+    /// rule").
+    pub fn tolerance_at(&self, camera: &Camera) -> f64 {
+        let d2 = camera.distance_radii * camera.distance_radii - 1.0;
+        let r_px = camera.focal / d2.max(f64::MIN_POSITIVE).sqrt();
+        let s = (r_px / CONVERGED_RADIUS_PX).min(1.0);
+        self.tolerance * s * s
+    }
+}
+
+/// Every stage of edge pixel `(i, j)` for every model ([`refine_chain`]'s steps 1 and 2, with
 /// `(first, samples)` points): the pixel's candidates are gathered once per model and serve
-/// both stages, and each packet of points is built once and traced for every model that needs
+/// every stage, and each packet of points is built once and traced for every model that needs
 /// it. Each model's sums run in sample order, as with one model at a time.
 fn chain_pixel(
     renderers: &[&Renderer],
     ctx: &Frame,
     key: PixelKey,
     (i, j): (usize, usize),
-    (first, samples): (u32, u32),
+    (first, samples, tolerance): (u32, u32, f64),
     scratch: &mut ChainScratch,
     out: PixelOut<'_>,
 ) {
     let points = PixelPoints::new(ctx, key, (i, j));
     let frustum = ctx.pixel_frustum(points.px, points.py);
-    let ChainScratch {
-        candidates,
-        gathered,
-        values,
-        hits,
-        ..
-    } = &mut *scratch;
-    for ((r, c), g) in renderers
-        .iter()
-        .zip(candidates.iter_mut())
-        .zip(gathered.iter_mut())
     {
-        *g = packet::pixel_triangles(r, &frustum, c);
+        let ChainScratch {
+            candidates,
+            gathered,
+            ..
+        } = &mut *scratch;
+        for ((r, c), g) in renderers
+            .iter()
+            .zip(candidates.iter_mut())
+            .zip(gathered.iter_mut())
+        {
+            *g = packet::pixel_triangles(r, &frustum, c);
+        }
     }
+    scratch.active.fill(true);
     let mut hit_buf = [Hit::MISS; packet::LANES];
-    let f = first as usize;
-    let mut k = 0u32;
-    while k < first {
-        let lanes = ((first - k) as usize).min(packet::LANES);
-        let rays = points.packet(ctx, k, lanes);
-        for (m, r) in renderers.iter().enumerate() {
-            let base = m * f + k as usize;
-            let (vs, hs) = (
-                &mut values[base..base + lanes],
-                &mut hits[base..base + lanes],
-            );
-            let acc = &mut out.s1[m];
-            r.shade_packet(
-                ctx,
-                &candidates[m],
-                gathered[m],
-                &rays,
-                lanes,
-                &mut hit_buf,
-                |l, v, h| {
-                    acc.add(v, h);
-                    (vs[l], hs[l]) = (v, h);
-                },
-            );
-        }
-        k += lanes as u32;
-    }
-    if samples <= first {
-        return;
-    }
-    for m in 1..renderers.len() {
-        if difference_is_discontinuous(scratch.kept(0), scratch.kept(m)) {
-            out.full[m] = true;
-            out.full[0] = true;
-        }
-    }
-    if !out.full[0] {
-        return;
-    }
-    let mut k = first;
-    while k < samples {
-        let lanes = ((samples - k) as usize).min(packet::LANES);
-        let rays = points.packet(ctx, k, lanes);
-        for (m, r) in renderers.iter().enumerate() {
-            if out.full[m] {
-                let acc = &mut out.s2[m];
-                let (c, g) = (&scratch.candidates[m], scratch.gathered[m]);
-                r.shade_packet(ctx, c, g, &rays, lanes, &mut hit_buf, |_, v, h| {
-                    acc.add(v, h)
-                });
+    let models = renderers.len();
+    let stride = scratch.stride;
+    // Stage 1 for every model, then stages that double the points of the pairs still going on.
+    let (mut n, mut next) = (0u32, first);
+    loop {
+        let ChainScratch {
+            candidates,
+            gathered,
+            values,
+            hits,
+            active,
+            ..
+        } = &mut *scratch;
+        let mut k = n;
+        while k < next {
+            let lanes = ((next - k) as usize).min(packet::LANES);
+            let rays = points.packet(ctx, k, lanes);
+            for (m, r) in renderers.iter().enumerate() {
+                if !active[m] {
+                    continue;
+                }
+                let base = m * stride + k as usize;
+                let (vs, hs) = (
+                    &mut values[base..base + lanes],
+                    &mut hits[base..base + lanes],
+                );
+                let acc = &mut out.total[m];
+                r.shade_packet(
+                    ctx,
+                    &candidates[m],
+                    gathered[m],
+                    &rays,
+                    lanes,
+                    &mut hit_buf,
+                    |l, v, h| {
+                        acc.add(v, h);
+                        (vs[l], hs[l]) = (v, h);
+                    },
+                );
             }
+            k += lanes as u32;
         }
-        k += lanes as u32;
+        for (c, _) in out.count.iter_mut().zip(active.iter()).filter(|(_, &a)| a) {
+            *c = next;
+        }
+        n = next;
+        let mut any = false;
+        for m in 1..models {
+            if !scratch.active[m] {
+                continue;
+            }
+            let (r, l) = (scratch.kept(0, n as usize), scratch.kept(m, n as usize));
+            let go = n < samples
+                && (n > first || difference_is_discontinuous(r, l))
+                && !converged(r.0, l.0, tolerance);
+            if !go {
+                scratch.active[m] = false;
+                out.reference_at[m] = out.total[0];
+            }
+            any |= go;
+        }
+        scratch.active[0] = any;
+        if !any {
+            break;
+        }
+        next = n.saturating_mul(2).min(samples);
     }
 }
 
@@ -835,6 +938,89 @@ mod tests {
     }
 
     #[test]
+    fn the_block_standard_error_is_the_textbook_one() {
+        // Blocks of 4 points with mean differences 0, 0.01, …, 0.07: the standard error of the
+        // mean of 8 block means is sd / √8 with the sample sd (n − 1).
+        let reference = vec![0.5f32; 32];
+        let lod: Vec<f32> = (0..32).map(|k| 0.5 - 0.01 * (k / 4) as f32).collect();
+        let means: Vec<f64> = (0..8).map(|b| 0.01 * b as f64).collect();
+        let mean = means.iter().sum::<f64>() / 8.0;
+        let sd = (means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / 7.0).sqrt();
+        let se = sd / 8f64.sqrt();
+        // f32 inputs: the block means carry ~1e-8 of rounding, far below the 1e-6 margins.
+        assert!(converged(&reference, &lod, se + 1e-6));
+        assert!(!converged(&reference, &lod, se - 1e-6));
+        // A constant difference has converged at any positive tolerance, never at 0 (rule 1).
+        let shifted: Vec<f32> = reference.iter().map(|v| v - 0.25).collect();
+        assert!(converged(&reference, &shifted, 1e-9));
+        assert!(!converged(&reference, &shifted, 0.0));
+        // Fewer points than blocks: no estimate, so no stop.
+        assert!(!converged(&reference[..7], &shifted[..7], 1.0));
+    }
+
+    #[test]
+    fn the_tolerance_shrinks_with_the_square_of_small_radii() {
+        let (_, near) = cylinder_view(16, 1.5);
+        let (_, far) = cylinder_view(16, 24.0);
+        let s = EdgeSampling::new(512);
+        assert_eq!(s.tolerance_at(&near), DEFAULT_EDGE_TOLERANCE);
+        let r = far.focal / (24.0f64 * 24.0 - 1.0).sqrt();
+        let expected = DEFAULT_EDGE_TOLERANCE * (r / CONVERGED_RADIUS_PX).powi(2);
+        assert!((s.tolerance_at(&far) - expected).abs() < 1e-15);
+        assert_eq!(EdgeSampling::exhaustive(512).tolerance_at(&near), 0.0);
+    }
+
+    #[test]
+    fn the_stopping_rule_keeps_each_difference_within_its_tolerance() {
+        // A 256-gon reference and a 24-gon LOD (silhouettes and rims that differ in every edge
+        // pixel) at D = 1.6, where the object is 360 / 2 / tan 30° / √(1.6² − 1) ≈ 250 px in
+        // radius, so the whole tolerance applies.
+        let (reference, cam) = cylinder_view(256, 1.6);
+        let (lod, _) = cylinder_view(24, 1.6);
+        let s = RenderSettings::default();
+        let key = PixelKey::new(2, 1.6);
+        let run = |sampling: EdgeSampling| {
+            let mut renders = vec![
+                reference.render(&cam, &s).unwrap(),
+                lod.render(&cam, &s).unwrap(),
+            ];
+            let r =
+                refine_chain(&[&reference, &lod], &mut renders, &cam, &s, key, sampling).unwrap();
+            (renders, r.stats)
+        };
+        let (exact, exact_stats) = run(EdgeSampling::exhaustive(512));
+        let (fast, fast_stats) = run(EdgeSampling::new(512));
+        assert_eq!(exact_stats.pixels, fast_stats.pixels);
+        // The rule must save rays here (most pixels' differences are smooth or converge early).
+        assert!(
+            fast_stats.rays * 10 < exact_stats.rays * 7,
+            "{} vs {} rays",
+            fast_stats.rays,
+            exact_stats.rays
+        );
+        let diff = |r: &[Render], p: usize| r[0].value.data()[p] - r[1].value.data()[p];
+        let errors: Vec<f64> = (0..exact[0].value.len())
+            .map(|p| f64::from((diff(&exact, p) - diff(&fast, p)).abs()))
+            .filter(|&e| e > 0.0)
+            .collect();
+        assert!(!errors.is_empty());
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let worst = errors.iter().copied().fold(0.0, f64::max);
+        // A standard error of at most 0.008 per stopped pixel (the block estimate is
+        // conservative for a net), against the 512-point estimate, which has its own error
+        // (≈ 1/512 of an edge's contrast). Measured: mean 0.0015, worst 0.0128; a tolerance of
+        // 0.05 gives 0.0020 and 0.032, so these bounds catch a rule that stops too early.
+        assert!(mean < DEFAULT_EDGE_TOLERANCE / 4.0, "mean error {mean}");
+        assert!(worst < 2.0 * DEFAULT_EDGE_TOLERANCE, "worst error {worst}");
+        eprintln!(
+            "stopping rule: {} vs {} rays, {} pixels changed, mean {mean:.5}, worst {worst:.5}",
+            fast_stats.rays,
+            exact_stats.rays,
+            errors.len()
+        );
+    }
+
+    #[test]
     fn refinement_is_identical_for_every_thread_count() {
         let (r, cam) = cylinder_view(64, 12.0);
         let s = RenderSettings::default();
@@ -845,7 +1031,16 @@ mod tests {
                 .unwrap();
             pool.install(|| {
                 let mut renders = vec![r.render(&cam, &s).unwrap()];
-                refine_chain(&[&r], &mut renders, &cam, &s, PixelKey::new(0, 12.0), 64).unwrap();
+                let sampling = EdgeSampling::new(64);
+                refine_chain(
+                    &[&r],
+                    &mut renders,
+                    &cam,
+                    &s,
+                    PixelKey::new(0, 12.0),
+                    sampling,
+                )
+                .unwrap();
                 renders.remove(0)
             })
         };
