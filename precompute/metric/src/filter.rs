@@ -314,13 +314,16 @@ fn transpose_from<T: Copy>(
     w: usize,
     h: usize,
 ) {
+    // Tiles with contiguous stores (a row segment of `dst` at a time) and strided loads: the
+    // strided stores of the other order stalled on the store buffer (`perf annotate`).
     const T: usize = 16;
-    for ib in (0..w).step_by(T) {
-        for jb in (0..h).step_by(T) {
-            for i in ib..(ib + T).min(w) {
-                let s = &src[i * src_stride + offset..];
-                for j in jb..(jb + T).min(h) {
-                    dst[j * w + i] = s[j];
+    for jb in (0..h).step_by(T) {
+        for ib in (0..w).step_by(T) {
+            let i1 = (ib + T).min(w);
+            for j in jb..(jb + T).min(h) {
+                let out = &mut dst[j * w + ib..j * w + i1];
+                for (o, i) in out.iter_mut().zip(ib..i1) {
+                    *o = src[i * src_stride + offset + j];
                 }
             }
         }
