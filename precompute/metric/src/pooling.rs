@@ -118,57 +118,58 @@ impl GaussianPool {
 
     /// Whether [`GaussianPool::max_pooled`] of `u` (non-negative exponents, `w × h`) is
     /// certainly at least [`SATURATED`], from a lower bound at the largest `u`: the exact
-    /// Gaussian-weighted sum over a window of ±4σ around it (every term is ≥ 0, so a truncated
-    /// sum is below the full one) less the fast kernel's error bound. A cell where it holds has
-    /// `detect` probability exactly 1.0 without pooling: the pooled map is skipped, not
-    /// approximated. Costs one pass over `u` and `(8σ + 1)²` multiply-adds.
+    /// Gaussian-weighted sum over a window of ±σ, then ±4σ, around it (every term is ≥ 0, so a
+    /// truncated sum is below the full one) less the fast kernel's error bound. A cell where it
+    /// holds has `detect` probability exactly 1.0 without pooling: the pooled map is skipped,
+    /// not approximated. Costs one pass over `u` and `(2σ + 1)²` multiply-adds, `(8σ + 1)²`
+    /// more where the small window does not settle it.
     pub fn saturates(&self, u: &[f32], w: usize, h: usize) -> bool {
         if w == 0 || h == 0 || u.len() != w * h {
             return false;
         }
-        let (mut umax, mut at) = (f32::NEG_INFINITY, 0usize);
-        for (i, &v) in u.iter().enumerate() {
-            if v > umax {
-                (umax, at) = (v, i);
+        // The first largest u: the row holding it (a vectorised maximum per row), then its
+        // place in that row.
+        let (mut umax, mut row) = (f32::NEG_INFINITY, 0usize);
+        for (j, r) in u.chunks_exact(w).enumerate() {
+            let m = row_max(r);
+            if m > umax {
+                (umax, row) = (m, j);
             }
         }
+        let at = row * w
+            + u[row * w..(row + 1) * w]
+                .iter()
+                .position(|&v| v == umax)
+                .unwrap_or(0);
         let umax = f64::from(umax);
         if !(umax >= SATURATED && umax.is_finite()) {
             return false;
         }
-        let (x0, y0) = ((at % w) as i64, (at / w) as i64);
-        // The weights the bound is against, and the share of max u it may be off by.
-        let (weights, slack): (Vec<f64>, f64) = match &self.kind {
-            Kind::Identity => return true,
+        let (x0, y0) = (at % w, at / w);
+        match &self.kind {
+            Kind::Identity => true,
             // The kernel itself; f32 sums of (2r + 1)² terms round by far less than 1e-4.
-            Kind::Fir(k) => (k.iter().map(|&v| f64::from(v)).collect(), 1e-4),
-            // The sampled Gaussian normalised over the lattice, the recursion's reference.
+            Kind::Fir(k) => {
+                let k: Vec<f64> = k.iter().map(|&v| f64::from(v)).collect();
+                window_sum(u, w, h, (x0, y0), &k) - 1e-4 * umax >= SATURATED
+            }
+            // The sampled Gaussian normalised over the lattice, the recursion's reference: its
+            // lattice sum is √(2π)·σ·(1 + 2·Σₖ e^{−2π²σ²k²}) (Poisson), within 1e-30 of √(2π)·σ
+            // for σ ≥ 2, so dividing by slightly more keeps the bound a lower one. A window of
+            // ±σ settles most saturated cells (their max u is far past 45) at 1/16 of the ±4σ
+            // window's cost, which is tried next.
             Kind::Iir(_) => {
-                let full = (8.0 * self.sigma).ceil() as i64;
-                let g = |n: i64| (-((n * n) as f64) / (2.0 * self.sigma * self.sigma)).exp();
-                let total: f64 = (-full..=full).map(g).sum();
-                let r = (4.0 * self.sigma).ceil() as i64;
-                ((-r..=r).map(|n| g(n) / total).collect(), IIR_BOUND)
+                let sigma = self.sigma;
+                let total = (2.0 * std::f64::consts::PI).sqrt() * sigma * (1.0 + 1e-12);
+                [1.0, 4.0].into_iter().any(|reach| {
+                    let r = (reach * sigma).ceil() as i64;
+                    let g: Vec<f64> = (-r..=r)
+                        .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp() / total)
+                        .collect();
+                    window_sum(u, w, h, (x0, y0), &g) - IIR_BOUND * umax >= SATURATED
+                })
             }
-        };
-        let r = (weights.len() / 2) as i64;
-        let mut lower = 0.0f64;
-        for (dy, &gy) in weights.iter().enumerate() {
-            let y = y0 + dy as i64 - r;
-            if y < 0 || y >= h as i64 {
-                continue;
-            }
-            let row = &u[y as usize * w..][..w];
-            let mut acc = 0.0f64;
-            for (dx, &gx) in weights.iter().enumerate() {
-                let x = x0 + dx as i64 - r;
-                if x >= 0 && x < w as i64 {
-                    acc += gx * f64::from(row[x as usize]);
-                }
-            }
-            lower += gy * acc;
         }
-        lower - slack * umax >= SATURATED
     }
 
     /// `G_σ ∗ u` into `out` (row-major `w × h`; the recursive kernel's tiny negative lobes can
@@ -220,6 +221,49 @@ impl GaussianPool {
             }
         }
     }
+}
+
+/// The largest value of `row` (NaNs ignored; −∞ for an empty row), 16 lanes at a time so it
+/// vectorises.
+fn row_max(row: &[f32]) -> f32 {
+    const LANES: usize = 16;
+    let mut lanes = [f32::NEG_INFINITY; LANES];
+    let mut chunks = row.chunks_exact(LANES);
+    for c in &mut chunks {
+        for l in 0..LANES {
+            lanes[l] = if c[l] > lanes[l] { c[l] } else { lanes[l] };
+        }
+    }
+    for &v in chunks.remainder() {
+        lanes[0] = if v > lanes[0] { v } else { lanes[0] };
+    }
+    lanes.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+}
+
+/// `Σ g(dy)·g(dx)·u(y0 + dy, x0 + dx)` over the separable window `g` (odd length, centred on
+/// `(x0, y0)`), zero outside the `w × h` image, in f64.
+fn window_sum(u: &[f32], w: usize, h: usize, (x0, y0): (usize, usize), g: &[f64]) -> f64 {
+    let r = g.len() / 2;
+    // Columns x0 − r + k for k in k0..k1, clipped to the image.
+    let k0 = r.saturating_sub(x0);
+    let k1 = g.len().min(w + r - x0);
+    let mut lower = 0.0f64;
+    for (dy, &gy) in g.iter().enumerate() {
+        let Some(y) = (y0 + dy).checked_sub(r).filter(|&y| y < h) else {
+            continue;
+        };
+        if k0 >= k1 {
+            break;
+        }
+        let row = &u[y * w + x0 + k0 - r..y * w + x0 + k1 - r];
+        let acc: f64 = g[k0..k1]
+            .iter()
+            .zip(row)
+            .map(|(&gx, &v)| gx * f64::from(v))
+            .sum();
+        lower += gy * acc;
+    }
+    lower
 }
 
 /// Filters every column of the `w × h` image `src` into `dst` (rows vectorised across the
