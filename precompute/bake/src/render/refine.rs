@@ -49,7 +49,7 @@ pub const EDGE_SPAN: f32 = 0.05;
 pub const EDGE_DIFFERENCE: f32 = 0.025;
 /// Default tolerance of the stopping rule ([`EdgeSampling::tolerance`]): a (reference, LOD)
 /// pair whose difference is discontinuous in a pixel stops doubling its points once the standard
-/// error of its mean difference, estimated from [`BLOCKS`] blocks of its points, is at most this
+/// error of its mean difference, estimated from 8 blocks of its points, is at most this
 /// (in units of `v`, scaled down for small objects by [`EdgeSampling::tolerance_at`]).
 pub const DEFAULT_EDGE_TOLERANCE: f64 = 0.008;
 /// Largest stopping tolerance accepted.
