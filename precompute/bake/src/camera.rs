@@ -207,6 +207,13 @@ impl Camera {
         })
     }
 
+    /// The projected radius in pixels of the bounding sphere from this camera,
+    /// `f / sqrt(D² − 1)` (SPEC §1; `D > 1` by construction).
+    pub fn projected_radius_px(&self) -> f64 {
+        let s = self.distance_radii * self.distance_radii - 1.0;
+        self.focal / s.max(f64::MIN_POSITIVE).sqrt()
+    }
+
     /// The (unnormalised) direction of the ray through image point `(x, y)` in pixels from the
     /// principal point (x right, y down): `x/f·right − y/f·up + forward` (SPEC §1).
     pub fn ray_direction(&self, x: f64, y: f64) -> Vec3 {

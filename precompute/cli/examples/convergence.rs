@@ -15,7 +15,7 @@
 #[path = "../src/figure.rs"]
 mod figure;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use facetlod::bake::config::{BakeSettings, Preset};
@@ -84,12 +84,7 @@ fn curve(name: &str, source: &ChainSource, base: BakeSettings, lod: usize, out: 
 }
 
 fn main() {
-    let out = PathBuf::from(
-        std::env::args()
-            .nth(1)
-            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/figures").into()),
-    );
-    std::fs::create_dir_all(&out).expect("output directory");
+    let out = figure::example_out_dir().expect("output directory");
     let one = |l: f64, d: f64, dist: f64| BakeSettings {
         lights: vec![l],
         observer_distances: vec![d],

@@ -17,8 +17,6 @@
 #[path = "../src/figure.rs"]
 mod figure;
 
-use std::path::PathBuf;
-
 use facetlod::camera::{view_directions, Bounds, Camera, Projection};
 use facetlod::image::Image;
 use facetlod::procedural;
@@ -27,12 +25,7 @@ use facetlod::render::{RenderSettings, Renderer, Shading};
 use figure::{LinePlot, Series};
 
 fn main() -> anyhow::Result<()> {
-    let out = PathBuf::from(
-        std::env::args()
-            .nth(1)
-            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/figures").into()),
-    );
-    std::fs::create_dir_all(&out)?;
+    let out = figure::example_out_dir()?;
 
     // Figure 1: fov 20°, D = 8 (mild perspective), 16-segment open unit cylinder, headlight.
     let proj = Projection {

@@ -16,7 +16,7 @@
 #[path = "../src/figure.rs"]
 mod figure;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use facetlod::bake::config::{BakeSettings, Preset};
@@ -77,12 +77,7 @@ fn plot(title: &str, x_label: &str, points: &[(f64, [f64; 4])], file: &Path) {
 }
 
 fn main() {
-    let out = PathBuf::from(
-        std::env::args()
-            .nth(1)
-            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/figures").into()),
-    );
-    std::fs::create_dir_all(&out).expect("output directory");
+    let out = figure::example_out_dir().expect("output directory");
     let s = settings();
 
     println!("## Against triangles (preview grid, 6 views)");

@@ -51,6 +51,19 @@ pub enum FigureError {
     },
 }
 
+/// The examples' output folder, created: their first argument, else the repository's
+/// `docs/figures`.
+#[allow(dead_code)] // The examples' only; the binary writes where its flags say.
+pub fn example_out_dir() -> std::io::Result<PathBuf> {
+    let out = PathBuf::from(
+        std::env::args()
+            .nth(1)
+            .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/figures").into()),
+    );
+    std::fs::create_dir_all(&out)?;
+    Ok(out)
+}
+
 fn check(path: &Path, img: &Image) -> Result<(), FigureError> {
     if img.is_empty() {
         return Err(FigureError::BadImage {

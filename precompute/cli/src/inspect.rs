@@ -116,7 +116,7 @@ fn sampling_words(m: &Metadata) -> String {
         let stop = if m.edge_tolerance > 0.0 {
             format!(
                 ", doubled from {} until the standard error of the difference is under {}",
-                (m.edge_samples / 8).clamp(1, 128),
+                facetlod::render::refine::first_stage_samples(m.edge_samples),
                 m.edge_tolerance
             )
         } else {

@@ -248,13 +248,13 @@ fn window_sum(u: &[f32], w: usize, h: usize, (x0, y0): (usize, usize), g: &[f64]
     let k0 = r.saturating_sub(x0);
     let k1 = g.len().min(w + r - x0);
     let mut lower = 0.0f64;
+    if k0 >= k1 {
+        return lower;
+    }
     for (dy, &gy) in g.iter().enumerate() {
         let Some(y) = (y0 + dy).checked_sub(r).filter(|&y| y < h) else {
             continue;
         };
-        if k0 >= k1 {
-            break;
-        }
         let row = &u[y * w + x0 + k0 - r..y * w + x0 + k1 - r];
         let acc: f64 = g[k0..k1]
             .iter()
@@ -310,8 +310,7 @@ fn iir_columns(
         }
     }
     // Anti-causal pass: y−[j] from x[j+1], x[j+2], y−[j+1], y−[j+2]; added to the output.
-    const LANES: usize = 16;
-    let mut lanes = [0.0f32; LANES];
+    let mut max = 0.0f32;
     for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
         v.fill(0.0);
     }
@@ -338,19 +337,11 @@ fn iir_columns(
             out[i] += n1 + n2;
         }
         if max_only {
-            // The row's maximum while it is still in L1 (lane-wise, so it vectorises).
-            let mut ch = out.chunks_exact(LANES);
-            for c in &mut ch {
-                for l in 0..LANES {
-                    lanes[l] = if c[l] > lanes[l] { c[l] } else { lanes[l] };
-                }
-            }
-            for &v in ch.remainder() {
-                lanes[0] = lanes[0].max(v);
-            }
+            // The row's maximum while it is still in L1.
+            max = max.max(row_max(out));
         }
     }
-    lanes.iter().copied().fold(0.0, f32::max)
+    max
 }
 
 /// Out-of-place transpose of the `w × h` row-major `src` into `dst` (`h × w`), in 32×32 tiles.

@@ -90,8 +90,7 @@ impl RefineRate {
 
     /// The rate for an object of projected radius `r_px`, between the two as the tolerance.
     pub fn at(&self, r_px: f64) -> f64 {
-        let s = (r_px / crate::render::refine::CONVERGED_RADIUS_PX).min(1.0);
-        let t = s * s;
+        let t = crate::render::refine::tolerance_scale(r_px);
         (self.exhaustive + (self.converged - self.exhaustive) * t).max(0.0)
     }
 }

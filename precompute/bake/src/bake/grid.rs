@@ -283,7 +283,7 @@ impl<'a> GridBake<'a> {
             self.refine_chunk(&views, dist, sampling, &mut renders, &mut stats)?;
             Ok(stats.rays as f64 / (k as f64 * r_px))
         };
-        let full = self.s.edge_tolerance * (refine::CONVERGED_RADIUS_PX / r_px).max(1.0).powi(2);
+        let full = self.s.edge_tolerance / refine::tolerance_scale(r_px);
         let exhaustive = rate(0.0)?;
         let converged = if self.s.edge_tolerance > 0.0 {
             rate(full)?

@@ -21,7 +21,8 @@
 //!    (Sobol' 1967; every power-of-two prefix is a (0, m, 2)-net, like the Hammersley set SPEC
 //!    names), the shift a hash of (view, camera distance, pixel) ([`PixelKey`]); where an LOD's
 //!    difference to the reference is still discontinuous inside the pixel, that LOD and the
-//!    reference get the rest of the `S_edge` points.
+//!    reference double their points, up to `S_edge`, until the difference has converged (the
+//!    stopping rule, [`EdgeSampling`]; with a tolerance of 0 they get all `S_edge` at once).
 //!
 //! The same points serve the reference and every LOD, whatever the thread count.
 //! `docs/rendering.md` has the convergence curves and the cost.
@@ -40,7 +41,7 @@ pub const MAX_EDGE_SAMPLES: u32 = 4096;
 /// Version of the edge rule recorded in table headers with the default stopping rule: 0 = no
 /// refinement, 1 = SPEC §1's edge pixels refined progressively as [`refine_chain`] describes,
 /// every discontinuous pair to all points (tolerance 0), 2 = the same with the stopping rule.
-pub const REFINEMENT_RULE: u8 = 2;
+pub const REFINEMENT_RULE: u8 = facetlod_tables::REFINEMENT_CONVERGED;
 /// Edge rule: a pixel whose base sample values span more than this is an edge pixel (SPEC §1).
 pub const EDGE_SPAN: f32 = 0.05;
 /// Second stage of the refinement: an (LOD, reference) pair goes on to all `S_edge` points in
@@ -140,8 +141,8 @@ pub fn edge_pixels(renders: &[&Render]) -> Vec<u32> {
 pub struct Refinement {
     /// Edge pixels found by the rule (per model, summed over views).
     pub pixels: u64,
-    /// Of those, the pixels that went on to all `S_edge` samples (the rest stopped at the
-    /// first stage; see [`refine_chain`]).
+    /// Of those, the pixels where the reference went on to all `S_edge` samples (the rest
+    /// stopped at the first stage or at a later one; see [`refine_chain`]).
     pub full_pixels: u64,
     /// Rays traced by the refinement, summed over the models.
     pub rays: u64,
@@ -436,10 +437,11 @@ fn difference_is_discontinuous(r: (&[f32], &[bool]), l: (&[f32], &[bool])) -> bo
 ///    (0, 2)-sequence;
 /// 2. where LOD m's difference to the reference is discontinuous within the pixel (a sample
 ///    where one hits and the other misses, or per-sample differences spanning more than
-///    [`EDGE_DIFFERENCE`]), LOD m and the reference get the remaining points up to `S_edge`:
-///    that difference has exactly the `S_edge`-point estimate. Where the reference went on
-///    for another LOD but not for m, m is compared with the reference's first-stage estimate
-///    ([`ChainRefinement::reference_patches`]).
+///    [`EDGE_DIFFERENCE`]), LOD m and the reference double their points, up to `S_edge`, until
+///    the block standard error of the mean difference is within `sampling`'s tolerance
+///    ([`EdgeSampling::tolerance_at`]; tolerance 0: all `S_edge` points at once). Where the
+///    reference went on further for another LOD, m is compared with the reference's estimate
+///    over m's own points ([`ChainRefinement::reference_patches`]).
 ///
 /// The scramble is a digital shift (XOR of the points' bits with a hash of (view, camera
 /// distance, pixel), [`PixelKey`]), which keeps every prefix a (0, m, 2)-net; it plays the
@@ -662,11 +664,15 @@ impl EdgeSampling {
     /// response, so their error must be smaller (measured: `docs/rendering.md`, "Stopping
     /// rule").
     pub fn tolerance_at(&self, camera: &Camera) -> f64 {
-        let d2 = camera.distance_radii * camera.distance_radii - 1.0;
-        let r_px = camera.focal / d2.max(f64::MIN_POSITIVE).sqrt();
-        let s = (r_px / CONVERGED_RADIUS_PX).min(1.0);
-        self.tolerance * s * s
+        self.tolerance * tolerance_scale(camera.projected_radius_px())
     }
+}
+
+/// The share of the stopping rule's tolerance an object of projected radius `r_px` gets:
+/// `min(1, r_px / CONVERGED_RADIUS_PX)²` ([`EdgeSampling::tolerance_at`]).
+pub fn tolerance_scale(r_px: f64) -> f64 {
+    let s = (r_px / CONVERGED_RADIUS_PX).min(1.0);
+    s * s
 }
 
 /// Every stage of edge pixel `(i, j)` for every model ([`refine_chain`]'s steps 1 and 2, with
