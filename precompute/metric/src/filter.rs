@@ -51,12 +51,57 @@ fn padding_for<'a>(viewings: impl IntoIterator<Item = &'a Viewing>) -> Result<us
     Ok(min_padding(ppd_max))
 }
 
-/// The 2-3-5-smooth padded size of a `width × height` image with `min_pad` pixels on each side.
+/// The padded size of a `width × height` image with `min_pad` pixels on each side: per axis the
+/// cheapest 2-3-5-smooth size ([`fast_size`]).
 fn padded_size(width: usize, height: usize, min_pad: usize) -> (usize, usize) {
     (
-        smooth_size(width + 2 * min_pad),
-        smooth_size(height + 2 * min_pad),
+        fast_size(width + 2 * min_pad),
+        fast_size(height + 2 * min_pad),
     )
+}
+
+/// Cost of one factor 3 in an FFT's length, in units of a factor 2 (fitted to realfft/rustfft's
+/// measured times over every 2-3-5-smooth length from 150 to 2600: `examples/fft_sizes.rs`,
+/// docs/benchmarks/metric.md).
+const FACTOR_3_COST: f64 = 2.0;
+/// Cost of one factor 5, in units of a factor 2 (the same fit).
+const FACTOR_5_COST: f64 = 4.5;
+/// Cost multiplier of an odd length (the same fit: realfft's odd-length transforms cannot use the
+/// half-length complex FFT).
+const ODD_COST: f64 = 1.5;
+/// What the rest of a cell (CSF multiply, transposes, psychometric function, aggregation) costs per
+/// padded pixel, in the same units (fitted to whole cells at the bake's window sizes).
+const PER_PIXEL_COST: f64 = 30.0;
+
+/// The modelled cost per row or column of an `n`-point axis in a cell, ∝ `n · (FFT work per point
+/// + the per-pixel rest)`; `None` unless `n` is 2-3-5-smooth.
+fn axis_cost(n: usize) -> Option<f64> {
+    let (mut k, mut work) = (n.max(1), 0.0);
+    for (p, cost) in [(2, 1.0), (3, FACTOR_3_COST), (5, FACTOR_5_COST)] {
+        while k.is_multiple_of(p) {
+            k /= p;
+            work += cost;
+        }
+    }
+    let odd = if n % 2 == 1 { ODD_COST } else { 1.0 };
+    (k == 1).then_some(n as f64 * (work * odd + PER_PIXEL_COST))
+}
+
+/// The 2-3-5-smooth size `m ≥ n` (SPEC §2.6: any such size is allowed) whose transforms cost least
+/// by the model above, the smaller one on a tie: odd lengths and lengths with several factors 5
+/// are slow (1215 = 3⁵·5 → 1280, 750 = 2·3·5³ → 768). A power of two lies below `2n`, so the search
+/// ends there.
+pub fn fast_size(n: usize) -> usize {
+    let n = n.max(1);
+    let mut best = (f64::INFINITY, n);
+    for m in n..=2 * n {
+        if let Some(cost) = axis_cost(m) {
+            if cost < best.0 {
+                best = (cost, m);
+            }
+        }
+    }
+    best.1
 }
 
 /// The smallest integer ≥ `n` whose only prime factors are 2, 3 and 5 (SPEC §2.6).
@@ -110,12 +155,31 @@ impl std::fmt::Debug for SignalPlan {
 
 impl SignalPlan {
     /// Plans for `width × height` images padded by at least `min_pad` pixels on every side to
-    /// the next 2-3-5-smooth size; the image sits in the middle of the padded frame.
+    /// the cheapest 2-3-5-smooth size ([`fast_size`]); the image sits in the middle of the padded frame.
     pub fn new(width: usize, height: usize, min_pad: usize) -> Result<Self, MetricError> {
+        let (pw, ph) = padded_size(width, height, min_pad);
+        Self::padded_to(width, height, pw, ph)
+    }
+
+    /// Plans for `width × height` images in the middle of an explicit `pw × ph` frame (at least
+    /// the image; any size realfft and rustfft can plan): what [`SignalPlan::new`] does after
+    /// choosing the size, open to measurements of other sizes (`examples/fft_sizes.rs`). The
+    /// metric needs the frame's half-degree margin: a [`CsfFilter`] refuses a plan padded less.
+    pub fn padded_to(
+        width: usize,
+        height: usize,
+        pw: usize,
+        ph: usize,
+    ) -> Result<Self, MetricError> {
         if width == 0 || height == 0 {
             return Err(MetricError::EmptyImage);
         }
-        let (pw, ph) = padded_size(width, height, min_pad);
+        if pw < width || ph < height {
+            return Err(MetricError::FrameTooSmall {
+                frame: (pw, ph),
+                image: (width, height),
+            });
+        }
         let mut real = RealFftPlanner::<f32>::new();
         let mut cplx = FftPlanner::<f32>::new();
         let r2c = real.plan_fft_forward(pw);
@@ -172,11 +236,11 @@ impl SignalPlan {
     pub fn height(&self) -> usize {
         self.inner.height
     }
-    /// Padded width `PW` (2-3-5-smooth).
+    /// Padded width `PW` (2-3-5-smooth, [`fast_size`]).
     pub fn padded_width(&self) -> usize {
         self.inner.padded_width
     }
-    /// Padded height `PH` (2-3-5-smooth).
+    /// Padded height `PH` (2-3-5-smooth, [`fast_size`]).
     pub fn padded_height(&self) -> usize {
         self.inner.padded_height
     }
@@ -695,6 +759,27 @@ mod tests {
         assert_eq!(smooth_size(1025), 1080);
         assert_eq!(smooth_size(1214), 1215);
         assert_eq!(smooth_size(97), 100);
+    }
+
+    /// The chosen sizes are 2-3-5-smooth, at least the minimum and at most twice it, and avoid the
+    /// slow lengths the bake's default windows would get (SPEC §2.6 allows any 2-3-5-smooth size).
+    #[test]
+    fn fast_sizes() {
+        for n in 1..3000 {
+            let m = fast_size(n);
+            assert!(
+                m >= n && m <= 2 * n.max(1) && smooth_size(m) == m,
+                "{n} → {m}"
+            );
+        }
+        // Already cheap: unchanged.
+        for n in [1, 2, 8, 216, 288, 384, 576, 960, 1024, 1280] {
+            assert_eq!(fast_size(n), n);
+        }
+        // 3⁵·5 (odd) → 2⁸·5; 2·3·5³ → 2⁸·3; 3²·5² (odd) → 2⁴·3·5.
+        assert_eq!(fast_size(1214), 1280);
+        assert_eq!(fast_size(738), 768);
+        assert_eq!(fast_size(223), 240);
         assert_eq!(min_padding(31.4), 16);
     }
 

@@ -44,7 +44,7 @@ pub use channels::ChannelBank;
 pub use contrast::{faceting_contrast, reference_contrast, Footprint};
 pub use csf::{Csf, CsfParams};
 pub use filter::{
-    min_padding, smooth_size, CsfFilter, Evaluation, SignalPlan, Spectrum, Workspace,
+    fast_size, min_padding, smooth_size, CsfFilter, Evaluation, SignalPlan, Spectrum, Workspace,
 };
 pub use masking::{MaskingMap, DEFAULT_MASKING_EXPONENT};
 pub use plan::{MetricPlan, Reference, Scratch};
@@ -108,6 +108,14 @@ pub enum MetricError {
         padding: usize,
         /// `ceil(ppd/2)`.
         needed: usize,
+    },
+    /// An explicit padded frame smaller than the image ([`SignalPlan::padded_to`]).
+    #[error("a {frame:?} px frame cannot hold a {image:?} px image")]
+    FrameTooSmall {
+        /// The frame's (width, height).
+        frame: (usize, usize),
+        /// The image's (width, height).
+        image: (usize, usize),
     },
     /// The FFT library rejected its input.
     #[error("FFT failed: {0}")]
