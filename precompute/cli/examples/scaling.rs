@@ -25,13 +25,14 @@ use facetlod::camera;
 use facetlod::procedural;
 use figure::{LinePlot, Series};
 
-/// One bake's wall time and its split (seconds): total, rendering, refinement, metric.
+/// One bake's wall time and its split (seconds): total, rendering (with the BVH builds),
+/// refinement, metric.
 fn bake(chain: &Chain, s: &BakeSettings) -> [f64; 4] {
     let t = Instant::now();
     let b = bake_chain("scaling", chain, s, [0; 32], 0, &NoProgress).expect("bake");
     [
         t.elapsed().as_secs_f64(),
-        b.timings.render.as_secs_f64(),
+        (b.timings.bvh + b.timings.render).as_secs_f64(),
         b.timings.refine.as_secs_f64(),
         b.timings.metric.as_secs_f64(),
     ]

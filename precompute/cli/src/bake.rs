@@ -200,13 +200,14 @@ fn print_report(r: &BakeReport, jobs: usize) {
         memory::human(r.memory_estimate)
     );
     outln!(
-        "  time {} wall on {jobs} thread{} (estimated {}): load {}, rendering {}, edge \
+        "  time {} wall on {jobs} thread{} (estimated {}): load {}, BVH {}, rendering {}, edge \
          refinement {}, metric {}, writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, \
          {} to all samples)",
         secs(t.total),
         if jobs == 1 { "" } else { "s" },
         cost::human(r.time_estimate),
         secs(t.load),
+        secs(t.bvh),
         secs(t.render),
         secs(t.refine),
         secs(t.metric),
@@ -216,6 +217,18 @@ fn print_report(r: &BakeReport, jobs: usize) {
         r.refinement.pixels,
         r.refinement.full_pixels
     );
+    let m = &t.metric_stages;
+    if !m.total().is_zero() {
+        outln!(
+            "  metric, thread time: references {}, faceting signals {}, forward FFTs {}, CSF \
+             cells (multiply, inverse FFT, psychometric function) {}, aggregation (pooling) {}",
+            secs(m.reference),
+            secs(m.signal),
+            secs(m.forward),
+            secs(m.filter),
+            secs(m.aggregate)
+        );
+    }
 }
 
 /// This process's peak resident memory so far (Linux `VmHWM`), if known.

@@ -47,7 +47,7 @@ pub use filter::{
     fast_size, min_padding, smooth_size, CsfFilter, Evaluation, SignalPlan, Spectrum, Workspace,
 };
 pub use masking::{MaskingMap, DEFAULT_MASKING_EXPONENT};
-pub use plan::{MetricPlan, Reference, Scratch};
+pub use plan::{MetricPlan, Reference, Scratch, StageTimes};
 pub use pooling::GaussianPool;
 pub use psychometric::{DEFAULT_ALPHA, DEFAULT_BETA};
 pub use viewing::{pixels_per_degree, Viewing, DEFAULT_PIXEL_PITCH_M};

@@ -12,7 +12,9 @@
 //! The observer is adapted to the light level (`L_a = L`, SPEC §2.1), so `Y/L_a = v` and one
 //! reference response serves every cell.
 
+use std::ops::AddAssign;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use crate::contrast::check_image;
 use crate::filter::{CsfFilter, SignalPlan, Spectrum, Workspace};
@@ -35,6 +37,41 @@ pub struct Scratch {
     ws: Workspace,
     spectrum: Spectrum,
     contrast: Image,
+    times: StageTimes,
+}
+
+/// The time a [`Scratch`]'s thread spent in each stage of the metric, summed over the calls of
+/// [`MetricPlan::prepare_reference`] and [`MetricPlan::compare`] it served (thread time: sum the
+/// workers' for a bake's CPU split).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// References prepared: their response (SPEC §2.2) and, with masking, the masking maps.
+    pub reference: Duration,
+    /// Faceting signals (SPEC §2.3): the LOD's response and the contrast image.
+    pub signal: Duration,
+    /// Forward FFTs of the faceting signals (§2.6), one per compared LOD.
+    pub forward: Duration,
+    /// Per cell: CSF multiply, inverse FFT, masking and psychometric function (§2.4–2.8).
+    pub filter: Duration,
+    /// Per cell: the aggregator (§2.9; for `detect`, the pooling and its maximum).
+    pub aggregate: Duration,
+}
+
+impl StageTimes {
+    /// The sum of the stages.
+    pub fn total(&self) -> Duration {
+        self.reference + self.signal + self.forward + self.filter + self.aggregate
+    }
+}
+
+impl AddAssign for StageTimes {
+    fn add_assign(&mut self, o: Self) {
+        self.reference += o.reference;
+        self.signal += o.signal;
+        self.forward += o.forward;
+        self.filter += o.filter;
+        self.aggregate += o.aggregate;
+    }
 }
 
 /// A reference render prepared for comparison: what every LOD's comparison shares.
@@ -54,6 +91,11 @@ impl Scratch {
     /// The forward transform of the contrast image in the scratch into its spectrum.
     fn forward(&mut self, plan: &SignalPlan) -> Result<(), MetricError> {
         plan.forward_into(&self.contrast, &mut self.spectrum, &mut self.ws)
+    }
+
+    /// Time spent in each stage so far.
+    pub fn times(&self) -> StageTimes {
+        self.times
     }
 
     /// The faceting signal `C` of the last [`MetricPlan::compare`] or
@@ -143,6 +185,7 @@ impl MetricPlan {
             ws: self.signal.workspace(),
             spectrum: self.signal.zero_spectrum(),
             contrast: Image::filled(w, h, 0.0),
+            times: StageTimes::default(),
         }
     }
 
@@ -154,6 +197,7 @@ impl MetricPlan {
         coverage: &Image,
         scratch: &mut Scratch,
     ) -> Result<Reference, MetricError> {
+        let start = Instant::now();
         let (w, h) = (self.signal.width(), self.signal.height());
         check_image(value, "reference value", w, h)?;
         check_image(coverage, "reference coverage", w, h)?;
@@ -187,6 +231,7 @@ impl MetricPlan {
         } else {
             Vec::new()
         };
+        scratch.times.reference += start.elapsed();
         Ok(Reference {
             width: w,
             height: h,
@@ -215,6 +260,7 @@ impl MetricPlan {
         }
         check_image(lod_value, "LOD value", w, h)?;
         check_image(lod_coverage, "LOD coverage", w, h)?;
+        let start = Instant::now();
         let mask: Vec<bool> = reference
             .covered
             .iter()
@@ -230,8 +276,12 @@ impl MetricPlan {
                 0.0 // SPEC §2.3: C = 0 outside both footprints
             };
         }
+        let signal_done = Instant::now();
         scratch.forward(&self.signal)?;
-        Ok(Footprint::from_mask(w, h, mask))
+        let footprint = Footprint::from_mask(w, h, mask);
+        scratch.times.signal += signal_done - start;
+        scratch.times.forward += signal_done.elapsed();
+        Ok(footprint)
     }
 
     /// The probability of visibility of one LOD in every cell, `out[cell]`, under the settings'
@@ -246,16 +296,20 @@ impl MetricPlan {
         out: &mut [f64],
     ) -> Result<(), MetricError> {
         let footprint = self.signal(reference, lod_value, lod_coverage, scratch)?;
+        let Scratch {
+            ws,
+            spectrum,
+            times,
+            ..
+        } = scratch;
         for (i, (f, slot)) in self.filters.iter().zip(out.iter_mut()).enumerate() {
-            *slot = f
-                .evaluate(
-                    &scratch.spectrum,
-                    &footprint,
-                    reference.masking.get(i),
-                    &self.settings,
-                    &mut scratch.ws,
-                )
-                .map(|cell| cell.probability())?;
+            let start = Instant::now();
+            let masking = reference.masking.get(i);
+            let cell = f.evaluate(spectrum, &footprint, masking, &self.settings, ws)?;
+            let filtered = Instant::now();
+            *slot = cell.probability();
+            times.filter += filtered - start;
+            times.aggregate += filtered.elapsed();
         }
         Ok(())
     }

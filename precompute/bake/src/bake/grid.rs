@@ -11,7 +11,7 @@ use super::cost::{self, TimeEstimate};
 use super::memory::MemoryPlan;
 use super::{scatter, BakeError, Chain, Progress};
 use crate::camera::{self, Camera, Projection};
-use crate::metric::{MetricError, MetricPlan, MetricSettings, Viewing};
+use crate::metric::{MetricError, MetricPlan, MetricSettings, StageTimes, Viewing};
 use crate::render::{refine, Render, RenderError, RenderSettings, Renderer};
 use crate::scene::{Bounds, Model};
 
@@ -131,12 +131,18 @@ pub(super) struct GridValues {
 /// Wall times and counts of the grid loop.
 #[derive(Default)]
 pub(super) struct LoopStats {
-    /// BVH builds, cameras and base ray tracing.
+    /// BVH builds.
+    pub bvh: Duration,
+    /// Cameras and base ray tracing.
     pub render: Duration,
     /// Edge detection and refinement rendering.
     pub refine: Duration,
     /// Filter planning and the metric.
     pub metric: Duration,
+    /// The metric's stages, thread time summed over the workers (filter planning not included).
+    pub metric_stages: StageTimes,
+    /// Reducing the views' values per distance.
+    pub reduce: Duration,
     /// Base rays (refinement rays are in `refinement`).
     pub rays: u64,
     /// Edge pixels refined and the rays that took.
@@ -318,7 +324,7 @@ impl<'a> GridBake<'a> {
                 .per_view
                 .then(|| vec![0.0f64; facetlod_tables::VIEW_COUNT * block]),
             stats: LoopStats {
-                render: self.renderers.build_time,
+                bvh: self.renderers.build_time,
                 ..LoopStats::default()
             },
             lower_bounds: false,
@@ -327,7 +333,9 @@ impl<'a> GridBake<'a> {
         for (ci, &dist) in self.s.camera_distances.iter().enumerate() {
             let (results, stopped) = self.distance(ci, dist, units[ci], &mut out.stats)?;
             out.lower_bounds |= stopped;
+            let t = Instant::now();
             self.reduce(ci, results, &mut out)?;
+            out.stats.reduce += t.elapsed();
         }
         self.progress.end();
         Ok(out)
@@ -371,9 +379,15 @@ impl<'a> GridBake<'a> {
             let t = Instant::now();
             let chunk_results = self.compare_chunk(&plan, dist, &renders, &patches);
             stats.metric += t.elapsed();
+
             self.progress
                 .advance(units_per_view * chunk.len() as u64, &step);
-            results.extend(chunk_results);
+            for r in chunk_results {
+                results.push(r.map(|(values, times)| {
+                    stats.metric_stages += times;
+                    values
+                }));
+            }
             if let Some(m) = self.stop_after(&results) {
                 results.truncate(m);
                 return Ok((results, true));
@@ -488,7 +502,7 @@ impl<'a> GridBake<'a> {
         dist: f64,
         renders: &ChunkRenders,
         patches: &[refine::ChainRefinement],
-    ) -> Vec<Result<Vec<f64>, BakeError>> {
+    ) -> Vec<Result<(Vec<f64>, StageTimes), BakeError>> {
         let per_view = self.renderers.per_view();
         (0..renders.cams.len())
             .into_par_iter()
@@ -500,14 +514,15 @@ impl<'a> GridBake<'a> {
     }
 
     /// One view's `values[lod][light][obs]`: the reference (`view[0]`) compared with each
-    /// rendered LOD (`view[1 + j]`); LOD 0 stays 0 when it is the reference.
+    /// rendered LOD (`view[1 + j]`); LOD 0 stays 0 when it is the reference. With the time
+    /// its stages took.
     fn compare_view(
         &self,
         plan: &MetricPlan,
         dist: f64,
         view: &[Render],
         patches: &refine::ChainRefinement,
-    ) -> Result<Vec<f64>, BakeError> {
+    ) -> Result<(Vec<f64>, StageTimes), BakeError> {
         let per_cell = self.per_cell();
         let ref_render = &view[0];
         let mut scratch = plan.scratch();
@@ -536,7 +551,7 @@ impl<'a> GridBake<'a> {
             )
             .map_err(metric_error(&self.names[li], dist))?;
         }
-        Ok(values)
+        Ok((values, scratch.times()))
     }
 
     /// Reduces the per-view results of camera distance `ci` in view order (the bytes do not

@@ -291,15 +291,20 @@ impl Chain {
 /// metric phase (each using every worker thread), so `render + metric` is the loop's time.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timings {
-    /// Loading models, building LODs, hashing, building BVHs (wall).
+    /// Loading models, building LODs, hashing (wall).
     pub load: Duration,
-    /// BVH builds and base ray tracing (wall).
+    /// BVH builds (wall).
+    pub bvh: Duration,
+    /// Cameras and base ray tracing (wall).
     pub render: Duration,
     /// Edge detection and refinement rendering (wall).
     pub refine: Duration,
     /// Filter planning, contrast, FFTs, CSF filtering, psychometric function, pooling (wall).
     pub metric: Duration,
-    /// Encoding and writing the table (wall).
+    /// The metric's stages, thread time summed over the workers (the split of `metric`'s CPU
+    /// time; filter planning, in `metric`, is not in it).
+    pub metric_stages: crate::metric::StageTimes,
+    /// Reducing the views' values into the table, encoding it and writing it (wall).
     pub write: Duration,
     /// Wall time of the whole bake.
     pub total: Duration,
@@ -739,10 +744,12 @@ fn finish_table(
         source,
     })?;
     let timings = Timings {
+        bvh: stats.bvh,
         render: stats.render,
+        metric_stages: stats.metric_stages,
         refine: stats.refine,
         metric: stats.metric,
-        write: t_write.elapsed(),
+        write: stats.reduce + t_write.elapsed(),
         ..Timings::default()
     };
     Ok(Baked {
