@@ -13,6 +13,8 @@
 //! reference response serves every cell.
 
 use std::ops::AddAssign;
+
+use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -143,13 +145,15 @@ impl MetricPlan {
     ) -> Result<Self, MetricError> {
         settings.validate()?;
         let signal = SignalPlan::for_viewings(width, height, cells)?;
+        // The filters are independent (and costly: 2.4 s for 30 cells at 1280² on one core of
+        // the project's machine), so they are planned on the caller's rayon pool, in order.
         let filters = cells
-            .iter()
+            .par_iter()
             .map(|v| CsfFilter::new(&signal, v))
             .collect::<Result<Vec<_>, _>>()?;
         let banks = if settings.masking && settings.masking_channels {
             filters
-                .iter()
+                .par_iter()
                 .map(|f| Arc::new(ChannelBank::new(f)))
                 .collect()
         } else {
