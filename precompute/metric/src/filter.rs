@@ -19,6 +19,7 @@
 //! `k ≤ M/2` and `(k − M)/M` above; `ρ = ppd·√(fx² + fy²)` cycles/degree, `θ = atan2(fy, fx)`
 //! (`cos 4θ = 1 − 8 fx² fy² / (fx² + fy²)²`).
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use realfft::num_complex::Complex;
@@ -369,7 +370,9 @@ fn transpose_into<T: Copy>(
     }
 }
 
-/// `dst[j·w + i] = src[i·src_stride + offset + j]`: the inverse of [`transpose_into`].
+/// `dst[j·w + i] = src[i·src_stride + offset + j]` for the `src.len() / src_stride` columns `i`
+/// of `src` and `j < h`: the inverse of [`transpose_into`] (of a block of its columns, with
+/// `dst` starting at the block's first column).
 fn transpose_from<T: Copy>(
     src: &[T],
     src_stride: usize,
@@ -381,9 +384,10 @@ fn transpose_from<T: Copy>(
     // Tiles with contiguous stores (a row segment of `dst` at a time) and strided loads: the
     // strided stores of the other order stalled on the store buffer (`perf annotate`).
     const T: usize = 16;
+    let columns = src.len() / src_stride.max(1);
     for jb in (0..h).step_by(T) {
-        for ib in (0..w).step_by(T) {
-            let i1 = (ib + T).min(w);
+        for ib in (0..columns).step_by(T) {
+            let i1 = (ib + T).min(columns);
             for j in jb..(jb + T).min(h) {
                 let out = &mut dst[j * w + ib..j * w + i1];
                 for (o, i) in out.iter_mut().zip(ib..i1) {
@@ -558,12 +562,19 @@ impl CsfFilter {
         let dims = self.plan.dims();
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
-        for ((o, s), &g) in ws.product.iter_mut().zip(&spectrum.data).zip(&self.weights) {
-            *o = Complex::new(s.re * g, s.im * g);
-        }
-        self.plan.inverse_product(ws, per_row)
+        let (data, weights) = (&spectrum.data, &self.weights);
+        let multiply = |bins: Range<usize>, out: &mut [Complex<f32>]| {
+            for ((o, s), &g) in out.iter_mut().zip(&data[bins.clone()]).zip(&weights[bins]) {
+                *o = Complex::new(s.re * g, s.im * g);
+            }
+        };
+        self.plan.inverse_blocks(ws, multiply, per_row)
     }
 }
+
+/// Columns (`kx`) per block of [`SignalPlan::inverse_blocks`]: 32 columns of a 1280-point
+/// transform are 320 KiB, which the product, its column FFTs and the transpose share in L2.
+const COLUMN_BLOCK: usize = 32;
 
 impl SignalPlan {
     /// The inverse transform of the half spectrum in `ws.product` (transposed, overwritten),
@@ -572,14 +583,32 @@ impl SignalPlan {
     pub(crate) fn inverse_product(
         &self,
         ws: &mut Workspace,
+        per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
+    ) -> Result<(), MetricError> {
+        self.inverse_blocks(ws, |_, _| {}, per_row)
+    }
+
+    /// [`Self::inverse_product`] with the product written block by block: for each block of
+    /// [`COLUMN_BLOCK`] columns, `fill(bins, product)` writes the block's bins (`bins` indexes
+    /// the transposed half spectrum), then the block's column transforms and its part of the
+    /// transpose run while it is in cache. Each column's transform is the same computation as
+    /// in one call over every column, so the result is bit-identical.
+    pub(crate) fn inverse_blocks(
+        &self,
+        ws: &mut Workspace,
+        mut fill: impl FnMut(Range<usize>, &mut [Complex<f32>]),
         mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
     ) -> Result<(), MetricError> {
         let (w, h, pw, ph) = self.dims();
         let p = &self.inner;
         let hw = pw / 2 + 1;
-        p.col_inverse
-            .process_with_scratch(&mut ws.product, &mut ws.scratch);
-        transpose_from(&ws.product, ph, p.offset_y, &mut ws.rows, hw, h);
+        for kx0 in (0..hw).step_by(COLUMN_BLOCK) {
+            let bins = kx0 * ph..(kx0 + COLUMN_BLOCK).min(hw) * ph;
+            let block = &mut ws.product[bins.clone()];
+            fill(bins, block);
+            p.col_inverse.process_with_scratch(block, &mut ws.scratch);
+            transpose_from(block, ph, p.offset_y, &mut ws.rows[kx0..], hw, h);
+        }
         for j in 0..h {
             let row = &mut ws.rows[j * hw..(j + 1) * hw];
             row[0].im = 0.0; // real up to round-off; realfft rejects a non-zero imaginary DC
