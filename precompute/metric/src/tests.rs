@@ -498,3 +498,44 @@ fn the_plan_rejects_wrong_sizes() {
         .is_err());
     assert!(plan.compare_maps(&r, &ok, &ok, 1, &mut scratch).is_err());
 }
+
+#[test]
+fn the_scratch_times_each_stage_within_the_calls() {
+    // Every stage of a prepare + compare is timed (non-zero: each does work on 48² pixels), and
+    // the stages of a call add up to no more than the call's own wall time.
+    let n = 48;
+    let reference = Image::from_vec(n, n, unit_values(4, n * n)).unwrap();
+    let lod = Image::from_vec(n, n, unit_values(5, n * n)).unwrap();
+    let full = Image::filled(n, n, 1.0);
+    let cells = [Viewing::new(0.5, 100.0), Viewing::new(2.0, 10.0)];
+    let settings = MetricSettings {
+        aggregator: Aggregator::Detect,
+        ..MetricSettings::default()
+    };
+    let plan = MetricPlan::new(n, n, &cells, settings).unwrap();
+    let mut scratch = plan.scratch();
+    assert_eq!(scratch.times(), StageTimes::default());
+    let start = std::time::Instant::now();
+    let prepared = plan
+        .prepare_reference(&reference, &full, &mut scratch)
+        .unwrap();
+    let prepare_wall = start.elapsed();
+    let after_prepare = scratch.times();
+    assert!(!after_prepare.reference.is_zero() && after_prepare.reference <= prepare_wall);
+    let mut out = [0.0; 2];
+    let start = std::time::Instant::now();
+    plan.compare(&prepared, &lod, &full, &mut scratch, &mut out)
+        .unwrap();
+    let compare_wall = start.elapsed();
+    let t = scratch.times();
+    for (stage, d) in [
+        ("signal", t.signal),
+        ("forward", t.forward),
+        ("filter", t.filter),
+        ("aggregate", t.aggregate),
+    ] {
+        assert!(!d.is_zero(), "{stage} not timed");
+    }
+    assert_eq!(t.reference, after_prepare.reference);
+    assert!(t.total() - t.reference <= compare_wall);
+}
