@@ -13,10 +13,10 @@
 //! reference response serves every cell.
 
 use std::ops::AddAssign;
-
-use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
 
 use crate::contrast::check_image;
 use crate::filter::{CsfFilter, SignalPlan, Spectrum, Workspace};

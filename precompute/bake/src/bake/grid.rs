@@ -379,7 +379,6 @@ impl<'a> GridBake<'a> {
             let t = Instant::now();
             let chunk_results = self.compare_chunk(&plan, dist, &renders, &patches);
             stats.metric += t.elapsed();
-
             self.progress
                 .advance(units_per_view * chunk.len() as u64, &step);
             for r in chunk_results {
