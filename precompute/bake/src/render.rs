@@ -761,13 +761,19 @@ impl Frame {
     /// [`Frame::direction`]): every direction `direction(x, y)` with `(x, y)` in the square
     /// lies in it, rounding included ([`packet::PixelFrustum`]).
     fn pixel_frustum(&self, px: f64, py: f64) -> packet::PixelFrustum {
+        self.square_frustum(px, py, 1.0)
+    }
+
+    /// The frustum of the square `[px, px + size] × [py, py + size]` (a tile of pixels), in the
+    /// same sense as [`Frame::pixel_frustum`].
+    fn square_frustum(&self, px: f64, py: f64, size: f64) -> packet::PixelFrustum {
         packet::PixelFrustum::new(
             self.origin,
             [
                 self.direction(px, py),
-                self.direction(px + 1.0, py),
-                self.direction(px + 1.0, py + 1.0),
-                self.direction(px, py + 1.0),
+                self.direction(px + size, py),
+                self.direction(px + size, py + size),
+                self.direction(px, py + size),
             ],
         )
     }

@@ -562,6 +562,66 @@ impl PixelFrustum {
 /// triangles, or the BVH is deeper than the stack.
 pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Candidate>) -> bool {
     out.clear();
+    let complete = reached_leaves(r, f, MAX_CANDIDATES, |slot| {
+        if let Some(c) = candidate(r, f, slot, true) {
+            out.push(c);
+        }
+    });
+    sort_candidates(out);
+    complete
+}
+
+/// Most triangles the leaves a tile's frustum reaches may hold ([`tile_triangles`]).
+pub(crate) const MAX_TILE_TRIANGLES: usize = 4 * MAX_CANDIDATES;
+
+/// The triangles of `r`'s BVH that the frustum `f` of a tile of pixels may reach, by the box
+/// and side-plane tests of [`pixel_triangles`] (not the barycentric one, which each pixel
+/// applies), in traversal order, into `out`: what [`pixel_triangles_in`] filters for each pixel
+/// of the tile. `false` when the reached leaves hold more than [`MAX_TILE_TRIANGLES`].
+pub(crate) fn tile_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<u32>) -> bool {
+    out.clear();
+    reached_leaves(r, f, MAX_TILE_TRIANGLES, |slot| {
+        if candidate(r, f, slot, false).is_some() {
+            out.push(slot);
+        }
+    })
+}
+
+/// [`pixel_triangles`] for a pixel frustum `f` inside the tile frustum that gave `tile`
+/// ([`tile_triangles`]): the same tests on the tile's triangles instead of a traversal. Every
+/// triangle a ray of `f` can hit is in `tile` (its tests are conservative for every ray of the
+/// tile, and the tile holds the pixel's rays), so [`trace_candidates`] finds the same hits as
+/// with [`pixel_triangles`]' list (checked: bit-identical tables when both take the same
+/// path); a triangle the pixel's own traversal would have kept and the tile's culled cannot be
+/// hit. `false` when more than [`MAX_CANDIDATES`] remain — counted after the tests, where
+/// [`pixel_triangles`] counts the reached leaves' triangles before them, so a few pixels that
+/// went to [`trace`] now take [`trace_candidates`] (see its note).
+pub(crate) fn pixel_triangles_in(
+    r: &Renderer,
+    f: &PixelFrustum,
+    tile: &[u32],
+    out: &mut Vec<Candidate>,
+) -> bool {
+    out.clear();
+    for &slot in tile {
+        if let Some(c) = candidate(r, f, slot, true) {
+            out.push(c);
+        }
+    }
+    sort_candidates(out);
+    out.len() <= MAX_CANDIDATES
+}
+
+/// Sorted by entry bound, then slot.
+fn sort_candidates(out: &mut [Candidate]) {
+    out.sort_unstable_by(|a, b| a.tenter.total_cmp(&b.tenter).then(a.slot.cmp(&b.slot)));
+}
+
+/// Calls `visit(slot)` for every triangle of the leaves of `r`'s BVH whose boxes (widened by
+/// the margin) may meet `f`; `false` once those leaves hold more than `max` triangles, or when
+/// the BVH is deeper than the stack.
+#[inline(always)]
+fn reached_leaves(r: &Renderer, f: &PixelFrustum, max: usize, mut visit: impl FnMut(u32)) -> bool {
     let nodes = &r.bvh.nodes;
     if nodes.is_empty() {
         return true;
@@ -581,24 +641,11 @@ pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Cand
         let node = &nodes[stack[sp] as usize];
         if node.prim_count > 0 {
             triangles += node.prim_count as usize;
-            if triangles > MAX_CANDIDATES {
+            if triangles > max {
                 return false;
             }
             for slot in node.first_index..node.first_index + node.prim_count {
-                let t = &r.rt[slot as usize];
-                // obvhs's layout: e1 = v0 − v1, e2 = v2 − v0. Rebuilding v1 and v2 rounds by
-                // about an ulp of the coordinates, which the extra pad covers.
-                let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
-                let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
-                let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
-                let Some(tenter) = f.reaches(lo, hi) else {
-                    continue;
-                };
-                // A thin or diagonal triangle's box can meet the frustum where the triangle
-                // does not: cull it when all three corners are behind one side plane.
-                if f.may_meet_triangle([t.v0, v1, v2], ulps) && f.barycentrics_may_pass(t) {
-                    out.push(Candidate { tenter, slot });
-                }
+                visit(slot);
             }
             continue;
         }
@@ -611,14 +658,33 @@ pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Cand
             }
         }
     }
-    out.sort_unstable_by(|a, b| a.tenter.total_cmp(&b.tenter).then(a.slot.cmp(&b.slot)));
     true
+}
+
+/// Triangle `slot` as a candidate of frustum `f`, when its box (widened) meets `f` and its
+/// corners are not all behind one side plane — and, with `barycentric`, when the barycentric
+/// test may pass for some ray of `f`.
+#[inline(always)]
+fn candidate(r: &Renderer, f: &PixelFrustum, slot: u32, barycentric: bool) -> Option<Candidate> {
+    let t = &r.rt[slot as usize];
+    // obvhs's layout: e1 = v0 − v1, e2 = v2 − v0. Rebuilding v1 and v2 rounds by about an ulp
+    // of the coordinates, which the extra pad covers.
+    let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
+    let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
+    let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
+    let tenter = f.reaches(lo, hi)?;
+    // A thin or diagonal triangle's box can meet the frustum where the triangle does not: cull
+    // it when all three corners are behind one side plane.
+    let keep =
+        f.may_meet_triangle([t.v0, v1, v2], ulps) && (!barycentric || f.barycentrics_may_pass(t));
+    keep.then_some(Candidate { tenter, slot })
 }
 
 /// Closest hits of the packet's active rays among the triangles `candidates` (from
 /// [`pixel_triangles`] for a frustum holding every ray of the packet): the same as [`trace`]'s,
 /// since the candidates include every triangle any of the rays can hit and ties go to the
-/// lower slot.
+/// lower slot — except where [`trace`]'s ray–box tests round a ray grazing a box's face out of
+/// it (rare: a few rays of a bake): the candidates, tested without boxes, keep that hit.
 pub(crate) fn trace_candidates(
     r: &Renderer,
     candidates: &[Candidate],

@@ -468,7 +468,7 @@ pub fn refine_chain(
             renders: renders.len(),
         });
     }
-    let pixels = {
+    let mut pixels = {
         let refs: Vec<&Render> = renders.iter().collect();
         edge_pixels(&refs)
     };
@@ -485,6 +485,14 @@ pub fn refine_chain(
     let ctx = &frames[0];
     let models = renders.len();
     let n = ctx.window.max(1);
+    // Tile by tile (row-major tiles, row-major pixels in each), so that consecutive pixels share
+    // their tile's triangles ([`ChainScratch::tiles`]). Each pixel's values do not depend on
+    // the order; the results are written back per pixel.
+    let tiles_x = n.div_ceil(TILE);
+    pixels.sort_unstable_by_key(|&p| {
+        let (i, j) = (p as usize % n, p as usize / n);
+        ((j / TILE) * tiles_x + i / TILE, p)
+    });
     // Per edge pixel q and model m, at `q * models + m`: the model's samples, their count,
     // and the reference's samples over that count.
     let slots = pixels.len() * models;
@@ -557,9 +565,25 @@ pub fn refine_chain(
     })
 }
 
+/// Side of the square tiles of pixels whose triangles [`refine_chain`] gathers once for all
+/// the tile's edge pixels ([`packet::tile_triangles`]).
+const TILE: usize = 4;
+
+/// One model's triangles of the last tile gathered ([`packet::tile_triangles`]).
+#[derive(Clone, Default)]
+struct TileTriangles {
+    /// `tile + 1` of the tile they are for (0: none yet).
+    key: usize,
+    /// Whether the gathering completed (else each pixel gathers its own).
+    complete: bool,
+    slots: Vec<u32>,
+}
+
 /// Per-worker buffers of [`refine_chain`]: each model's candidate triangles of the current
-/// pixel (gathered once, for every stage) and its samples (`stride` = `S_edge` per model).
+/// pixel (gathered once, for every stage) and of its tile, and its samples (`stride` =
+/// `S_edge` per model).
 struct ChainScratch {
+    tiles: Vec<TileTriangles>,
     candidates: Vec<Vec<packet::Candidate>>,
     gathered: Vec<bool>,
     values: Vec<f32>,
@@ -573,6 +597,7 @@ impl ChainScratch {
     fn new(models: usize, samples: u32) -> Self {
         let stride = samples as usize;
         Self {
+            tiles: vec![TileTriangles::default(); models],
             candidates: vec![Vec::new(); models],
             gathered: vec![false; models],
             values: vec![0.0; models * stride],
@@ -692,16 +717,32 @@ fn chain_pixel(
     let frustum = ctx.pixel_frustum(points.px, points.py);
     {
         let ChainScratch {
+            tiles,
             candidates,
             gathered,
             ..
         } = &mut *scratch;
-        for ((r, c), g) in renderers
+        let (ti, tj) = (i / TILE, j / TILE);
+        let tile_key = 1 + tj * ctx.window.div_ceil(TILE) + ti;
+        let tile_frustum = || {
+            let corner = |t: usize| (t * TILE) as f64 - ctx.half;
+            ctx.square_frustum(corner(ti), corner(tj), TILE as f64)
+        };
+        for (((r, c), g), tile) in renderers
             .iter()
             .zip(candidates.iter_mut())
             .zip(gathered.iter_mut())
+            .zip(tiles.iter_mut())
         {
-            *g = packet::pixel_triangles(r, &frustum, c);
+            if tile.key != tile_key {
+                tile.key = tile_key;
+                tile.complete = packet::tile_triangles(r, &tile_frustum(), &mut tile.slots);
+            }
+            *g = if tile.complete {
+                packet::pixel_triangles_in(r, &frustum, &tile.slots, c)
+            } else {
+                packet::pixel_triangles(r, &frustum, c)
+            };
         }
     }
     scratch.active.fill(true);
