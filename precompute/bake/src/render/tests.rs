@@ -63,6 +63,73 @@ fn packets_agree_with_obvhs_single_ray_traversal() {
 /// borders included, at near and far distances (where the gathering gives up past
 /// `MAX_CANDIDATES` triangles and the traversal takes over).
 #[test]
+fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
+    // The refinement's tile path (one traversal per 4 × 4 tile, each pixel filtering the tile's
+    // list) against each pixel's own gathering: the same closest hit, bit for bit, for points
+    // on every pixel's border and inside it, where both gatherings complete.
+    let mut rng = Rng(12);
+    let (mut pixels, mut hits) = (0, 0);
+    for model in [procedural::icosphere(5), procedural::cylinder(256, true)] {
+        let r = Renderer::new(&model).unwrap();
+        for view in view_directions().iter().step_by(5) {
+            for d in [2.0, 6.0] {
+                let cam = camera_for(&model, *view, d);
+                let settings = RenderSettings::default();
+                let light = light_direction(&settings, &cam).unwrap();
+                let ctx = Frame::new(&cam, &settings, light, 0);
+                let n = cam.window;
+                for _ in 0..12 {
+                    let (ti, tj) = (
+                        (rng.next_u64() % (n as u64 / 4)) as usize,
+                        (n / 8 + (rng.next_u64() % (n as u64 / 8)) as usize).min(n / 4 - 1),
+                    );
+                    let corner = |t: usize| (t * 4) as f64 - ctx.half;
+                    let tile = ctx.square_frustum(corner(ti), corner(tj), 4.0);
+                    let mut slots = Vec::new();
+                    if !packet::tile_triangles(&r, &tile, &mut slots) {
+                        continue;
+                    }
+                    for (i, j) in (0..16).map(|k| (ti * 4 + k % 4, tj * 4 + k / 4)) {
+                        let (px, py) = (i as f64 - ctx.half, j as f64 - ctx.half);
+                        let f = ctx.pixel_frustum(px, py);
+                        let (mut own, mut from_tile) = (Vec::new(), Vec::new());
+                        if !(packet::pixel_triangles(&r, &f, &mut own)
+                            && packet::pixel_triangles_in(&r, &f, &slots, &mut from_tile))
+                        {
+                            continue;
+                        }
+                        pixels += 1;
+                        let mut p = packet::Packet::empty(ctx.origin);
+                        for lane in 0..packet::LANES {
+                            let (x, y) = if lane < 8 {
+                                ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
+                            } else {
+                                (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                            };
+                            p.set(lane, ctx.direction(px + x, py + y));
+                        }
+                        let (mut a, mut b) =
+                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+                        packet::trace_candidates(&r, &own, &p, &mut a);
+                        packet::trace_candidates(&r, &from_tile, &p, &mut b);
+                        for (a, b) in a.iter().zip(&b) {
+                            assert_eq!(
+                                (a.slot, a.t.to_bits(), a.u.to_bits(), a.v.to_bits()),
+                                (b.slot, b.t.to_bits(), b.u.to_bits(), b.v.to_bits()),
+                                "{} D {d} pixel ({i}, {j})",
+                                model.name
+                            );
+                            hits += usize::from(a.slot != u32::MAX);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(pixels > 500 && hits > 2_000, "{pixels} pixels, {hits} hits");
+}
+
+#[test]
 fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
     let mut rng = Rng(11);
     let (mut gathered, mut given_up, mut hits) = (0, 0, 0);
