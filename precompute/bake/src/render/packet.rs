@@ -567,7 +567,9 @@ pub(crate) fn pixel_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<Cand
             out.push(c);
         }
     });
-    sort_candidates(out);
+    if complete {
+        sort_candidates(out);
+    }
     complete
 }
 

@@ -488,11 +488,7 @@ pub fn refine_chain(
     // Tile by tile (row-major tiles, row-major pixels in each), so that consecutive pixels share
     // their tile's triangles ([`ChainScratch::tiles`]). Each pixel's values do not depend on
     // the order; the results are written back per pixel.
-    let tiles_x = n.div_ceil(TILE);
-    pixels.sort_unstable_by_key(|&p| {
-        let (i, j) = (p as usize % n, p as usize / n);
-        ((j / TILE) * tiles_x + i / TILE, p)
-    });
+    pixels.sort_unstable_by_key(|&p| (tile_of((p as usize % n, p as usize / n), n), p));
     // Per edge pixel q and model m, at `q * models + m`: the model's samples, their count,
     // and the reference's samples over that count.
     let slots = pixels.len() * models;
@@ -568,6 +564,11 @@ pub fn refine_chain(
 /// Side of the square tiles of pixels whose triangles [`refine_chain`] gathers once for all
 /// the tile's edge pixels ([`packet::tile_triangles`]).
 const TILE: usize = 4;
+
+/// The row-major index of the tile holding pixel `(i, j)` of an `n`-pixel-wide window.
+fn tile_of((i, j): (usize, usize), n: usize) -> usize {
+    (j / TILE) * n.div_ceil(TILE) + i / TILE
+}
 
 /// One model's triangles of the last tile gathered ([`packet::tile_triangles`]).
 #[derive(Clone, Default)]
@@ -722,12 +723,9 @@ fn chain_pixel(
             gathered,
             ..
         } = &mut *scratch;
-        let (ti, tj) = (i / TILE, j / TILE);
-        let tile_key = 1 + tj * ctx.window.div_ceil(TILE) + ti;
-        let tile_frustum = || {
-            let corner = |t: usize| (t * TILE) as f64 - ctx.half;
-            ctx.square_frustum(corner(ti), corner(tj), TILE as f64)
-        };
+        let tile_key = 1 + tile_of((i, j), ctx.window);
+        let corner = |t: usize| (t / TILE * TILE) as f64 - ctx.half;
+        let mut tile_frustum = None;
         for (((r, c), g), tile) in renderers
             .iter()
             .zip(candidates.iter_mut())
@@ -736,7 +734,9 @@ fn chain_pixel(
         {
             if tile.key != tile_key {
                 tile.key = tile_key;
-                tile.complete = packet::tile_triangles(r, &tile_frustum(), &mut tile.slots);
+                let f = tile_frustum
+                    .get_or_insert_with(|| ctx.square_frustum(corner(i), corner(j), TILE as f64));
+                tile.complete = packet::tile_triangles(r, f, &mut tile.slots);
             }
             *g = if tile.complete {
                 packet::pixel_triangles_in(r, &frustum, &tile.slots, c)

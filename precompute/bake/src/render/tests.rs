@@ -62,6 +62,18 @@ fn packets_agree_with_obvhs_single_ray_traversal() {
 /// slot, `t` and barycentrics, bit for bit, for points anywhere in the pixel square, its
 /// borders included, at near and far distances (where the gathering gives up past
 /// `MAX_CANDIDATES` triangles and the traversal takes over).
+/// Asserts that two packets' hits are the same, bit for bit, lane by lane; returns the hits.
+fn same_hits(a: &[Hit; packet::LANES], b: &[Hit; packet::LANES], what: &str) -> usize {
+    for (lane, (a, b)) in a.iter().zip(b).enumerate() {
+        assert_eq!(
+            (a.slot, a.t.to_bits(), a.u.to_bits(), a.v.to_bits()),
+            (b.slot, b.t.to_bits(), b.u.to_bits(), b.v.to_bits()),
+            "{what} lane {lane}"
+        );
+    }
+    a.iter().filter(|h| h.slot != u32::MAX).count()
+}
+
 #[test]
 fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
     // The refinement's tile path (one traversal per 4 × 4 tile, each pixel filtering the tile's
@@ -112,15 +124,8 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace_candidates(&r, &own, &p, &mut a);
                         packet::trace_candidates(&r, &from_tile, &p, &mut b);
-                        for (a, b) in a.iter().zip(&b) {
-                            assert_eq!(
-                                (a.slot, a.t.to_bits(), a.u.to_bits(), a.v.to_bits()),
-                                (b.slot, b.t.to_bits(), b.u.to_bits(), b.v.to_bits()),
-                                "{} D {d} pixel ({i}, {j})",
-                                model.name
-                            );
-                            hits += usize::from(a.slot != u32::MAX);
-                        }
+                        hits +=
+                            same_hits(&a, &b, &format!("{} D {d} pixel ({i}, {j})", model.name));
                     }
                 }
             }
@@ -173,16 +178,8 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace(&r, &p, &mut a);
                         packet::trace_candidates(&r, &candidates, &p, &mut b);
-                        for lane in 0..packet::LANES {
-                            let (a, b) = (a[lane], b[lane]);
-                            assert_eq!(
-                                (a.slot, a.t.to_bits(), a.u.to_bits(), a.v.to_bits()),
-                                (b.slot, b.t.to_bits(), b.u.to_bits(), b.v.to_bits()),
-                                "{} view {vi} D {d} pixel ({i}, {j}) lane {lane}",
-                                model.name
-                            );
-                            hits += usize::from(a.slot != u32::MAX);
-                        }
+                        let what = format!("{} view {vi} D {d} pixel ({i}, {j})", model.name);
+                        hits += same_hits(&a, &b, &what);
                     }
                 }
             }
