@@ -199,6 +199,22 @@ fn print_report(r: &BakeReport, jobs: usize) {
         "  memory: estimated peak {}{peak}",
         memory::human(r.memory_estimate)
     );
+    if !r.streamed.is_empty() {
+        let list: Vec<String> = r
+            .streamed
+            .iter()
+            .map(|(d, st)| {
+                format!(
+                    "D = {d} ({} of {} filters stored)",
+                    st.stored_filters, r.cells
+                )
+            })
+            .collect();
+        outln!(
+            "  streamed one LOD at a time to fit the memory limit (same bytes, slower): {}",
+            list.join(", ")
+        );
+    }
     outln!(
         "  time {} wall on {jobs} thread{} (estimated {}): load {}, BVH {}, rendering {}, edge \
          refinement {}, metric {}, writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, \

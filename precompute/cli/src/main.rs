@@ -169,8 +169,9 @@ pub struct BakeArgs {
     /// d = 0.5 m; `facetlod report` for other settings).
     #[arg(long)]
     pub report: bool,
-    /// Memory limit: a bake renders fewer views at once to stay under it and refuses to start
-    /// when its estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
+    /// Memory limit: a bake renders fewer views at once to stay under it, streams the largest
+    /// windows one LOD at a time (same bytes, slower), and refuses to start when its smallest
+    /// estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
     #[arg(long, value_name = "SIZE", help_heading = "Input limits")]
     pub max_memory: Option<String>,
     /// What loading may read.

@@ -24,6 +24,8 @@
 //! `BANDS·ORIENTATIONS` per LOD and cell for the signal, against one for SPEC §2.7's single
 //! channel. `docs/metric.md` ("Masking by texture") gives the measured figures.
 
+use std::ops::Range;
+
 use realfft::num_complex::Complex;
 
 use super::filter::{check_dims, CsfFilter, Spectrum, Workspace};
@@ -142,8 +144,8 @@ impl ChannelBank {
         self.radial[b * bins + i] * self.angular[o * bins + i]
     }
 
-    /// Channel `k`'s CSF-filtered response to `spectrum` into `ws.c` (cropped, row by row,
-    /// calling `per_row` on each as [`CsfFilter`]'s own filtering does): the even part, or with
+    /// Channel `k`'s CSF-filtered response to `spectrum`, cropped, row by row: `per_row` is
+    /// called on each as [`CsfFilter`]'s own filtering does (nothing is left in `ws.c`): the even part, or with
     /// `odd` its quadrature partner (the Hilbert transform across the channel's orientation),
     /// so that `hypot(even, odd)` is the analytic response's magnitude.
     pub(crate) fn response(
@@ -159,27 +161,35 @@ impl ChannelBank {
         check_dims("channel bank", dims, self.dims)?;
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
-        let bins = ws.product.len();
+        let bins = spectrum.data().len();
         let (b, o) = (k / ORIENTATIONS, k % ORIENTATIONS);
         let radial = &self.radial[b * bins..(b + 1) * bins];
         let angular = &self.angular[o * bins..(o + 1) * bins];
         let side = &self.side[o * bins..(o + 1) * bins];
-        let gains = filter.weights.iter().zip(radial).zip(angular);
-        let bins_in = ws.product.iter_mut().zip(spectrum.data()).zip(gains);
-        if odd {
-            // −i · sgn · W · S · F: Hermitian again (sgn flips with the frequency's sign), so
-            // the inverse transform is real.
-            for (((o, s), ((&g, &r), &a)), &sd) in bins_in.zip(side) {
-                let w = g * r * a * f32::from(sd);
-                *o = Complex::new(s.im * w, -s.re * w);
+        let data = spectrum.data();
+        let mut buf = Vec::new();
+        let fill = |r: Range<usize>, out: &mut [Complex<f32>]| {
+            let weights = filter.block_weights(r.clone(), &mut buf);
+            let gains = weights
+                .iter()
+                .zip(&radial[r.clone()])
+                .zip(&angular[r.clone()]);
+            let bins_in = out.iter_mut().zip(&data[r.clone()]).zip(gains);
+            if odd {
+                // −i · sgn · W · S · F: Hermitian again (sgn flips with the frequency's sign),
+                // so the inverse transform is real.
+                for (((o, s), ((&g, &r), &a)), &sd) in bins_in.zip(&side[r]) {
+                    let w = g * r * a * f32::from(sd);
+                    *o = Complex::new(s.im * w, -s.re * w);
+                }
+            } else {
+                for ((o, s), ((&g, &r), &a)) in bins_in {
+                    let w = g * r * a;
+                    *o = Complex::new(s.re * w, s.im * w);
+                }
             }
-        } else {
-            for ((o, s), ((&g, &r), &a)) in bins_in {
-                let w = g * r * a;
-                *o = Complex::new(s.re * w, s.im * w);
-            }
-        }
-        filter.plan().inverse_product(ws, per_row)
+        };
+        filter.plan().inverse_blocks(ws, fill, false, per_row)
     }
 
     /// The masker's envelope `m_k` in every channel, `CHANNELS` maps of the image, channel-major

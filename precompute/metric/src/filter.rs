@@ -266,12 +266,15 @@ impl SignalPlan {
         let hw = pw / 2 + 1;
         Workspace {
             dims: (w, h, pw, ph),
-            product: vec![Complex::new(0.0, 0.0); hw * ph],
+            // One block of columns at a time ([`SignalPlan::inverse_blocks`]).
+            product: vec![Complex::new(0.0, 0.0); COLUMN_BLOCK.min(hw) * ph],
             rows: vec![Complex::new(0.0, 0.0); hw * h],
             real_row: vec![0.0; pw],
             scratch: vec![Complex::new(0.0, 0.0); self.inner.scratch_len],
-            c: vec![0.0; w * h],
-            u: vec![0.0; w * h],
+            // Allocated by the first call that keeps the whole filtered contrast, and by the
+            // first inverse transform (not held while only forward transforms run).
+            c: Vec::new(),
+            u: Vec::new(),
             pool: PoolScratch::default(),
         }
     }
@@ -300,15 +303,28 @@ impl SignalPlan {
         spectrum: &mut Spectrum,
         ws: &mut Workspace,
     ) -> Result<(), MetricError> {
-        let (w, h, pw, ph) = self.dims();
+        let (w, h, _, _) = self.dims();
         check_image(contrast, "contrast", w, h)?;
+        self.forward_rows(spectrum, ws, |j, row| row.copy_from_slice(contrast.row(j)))
+    }
+
+    /// [`SignalPlan::forward_into`] of the image whose row `j` `fill_row(j, row)` writes (the
+    /// `width` pixels of the row, in a zeroed buffer): a faceting signal goes straight into
+    /// the transform this way, without an image of its own.
+    pub(crate) fn forward_rows(
+        &self,
+        spectrum: &mut Spectrum,
+        ws: &mut Workspace,
+        mut fill_row: impl FnMut(usize, &mut [f32]),
+    ) -> Result<(), MetricError> {
+        let (w, h, pw, ph) = self.dims();
         check_dims("workspace", self.dims(), ws.dims)?;
         check_dims("spectrum", self.dims(), spectrum.dims)?;
         let p = &self.inner;
         let hw = pw / 2 + 1;
         for j in 0..h {
             ws.real_row.fill(0.0);
-            ws.real_row[p.offset_x..p.offset_x + w].copy_from_slice(contrast.row(j));
+            fill_row(j, &mut ws.real_row[p.offset_x..p.offset_x + w]);
             p.r2c
                 .process_with_scratch(
                     &mut ws.real_row,
@@ -441,20 +457,29 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    /// The filtered contrast left by the last [`CsfFilter::filter`] / evaluation
-    /// (row-major, image size, masking applied if it was used).
+    /// The filtered contrast left by the last [`CsfFilter::filter`] or
+    /// [`CsfFilter::evaluate`] (row-major, image size, masking applied if it was used); empty
+    /// before the first. The metric's own comparisons ([`crate::MetricPlan::compare`]) do not
+    /// keep it (each row is used as it comes out of the inverse transform).
     pub fn filtered_contrast(&self) -> &[f32] {
         &self.c
     }
 }
 
 /// Daly's CSF on one plan's frequency grid for one viewing condition (SPEC §2.4–2.6).
+///
+/// [`CsfFilter::new`] stores the weights (`4·(PW/2 + 1)·PH` bytes); [`CsfFilter::unstored`]
+/// evaluates them column by column as each filtering needs them (the same `f32`s, so the same
+/// results bit for bit, at the cost of one CSF evaluation per bin per filtering): for windows
+/// too large to hold one filter per cell.
 #[derive(Clone)]
 pub struct CsfFilter {
     plan: SignalPlan,
     viewing: Viewing,
     ppd: f64,
     image_area_deg2: f64,
+    csf: Csf,
+    /// Empty for an unstored filter.
     pub(crate) weights: Vec<f32>,
 }
 
@@ -473,6 +498,19 @@ impl CsfFilter {
     /// The CSF weights for `viewing` on `plan`'s grid; `i² = (W/ppd)·(H/ppd)` from the
     /// unpadded image size (SPEC §2.4). Errors if the padding is below `ceil(ppd/2)`.
     pub fn new(plan: &SignalPlan, viewing: &Viewing) -> Result<Self, MetricError> {
+        let mut f = Self::unstored(plan, viewing)?;
+        let (_, _, pw, ph) = plan.dims();
+        let mut weights = vec![0.0f32; (pw / 2 + 1) * ph];
+        for (kx, col) in weights.chunks_exact_mut(ph).enumerate() {
+            f.column(kx, col);
+        }
+        f.weights = weights;
+        Ok(f)
+    }
+
+    /// [`CsfFilter::new`] without the stored weights: each filtering evaluates them per column
+    /// of bins ([`CsfFilter::is_stored`] false). Bit-identical results, no `4·S` bytes held.
+    pub fn unstored(plan: &SignalPlan, viewing: &Viewing) -> Result<Self, MetricError> {
         viewing.validate()?;
         let ppd = viewing.pixels_per_degree();
         if plan.padding() < min_padding(ppd) {
@@ -481,7 +519,7 @@ impl CsfFilter {
                 needed: min_padding(ppd),
             });
         }
-        let (w, h, pw, ph) = plan.dims();
+        let (w, h, _, _) = plan.dims();
         let image_area_deg2 = (w as f64 / ppd) * (h as f64 / ppd);
         let csf = Csf::new(&CsfParams {
             adaptation_luminance: viewing.adaptation_luminance,
@@ -489,32 +527,40 @@ impl CsfFilter {
             distance_m: viewing.observer_distance_m,
             eccentricity_deg: viewing.eccentricity_deg,
         });
-        let hw = pw / 2 + 1;
-        let norm = 1.0 / (pw as f64 * ph as f64); // inverse FFT normalisation, folded in
-        let mut weights = vec![0.0f32; hw * ph];
-        for kx in 0..hw {
-            let fx = kx as f64 / pw as f64;
-            let col = &mut weights[kx * ph..(kx + 1) * ph];
-            for ky in 0..=ph / 2 {
-                let fy = ky as f64 / ph as f64;
-                let f2 = fx * fx + fy * fy;
-                let cos4 = if f2 > 0.0 {
-                    1.0 - 8.0 * fx * fx * fy * fy / (f2 * f2)
-                } else {
-                    1.0
-                };
-                let s = (csf.sensitivity_cos4(ppd * f2.sqrt(), cos4) * norm) as f32;
-                col[ky] = s;
-                col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
-            }
-        }
         Ok(Self {
             plan: plan.clone(),
             viewing: *viewing,
             ppd,
             image_area_deg2,
-            weights,
+            csf,
+            weights: Vec::new(),
         })
+    }
+
+    /// Whether the weights are stored ([`CsfFilter::new`]) or evaluated per filtering
+    /// ([`CsfFilter::unstored`]).
+    pub fn is_stored(&self) -> bool {
+        !self.weights.is_empty()
+    }
+
+    /// The weights of column `kx` (`PH` bins, `ky` = 0..PH) into `col`: `S/(PW·PH)`, the
+    /// inverse FFT's normalisation folded in.
+    fn column(&self, kx: usize, col: &mut [f32]) {
+        let (_, _, pw, ph) = self.plan.dims();
+        let norm = 1.0 / (pw as f64 * ph as f64); // inverse FFT normalisation, folded in
+        let fx = kx as f64 / pw as f64;
+        for ky in 0..=ph / 2 {
+            let fy = ky as f64 / ph as f64;
+            let f2 = fx * fx + fy * fy;
+            let cos4 = if f2 > 0.0 {
+                1.0 - 8.0 * fx * fx * fy * fy / (f2 * f2)
+            } else {
+                1.0
+            };
+            let s = (self.csf.sensitivity_cos4(self.ppd * f2.sqrt(), cos4) * norm) as f32;
+            col[ky] = s;
+            col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
+        }
     }
 
     /// The viewing condition.
@@ -536,7 +582,14 @@ impl CsfFilter {
     /// The CSF `S` (without the FFT normalisation) at bin `(kx, ky)`, `kx ≤ PW/2`.
     pub fn sensitivity_at(&self, kx: usize, ky: usize) -> f32 {
         let (_, _, pw, ph) = self.plan.dims();
-        self.weights[kx * ph + ky] * (pw * ph) as f32
+        let w = if self.is_stored() {
+            self.weights[kx * ph + ky]
+        } else {
+            let mut col = vec![0.0f32; ph];
+            self.column(kx, &mut col);
+            col[ky]
+        };
+        w * (pw * ph) as f32
     }
 
     /// `c = IFFT(S·FFT(C))`, cropped: returns the filtered contrast (row-major, image size,
@@ -546,29 +599,51 @@ impl CsfFilter {
         spectrum: &Spectrum,
         ws: &'w mut Workspace,
     ) -> Result<&'w [f32], MetricError> {
-        self.filter_rows(spectrum, ws, |_, _, _| {})?;
+        self.filter_rows(spectrum, ws, true, |_, _, _| {})?;
         Ok(&ws.c)
     }
 
     /// [`CsfFilter::filter`] calling `per_row(j, c_row, u_row)` on each cropped row `j` of
-    /// `ws.c` right after its inverse transform (while it is in cache), with the matching row
-    /// of `ws.u`: the psychometric function is fused into the crop this way.
+    /// the filtered contrast right after its inverse transform (while it is in cache), with
+    /// the matching row of `ws.u`: the psychometric function is fused into the crop this way.
+    /// `keep`: also leave the filtered contrast in `ws.c`.
     pub(crate) fn filter_rows(
         &self,
         spectrum: &Spectrum,
         ws: &mut Workspace,
+        keep: bool,
         per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
     ) -> Result<(), MetricError> {
         let dims = self.plan.dims();
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
-        let (data, weights) = (&spectrum.data, &self.weights);
+        let data = &spectrum.data;
+        let mut buf = Vec::new();
         let multiply = |bins: Range<usize>, out: &mut [Complex<f32>]| {
-            for ((o, s), &g) in out.iter_mut().zip(&data[bins.clone()]).zip(&weights[bins]) {
+            let weights = self.block_weights(bins.clone(), &mut buf);
+            for ((o, s), &g) in out.iter_mut().zip(&data[bins]).zip(weights) {
                 *o = Complex::new(s.re * g, s.im * g);
             }
         };
-        self.plan.inverse_blocks(ws, multiply, per_row)
+        self.plan.inverse_blocks(ws, multiply, keep, per_row)
+    }
+
+    /// The weights of the whole columns `bins` (indices `kx·PH + ky`): the stored ones, or for
+    /// an unstored filter evaluated into `buf`.
+    pub(crate) fn block_weights<'b>(
+        &'b self,
+        bins: Range<usize>,
+        buf: &'b mut Vec<f32>,
+    ) -> &'b [f32] {
+        if self.is_stored() {
+            return &self.weights[bins];
+        }
+        let ph = self.plan.dims().3;
+        buf.resize(bins.len(), 0.0);
+        for (c, col) in buf.chunks_exact_mut(ph).enumerate() {
+            self.column(bins.start / ph + c, col);
+        }
+        buf
     }
 }
 
@@ -577,34 +652,32 @@ impl CsfFilter {
 const COLUMN_BLOCK: usize = 32;
 
 impl SignalPlan {
-    /// The inverse transform of the half spectrum in `ws.product` (transposed, overwritten),
-    /// cropped row by row into `ws.c`, calling `per_row(j, c_row, u_row)` on each row `j` right
-    /// after its inverse transform. The workspace must be this plan's.
-    pub(crate) fn inverse_product(
-        &self,
-        ws: &mut Workspace,
-        per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
-    ) -> Result<(), MetricError> {
-        self.inverse_blocks(ws, |_, _| {}, per_row)
-    }
-
-    /// [`Self::inverse_product`] with the product written block by block: for each block of
-    /// [`COLUMN_BLOCK`] columns, `fill(bins, product)` writes the block's bins (`bins` indexes
-    /// the transposed half spectrum), then the block's column transforms and its part of the
-    /// transpose run while it is in cache. Each column's transform is the same computation as
-    /// in one call over every column, so the result is bit-identical.
+    /// The inverse transform of a half spectrum, cropped row by row, calling
+    /// `per_row(j, c_row, u_row)` on each row `j` right after its transform. The product is
+    /// written block by block: for each block of [`COLUMN_BLOCK`] columns, `fill(bins,
+    /// product)` writes the block's bins (`bins` indexes the transposed half spectrum) into
+    /// the workspace's one block buffer, then the block's
+    /// column transforms and its part of the transpose run while it is in cache. Each
+    /// column's transform is the same computation as in one call over every column, so the
+    /// result is bit-identical. `keep`: also leave the cropped result in `ws.c` (else each row
+    /// is only lent to `per_row`).
     pub(crate) fn inverse_blocks(
         &self,
         ws: &mut Workspace,
         mut fill: impl FnMut(Range<usize>, &mut [Complex<f32>]),
+        keep: bool,
         mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
     ) -> Result<(), MetricError> {
         let (w, h, pw, ph) = self.dims();
         let p = &self.inner;
         let hw = pw / 2 + 1;
+        if keep {
+            ws.c.resize(w * h, 0.0);
+        }
+        ws.u.resize(w * h, 0.0);
         for kx0 in (0..hw).step_by(COLUMN_BLOCK) {
             let bins = kx0 * ph..(kx0 + COLUMN_BLOCK).min(hw) * ph;
-            let block = &mut ws.product[bins.clone()];
+            let block = &mut ws.product[..bins.len()];
             fill(bins, block);
             p.col_inverse.process_with_scratch(block, &mut ws.scratch);
             transpose_from(block, ph, p.offset_y, &mut ws.rows[kx0..], hw, h);
@@ -618,9 +691,15 @@ impl SignalPlan {
             p.c2r
                 .process_with_scratch(row, &mut ws.real_row, &mut ws.scratch)
                 .map_err(fft_err)?;
-            let c_row = &mut ws.c[j * w..(j + 1) * w];
-            c_row.copy_from_slice(&ws.real_row[p.offset_x..p.offset_x + w]);
-            per_row(j, c_row, &mut ws.u[j * w..(j + 1) * w]);
+            let cropped = &mut ws.real_row[p.offset_x..p.offset_x + w];
+            let u_row = &mut ws.u[j * w..(j + 1) * w];
+            if keep {
+                let c_row = &mut ws.c[j * w..(j + 1) * w];
+                c_row.copy_from_slice(cropped);
+                per_row(j, c_row, u_row);
+            } else {
+                per_row(j, cropped, u_row);
+            }
         }
         Ok(())
     }
@@ -654,7 +733,8 @@ pub struct Cell<'a> {
 impl CsfFilter {
     /// Evaluates one cell: CSF multiply, inverse FFT, masking (`masking` must come from this
     /// filter, or one of the same plan and viewing, and the same view; `None` when masking is
-    /// off) and the psychometric function, each row as the inverse FFT leaves it.
+    /// off) and the psychometric function, each row as the inverse FFT leaves it. The
+    /// filtered contrast stays in the workspace ([`Workspace::filtered_contrast`]).
     pub fn evaluate<'a>(
         &self,
         spectrum: &Spectrum,
@@ -662,6 +742,20 @@ impl CsfFilter {
         masking: Option<&MaskingMap>,
         settings: &MetricSettings,
         ws: &'a mut Workspace,
+    ) -> Result<Cell<'a>, MetricError> {
+        self.evaluate_keeping(spectrum, footprint, masking, settings, ws, true)
+    }
+
+    /// [`CsfFilter::evaluate`]; `keep` false leaves no filtered contrast in the workspace
+    /// (only the exponents, all [`Cell::probability`] needs).
+    pub(crate) fn evaluate_keeping<'a>(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &'a Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        ws: &'a mut Workspace,
+        keep: bool,
     ) -> Result<Cell<'a>, MetricError> {
         settings.validate()?;
         let (w, h) = (self.plan().width(), self.plan().height());
@@ -699,12 +793,15 @@ impl CsfFilter {
                     psychometric::add_exponents(c, &f[j * w..(j + 1) * w], alpha, beta, u);
                 })?;
             }
-            let (c, u) = (&mut ws.c, &ws.u);
-            for (c, &u) in c.iter_mut().zip(u) {
-                *c = alpha * u.max(0.0).powf(1.0 / beta);
+            if keep {
+                ws.c.resize(w * h, 0.0);
+                let (c, u) = (&mut ws.c, &ws.u);
+                for (c, &u) in c.iter_mut().zip(u) {
+                    *c = alpha * u.max(0.0).powf(1.0 / beta);
+                }
             }
         } else {
-            self.filter_rows(spectrum, ws, |j, c, u| {
+            self.filter_rows(spectrum, ws, keep, |j, c, u| {
                 if let Some(f) = factors {
                     for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
                         *c *= f; // SPEC §2.7

@@ -3,11 +3,13 @@
 //! ("cells": light level × observer distance of a bake).
 //!
 //! * [`MetricPlan::new`] — once per window size: one FFT plan padded for the largest
-//!   pixels-per-degree (SPEC §2.6) and one CSF filter per cell.
-//! * [`MetricPlan::prepare_reference`] — once per reference render: its response `f(v_ref)`
-//!   (SPEC §2.2), its footprint and, with masking on, one masking map per cell (§2.7).
-//! * [`MetricPlan::compare`] — per LOD: one faceting signal (§2.3), one forward FFT, then per cell
-//!   the CSF multiply, inverse FFT, masking, psychometric function and the aggregator (§2.4–2.9).
+//!   pixels-per-degree (SPEC §2.6) and one CSF filter per cell
+//!   ([`MetricPlan::with_stored_filters`]: only some stored, the others evaluated per use).
+//! * [`MetricPlan::prepare_reference`] — once per reference render: its values, its footprint
+//!   and, with masking on, one masking map per cell (§2.7).
+//! * [`MetricPlan::compare`] — per LOD: one faceting signal (§2.3) straight into one forward
+//!   FFT ([`MetricPlan::transform`]), then per cell the CSF multiply, inverse FFT, masking,
+//!   psychometric function and the aggregator (§2.4–2.9, [`MetricPlan::evaluate_cells`]).
 //!
 //! The observer is adapted to the light level (`L_a = L`, SPEC §2.1), so `Y/L_a = v` and one
 //! reference response serves every cell.
@@ -38,6 +40,8 @@ pub struct MetricPlan {
 pub struct Scratch {
     ws: Workspace,
     spectrum: Spectrum,
+    /// The faceting signal of the last [`MetricPlan::compare_maps`] (or the masker of the last
+    /// reference with masking); 0 × 0 until one.
     contrast: Image,
     times: StageTimes,
 }
@@ -49,9 +53,10 @@ pub struct Scratch {
 pub struct StageTimes {
     /// References prepared: their response (SPEC §2.2) and, with masking, the masking maps.
     pub reference: Duration,
-    /// Faceting signals (SPEC §2.3): the LOD's response and the contrast image.
+    /// Faceting signals (SPEC §2.3): their footprints.
     pub signal: Duration,
-    /// Forward FFTs of the faceting signals (§2.6), one per compared LOD.
+    /// Forward FFTs of the faceting signals (§2.6), one per compared LOD, with the signal's
+    /// responses and contrast, which each row computes as it goes into the transform.
     pub forward: Duration,
     /// Per cell: CSF multiply, inverse FFT, masking and psychometric function (§2.4–2.8).
     pub filter: Duration,
@@ -81,8 +86,9 @@ impl AddAssign for StageTimes {
 pub struct Reference {
     width: usize,
     height: usize,
-    /// `f(v_ref)` per pixel (SPEC §2.2 with `L_a = L`).
-    response: Vec<f64>,
+    /// `v_ref` per pixel; its response `f(v_ref)` (SPEC §2.2 with `L_a = L`) is evaluated
+    /// where a faceting signal needs it (5 bytes a pixel held instead of 9).
+    value: Vec<f32>,
     /// Coverage > 0 (the reference's part of SPEC §2.9's footprint).
     covered: Vec<bool>,
     /// One masking map per cell, empty with masking off (shared by patched copies).
@@ -95,13 +101,21 @@ impl Scratch {
         plan.forward_into(&self.contrast, &mut self.spectrum, &mut self.ws)
     }
 
+    /// The contrast image, `w × h` (allocated on first use).
+    fn contrast_image(&mut self, w: usize, h: usize) -> &mut Image {
+        if self.contrast.size() != (w, h) {
+            self.contrast = Image::filled(w, h, 0.0);
+        }
+        &mut self.contrast
+    }
+
     /// Time spent in each stage so far.
     pub fn times(&self) -> StageTimes {
         self.times
     }
 
-    /// The faceting signal `C` of the last [`MetricPlan::compare`] or
-    /// [`MetricPlan::compare_maps`] (SPEC §2.3; for pictures).
+    /// The faceting signal `C` of the last [`MetricPlan::compare_maps`] (SPEC §2.3; for
+    /// pictures; [`MetricPlan::compare`] transforms each row as it is made and keeps none).
     pub fn faceting_signal(&self) -> &Image {
         &self.contrast
     }
@@ -125,13 +139,24 @@ impl Reference {
     /// reference's own (they describe its content, not the sampling of one pixel).
     pub fn with_pixels(&self, pixels: impl IntoIterator<Item = (usize, f32, f32)>) -> Self {
         let mut r = self.clone();
+        r.set_pixels(pixels);
+        r
+    }
+
+    /// [`Reference::with_pixels`] in place (no copy of the image): the pixels' old estimates
+    /// are what [`Reference::pixel`] read before, to set them back.
+    pub fn set_pixels(&mut self, pixels: impl IntoIterator<Item = (usize, f32, f32)>) {
         for (i, value, coverage) in pixels {
-            if let (Some(resp), Some(cov)) = (r.response.get_mut(i), r.covered.get_mut(i)) {
-                *resp = response(f64::from(value), 1.0);
+            if let (Some(v), Some(cov)) = (self.value.get_mut(i), self.covered.get_mut(i)) {
+                *v = value;
                 *cov = coverage > 0.0;
             }
         }
-        r
+    }
+
+    /// Pixel `i`'s value and whether it is covered (`None` outside the image).
+    pub fn pixel(&self, i: usize) -> Option<(f32, bool)> {
+        Some((*self.value.get(i)?, *self.covered.get(i)?))
     }
 }
 
@@ -143,15 +168,37 @@ impl MetricPlan {
         cells: &[Viewing],
         settings: MetricSettings,
     ) -> Result<Self, MetricError> {
+        Self::with_stored_filters(width, height, cells, settings, usize::MAX)
+    }
+
+    /// [`MetricPlan::new`] storing the weights of the first `stored` cells' filters only; the
+    /// others are evaluated each time they filter ([`CsfFilter::unstored`]: the same results
+    /// bit for bit, no `4·S` bytes per cell held, one CSF evaluation per bin per use). With
+    /// channel masking every filter is stored (the bank's weights are stored anyway).
+    pub fn with_stored_filters(
+        width: usize,
+        height: usize,
+        cells: &[Viewing],
+        settings: MetricSettings,
+        stored: usize,
+    ) -> Result<Self, MetricError> {
         settings.validate()?;
         let signal = SignalPlan::for_viewings(width, height, cells)?;
+        let channels = settings.masking && settings.masking_channels;
         // The filters are independent (and costly: 2.4 s for 30 cells at 1280² on one core of
         // the project's machine), so they are planned on the caller's rayon pool, in order.
         let filters = cells
             .par_iter()
-            .map(|v| CsfFilter::new(&signal, v))
+            .enumerate()
+            .map(|(i, v)| {
+                if i < stored || channels {
+                    CsfFilter::new(&signal, v)
+                } else {
+                    CsfFilter::unstored(&signal, v)
+                }
+            })
             .collect::<Result<Vec<_>, _>>()?;
-        let banks = if settings.masking && settings.masking_channels {
+        let banks = if channels {
             filters
                 .par_iter()
                 .map(|f| Arc::new(ChannelBank::new(f)))
@@ -185,16 +232,17 @@ impl MetricPlan {
     /// Fresh per-thread buffers (allocates once).
     pub fn scratch(&self) -> Scratch {
         let (w, h) = (self.signal.width(), self.signal.height());
+        let _ = (w, h);
         Scratch {
             ws: self.signal.workspace(),
             spectrum: self.signal.zero_spectrum(),
-            contrast: Image::filled(w, h, 0.0),
+            contrast: Image::filled(0, 0, 0.0),
             times: StageTimes::default(),
         }
     }
 
     /// Prepares a reference render (`value` is the renderer's `v`, before multiplying by L):
-    /// its response, its footprint and, with masking on, the masking map of every cell.
+    /// its values, its footprint and, with masking on, the masking map of every cell.
     pub fn prepare_reference(
         &self,
         value: &Image,
@@ -205,17 +253,17 @@ impl MetricPlan {
         let (w, h) = (self.signal.width(), self.signal.height());
         check_image(value, "reference value", w, h)?;
         check_image(coverage, "reference coverage", w, h)?;
-        let response: Vec<f64> = value
-            .data()
-            .iter()
-            .map(|&v| response(f64::from(v), 1.0))
-            .collect();
         let covered = coverage.data().iter().map(|&c| c > 0.0).collect();
         let masking = if self.settings.masking {
+            let response: Vec<f64> = value
+                .data()
+                .iter()
+                .map(|&v| response(f64::from(v), 1.0))
+                .collect();
             // SPEC §2.7: the masker is the reference's own contrast 3·(r_ref − mean r_ref),
             // the mean over the whole window.
             let mean = response.iter().sum::<f64>() / response.len() as f64;
-            let rc = scratch.contrast.data_mut();
+            let rc = scratch.contrast_image(w, h).data_mut();
             for (c, &r) in rc.iter_mut().zip(&response) {
                 *c = (3.0 * (r - mean)) as f32;
             }
@@ -239,20 +287,35 @@ impl MetricPlan {
         Ok(Reference {
             width: w,
             height: h,
-            response,
+            value: value.data().to_vec(),
             covered,
             masking: masking.into(),
         })
     }
 
-    /// The faceting signal `C = 3·(r_ref − r_lod)` into the scratch (SPEC §2.3; 0 outside both
-    /// footprints), its forward transform, and the footprint.
+    /// The faceting signal `C = 3·(r_ref − r_lod)` of one LOD (SPEC §2.3; 0 outside both
+    /// footprints) and its forward transform into the scratch, row by row (`keep`: also the
+    /// signal as an image, [`Scratch::faceting_signal`]); returns the footprint. With
+    /// [`MetricPlan::evaluate_cells`] after it, this is [`MetricPlan::compare`] in two steps:
+    /// the LOD's images are not needed for the second, so a caller short of memory can drop
+    /// them in between.
+    pub fn transform(
+        &self,
+        reference: &Reference,
+        lod_value: &Image,
+        lod_coverage: &Image,
+        scratch: &mut Scratch,
+    ) -> Result<Footprint, MetricError> {
+        self.signal(reference, lod_value, lod_coverage, scratch, false)
+    }
+
     fn signal(
         &self,
         reference: &Reference,
         lod_value: &Image,
         lod_coverage: &Image,
         scratch: &mut Scratch,
+        keep: bool,
     ) -> Result<Footprint, MetricError> {
         let (w, h) = (self.signal.width(), self.signal.height());
         if reference.size() != (w, h) {
@@ -271,20 +334,39 @@ impl MetricPlan {
             .zip(lod_coverage.data())
             .map(|(&r, &l)| r || l > 0.0)
             .collect();
-        let pixels = reference.response.iter().zip(lod_value.data()).zip(&mask);
-        for (c, ((&rr, &l), &inside)) in scratch.contrast.data_mut().iter_mut().zip(pixels) {
-            *c = if inside {
-                let rl = response(f64::from(l), 1.0);
-                (3.0 * (rr - rl)) as f32 // SPEC §2.3: C = 3·(r_ref − r_lod)
-            } else {
-                0.0 // SPEC §2.3: C = 0 outside both footprints
-            };
+        if keep {
+            scratch.contrast_image(w, h);
         }
-        let signal_done = Instant::now();
-        scratch.forward(&self.signal)?;
+        let masked = Instant::now();
+        let Scratch {
+            ws,
+            spectrum,
+            contrast,
+            times,
+        } = scratch;
+        let row = |j: usize, out: &mut [f32]| {
+            let r = j * w..(j + 1) * w;
+            let pixels = reference.value[r.clone()]
+                .iter()
+                .zip(&lod_value.data()[r.clone()])
+                .zip(&mask[r.clone()]);
+            for (c, ((&vr, &l), &inside)) in out.iter_mut().zip(pixels) {
+                if inside {
+                    let rr = response(f64::from(vr), 1.0);
+                    let rl = response(f64::from(l), 1.0);
+                    *c = (3.0 * (rr - rl)) as f32; // SPEC §2.3: C = 3·(r_ref − r_lod)
+                } // else 0 (the buffer's): SPEC §2.3, C = 0 outside both footprints
+            }
+            if keep {
+                contrast.data_mut()[r].copy_from_slice(out);
+            }
+        };
+        self.signal.forward_rows(spectrum, ws, row)?;
+        // The signal's rows go straight into the row transforms: one pass, counted as the
+        // forward FFT's (the footprint's mask before it as the signal's).
+        times.signal += masked - start;
+        times.forward += masked.elapsed();
         let footprint = Footprint::from_mask(w, h, mask);
-        scratch.times.signal += signal_done - start;
-        scratch.times.forward += signal_done.elapsed();
         Ok(footprint)
     }
 
@@ -299,7 +381,19 @@ impl MetricPlan {
         scratch: &mut Scratch,
         out: &mut [f64],
     ) -> Result<(), MetricError> {
-        let footprint = self.signal(reference, lod_value, lod_coverage, scratch)?;
+        let footprint = self.transform(reference, lod_value, lod_coverage, scratch)?;
+        self.evaluate_cells(reference, &footprint, scratch, out)
+    }
+
+    /// The second step of [`MetricPlan::compare`]: every cell of the spectrum the last
+    /// [`MetricPlan::transform`] left in `scratch`, with its `footprint`, into `out[cell]`.
+    pub fn evaluate_cells(
+        &self,
+        reference: &Reference,
+        footprint: &Footprint,
+        scratch: &mut Scratch,
+        out: &mut [f64],
+    ) -> Result<(), MetricError> {
         let Scratch {
             ws,
             spectrum,
@@ -309,7 +403,8 @@ impl MetricPlan {
         for (i, (f, slot)) in self.filters.iter().zip(out.iter_mut()).enumerate() {
             let start = Instant::now();
             let masking = reference.masking.get(i);
-            let cell = f.evaluate(spectrum, &footprint, masking, &self.settings, ws)?;
+            let cell =
+                f.evaluate_keeping(spectrum, footprint, masking, &self.settings, ws, false)?;
             let filtered = Instant::now();
             *slot = cell.probability();
             times.filter += filtered - start;
@@ -334,7 +429,7 @@ impl MetricPlan {
                 name: "cell",
                 value: cell as f64,
             })?;
-        let footprint = self.signal(reference, lod_value, lod_coverage, scratch)?;
+        let footprint = self.signal(reference, lod_value, lod_coverage, scratch, true)?;
         filter
             .evaluate(
                 &scratch.spectrum,

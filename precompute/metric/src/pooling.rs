@@ -63,6 +63,10 @@ pub struct GaussianPool {
     kind: Kind,
 }
 
+/// Rows of the image per strip of [`GaussianPool::max_pooled`]'s second pass: 64 rows of a
+/// 1280-pixel window are 320 KiB per buffer.
+const STRIP: usize = 64;
+
 /// Per-thread buffers for [`GaussianPool`].
 #[derive(Clone, Debug, Default)]
 pub struct PoolScratch {
@@ -103,14 +107,24 @@ impl GaussianPool {
             return u.iter().copied().fold(0.0, f32::max);
         }
         if let Kind::Iir(sec) = &self.kind {
-            // Fused: the last pass keeps only the running maximum (no output image written).
-            let n = w * h;
-            s.a.resize(n, 0.0);
-            s.b.resize(n, 0.0);
+            // Columns into `a`, then its rows in strips of STRIP rows: each strip transposed
+            // (so its rows are columns again), filtered keeping only the running maximum. Each
+            // column's recursion is the same arithmetic whatever the strip, so the maximum is
+            // bit-identical to one transpose of the whole image, without a second image.
+            s.a.resize(w * h, 0.0);
             s.rows.resize(5 * w.max(h), 0.0);
             iir_columns(u, &mut s.a, w, h, sec, &mut s.rows, false);
-            transpose(&s.a, &mut s.b, w, h);
-            return iir_columns(&s.b, &mut s.a, h, w, sec, &mut s.rows, true);
+            let strip = STRIP.min(h);
+            s.b.resize(2 * strip * w, 0.0);
+            let (src, dst) = s.b.split_at_mut(strip * w);
+            let mut max = 0.0f32;
+            for j0 in (0..h).step_by(strip) {
+                let rows = strip.min(h - j0);
+                let (src, dst) = (&mut src[..rows * w], &mut dst[..rows * w]);
+                transpose(&s.a[j0 * w..(j0 + rows) * w], src, w, rows);
+                max = max.max(iir_columns(src, dst, rows, w, sec, &mut s.rows, true));
+            }
+            return max;
         }
         self.run(u, w, h, s);
         s.a.iter().copied().fold(0.0, f32::max)
@@ -508,6 +522,24 @@ mod tests {
             let gmax = f64::from(pool.max_pooled(&u, w, h, &mut s));
             let nmax = want.iter().copied().fold(0.0, f64::max);
             assert!((gmax - nmax).abs() <= 1.21e-3 * umax);
+        }
+    }
+
+    #[test]
+    fn the_strips_maximum_is_the_whole_images_bit_for_bit() {
+        // Heights of one partial strip, whole strips and whole strips plus a partial one.
+        for (w, h) in [(70, 150), (33, 64), (40, 20)] {
+            for sigma in [2.5, 9.0] {
+                let mut r = rng(w as u64 * 31 + h as u64);
+                let u: Vec<f32> = (0..w * h).map(|_| r() * r() * 4.0).collect();
+                let pool = GaussianPool::new(sigma);
+                let mut s = PoolScratch::default();
+                let mut out = vec![0.0; w * h];
+                pool.pool(&u, w, h, &mut s, &mut out);
+                let whole = out.iter().copied().fold(0.0, f32::max);
+                let strips = pool.max_pooled(&u, w, h, &mut PoolScratch::default());
+                assert_eq!(strips.to_bits(), whole.to_bits(), "{w}×{h}, σ = {sigma}");
+            }
         }
     }
 

@@ -412,12 +412,20 @@ fn the_plan_equals_contrast_then_filter_bit_for_bit() {
         .iter()
         .map(|&(d, l)| Viewing::new(d, l))
         .collect();
-    for masking in [false, true] {
+    // Every filter stored, the first only, none (evaluated per use): the same bits.
+    for (masking, stored) in [
+        (false, usize::MAX),
+        (true, usize::MAX),
+        (false, 1),
+        (true, 0),
+    ] {
         let settings = MetricSettings {
             masking,
             ..MetricSettings::default()
         };
-        let plan = MetricPlan::new(n, n, &cells, settings).unwrap();
+        let plan = MetricPlan::with_stored_filters(n, n, &cells, settings, stored).unwrap();
+        let stored_count = plan.filters().iter().filter(|f| f.is_stored()).count();
+        assert_eq!(stored_count, stored.min(cells.len()));
         let mut scratch = plan.scratch();
         let prepared = plan
             .prepare_reference(&reference, &cov, &mut scratch)
@@ -429,7 +437,11 @@ fn the_plan_equals_contrast_then_filter_bit_for_bit() {
         let sp = plan.signal_plan();
         let mut ws = sp.workspace();
         let c = faceting_contrast(&reference, &cov, &lod, &full, 1.0, 1.0).unwrap();
+        let maps = plan
+            .compare_maps(&prepared, &lod, &full, 0, &mut scratch)
+            .unwrap();
         assert_eq!(scratch.faceting_signal(), &c);
+        assert_eq!(maps.probabilities.detect, got[0]);
         let spec = sp.forward(&c, &mut ws).unwrap();
         let fp = Footprint::new(&cov, &full).unwrap();
         let rs = sp

@@ -146,6 +146,50 @@ impl TimeEstimate {
     }
 }
 
+/// CPU nanoseconds per CSF evaluation of an unstored filter's bin (half the bins are
+/// evaluated, the other half mirrored): 2.1 s per unstored cell of the demo's 8192² window
+/// padded to 8640² (`docs/reliability.md`, "Memory").
+pub const CSF_BIN_NS: f64 = 115.0;
+
+impl TimeEstimate {
+    /// The estimate with the memory plan's streamed distances
+    /// ([`super::memory::Streamed`]): each of the `compared` LODs rendered twice, the reference
+    /// refined once per LOD (a pair's rays twice an LOD's instead of the chain's one
+    /// reference), the unstored filters' CSF evaluated at each use, and the metric on one
+    /// thread (counted as `threads` times its CPU time, so that the wall time holds).
+    pub fn with_streaming(
+        mut self,
+        s: &BakeSettings,
+        compared: usize,
+        plan: &super::memory::MemoryPlan,
+    ) -> Self {
+        let views = s.views.len() as f64;
+        let spp = f64::from(s.samples) * f64::from(s.samples);
+        let cells = s.cells();
+        let threads = self.threads.max(1) as f64;
+        for (d, m) in self.distances.iter_mut().zip(&plan.distances) {
+            let Some(streamed) = m.streamed else {
+                continue;
+            };
+            let n2 = (d.window * d.window) as f64;
+            let extra_base = views * compared as f64 * spp * n2;
+            d.base_rays += extra_base;
+            d.cpu[0] += extra_base * BASE_RAY_NS * 1e-9;
+            let models = compared as f64 + 1.0;
+            let factor = 2.0 * compared as f64 / models;
+            d.refine_rays *= factor;
+            d.cpu[1] *= factor;
+            let (pw, ph) = SignalPlan::padded_size_for(d.window, d.window, &cells)
+                .unwrap_or((d.window, d.window));
+            let unstored = cells.len().saturating_sub(streamed.stored_filters) as f64;
+            let evaluated = ((pw / 2 + 1) * (ph / 2 + 1)) as f64;
+            d.cpu[2] += views * compared as f64 * unstored * evaluated * CSF_BIN_NS * 1e-9;
+            d.cpu[2] *= threads;
+        }
+        self
+    }
+}
+
 /// `P·log₂P` of a padded transform of `pw × ph` pixels.
 fn fft_units(pw: usize, ph: usize) -> f64 {
     let p = (pw * ph).max(2) as f64;

@@ -247,13 +247,17 @@ impl<'a> GridBake<'a> {
     /// density of refinement rays.
     fn estimate(&self) -> Result<TimeEstimate, BakeError> {
         let with = |rate: cost::RefineRate| {
-            cost::estimate(
+            let e = cost::estimate(
                 self.s,
                 self.renderers.per_view(),
                 self.renderers.rendered.len(),
                 rayon::current_num_threads(),
                 rate,
-            )
+            );
+            match self.memory {
+                Some(plan) => e.with_streaming(self.s, self.renderers.rendered.len(), plan),
+                None => e,
+            }
         };
         let prior = with(cost::DEFAULT_REFINE_RATE);
         if !self.probe || prior.wall() < PROBE_ABOVE {
@@ -353,12 +357,37 @@ impl<'a> GridBake<'a> {
         stats: &mut LoopStats,
     ) -> Result<(ViewResults, bool), BakeError> {
         let window = camera::window_size(&self.proj, dist);
-        // Filters planned once per (window, L, d) and shared by every view and LOD.
+        let streamed = self.memory.and_then(|m| m.distances.get(ci)?.streamed);
+        // Filters planned once per (window, L, d) and shared by every view and LOD (streamed:
+        // only those the memory plan has room for are stored).
         let t_plan = Instant::now();
-        let plan = MetricPlan::new(window, window, &self.cells, self.metric_settings)
-            .map_err(metric_error(self.name, dist))?;
+        let stored = streamed.map_or(usize::MAX, |s| s.stored_filters);
+        let plan = MetricPlan::with_stored_filters(
+            window,
+            window,
+            &self.cells,
+            self.metric_settings,
+            stored,
+        )
+        .map_err(metric_error(self.name, dist))?;
         stats.metric += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
+        if streamed.is_some() {
+            let mut results = Vec::with_capacity(self.s.views.len());
+            for &k in &self.s.views {
+                let r = self.stream_view(&plan, k, dist, stats);
+                results.push(r.map(|(values, times)| {
+                    stats.metric_stages += times;
+                    values
+                }));
+                self.progress.advance(units_per_view, &step);
+                if let Some(m) = self.stop_after(&results) {
+                    results.truncate(m);
+                    return Ok((results, true));
+                }
+            }
+            return Ok((results, false));
+        }
         // The views in flight: memory, not results, depends on it (results are per view).
         let chunk_len = self
             .memory
@@ -525,32 +554,162 @@ impl<'a> GridBake<'a> {
         let per_cell = self.per_cell();
         let ref_render = &view[0];
         let mut scratch = plan.scratch();
-        let reference = plan
+        let mut reference = plan
             .prepare_reference(&ref_render.value, &ref_render.coverage, &mut scratch)
             .map_err(metric_error("reference", dist))?;
         let mut values = vec![0.0f64; self.grid.lods * per_cell];
         for (j, &li) in self.renderers.rendered.iter().enumerate() {
-            // The reference as this LOD sees it (same points on both sides).
-            let patched;
-            let reference = match patches.reference_patches(1 + j) {
-                [] => &reference,
-                p => {
-                    patched = reference
-                        .with_pixels(p.iter().map(|p| (p.pixel as usize, p.value, p.coverage)));
-                    &patched
-                }
-            };
+            // The reference as this LOD sees it (same points on both sides), patched in place
+            // and set back after.
+            let patch = patches.reference_patches(1 + j);
+            let saved: Vec<(usize, f32, f32)> = patch
+                .iter()
+                .filter_map(|p| {
+                    let i = p.pixel as usize;
+                    let (v, covered) = reference.pixel(i)?;
+                    Some((i, v, f32::from(u8::from(covered))))
+                })
+                .collect();
+            reference.set_pixels(
+                patch
+                    .iter()
+                    .map(|p| (p.pixel as usize, p.value, p.coverage)),
+            );
             let lod = &view[1 + j];
-            plan.compare(
-                reference,
+            let result = plan.compare(
+                &reference,
                 &lod.value,
                 &lod.coverage,
                 &mut scratch,
                 &mut values[li * per_cell..(li + 1) * per_cell],
-            )
-            .map_err(metric_error(&self.names[li], dist))?;
+            );
+            reference.set_pixels(saved);
+            result.map_err(metric_error(&self.names[li], dist))?;
         }
         Ok((values, scratch.times()))
+    }
+
+    /// One view with one LOD's images alive at a time, for windows too large for
+    /// [`Self::compare_view`]'s way (the memory plan's streamed mode, masking off): every
+    /// model rendered once for the chain's edge pixels ([`refine::seed_edges`]), then each LOD
+    /// rendered again, refined against the reference at those pixels ([`refine::refine_pair`])
+    /// and compared, its images dropped before the metric's cells. The values are bit for bit
+    /// those of the chunked way; the LODs' base renders and the reference's refinement rays
+    /// are paid once more per LOD.
+    fn stream_view(
+        &self,
+        plan: &MetricPlan,
+        k: usize,
+        dist: f64,
+        stats: &mut LoopStats,
+    ) -> Result<(Vec<f64>, StageTimes), BakeError> {
+        let camera_error = |source| BakeError::Camera {
+            model: self.name.to_owned(),
+            distance: dist,
+            source,
+        };
+        let cam = Camera::new(&self.bounds, self.directions[k], dist, &self.proj)
+            .map_err(camera_error)?;
+        let n = cam.window;
+        let models = self.renderers.models();
+        let refining = self.s.edge_sampling().samples > 0;
+        // The chain's edge pixels, one render at a time; the reference's values kept.
+        let t = Instant::now();
+        let mut seed = vec![false; if refining { n * n } else { 0 }];
+        let reference = self.renderers.render(0, &cam, &self.rs)?;
+        stats.rays += reference.rays;
+        refine::seed_edges(&reference, &mut seed);
+        let Render {
+            value: ref_value,
+            coverage: ref_coverage,
+            span,
+            ..
+        } = reference;
+        drop(span);
+        for m in 1..models.len() {
+            if !refining {
+                break;
+            }
+            let r = self.renderers.render(m, &cam, &self.rs)?;
+            stats.rays += r.rays;
+            refine::seed_edges(&r, &mut seed);
+        }
+        let pixels = refine::dilate_edges(&seed, n, n);
+        drop(seed);
+        stats.render += t.elapsed();
+        let t = Instant::now();
+        let mut times = StageTimes::default();
+        let mut reference = {
+            let mut scratch = plan.scratch();
+            let r = plan
+                .prepare_reference(&ref_value, &ref_coverage, &mut scratch)
+                .map_err(metric_error("reference", dist))?;
+            times += scratch.times();
+            r
+        };
+        drop((ref_value, ref_coverage));
+        stats.metric += t.elapsed();
+        let per_cell = self.per_cell();
+        let mut values = vec![0.0f64; self.grid.lods * per_cell];
+        let key = refine::PixelKey::new(k, dist);
+        for (j, &li) in self.renderers.rendered.iter().enumerate() {
+            let t = Instant::now();
+            let Render {
+                mut value,
+                mut coverage,
+                rays,
+                ..
+            } = self.renderers.render(1 + j, &cam, &self.rs)?;
+            stats.rays += rays;
+            stats.render += t.elapsed();
+            let t = Instant::now();
+            let pair = refine::refine_pair(
+                [models[0], models[1 + j]],
+                &cam,
+                &self.rs,
+                key,
+                self.s.edge_sampling(),
+                &pixels,
+            )
+            .map_err(|e| render_error(self.name, e))?;
+            stats.refinement.add(pair.stats);
+            for p in &pair.lod {
+                value.data_mut()[p.pixel as usize] = p.value;
+                coverage.data_mut()[p.pixel as usize] = p.coverage;
+            }
+            stats.refine += t.elapsed();
+            let t = Instant::now();
+            // The reference as this LOD sees it, patched in place and set back after.
+            let saved: Vec<(usize, f32, f32)> = pair
+                .reference
+                .iter()
+                .filter_map(|p| {
+                    let i = p.pixel as usize;
+                    let (v, covered) = reference.pixel(i)?;
+                    Some((i, v, f32::from(u8::from(covered))))
+                })
+                .collect();
+            let patch = pair.reference.iter();
+            reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
+            let mut scratch = plan.scratch();
+            let result = plan
+                .transform(&reference, &value, &coverage, &mut scratch)
+                .and_then(|footprint| {
+                    drop((value, coverage));
+                    plan.evaluate_cells(
+                        &reference,
+                        &footprint,
+                        &mut scratch,
+                        &mut values[li * per_cell..(li + 1) * per_cell],
+                    )
+                });
+            reference.set_pixels(saved);
+            times += scratch.times();
+            drop(scratch);
+            stats.metric += t.elapsed();
+            result.map_err(metric_error(&self.names[li], dist))?;
+        }
+        Ok((values, times))
     }
 
     /// Reduces the per-view results of camera distance `ci` in view order (the bytes do not

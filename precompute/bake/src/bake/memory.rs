@@ -7,17 +7,28 @@
 //!   `f32` of luminance per texel, each texture counted once however many models share it),
 //! - the metric plan: one CSF filter per cell, `4·S` bytes each, with `S = (P_w/2 + 1)·P_h`
 //!   bins of the padded FFT size P_w × P_h,
-//! - per worker thread: the FFT workspace and spectrum (`16·S + 8·(P_w/2 + 1)·N`), the contrast,
-//!   pooling and response images and the prepared (and patched) reference, `42·N²`, and with
-//!   masking one `4·N²` map per cell (36 with per-channel masking, whose bank also holds
-//!   `54·S` bytes per cell in the plan),
+//! - per worker thread: the spectrum and the inverse transform's rows (`8·S + 8·(P_w/2 + 1)·N`),
+//!   the exponents, the pooling's column pass, the prepared reference (value and footprint,
+//!   patched in place for each LOD) and the footprint, `14·N²`, and with masking the masker's
+//!   image (`4·N²`) and one `4·N²` map per cell (36 with per-channel masking, whose bank also
+//!   holds `54·S` bytes per cell in the plan),
 //! - the renders of the views in flight: `views × models per view × 12·N²` (value, coverage and
 //!   sample spread, `f32` each).
 //!
-//! The views in flight are the one thing the bake can trade for memory without changing a
+//! The views in flight are the first thing the bake trades for memory without changing a
 //! single result (each view's values are reduced in view order whatever the chunking), so
-//! [`plan`] picks, per distance, the most views (up to two per thread) that fit the limit, and
-//! refuses a bake whose single-view peak is over it, with the estimate in the message.
+//! [`plan`] picks, per distance, the most views (up to two per thread) that fit the limit.
+//! Where one view at a time is still over it (and masking is off), the distance is
+//! *streamed* ([`Streamed`]): one view, one LOD's images at a time, and only the CSF filters
+//! that fit stored — again the same bytes, for more time. A bake whose smallest peak is over
+//! the limit is refused before any work, with the estimate in the message.
+//!
+//! A streamed distance holds, besides the models and `4·S` per stored filter, the larger of
+//! - while the edge pixels are found: the reference's value and coverage, one base render and
+//!   the edge seed, `21·N²`;
+//! - per LOD: the prepared reference (`5·N²`), the LOD's refined images and the footprint's
+//!   mask during its transform, or the footprint, the exponents and the pooling during its
+//!   cells (`9·N²`), beside the spectrum and the rows (`8·S + 8·(P_w/2 + 1)·N`).
 
 use super::config::BakeSettings;
 use super::Chain;
@@ -32,8 +43,9 @@ pub const BYTES_PER_TRIANGLE: u64 = 400;
 /// Bytes per pixel of one render (value, coverage, span: three `f32` images).
 const RENDER_BYTES_PER_PX: u64 = 12;
 
-/// Bytes per pixel of one worker's metric images besides the FFT buffers (see the module docs).
-const WORKER_BYTES_PER_PX: u64 = 42;
+/// Bytes per pixel of one worker's metric images besides the FFT buffers (see the module docs):
+/// exponents 4, pooling 4, reference 5 (`f32` value, coverage flag), footprint 1.
+const WORKER_BYTES_PER_PX: u64 = 14;
 
 /// What the process holds besides the bake's buffers (code, allocator, the thread pool).
 pub const BASE_BYTES: u64 = 32 << 20;
@@ -45,6 +57,13 @@ const OVERHEAD_PERCENT: u64 = 8;
 
 fn with_overhead(bytes: u64) -> u64 {
     bytes + bytes / 100 * OVERHEAD_PERCENT
+}
+
+/// How a distance too large for one view in flight runs ([`DistanceMemory::streamed`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Streamed {
+    /// CSF filters stored (the first cells'); the others are evaluated at each use.
+    pub stored_filters: usize,
 }
 
 /// The estimate for one camera distance.
@@ -60,8 +79,11 @@ pub struct DistanceMemory {
     pub fixed: u64,
     /// Estimated bytes of one view's renders.
     pub per_view: u64,
-    /// Estimated peak bytes at this distance: `fixed + views_at_once × per_view`.
+    /// Estimated peak bytes at this distance: `fixed + views_at_once × per_view`, or the
+    /// streamed peak.
     pub peak: u64,
+    /// `Some` where the distance is streamed (one view and one LOD's images at a time).
+    pub streamed: Option<Streamed>,
 }
 
 /// A bake's memory plan: the views in flight per distance and the estimated peak.
@@ -83,9 +105,10 @@ impl MemoryPlan {
 /// Why a bake does not fit its memory limit.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error(
-    "needs about {} of memory (at D = {distance}, a {window}² px window, even one view at a \
-     time), more than the limit of {}: lower --viewport-height or raise --max-memory",
+    "needs about {} of memory (at D = {distance}, a {window}² px window, even {}), more than \
+     the limit of {}: lower --viewport-height or raise --max-memory",
     human(*.peak),
+    if *.streamed { "one LOD at a time" } else { "one view at a time" },
     human(*.limit)
 )]
 pub struct OverLimit {
@@ -97,10 +120,14 @@ pub struct OverLimit {
     pub distance: f64,
     /// Its window side.
     pub window: usize,
+    /// Whether the peak is the streamed one (one LOD's images at a time); else one view's.
+    pub streamed: bool,
 }
 
-/// Plans the views in flight per distance for `threads` workers: two per thread, fewer where
-/// that would pass `limit` (None: no limit). `Err` when even one view at a time passes it.
+/// Plans the views in flight per distance for `threads` workers: two per thread (at most the
+/// bake's views), fewer where that would pass `limit` (None: no limit), and where one view is
+/// still over it a [`Streamed`] distance with the filters that fit. `Err` when even the
+/// streamed way (with masking, one view at a time) passes it.
 pub fn plan(
     chain: &Chain,
     s: &BakeSettings,
@@ -119,7 +146,8 @@ pub fn plan(
     let per_view = (chain.lods.len() + usize::from(chain.reference.is_some())) as u64;
     let cells = s.cells();
     let proj = s.projection();
-    let max_views = 2 * threads;
+    // Two views per thread, but no more than the bake has.
+    let max_views = (2 * threads).min(s.views.len().max(1) as u64);
     let mut distances = Vec::with_capacity(s.camera_distances.len());
     for &d in &s.camera_distances {
         let n = camera::window_size(&proj, d);
@@ -132,40 +160,74 @@ pub fn plan(
         // Per cell: the CSF weights, and with channel masking the bank's 6 radial and 6 angular
         // `f32` weights and 6 `i8` half-plane signs per bin.
         let plan_bytes = cells.len() as u64 * (4 + if channels { 54 } else { 0 }) * bins;
+        // The masker's image, and its maps: one per cell, or one envelope per channel and cell.
         let masking = match (s.masking, channels) {
             (false, _) => 0,
-            (true, false) => cells.len() as u64 * 4 * n2,
-            // One envelope map per channel and cell.
+            (true, false) => 4 * n2 + cells.len() as u64 * 4 * n2,
             (true, true) => {
-                cells.len() as u64 * 4 * n2 * facetlod_metric::channels::CHANNELS as u64
+                4 * n2 + cells.len() as u64 * 4 * n2 * facetlod_metric::channels::CHANNELS as u64
             }
         };
-        let worker = 16 * bins + 8 * (pw / 2 + 1) * n as u64 + WORKER_BYTES_PER_PX * n2 + masking;
+        let worker = 8 * bins + 8 * (pw / 2 + 1) * n as u64 + WORKER_BYTES_PER_PX * n2 + masking;
         let per_view_bytes = with_overhead(per_view * RENDER_BYTES_PER_PX * n2);
         // With v views in flight, min(v, threads) workers hold metric buffers.
         let fixed_with =
             |views: u64| with_overhead(models_fixed + plan_bytes + views.min(threads) * worker);
         let peak_with = |views: u64| fixed_with(views) + views * per_view_bytes;
-        let views = match limit {
-            None => max_views,
-            Some(limit) => (1..=max_views)
-                .rev()
-                .find(|&v| peak_with(v) <= limit)
-                .ok_or(OverLimit {
-                    peak: peak_with(1),
-                    limit,
-                    distance: d,
-                    window: n,
-                })?,
+        let views = limit.map_or(Some(max_views), |limit| {
+            (1..=max_views).rev().find(|&v| peak_with(v) <= limit)
+        });
+        if let Some(views) = views {
+            distances.push(DistanceMemory {
+                distance: d,
+                window: n,
+                views_at_once: views as usize,
+                fixed: fixed_with(views),
+                per_view: per_view_bytes,
+                peak: peak_with(views),
+                streamed: None,
+            });
+            continue;
+        }
+        // Over the limit with one view in flight: streamed, with as many stored filters as fit
+        // (masking needs the chain's refined reference before any LOD: not streamed).
+        let limit = limit.unwrap_or(u64::MAX);
+        // Finding the edge pixels: the reference's values, one render, the seed. Then per LOD:
+        // the prepared reference (5), and the LOD's images with the footprint's mask (8 + 1)
+        // during its transform or the footprint, exponents and pooling (1 + 4 + 4) during its
+        // cells, beside the spectrum and the rows.
+        let edges = 21 * n2;
+        let metric = 14 * n2 + 8 * bins + 8 * (pw / 2 + 1) * n as u64;
+        let base = edges.max(metric);
+        let streamed_with = |stored: u64| with_overhead(models_fixed + 4 * bins * stored + base);
+        let over = OverLimit {
+            peak: if s.masking {
+                peak_with(1)
+            } else {
+                streamed_with(0)
+            },
+            limit,
+            distance: d,
+            window: n,
+            streamed: !s.masking,
         };
-        let fixed = fixed_with(views);
+        if s.masking || streamed_with(0) > limit {
+            return Err(over);
+        }
+        let stored = (0..=cells.len() as u64)
+            .rev()
+            .find(|&k| streamed_with(k) <= limit)
+            .unwrap_or(0);
         distances.push(DistanceMemory {
             distance: d,
             window: n,
-            views_at_once: views as usize,
-            fixed,
-            per_view: per_view_bytes,
-            peak: peak_with(views),
+            views_at_once: 1,
+            fixed: streamed_with(stored),
+            per_view: 0,
+            peak: streamed_with(stored),
+            streamed: Some(Streamed {
+                stored_filters: stored as usize,
+            }),
         });
     }
     let peak = distances
@@ -283,6 +345,71 @@ mod tests {
         assert_eq!(human(3 << 30), "3.0 GiB");
     }
 
+    /// The demo on a small grid: the nearest distance large enough to stream, two cells.
+    fn small_grid() -> BakeSettings {
+        let mut s = Preset::Preview.settings();
+        s.viewport_height = 200;
+        s.camera_distances = vec![2.0, 12.0];
+        s.lights = vec![100.0];
+        s.observer_distances = vec![0.5, 1.0];
+        s.views = vec![0, 7, 13];
+        s
+    }
+
+    #[test]
+    fn a_streamed_distance_gives_the_same_bytes() {
+        let chain = demo();
+        let s = small_grid();
+        let free = plan(&chain, &s, 2, None).unwrap();
+        // Limits down from the one-view peak: the first that streams D = 2 with one of the two
+        // filters stored (the other evaluated per use).
+        let one_view = plan(&chain, &s, 2, Some(free.distances[0].fixed)).ok();
+        assert!(one_view.is_none_or(|p| p.distances[0].streamed.is_some()));
+        // (Steps of 16 KiB: a stored filter of this window is about 130 KiB.)
+        let limit = (1..2000u64)
+            .map(|k| free.peak - (k << 14))
+            .find(|&l| {
+                plan(&chain, &s, 2, Some(l))
+                    .is_ok_and(|p| p.distances[0].streamed == Some(Streamed { stored_filters: 1 }))
+            })
+            .expect("a limit that streams with one stored filter");
+        let streamed = plan(&chain, &s, 2, Some(limit)).unwrap();
+        assert!(streamed.peak <= limit && streamed.peak < free.peak);
+        let bake = |max_memory| {
+            crate::bake::bake_chain_within(
+                "demo",
+                &chain,
+                &s,
+                [0; 32],
+                2,
+                max_memory,
+                &crate::bake::NoProgress,
+            )
+            .unwrap()
+        };
+        let (a, b) = (bake(None), bake(Some(limit)));
+        assert_eq!(a.bytes, b.bytes);
+        // The streamed way traced the LODs' base renders twice.
+        assert!(b.rays > a.rays);
+    }
+
+    #[test]
+    fn an_8k_window_fits_2_gib_streamed_and_masking_is_refused() {
+        let chain = demo();
+        let mut s = Preset::Preview.settings();
+        s.viewport_height = 8192;
+        let gib2 = 2u64 << 30;
+        let p = plan(&chain, &s, 2, Some(gib2)).unwrap();
+        let d0 = &p.distances[0];
+        assert_eq!(d0.window, 8192);
+        assert!(d0.streamed.is_some() && p.peak <= gib2, "{}", human(p.peak));
+        // Unlimited, the same window in flight needs several times the limit.
+        assert!(plan(&chain, &s, 2, None).unwrap().distances[0].peak > 3 * gib2);
+        s.masking = true;
+        let e = plan(&chain, &s, 2, Some(gib2)).unwrap_err();
+        assert!(e.peak > gib2);
+    }
+
     #[test]
     fn the_estimate_grows_with_the_window_area_and_the_limit_trims_views() {
         let chain = demo();
@@ -309,9 +436,22 @@ mod tests {
         assert_eq!(one.distances[0].views_at_once, 1);
         let least = one.distances[0].peak;
         assert!(least < d0.fixed + d0.per_view);
-        // Under it: refused, naming the distance and the estimate.
-        let e = plan(&chain, &s, 2, Some(least - 1)).unwrap_err();
+        // Under it: streamed (one LOD's images at a time), down to a smaller peak.
+        let streamed = plan(&chain, &s, 2, Some(least - 1)).unwrap();
+        let d0 = &streamed.distances[0];
+        assert!(d0.streamed.is_some() && d0.peak < least);
+        // Under the streamed peak with no stored filter: refused, naming the distance and the
+        // estimate; with masking (not streamed) under the one-view peak.
+        let mut smallest = d0.peak;
+        while let Ok(p) = plan(&chain, &s, 2, Some(smallest - 1)) {
+            smallest = p.distances[0].peak;
+        }
+        let e = plan(&chain, &s, 2, Some(smallest - 1)).unwrap_err();
         assert!(e.to_string().contains("more than the limit"), "{e}");
-        assert_eq!((e.distance, e.peak), (s.camera_distances[0], least));
+        assert_eq!((e.distance, e.peak), (s.camera_distances[0], smallest));
+        s.masking = true;
+        let masked = plan(&chain, &s, 2, None).unwrap().distances[0].clone();
+        let e = plan(&chain, &s, 2, Some(masked.per_view)).unwrap_err();
+        assert_eq!(e.distance, s.camera_distances[0]);
     }
 }

@@ -350,6 +350,9 @@ pub struct BakeReport {
     pub warnings: Vec<String>,
     /// The estimated peak memory in bytes ([`memory::plan`]).
     pub memory_estimate: u64,
+    /// The camera distances the memory limit streamed ([`memory::Streamed`]), with their
+    /// stored filters.
+    pub streamed: Vec<(f64, memory::Streamed)>,
     /// The grid loop's wall time, estimated before it started ([`cost`]).
     pub time_estimate: Duration,
 }
@@ -485,6 +488,7 @@ pub fn bake(
         timings: baked.timings,
         warnings: chain.warnings,
         memory_estimate: baked.memory_estimate,
+        streamed: baked.streamed,
         time_estimate: baked.time_estimate,
     })))
 }
@@ -572,6 +576,9 @@ pub struct Baked {
     pub timings: Timings,
     /// The estimated peak memory in bytes ([`memory::plan`]).
     pub memory_estimate: u64,
+    /// The camera distances the memory limit streamed ([`memory::Streamed`]), with their
+    /// stored filters.
+    pub streamed: Vec<(f64, memory::Streamed)>,
     /// The grid loop's wall time, estimated before it started ([`cost`]).
     pub time_estimate: Duration,
 }
@@ -589,8 +596,9 @@ pub fn bake_chain(
 }
 
 /// [`bake_chain`] within `max_memory` bytes: fewer views in flight where the window is large,
-/// and an error before any work when even one view at a time would not fit
-/// ([`memory::plan`]). The table's bytes do not depend on the limit.
+/// streamed distances (one LOD's images at a time) where one view is still too much, and an
+/// error before any work when even that would not fit ([`memory::plan`]). The table's bytes do
+/// not depend on the limit.
 pub fn bake_chain_within(
     name: &str,
     chain: &Chain,
@@ -677,6 +685,11 @@ fn bake_chain_in_pool(
         .run()?;
     let mut baked = finish_table(name, chain, s, hash, values)?;
     baked.memory_estimate = mem.peak;
+    baked.streamed = mem
+        .distances
+        .iter()
+        .filter_map(|d| Some((d.distance, d.streamed?)))
+        .collect();
     Ok(baked)
 }
 
@@ -759,6 +772,7 @@ fn finish_table(
         refinement: stats.refinement,
         timings,
         memory_estimate: 0,
+        streamed: Vec::new(),
         time_estimate: estimate.wall(),
     })
 }

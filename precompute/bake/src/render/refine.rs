@@ -110,19 +110,42 @@ pub fn edge_pixels(renders: &[&Render]) -> Vec<u32> {
         return Vec::new();
     }
     let mut seed = vec![false; n];
+    for r in renders {
+        seed_edges(r, &mut seed);
+    }
+    dilate_edges(&seed, w, h)
+}
+
+/// Marks in `seed` (one flag per pixel of `render`'s window, row-major) the pixels of `render`
+/// that step 2's rule flags before the dilation: base samples that disagree on hit/miss or
+/// whose values span more than [`EDGE_SPAN`]. Flags already set stay set, so one seed
+/// gathers a chain's models one render at a time ([`dilate_edges`] then gives
+/// [`edge_pixels`]). A seed of another size is left as it is.
+pub fn seed_edges(render: &Render, seed: &mut [bool]) {
+    let w = render.value.width();
+    let n = seed.len();
+    if render.coverage.len() != n || render.span.len() != n {
+        return;
+    }
+    let (coverage, span) = (render.coverage.data(), render.span.data());
     seed.par_chunks_mut(w.max(1))
         .enumerate()
         .for_each(|(j, row)| {
             for (i, flag) in row.iter_mut().enumerate() {
                 let p = j * w + i;
-                *flag = renders.iter().any(|r| {
-                    let c = r.coverage.data()[p];
-                    (c > 0.0 && c < 1.0) || r.span.data()[p] > EDGE_SPAN
-                });
+                let c = coverage[p];
+                *flag |= (c > 0.0 && c < 1.0) || span[p] > EDGE_SPAN;
             }
         });
-    // Dilate by the 8 neighbours.
+}
+
+/// The pixels of a `w × h` seed ([`seed_edges`]) dilated by their 8 neighbours, as sorted
+/// indices `j · w + i`: the edge pixels.
+pub fn dilate_edges(seed: &[bool], w: usize, h: usize) -> Vec<u32> {
     let mut out = Vec::new();
+    if seed.len() != w * h {
+        return out;
+    }
     for j in 0..h {
         let (j0, j1) = (j.saturating_sub(1), (j + 1).min(h - 1));
         for i in 0..w {
@@ -235,7 +258,6 @@ impl Renderer {
         render: &Render,
         pixels: &[u32],
     ) -> Result<Frame, RenderError> {
-        settings.validate()?;
         let n = camera.window;
         if render.value.width() != n || render.value.height() != n || render.coverage.len() != n * n
         {
@@ -245,6 +267,19 @@ impl Renderer {
                 window: n,
             });
         }
+        self.frame_at(camera, settings, pixels)
+    }
+
+    /// The frame constants for refining `pixels` of `camera`'s window, after checking they lie
+    /// in it.
+    fn frame_at(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        pixels: &[u32],
+    ) -> Result<Frame, RenderError> {
+        settings.validate()?;
+        let n = camera.window;
         if let Some(&p) = pixels.iter().find(|&&p| p as usize >= n * n) {
             return Err(RenderError::PixelOutsideWindow {
                 pixel: p,
@@ -475,52 +510,18 @@ pub fn refine_chain(
     if pixels.is_empty() {
         return Ok(ChainRefinement::default());
     }
-    let first = first_stage_samples(samples);
     // Every model's frame is the camera's (checked against each render); one serves all.
     let frames = renderers
         .iter()
         .zip(renders.iter())
         .map(|(r, render)| r.frame(camera, settings, render, &pixels))
         .collect::<Result<Vec<_>, _>>()?;
-    let ctx = &frames[0];
     let models = renders.len();
-    let n = ctx.window.max(1);
-    // Tile by tile (row-major tiles, row-major pixels in each), so that consecutive pixels share
-    // their tile's triangles ([`ChainScratch::tiles`]). Each pixel's values do not depend on
-    // the order; the results are written back per pixel.
-    pixels.sort_unstable_by_key(|&p| (tile_of((p as usize % n, p as usize / n), n), p));
-    // Per edge pixel q and model m, at `q * models + m`: the model's samples, their count,
-    // and the reference's samples over that count.
-    let slots = pixels.len() * models;
-    let mut total = vec![PixelSamples::default(); slots];
-    let mut count = vec![0u32; slots];
-    let mut reference_at = vec![PixelSamples::default(); slots];
-    let chunk = PIXELS_PER_TASK * models;
-    let stages = (first, samples, sampling.tolerance_at(camera));
-    pixels
-        .par_chunks(PIXELS_PER_TASK)
-        .zip(total.par_chunks_mut(chunk))
-        .zip(count.par_chunks_mut(chunk))
-        .zip(reference_at.par_chunks_mut(chunk))
-        // One scratch per rayon worker, reused from pixel to pixel.
-        .for_each_init(
-            || ChainScratch::new(models, samples),
-            |scratch, (((ps, t), c), r)| {
-                let per_pixel = t
-                    .chunks_mut(models)
-                    .zip(c.chunks_mut(models))
-                    .zip(r.chunks_mut(models));
-                for (&p, ((total, count), reference_at)) in ps.iter().zip(per_pixel) {
-                    let ij = (p as usize % n, p as usize / n);
-                    let out = PixelOut {
-                        total,
-                        count,
-                        reference_at,
-                    };
-                    chain_pixel(renderers, ctx, key, ij, stages, scratch, out);
-                }
-            },
-        );
+    let ChainSamples {
+        total,
+        count,
+        reference_at,
+    } = sample_chain(renderers, &frames[0], &mut pixels, key, sampling, camera);
     let rays = count.iter().map(|&c| u64::from(c)).sum();
     // The reference's estimate over an LOD's points where the reference went on further for
     // another LOD: that LOD is compared with the same points as its own estimate.
@@ -559,6 +560,145 @@ pub fn refine_chain(
         },
         reference_patches: patches,
     })
+}
+
+/// Every model's samples of the edge pixels `pixels` ([`refine_chain`]'s steps 1 and 2), which
+/// it sorts tile by tile (row-major tiles, row-major pixels in each) so that consecutive pixels
+/// share their tile's triangles ([`ChainScratch::tiles`]); each pixel's values do not depend on
+/// the order. Indexed `q * models + m` for sorted pixel q and model m.
+fn sample_chain(
+    renderers: &[&Renderer],
+    ctx: &Frame,
+    pixels: &mut [u32],
+    key: PixelKey,
+    sampling: EdgeSampling,
+    camera: &Camera,
+) -> ChainSamples {
+    let samples = sampling.samples;
+    let models = renderers.len();
+    let n = ctx.window.max(1);
+    pixels.sort_unstable_by_key(|&p| (tile_of((p as usize % n, p as usize / n), n), p));
+    let slots = pixels.len() * models;
+    let mut total = vec![PixelSamples::default(); slots];
+    let mut count = vec![0u32; slots];
+    let mut reference_at = vec![PixelSamples::default(); slots];
+    let chunk = PIXELS_PER_TASK * models;
+    let stages = (
+        first_stage_samples(samples),
+        samples,
+        sampling.tolerance_at(camera),
+    );
+    pixels
+        .par_chunks(PIXELS_PER_TASK)
+        .zip(total.par_chunks_mut(chunk))
+        .zip(count.par_chunks_mut(chunk))
+        .zip(reference_at.par_chunks_mut(chunk))
+        // One scratch per rayon worker, reused from pixel to pixel.
+        .for_each_init(
+            || ChainScratch::new(models, samples),
+            |scratch, (((ps, t), c), r)| {
+                let per_pixel = t
+                    .chunks_mut(models)
+                    .zip(c.chunks_mut(models))
+                    .zip(r.chunks_mut(models));
+                for (&p, ((total, count), reference_at)) in ps.iter().zip(per_pixel) {
+                    let ij = (p as usize % n, p as usize / n);
+                    let out = PixelOut {
+                        total,
+                        count,
+                        reference_at,
+                    };
+                    chain_pixel(renderers, ctx, key, ij, stages, scratch, out);
+                }
+            },
+        );
+    ChainSamples {
+        total,
+        count,
+        reference_at,
+    }
+}
+
+/// What [`sample_chain`] measured, per (edge pixel, model) slot.
+struct ChainSamples {
+    /// The model's samples over its own points.
+    total: Vec<PixelSamples>,
+    /// Its points.
+    count: Vec<u32>,
+    /// The reference's samples over the model's points.
+    reference_at: Vec<PixelSamples>,
+}
+
+impl PixelSamples {
+    /// The box-filtered (value, coverage) over `count` points.
+    fn estimate(&self, count: u32) -> (f32, f32) {
+        let inv = 1.0 / f64::from(count.max(1));
+        ((self.sum * inv) as f32, (f64::from(self.hits) * inv) as f32)
+    }
+}
+
+/// One LOD refined against the reference at given edge pixels ([`refine_pair`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairRefinement {
+    /// The reference's estimate of each edge pixel over the LOD's points.
+    pub reference: Vec<Patch>,
+    /// The LOD's estimate of each edge pixel, in the same order.
+    pub lod: Vec<Patch>,
+    /// Counts (the reference's rays are this pair's).
+    pub stats: Refinement,
+}
+
+/// [`refine_chain`] for one (reference, LOD) pair at a chain's edge pixels `pixels` (from
+/// [`edge_pixels`] of the whole chain, or [`seed_edges`] and [`dilate_edges`] one render at a
+/// time), without the renders: the reference's and the LOD's estimate of each pixel, for a
+/// caller that holds one LOD's render at a time. Bit for bit what [`refine_chain`] gives the
+/// LOD and the reference as that LOD sees it (its render, or the reference patched with
+/// [`ChainRefinement::reference_patches`]): a pair's stages depend only on its own two
+/// models' samples, and the same points serve both. The reference is traced again for each
+/// pair, so the rays of a chain are more than [`refine_chain`]'s.
+pub fn refine_pair(
+    renderers: [&Renderer; 2],
+    camera: &Camera,
+    settings: &RenderSettings,
+    key: PixelKey,
+    sampling: EdgeSampling,
+    pixels: &[u32],
+) -> Result<PairRefinement, RenderError> {
+    let samples = sampling.samples;
+    if samples == 0 || pixels.is_empty() {
+        return Ok(PairRefinement::default());
+    }
+    check_samples(samples)?;
+    if !(sampling.tolerance.is_finite() && sampling.tolerance >= 0.0) {
+        return Err(RenderError::EdgeToleranceOutOfRange(sampling.tolerance));
+    }
+    let ctx = renderers[0].frame_at(camera, settings, pixels)?;
+    let mut pixels = pixels.to_vec();
+    let ChainSamples { total, count, .. } =
+        sample_chain(&renderers, &ctx, &mut pixels, key, sampling, camera);
+    let mut out = PairRefinement {
+        reference: Vec::with_capacity(pixels.len()),
+        lod: Vec::with_capacity(pixels.len()),
+        stats: Refinement {
+            pixels: pixels.len() as u64,
+            full_pixels: 0,
+            rays: count.iter().map(|&c| u64::from(c)).sum(),
+        },
+    };
+    for (q, &pixel) in pixels.iter().enumerate() {
+        // Both models trace the same stages: the reference's count is the LOD's.
+        let (r, l) = (2 * q, 2 * q + 1);
+        out.stats.full_pixels += u64::from(count[r] >= samples);
+        for (slot, list) in [(r, &mut out.reference), (l, &mut out.lod)] {
+            let (value, coverage) = total[slot].estimate(count[slot]);
+            list.push(Patch {
+                pixel,
+                value,
+                coverage,
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// Side of the square tiles of pixels whose triangles [`refine_chain`] gathers once for all
