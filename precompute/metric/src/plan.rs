@@ -143,20 +143,21 @@ impl Reference {
         r
     }
 
-    /// [`Reference::with_pixels`] in place (no copy of the image): the pixels' old estimates
-    /// are what [`Reference::pixel`] read before, to set them back.
-    pub fn set_pixels(&mut self, pixels: impl IntoIterator<Item = (usize, f32, f32)>) {
+    /// [`Reference::with_pixels`] in place (no copy of the image). Returns the pixels' old
+    /// estimates (coverage 1 or 0), which set them back the same way.
+    pub fn set_pixels(
+        &mut self,
+        pixels: impl IntoIterator<Item = (usize, f32, f32)>,
+    ) -> Vec<(usize, f32, f32)> {
+        let mut old = Vec::new();
         for (i, value, coverage) in pixels {
             if let (Some(v), Some(cov)) = (self.value.get_mut(i), self.covered.get_mut(i)) {
+                old.push((i, *v, f32::from(u8::from(*cov))));
                 *v = value;
                 *cov = coverage > 0.0;
             }
         }
-    }
-
-    /// Pixel `i`'s value and whether it is covered (`None` outside the image).
-    pub fn pixel(&self, i: usize) -> Option<(f32, bool)> {
-        Some((*self.value.get(i)?, *self.covered.get(i)?))
+        old
     }
 }
 

@@ -561,20 +561,9 @@ impl<'a> GridBake<'a> {
         for (j, &li) in self.renderers.rendered.iter().enumerate() {
             // The reference as this LOD sees it (same points on both sides), patched in place
             // and set back after.
-            let patch = patches.reference_patches(1 + j);
-            let saved: Vec<(usize, f32, f32)> = patch
-                .iter()
-                .filter_map(|p| {
-                    let i = p.pixel as usize;
-                    let (v, covered) = reference.pixel(i)?;
-                    Some((i, v, f32::from(u8::from(covered))))
-                })
-                .collect();
-            reference.set_pixels(
-                patch
-                    .iter()
-                    .map(|p| (p.pixel as usize, p.value, p.coverage)),
-            );
+            let patch = patches.reference_patches(1 + j).iter();
+            let saved =
+                reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
             let lod = &view[1 + j];
             let result = plan.compare(
                 &reference,
@@ -680,17 +669,9 @@ impl<'a> GridBake<'a> {
             stats.refine += t.elapsed();
             let t = Instant::now();
             // The reference as this LOD sees it, patched in place and set back after.
-            let saved: Vec<(usize, f32, f32)> = pair
-                .reference
-                .iter()
-                .filter_map(|p| {
-                    let i = p.pixel as usize;
-                    let (v, covered) = reference.pixel(i)?;
-                    Some((i, v, f32::from(u8::from(covered))))
-                })
-                .collect();
             let patch = pair.reference.iter();
-            reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
+            let saved =
+                reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
             let mut scratch = plan.scratch();
             let result = plan
                 .transform(&reference, &value, &coverage, &mut scratch)
