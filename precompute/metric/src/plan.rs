@@ -232,8 +232,6 @@ impl MetricPlan {
 
     /// Fresh per-thread buffers (allocates once).
     pub fn scratch(&self) -> Scratch {
-        let (w, h) = (self.signal.width(), self.signal.height());
-        let _ = (w, h);
         Scratch {
             ws: self.signal.workspace(),
             spectrum: self.signal.zero_spectrum(),

@@ -372,23 +372,8 @@ impl<'a> GridBake<'a> {
         .map_err(metric_error(self.name, dist))?;
         stats.metric += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
-        if streamed.is_some() {
-            let mut results = Vec::with_capacity(self.s.views.len());
-            for &k in &self.s.views {
-                let r = self.stream_view(&plan, k, dist, stats);
-                results.push(r.map(|(values, times)| {
-                    stats.metric_stages += times;
-                    values
-                }));
-                self.progress.advance(units_per_view, &step);
-                if let Some(m) = self.stop_after(&results) {
-                    results.truncate(m);
-                    return Ok((results, true));
-                }
-            }
-            return Ok((results, false));
-        }
-        // The views in flight: memory, not results, depends on it (results are per view).
+        // The views in flight: memory, not results, depends on it (results are per view; a
+        // streamed distance has one at a time).
         let chunk_len = self
             .memory
             .and_then(|m| m.views_at_once(ci))
@@ -396,18 +381,15 @@ impl<'a> GridBake<'a> {
             .max(1);
         let mut results = Vec::with_capacity(self.s.views.len());
         for chunk in self.s.views.chunks(chunk_len) {
-            let t = Instant::now();
-            let mut renders = self.render_chunk(chunk, dist)?;
-            stats.render += t.elapsed();
-            stats.rays += renders.renders.iter().map(|r| r.rays).sum::<u64>();
-            let t = Instant::now();
-            let sampling = self.s.edge_sampling();
-            let patches =
-                self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
-            stats.refine += t.elapsed();
-            let t = Instant::now();
-            let chunk_results = self.compare_chunk(&plan, dist, &renders, &patches);
-            stats.metric += t.elapsed();
+            let chunk_results = if streamed.is_some() {
+                let mut out = Vec::with_capacity(chunk.len());
+                for &k in chunk {
+                    out.push(self.stream_view(&plan, k, dist, stats));
+                }
+                out
+            } else {
+                self.chunk_values(&plan, chunk, dist, stats)?
+            };
             self.progress
                 .advance(units_per_view * chunk.len() as u64, &step);
             for r in chunk_results {
@@ -422,6 +404,41 @@ impl<'a> GridBake<'a> {
             }
         }
         Ok((results, false))
+    }
+
+    /// The views of `chunk` in phases (render every (view, model) pair in parallel, refine,
+    /// then the metric of every view in parallel), their wall times added to `stats`.
+    fn chunk_values(
+        &self,
+        plan: &MetricPlan,
+        chunk: &[usize],
+        dist: f64,
+        stats: &mut LoopStats,
+    ) -> Result<Vec<Result<(Vec<f64>, StageTimes), BakeError>>, BakeError> {
+        let t = Instant::now();
+        let mut renders = self.render_chunk(chunk, dist)?;
+        stats.render += t.elapsed();
+        stats.rays += renders.renders.iter().map(|r| r.rays).sum::<u64>();
+        let t = Instant::now();
+        let sampling = self.s.edge_sampling();
+        let patches =
+            self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
+        stats.refine += t.elapsed();
+        let t = Instant::now();
+        let chunk_results = self.compare_chunk(plan, dist, &renders, &patches);
+        stats.metric += t.elapsed();
+        Ok(chunk_results)
+    }
+
+    /// The camera of view `k` at distance `dist`.
+    fn camera(&self, k: usize, dist: f64) -> Result<Camera, BakeError> {
+        Camera::new(&self.bounds, self.directions[k], dist, &self.proj).map_err(|source| {
+            BakeError::Camera {
+                model: self.name.to_owned(),
+                distance: dist,
+                source,
+            }
+        })
     }
 
     /// With [`Self::stop_above`]: the first view count whose values put every rendered LOD's
@@ -465,13 +482,8 @@ impl<'a> GridBake<'a> {
     fn render_chunk(&self, chunk: &[usize], dist: f64) -> Result<ChunkRenders, BakeError> {
         let cams = chunk
             .iter()
-            .map(|&k| Camera::new(&self.bounds, self.directions[k], dist, &self.proj))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|source| BakeError::Camera {
-                model: self.name.to_owned(),
-                distance: dist,
-                source,
-            })?;
+            .map(|&k| self.camera(k, dist))
+            .collect::<Result<Vec<_>, _>>()?;
         let per_view = self.renderers.per_view();
         let pairs: Vec<(usize, usize)> = (0..chunk.len())
             .flat_map(|v| (0..per_view).map(move |m| (v, m)))
@@ -592,13 +604,7 @@ impl<'a> GridBake<'a> {
         dist: f64,
         stats: &mut LoopStats,
     ) -> Result<(Vec<f64>, StageTimes), BakeError> {
-        let camera_error = |source| BakeError::Camera {
-            model: self.name.to_owned(),
-            distance: dist,
-            source,
-        };
-        let cam = Camera::new(&self.bounds, self.directions[k], dist, &self.proj)
-            .map_err(camera_error)?;
+        let cam = self.camera(k, dist)?;
         let n = cam.window;
         let models = self.renderers.models();
         let refining = self.s.edge_sampling().samples > 0;
@@ -615,13 +621,12 @@ impl<'a> GridBake<'a> {
             ..
         } = reference;
         drop(span);
-        for m in 1..models.len() {
-            if !refining {
-                break;
+        if refining {
+            for m in 1..models.len() {
+                let r = self.renderers.render(m, &cam, &self.rs)?;
+                stats.rays += r.rays;
+                refine::seed_edges(&r, &mut seed);
             }
-            let r = self.renderers.render(m, &cam, &self.rs)?;
-            stats.rays += r.rays;
-            refine::seed_edges(&r, &mut seed);
         }
         let pixels = refine::dilate_edges(&seed, n, n);
         drop(seed);

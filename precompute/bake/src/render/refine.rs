@@ -437,6 +437,17 @@ fn check_samples(samples: u32) -> Result<(), RenderError> {
     Ok(())
 }
 
+impl EdgeSampling {
+    /// Checks `S_edge` (1 to [`MAX_EDGE_SAMPLES`]) and the tolerance (finite, ≥ 0).
+    fn check(&self) -> Result<(), RenderError> {
+        check_samples(self.samples)?;
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(RenderError::EdgeToleranceOutOfRange(self.tolerance));
+        }
+        Ok(())
+    }
+}
+
 /// Edge pixels per rayon task.
 const PIXELS_PER_TASK: usize = 16;
 
@@ -493,10 +504,7 @@ pub fn refine_chain(
     if samples == 0 || renders.is_empty() {
         return Ok(ChainRefinement::default());
     }
-    check_samples(samples)?;
-    if !(sampling.tolerance.is_finite() && sampling.tolerance >= 0.0) {
-        return Err(RenderError::EdgeToleranceOutOfRange(sampling.tolerance));
-    }
+    sampling.check()?;
     if renderers.len() != renders.len() {
         return Err(RenderError::RendererCountMismatch {
             renderers: renderers.len(),
@@ -668,10 +676,7 @@ pub fn refine_pair(
     if samples == 0 || pixels.is_empty() {
         return Ok(PairRefinement::default());
     }
-    check_samples(samples)?;
-    if !(sampling.tolerance.is_finite() && sampling.tolerance >= 0.0) {
-        return Err(RenderError::EdgeToleranceOutOfRange(sampling.tolerance));
-    }
+    sampling.check()?;
     let ctx = renderers[0].frame_at(camera, settings, pixels)?;
     let mut pixels = pixels.to_vec();
     let ChainSamples { total, count, .. } =
