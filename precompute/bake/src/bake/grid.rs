@@ -152,6 +152,9 @@ pub(super) struct LoopStats {
 /// Per-view results of one distance, in view order (errors kept per view).
 type ViewResults = Vec<Result<Vec<f64>, BakeError>>;
 
+/// One view's values with the time its metric stages took (or the view's error).
+type ViewValues = Result<(Vec<f64>, StageTimes), BakeError>;
+
 /// The renders of a chunk of views: `renders[v * per_view + m]` is model `m`
 /// ([`Renderers::render`]) of view `chunk[v]`, seen by `cams[v]`.
 #[derive(Clone)]
@@ -414,7 +417,7 @@ impl<'a> GridBake<'a> {
         chunk: &[usize],
         dist: f64,
         stats: &mut LoopStats,
-    ) -> Result<Vec<Result<(Vec<f64>, StageTimes), BakeError>>, BakeError> {
+    ) -> Result<Vec<ViewValues>, BakeError> {
         let t = Instant::now();
         let mut renders = self.render_chunk(chunk, dist)?;
         stats.render += t.elapsed();
@@ -542,7 +545,7 @@ impl<'a> GridBake<'a> {
         dist: f64,
         renders: &ChunkRenders,
         patches: &[refine::ChainRefinement],
-    ) -> Vec<Result<(Vec<f64>, StageTimes), BakeError>> {
+    ) -> Vec<ViewValues> {
         let per_view = self.renderers.per_view();
         (0..renders.cams.len())
             .into_par_iter()
@@ -562,7 +565,7 @@ impl<'a> GridBake<'a> {
         dist: f64,
         view: &[Render],
         patches: &refine::ChainRefinement,
-    ) -> Result<(Vec<f64>, StageTimes), BakeError> {
+    ) -> ViewValues {
         let per_cell = self.per_cell();
         let ref_render = &view[0];
         let mut scratch = plan.scratch();
@@ -603,7 +606,7 @@ impl<'a> GridBake<'a> {
         k: usize,
         dist: f64,
         stats: &mut LoopStats,
-    ) -> Result<(Vec<f64>, StageTimes), BakeError> {
+    ) -> ViewValues {
         let cam = self.camera(k, dist)?;
         let n = cam.window;
         let models = self.renderers.models();
