@@ -764,6 +764,16 @@ impl Frame {
         self.square_frustum(px, py, 1.0)
     }
 
+    /// The image plane for [`packet::screen_bounds`].
+    fn screen(&self) -> packet::Screen {
+        packet::Screen {
+            origin: self.origin,
+            right: self.right.as_dvec3(),
+            up: self.up.as_dvec3(),
+            forward: self.forward.as_dvec3(),
+        }
+    }
+
     /// The frustum of the square `[px, px + size] × [py, py + size]` (a tile of pixels), in the
     /// same sense as [`Frame::pixel_frustum`].
     fn square_frustum(&self, px: f64, py: f64, size: f64) -> packet::PixelFrustum {

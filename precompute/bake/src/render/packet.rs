@@ -10,7 +10,7 @@
 //! lower BVH slot, so the hit does not depend on traversal order or on which other rays share
 //! the packet.
 
-use glam::{BVec4A, Vec3A, Vec4};
+use glam::{BVec4A, DVec3, Vec3A, Vec4};
 
 use super::{Hit, Renderer};
 
@@ -589,6 +589,109 @@ pub(crate) fn tile_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<u32>)
     })
 }
 
+/// The camera's image plane as [`Frame`](super::Frame) holds it (`right / f`, `up / f`,
+/// `forward`, the same `f32` vectors its pixel frustums are built from), in `f64`, for
+/// [`screen_bounds`].
+pub(crate) struct Screen {
+    pub origin: Vec3A,
+    pub right: DVec3,
+    pub up: DVec3,
+    pub forward: DVec3,
+}
+
+/// Added to every [`ScreenBounds`] (pixels): covers their rounding to `f32` (an ulp of a
+/// coordinate below 2¹⁴ px is under 1e-3 px) with room to spare.
+const SCREEN_PAD: f64 = 1e-2;
+
+/// Where a triangle's corners lie on the image plane, widened so that [`pixel_triangles_in`]
+/// can skip it for a pixel without running [`candidate`]: a pixel square outside these bounds
+/// has one side plane that all three corners are behind by at least twice
+/// [`PixelFrustum::may_meet_triangle`]'s slack, so that test culls the triangle too (see
+/// [`screen_bounds`]). The first test costs four comparisons, where [`candidate`] costs a box
+/// test, a plane test and an `f64` barycentric test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ScreenBounds {
+    /// Image `x` range (pixels, as in `Frame::direction`).
+    x: [f32; 2],
+    /// Image `y` range (pixels, down).
+    y: [f32; 2],
+}
+
+impl ScreenBounds {
+    /// Bounds that never skip.
+    pub const ALL: Self = Self {
+        x: [f32::NEG_INFINITY, f32::INFINITY],
+        y: [f32::NEG_INFINITY, f32::INFINITY],
+    };
+
+    /// Whether the pixel square `[px, px + 1] × [py, py + 1]` meets the bounds.
+    #[inline(always)]
+    pub(crate) fn meets(&self, px: f32, py: f32) -> bool {
+        self.x[1] >= px && self.x[0] <= px + 1.0 && self.y[1] >= py && self.y[0] <= py + 1.0
+    }
+}
+
+/// The [`ScreenBounds`] of triangles `slots` of `r` for the pixels whose edges lie within
+/// `reach = (max |x|, max |y|)` pixels of the principal point, into `out` (one per slot).
+///
+/// A pixel frustum's side plane at image `x = x₀` has the inward unit normal
+/// `n ∝ (f, 0, −x₀)` in the camera's (right, up, forward) basis, so a point `p` at depth
+/// `c = p·forward > 0` with image coordinate `x(p) = f·(p·right)/c` has
+/// `n·p = c·(x(p) − x₀) / √(f² + x₀²)`: it is behind the plane by more than a slack `s` exactly
+/// when `x(p) < x₀ − s·√(f² + x₀²)/c` (and likewise for the other three sides and for `y`).
+/// Each corner's bound is widened by twice [`PixelFrustum::may_meet_triangle`]'s slack for that
+/// corner, taken at the largest `|x₀|` of the reach, plus [`SCREEN_PAD`]. The factor 2 leaves
+/// that test's own rounding (its `f32` normals and products, a few 1e-7 of `|p|`, against a
+/// slack of at least 1e-5 of `|p|₁`) and the basis' rounding here far inside the margin. A
+/// triangle with a corner near or behind the eye plane gets [`ScreenBounds::ALL`].
+pub(crate) fn screen_bounds(
+    r: &Renderer,
+    screen: &Screen,
+    slots: &[u32],
+    reach: (f64, f64),
+    out: &mut Vec<ScreenBounds>,
+) {
+    let (fx2, fy2) = (
+        1.0 / screen.right.length_squared(),
+        1.0 / screen.up.length_squared(),
+    );
+    let (gx, gy) = (
+        (fx2 + reach.0 * reach.0).sqrt(),
+        (fy2 + reach.1 * reach.1).sqrt(),
+    );
+    out.clear();
+    out.extend(slots.iter().map(|&slot| {
+        let t = &r.rt[slot as usize];
+        // As in `candidate` and `may_meet_triangle`, bit for bit.
+        let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
+        let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
+        let p = [t.v0, v1, v2].map(|v| v - screen.origin);
+        let size = (p[1] - p[0]).abs().max((p[2] - p[0]).abs()).element_sum();
+        let pad = f64::from(ulps.element_sum());
+        let (mut x, mut y) = (
+            [f64::INFINITY, f64::NEG_INFINITY],
+            [f64::INFINITY, f64::NEG_INFINITY],
+        );
+        for p in p {
+            let slack =
+                2.0 * (f64::from(FRUSTUM_MARGIN) * f64::from(p.abs().element_sum() + size) + pad);
+            let q = p.as_dvec3();
+            let c = q.dot(screen.forward);
+            if !q.is_finite() || c <= 1e-3 * q.length() {
+                return ScreenBounds::ALL;
+            }
+            let (sx, sy) = (q.dot(screen.right) * fx2 / c, -q.dot(screen.up) * fy2 / c);
+            let (mx, my) = (slack * gx / c + SCREEN_PAD, slack * gy / c + SCREEN_PAD);
+            x = [x[0].min(sx - mx), x[1].max(sx + mx)];
+            y = [y[0].min(sy - my), y[1].max(sy + my)];
+        }
+        ScreenBounds {
+            x: x.map(|v| v as f32),
+            y: y.map(|v| v as f32),
+        }
+    }));
+}
+
 /// [`pixel_triangles`] for a pixel frustum `f` inside the tile frustum that gave `tile`
 /// ([`tile_triangles`]): the same tests on the tile's triangles instead of a traversal. Every
 /// triangle a ray of `f` can hit is in `tile` (its tests are conservative for every ray of the
@@ -597,15 +700,23 @@ pub(crate) fn tile_triangles(r: &Renderer, f: &PixelFrustum, out: &mut Vec<u32>)
 /// path); a triangle the pixel's own traversal would have kept and the tile's culled cannot be
 /// hit. `false` when more than [`MAX_CANDIDATES`] remain — counted after the tests, where
 /// [`pixel_triangles`] counts the reached leaves' triangles before them, so a few pixels that
-/// went to [`trace`] now take [`trace_candidates`] (see its note).
+/// went to [`trace`] now take [`trace_candidates`] (see its note). `bounds` (one per tile
+/// triangle, [`screen_bounds`]) skip the triangles whose corners lie beyond the pixel square
+/// `pixel = (px, py)` (`f`'s) by more than the plane test's slack, which [`candidate`] would
+/// cull: the list is the same, only cheaper.
 pub(crate) fn pixel_triangles_in(
     r: &Renderer,
     f: &PixelFrustum,
-    tile: &[u32],
+    (tile, bounds): (&[u32], &[ScreenBounds]),
+    (px, py): (f64, f64),
     out: &mut Vec<Candidate>,
 ) -> bool {
     out.clear();
-    for &slot in tile {
+    let (px, py) = (px as f32, py as f32);
+    for (&slot, b) in tile.iter().zip(bounds) {
+        if !b.meets(px, py) {
+            continue;
+        }
         if let Some(c) = candidate(r, f, slot, true) {
             out.push(c);
         }

@@ -723,6 +723,8 @@ struct TileTriangles {
     /// Whether the gathering completed (else each pixel gathers its own).
     complete: bool,
     slots: Vec<u32>,
+    /// Each slot's reach on the image plane ([`packet::screen_bounds`]).
+    bounds: Vec<packet::ScreenBounds>,
 }
 
 /// Per-worker buffers of [`refine_chain`]: each model's candidate triangles of the current
@@ -870,7 +872,10 @@ fn chain_pixel(
         } = &mut *scratch;
         let tile_key = 1 + tile_of((i, j), ctx.window);
         let corner = |t: usize| (t / TILE * TILE) as f64 - ctx.half;
+        // The largest |x| and |y| of the tile's pixel edges.
+        let reach = |t: usize| corner(t).abs().max((corner(t) + TILE as f64).abs());
         let mut tile_frustum = None;
+        let mut screen = None;
         for (((r, c), g), tile) in renderers
             .iter()
             .zip(candidates.iter_mut())
@@ -882,9 +887,15 @@ fn chain_pixel(
                 let f = tile_frustum
                     .get_or_insert_with(|| ctx.square_frustum(corner(i), corner(j), TILE as f64));
                 tile.complete = packet::tile_triangles(r, f, &mut tile.slots);
+                if tile.complete {
+                    let screen = screen.get_or_insert_with(|| ctx.screen());
+                    let reach = (reach(i), reach(j));
+                    packet::screen_bounds(r, screen, &tile.slots, reach, &mut tile.bounds);
+                }
             }
             *g = if tile.complete {
-                packet::pixel_triangles_in(r, &frustum, &tile.slots, c)
+                let tile = (&tile.slots[..], &tile.bounds[..]);
+                packet::pixel_triangles_in(r, &frustum, tile, (points.px, points.py), c)
             } else {
                 packet::pixel_triangles(r, &frustum, c)
             };

@@ -80,7 +80,7 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
     // list) against each pixel's own gathering: the same closest hit, bit for bit, for points
     // on every pixel's border and inside it, where both gatherings complete.
     let mut rng = Rng(12);
-    let (mut pixels, mut hits) = (0, 0);
+    let (mut pixels, mut hits, mut tested, mut skipped) = (0, 0, 0, 0);
     for model in [procedural::icosphere(5), procedural::cylinder(256, true)] {
         let r = Renderer::new(&model).unwrap();
         for view in view_directions().iter().step_by(5) {
@@ -97,17 +97,44 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                     );
                     let corner = |t: usize| (t * 4) as f64 - ctx.half;
                     let tile = ctx.square_frustum(corner(ti), corner(tj), 4.0);
-                    let mut slots = Vec::new();
+                    let (mut slots, mut bounds) = (Vec::new(), Vec::new());
                     if !packet::tile_triangles(&r, &tile, &mut slots) {
                         continue;
                     }
+                    let reach = |t: usize| corner(t).abs().max((corner(t) + 4.0).abs());
+                    let (screen, reach) = (ctx.screen(), (reach(ti), reach(tj)));
+                    packet::screen_bounds(&r, &screen, &slots, reach, &mut bounds);
+                    let everything = vec![packet::ScreenBounds::ALL; slots.len()];
                     for (i, j) in (0..16).map(|k| (ti * 4 + k % 4, tj * 4 + k / 4)) {
                         let (px, py) = (i as f64 - ctx.half, j as f64 - ctx.half);
                         let f = ctx.pixel_frustum(px, py);
-                        let (mut own, mut from_tile) = (Vec::new(), Vec::new());
-                        if !(packet::pixel_triangles(&r, &f, &mut own)
-                            && packet::pixel_triangles_in(&r, &f, &slots, &mut from_tile))
-                        {
+                        let (mut own, mut from_tile, mut unbounded) =
+                            (Vec::new(), Vec::new(), Vec::new());
+                        let tile = (&slots[..], &bounds[..]);
+                        let complete = packet::pixel_triangles_in(
+                            &r,
+                            &f,
+                            (&slots, &everything),
+                            (px, py),
+                            &mut unbounded,
+                        );
+                        // The screen bounds only skip what the plane test culls: the same list.
+                        assert_eq!(
+                            packet::pixel_triangles_in(&r, &f, tile, (px, py), &mut from_tile),
+                            complete
+                        );
+                        assert_eq!(
+                            from_tile, unbounded,
+                            "{} D {d} pixel ({i}, {j})",
+                            model.name
+                        );
+                        tested += slots.len();
+                        skipped += slots.len()
+                            - bounds
+                                .iter()
+                                .filter(|b| b.meets(px as f32, py as f32))
+                                .count();
+                        if !(packet::pixel_triangles(&r, &f, &mut own) && complete) {
                             continue;
                         }
                         pixels += 1;
@@ -132,6 +159,9 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
         }
     }
     assert!(pixels > 500 && hits > 2_000, "{pixels} pixels, {hits} hits");
+    // The equality above is not vacuous: the bounds skip part of the tiles' triangles (18 %
+    // here, where the triangles span several pixels; 85 % of the bunny's at D = 40).
+    assert!(skipped * 10 > tested, "skipped {skipped} of {tested}");
 }
 
 #[test]
