@@ -293,25 +293,20 @@ impl<'a> Selector<'a> {
         let (oo, to, xo) = ko.bracket(obs, obs);
         let (oc, tc, xc) = kc.bracket(cam, log_key(cam));
         let base = self.origin + self.block(query.view_direction) * self.block_bytes;
-        let pair = |[o0, o1]: [u32; 2], t: f32| [(o0, 1.0 - t), (o1, t)];
-        let (mut starts, mut weights) = ([0usize; 8], [0.0f32; 8]);
-        let mut k = 0;
-        for (l, wl) in pair(ol, tl) {
-            for (o, wo) in pair(oo, to) {
-                let wlo = wl * wo * (1.0 / 65535.0);
-                for (c, wc) in pair(oc, tc) {
-                    if let (Some(s), Some(w)) = (starts.get_mut(k), weights.get_mut(k)) {
-                        (*s, *w) = (base + (l + o + c) as usize, wlo * wc);
-                    }
-                    k += 1;
-                }
-            }
-        }
         let mut p = [[0.0f32; HALF]; 2];
         let [lo, hi] = &mut p;
-        accumulate(hi, self.bytes, &starts, &weights, 0);
+        // Each lane sums the 8 corners in the same order, with or without the lower half.
+        let axes = [(ol, tl), (oo, to), (oc, tc)];
         if self.lods > HALF {
-            accumulate(lo, self.bytes, &starts, &weights, 2 * HALF);
+            for_each_corner(base, axes, |start, w| {
+                add_window(hi, self.bytes, start, w);
+                add_window(lo, self.bytes, start.wrapping_sub(2 * HALF), w);
+            });
+        } else {
+            for_each_corner(base, axes, |start, w| add_window(hi, self.bytes, start, w));
+        }
+        for a in p.as_flattened_mut() {
+            *a = a.clamp(0.0, 1.0);
         }
         Some(Lanes {
             p,
@@ -386,31 +381,37 @@ impl<'a> Selector<'a> {
     }
 }
 
-/// Adds each corner's weighted window of 8 values, `back` bytes before its start, to `acc` (corners in
-/// order, lanes independent: SIMD), then clamps to [0, 1]. A window outside the bytes (impossible in an
-/// opened table) reads as 1 (visible), the safe side.
+/// Calls `f(start, weight)` for the 8 corners of a query's cell, in order (light, then observer,
+/// then camera distance, each low end first): `start` is `base` plus the three axes' byte
+/// offsets, `weight` the product of their interpolation weights over 65535 (each axis' offsets
+/// and `t` as [`Keys::bracket`] gives them).
 #[inline(always)]
-fn accumulate(
-    acc: &mut [f32; HALF],
-    bytes: &[u8],
-    starts: &[usize; 8],
-    weights: &[f32; 8],
-    back: usize,
-) {
-    for (&start, &w) in starts.iter().zip(weights) {
-        let start = start.wrapping_sub(back);
-        let window = bytes.get(start..start.wrapping_add(2 * HALF));
-        let window: &[u8; 2 * HALF] = window
-            .and_then(|b| b.try_into().ok())
-            .unwrap_or(&[0xff; 16]);
-        for (a, pair) in acc.iter_mut().zip(window.chunks_exact(2)) {
-            if let &[lo, hi] = pair {
-                *a += w * f32::from(u16::from_le_bytes([lo, hi]));
+fn for_each_corner(base: usize, axes: [([u32; 2], f32); 3], mut f: impl FnMut(usize, f32)) {
+    let pair = |([o0, o1], t): ([u32; 2], f32)| [(o0, 1.0 - t), (o1, t)];
+    let [l, o, c] = axes.map(pair);
+    for (l, wl) in l {
+        for (o, wo) in o {
+            let wlo = wl * wo * (1.0 / 65535.0);
+            for (c, wc) in c {
+                f(base + (l + o + c) as usize, wlo * wc);
             }
         }
     }
-    for a in acc {
-        *a = a.clamp(0.0, 1.0);
+}
+
+/// Adds the window of 8 values starting at byte `start`, weighted by `w`, to `acc` (lanes
+/// independent: SIMD). A window outside the bytes (impossible in an opened table) reads as 1
+/// (visible), the safe side.
+#[inline(always)]
+fn add_window(acc: &mut [f32; HALF], bytes: &[u8], start: usize, w: f32) {
+    let window = bytes.get(start..start.wrapping_add(2 * HALF));
+    let window: &[u8; 2 * HALF] = window
+        .and_then(|b| b.try_into().ok())
+        .unwrap_or(&[0xff; 16]);
+    for (a, pair) in acc.iter_mut().zip(window.chunks_exact(2)) {
+        if let &[lo, hi] = pair {
+            *a += w * f32::from(u16::from_le_bytes([lo, hi]));
+        }
     }
 }
 
