@@ -403,6 +403,30 @@ impl PixelPoints {
         }
     }
 
+    /// The cell of the pixel holding point `k` when the pixel is cut into `2^bx` columns and
+    /// `2^by` rows (the top bits of each shifted coordinate), row-major.
+    #[inline]
+    fn cell(&self, k: u32, (bx, by): (u32, u32)) -> u32 {
+        let (x, y) = sobol(k);
+        let top = |v: u32, bits: u32| v.checked_shr(32 - bits).unwrap_or(0);
+        top(x ^ self.sx, bx) | top(y ^ self.sy, by) << bx
+    }
+
+    /// The rays through the points `ks` (at most [`packet::LANES`]).
+    #[inline]
+    fn packet_of(&self, ctx: &Frame, ks: &[u32]) -> packet::Packet {
+        let unit = |bits: u32| f64::from(bits) / 4_294_967_296.0;
+        let mut rays = packet::Packet::empty(ctx.origin);
+        for (lane, &k) in ks.iter().enumerate().take(packet::LANES) {
+            let (x, y) = sobol(k);
+            rays.set(
+                lane,
+                ctx.direction(self.px + unit(x ^ self.sx), self.py + unit(y ^ self.sy)),
+            );
+        }
+        rays
+    }
+
     /// The rays through points `k .. k + lanes`.
     #[inline]
     fn packet(&self, ctx: &Frame, k: u32, lanes: usize) -> packet::Packet {
@@ -529,7 +553,15 @@ pub fn refine_chain(
         total,
         count,
         reference_at,
-    } = sample_chain(renderers, &frames[0], &mut pixels, key, sampling, camera);
+    } = sample_chain(
+        renderers,
+        &frames[0],
+        &mut pixels,
+        key,
+        sampling,
+        camera,
+        true,
+    );
     let rays = count.iter().map(|&c| u64::from(c)).sum();
     // The reference's estimate over an LOD's points where the reference went on further for
     // another LOD: that LOD is compared with the same points as its own estimate.
@@ -581,6 +613,7 @@ fn sample_chain(
     key: PixelKey,
     sampling: EdgeSampling,
     camera: &Camera,
+    by_cells: bool,
 ) -> ChainSamples {
     let samples = sampling.samples;
     let models = renderers.len();
@@ -603,7 +636,10 @@ fn sample_chain(
         .zip(reference_at.par_chunks_mut(chunk))
         // One scratch per rayon worker, reused from pixel to pixel.
         .for_each_init(
-            || ChainScratch::new(models, samples),
+            || ChainScratch {
+                by_cells,
+                ..ChainScratch::new(models, samples)
+            },
             |scratch, (((ps, t), c), r)| {
                 let per_pixel = t
                     .chunks_mut(models)
@@ -680,7 +716,7 @@ pub fn refine_pair(
     let ctx = renderers[0].frame_at(camera, settings, pixels)?;
     let mut pixels = pixels.to_vec();
     let ChainSamples { total, count, .. } =
-        sample_chain(&renderers, &ctx, &mut pixels, key, sampling, camera);
+        sample_chain(&renderers, &ctx, &mut pixels, key, sampling, camera, true);
     let mut out = PairRefinement {
         reference: Vec::with_capacity(pixels.len()),
         lod: Vec::with_capacity(pixels.len()),
@@ -733,6 +769,11 @@ struct TileTriangles {
 struct ChainScratch {
     tiles: Vec<TileTriangles>,
     candidates: Vec<Vec<packet::Candidate>>,
+    /// The current stage's points, cell by cell ([`cells_of_packets`]).
+    order: Vec<(u32, u32)>,
+    /// Whether stages are traced cell by cell (else in point order, the same bits: a test's
+    /// reference).
+    by_cells: bool,
     gathered: Vec<bool>,
     values: Vec<f32>,
     hits: Vec<bool>,
@@ -747,6 +788,8 @@ impl ChainScratch {
         Self {
             tiles: vec![TileTriangles::default(); models],
             candidates: vec![Vec::new(); models],
+            order: Vec::new(),
+            by_cells: true,
             gathered: vec![false; models],
             values: vec![0.0; models * stride],
             hits: vec![false; models * stride],
@@ -902,6 +945,7 @@ fn chain_pixel(
         }
     }
     scratch.active.fill(true);
+    let scratch_by_cells = scratch.by_cells;
     let mut hit_buf = [Hit::MISS; packet::LANES];
     let models = renderers.len();
     let stride = scratch.stride;
@@ -914,14 +958,64 @@ fn chain_pixel(
             values,
             hits,
             active,
+            order,
             ..
         } = &mut *scratch;
-        let mut k = n;
+        let cells = cells_of_packets(next - n).filter(|_| scratch_by_cells);
+        // Models whose candidates were gathered trace the stage cell by cell: their hits do
+        // not depend on the packet a ray travels in ([`packet::trace_candidates`]). The
+        // others trace it in point order: [`packet::trace`] tests a box for the whole packet,
+        // so a ray grazing a box face can find a hit only because another ray of its packet
+        // entered the box, and the same packets keep the same bits.
+        let in_cells: &[bool] = if cells.is_some() { gathered } else { &[] };
+        let by_cells = |m: usize| in_cells.get(m).copied().unwrap_or(false);
+        if let Some(cells) = cells {
+            // The stage's points cell by cell, so that each packet's rays stay close (fewer
+            // candidates per packet before every ray has its hit); the values are summed in
+            // point order after.
+            order.clear();
+            order.extend((n..next).map(|k| (points.cell(k, cells), k)));
+            order.sort_unstable();
+            for chunk in order.chunks(packet::LANES) {
+                let mut ks = [0u32; packet::LANES];
+                for (k, &(_, p)) in ks.iter_mut().zip(chunk) {
+                    *k = p;
+                }
+                let chunk = &ks[..chunk.len()];
+                let rays = points.packet_of(ctx, chunk);
+                for (m, r) in renderers.iter().enumerate() {
+                    if !(active[m] && by_cells(m)) {
+                        continue;
+                    }
+                    let (vs, hs) = (&mut values[m * stride..], &mut hits[m * stride..]);
+                    r.shade_packet(
+                        ctx,
+                        &candidates[m],
+                        gathered[m],
+                        &rays,
+                        chunk.len(),
+                        &mut hit_buf,
+                        |l, v, h| {
+                            let k = chunk[l] as usize;
+                            (vs[k], hs[k]) = (v, h);
+                        },
+                    );
+                }
+            }
+            for m in (0..models).filter(|&m| active[m] && by_cells(m)) {
+                let r = m * stride + n as usize..m * stride + next as usize;
+                for (&v, &h) in values[r.clone()].iter().zip(&hits[r]) {
+                    out.total[m].add(v, h);
+                }
+            }
+        }
+        let in_order = (0..models).any(|m| active[m] && !by_cells(m));
+        let mut k = if in_order { n } else { next };
         while k < next {
             let lanes = ((next - k) as usize).min(packet::LANES);
             let rays = points.packet(ctx, k, lanes);
             for (m, r) in renderers.iter().enumerate() {
-                if !active[m] {
+                if !active[m] || by_cells(m) {
                     continue;
                 }
                 let base = m * stride + k as usize;
@@ -970,6 +1064,18 @@ fn chain_pixel(
         }
         next = n.saturating_mul(2).min(samples);
     }
+}
+
+/// How [`chain_pixel`] cuts the pixel for a stage of `points` points (`(bx, by)`: `2^bx`
+/// columns, `2^by` rows), so that each cell holds one packet of [`packet::LANES`] points:
+/// `2^k` cells, `k = ⌊log₂(points / 16)⌋`, as square as may be. A stage of `2^m` consecutive
+/// points of the scrambled (0, 2)-sequence is a (0, m, 2)-net, so every cell of area
+/// `2^(4−m)` holds exactly 16 of them. `None` below 32 points: one sweep in point order.
+fn cells_of_packets(points: u32) -> Option<(u32, u32)> {
+    let k = (points / packet::LANES as u32)
+        .checked_ilog2()
+        .filter(|&k| k >= 1)?;
+    Some((k.div_ceil(2), k / 2))
 }
 
 /// One pixel of the reference as a particular LOD must see it (see [`ChainRefinement`]).
@@ -1221,6 +1327,82 @@ mod tests {
             exact_stats.rays,
             errors.len()
         );
+    }
+
+    #[test]
+    fn a_stages_cells_hold_one_packet_each() {
+        // `cells_of_packets` cuts the pixel so that each cell holds exactly one packet of a
+        // stage's points: the stages of a default refinement (64, 64, 128 and 256 points), for
+        // two pixel scrambles.
+        let stages = [(0u32, 64u32), (64, 128), (128, 256), (256, 512)];
+        for key in [PixelKey::new(0, 2.0), PixelKey::new(7, 48.0)] {
+            for (i, j) in [(0, 0), (13, 5)] {
+                let points = PixelPoints {
+                    px: 0.0,
+                    py: 0.0,
+                    sx: key.scramble(i, j).0,
+                    sy: key.scramble(i, j).1,
+                };
+                for (n, next) in stages {
+                    let cells = cells_of_packets(next - n).unwrap();
+                    let mut count = vec![0usize; 1 << (cells.0 + cells.1)];
+                    for k in n..next {
+                        count[points.cell(k, cells) as usize] += 1;
+                    }
+                    assert!(
+                        count.iter().all(|&c| c == packet::LANES),
+                        "{n}..{next}: {count:?}"
+                    );
+                }
+            }
+        }
+        assert_eq!(cells_of_packets(16), None);
+        assert_eq!(cells_of_packets(100), Some((1, 1)));
+    }
+
+    #[test]
+    fn tracing_cell_by_cell_gives_the_point_orders_samples_bit_for_bit() {
+        // Each ray's hit does not depend on the packet it travels in, and the sums run in
+        // point order either way: the chain's samples are the same bits, near (the first
+        // stage only, mostly) and far (most pixels to all points, many triangles per pixel).
+        for (segments, d) in [(64, 3.0), (512, 24.0)] {
+            let (reference, cam) = cylinder_view(1024, d);
+            let (lod, _) = cylinder_view(segments, d);
+            let s = RenderSettings::default();
+            let renders = [
+                reference.render(&cam, &s).unwrap(),
+                lod.render(&cam, &s).unwrap(),
+            ];
+            let mut pixels = edge_pixels(&[&renders[0], &renders[1]]);
+            let ctx = reference.frame(&cam, &s, &renders[0], &pixels).unwrap();
+            let key = PixelKey::new(0, d);
+            let run = |by_cells: bool, pixels: &mut [u32]| {
+                let sampling = EdgeSampling::new(512);
+                let chain = sample_chain(
+                    &[&reference, &lod],
+                    &ctx,
+                    pixels,
+                    key,
+                    sampling,
+                    &cam,
+                    by_cells,
+                );
+                let bits = |v: &[PixelSamples]| -> Vec<(u64, u32)> {
+                    v.iter().map(|p| (p.sum.to_bits(), p.hits)).collect()
+                };
+                (bits(&chain.total), chain.count, bits(&chain.reference_at))
+            };
+            let cells = run(true, &mut pixels);
+            assert!(
+                cells.1.iter().any(|&c| c > 64),
+                "some pixel went past the first stage"
+            );
+            assert_eq!(
+                cells,
+                run(false, &mut pixels),
+                "{segments} segments, D = {d}"
+            );
+        }
     }
 
     #[test]
