@@ -962,13 +962,13 @@ fn chain_pixel(
             ..
         } = &mut *scratch;
         let cells = cells_of_packets(next - n).filter(|_| scratch_by_cells);
-        // Models whose candidates were gathered trace the stage cell by cell: their hits do
-        // not depend on the packet a ray travels in ([`packet::trace_candidates`]). The
-        // others trace it in point order: [`packet::trace`] tests a box for the whole packet,
-        // so a ray grazing a box face can find a hit only because another ray of its packet
-        // entered the box, and the same packets keep the same bits.
-        let in_cells: &[bool] = if cells.is_some() { gathered } else { &[] };
-        let by_cells = |m: usize| in_cells.get(m).copied().unwrap_or(false);
+        // Every active model traces the stage cell by cell. A ray's hit does not depend on
+        // its packet where the model's candidates were gathered ([`packet::trace_candidates`]);
+        // [`packet::trace`] tests a box for the whole packet, so there a ray grazing a box face
+        // can find a hit only because another ray of its packet entered the box, and other
+        // packets can change such a ray's hit (one cell of the demo's preview table moved by
+        // one 16-bit step when the cells came; the bunny's full table did not move).
+        let by_cells = |_: usize| cells.is_some();
         if let Some(cells) = cells {
             // The stage's points cell by cell, so that each packet's rays stay close (fewer
             // candidates per packet before every ray has its hit); the values are summed in
@@ -1362,9 +1362,10 @@ mod tests {
 
     #[test]
     fn tracing_cell_by_cell_gives_the_point_orders_samples_bit_for_bit() {
-        // Each ray's hit does not depend on the packet it travels in, and the sums run in
-        // point order either way: the chain's samples are the same bits, near (the first
-        // stage only, mostly) and far (most pixels to all points, many triangles per pixel).
+        // A ray's hit does not depend on its packet (except a ray grazing a BVH box face in
+        // the traversal fallback, none here), and the sums run in point order either way: the
+        // chain's samples are the same bits, near (the first stage only, mostly) and far (most
+        // pixels to all points, many triangles per pixel).
         for (segments, d) in [(64, 3.0), (512, 24.0)] {
             let (reference, cam) = cylinder_view(1024, d);
             let (lod, _) = cylinder_view(segments, d);
