@@ -239,6 +239,7 @@ impl GaussianPool {
 
 /// The largest value of `row` (NaNs ignored; −∞ for an empty row), 16 lanes at a time so it
 /// vectorises.
+#[inline(always)]
 fn row_max(row: &[f32]) -> f32 {
     const LANES: usize = 16;
     let mut lanes = [f32::NEG_INFINITY; LANES];
@@ -283,7 +284,46 @@ fn window_sum(u: &[f32], w: usize, h: usize, (x0, y0): (usize, usize), g: &[f64]
 /// Filters every column of the `w × h` image `src` into `dst` (rows vectorised across the
 /// row); with `max_only` also returns the maximum of the result, taken row by row while each
 /// row is in cache (otherwise 0).
+///
+/// Compiled twice: for the build's target and, on x86-64, for AVX2, which runs where the CPU
+/// has it (8 lanes instead of SSE2's 4). Both do the same additions and multiplications in the
+/// same order (Rust never fuses them into FMAs, and AVX2 alone has none), so they give the same
+/// bits (`tests::the_avx2_recursion_is_the_portable_one_bit_for_bit`).
 fn iir_columns(
+    src: &[f32],
+    dst: &mut [f32],
+    w: usize,
+    h: usize,
+    sec: &[Section; 2],
+    rows: &mut [f32],
+    max_only: bool,
+) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, the target feature's only requirement.
+        return unsafe { iir_columns_avx2(src, dst, w, h, sec, rows, max_only) };
+    }
+    iir_columns_portable(src, dst, w, h, sec, rows, max_only)
+}
+
+/// [`iir_columns`] compiled for CPUs with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn iir_columns_avx2(
+    src: &[f32],
+    dst: &mut [f32],
+    w: usize,
+    h: usize,
+    sec: &[Section; 2],
+    rows: &mut [f32],
+    max_only: bool,
+) -> f32 {
+    iir_columns_portable(src, dst, w, h, sec, rows, max_only)
+}
+
+/// [`iir_columns`]' body, for the build's target (and inlined into [`iir_columns_avx2`]).
+#[inline(always)]
+fn iir_columns_portable(
     src: &[f32],
     dst: &mut [f32],
     w: usize,
@@ -442,6 +482,37 @@ pub fn naive_pool(u: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_recursion_is_the_portable_one_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            println!("no AVX2 on this CPU: the portable recursion is the only one");
+            return;
+        }
+        // Widths that leave every remainder of 4- and 8-lane loops, sparse and dense images,
+        // the σ of the bake's observer distances.
+        let mut next = rng(31);
+        for (w, h) in [(1, 7), (13, 9), (64, 40), (203, 117)] {
+            for sigma in [2.5, 9.5, 57.0] {
+                let u: Vec<f32> = (0..w * h)
+                    .map(|i| if i % 7 < 2 { next() * 40.0 } else { 0.0 })
+                    .collect();
+                let sec = deriche_sections(sigma);
+                let mut rows = vec![0.0; 5 * w];
+                let (mut a, mut b) = (vec![0.0; w * h], vec![0.0; w * h]);
+                for max_only in [false, true] {
+                    let m1 = iir_columns_portable(&u, &mut a, w, h, &sec, &mut rows, max_only);
+                    // SAFETY: the CPU has AVX2 (checked above).
+                    let m2 =
+                        unsafe { iir_columns_avx2(&u, &mut b, w, h, &sec, &mut rows, max_only) };
+                    assert_eq!(m1.to_bits(), m2.to_bits(), "max, {w} × {h}, σ {sigma}");
+                    let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "{w} × {h}, σ {sigma}");
+                }
+            }
+        }
+    }
 
     fn rng(seed: u64) -> impl FnMut() -> f32 {
         let mut s = seed;
