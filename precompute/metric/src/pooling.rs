@@ -298,40 +298,44 @@ fn iir_columns(
     rows: &mut [f32],
     max_only: bool,
 ) -> f32 {
+    let pass = IirPass {
+        src,
+        dst,
+        size: (w, h),
+        sec,
+        rows,
+        max_only,
+    };
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, the target feature's only requirement.
-        return unsafe { iir_columns_avx2(src, dst, w, h, sec, rows, max_only) };
+        return unsafe { iir_columns_avx2(pass) };
     }
-    iir_columns_portable(src, dst, w, h, sec, rows, max_only)
+    iir_columns_portable(pass)
+}
+
+/// The arguments of one [`iir_columns`] call.
+struct IirPass<'a> {
+    src: &'a [f32],
+    dst: &'a mut [f32],
+    size: (usize, usize),
+    sec: &'a [Section; 2],
+    rows: &'a mut [f32],
+    max_only: bool,
 }
 
 /// [`iir_columns`] compiled for CPUs with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn iir_columns_avx2(
-    src: &[f32],
-    dst: &mut [f32],
-    w: usize,
-    h: usize,
-    sec: &[Section; 2],
-    rows: &mut [f32],
-    max_only: bool,
-) -> f32 {
-    iir_columns_portable(src, dst, w, h, sec, rows, max_only)
+fn iir_columns_avx2(pass: IirPass<'_>) -> f32 {
+    iir_columns_portable(pass)
 }
 
 /// [`iir_columns`]' body, for the build's target (and inlined into [`iir_columns_avx2`]).
 #[inline(always)]
-fn iir_columns_portable(
-    src: &[f32],
-    dst: &mut [f32],
-    w: usize,
-    h: usize,
-    sec: &[Section; 2],
-    rows: &mut [f32],
-    max_only: bool,
-) -> f32 {
+fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
+    let (src, dst, (w, h)) = (pass.src, pass.dst, pass.size);
+    let (sec, rows, max_only) = (pass.sec, pass.rows, pass.max_only);
     let (zero, rest) = rows.split_at_mut(w);
     let (p1, rest) = rest.split_at_mut(w);
     let (q1, rest) = rest.split_at_mut(w);
@@ -500,15 +504,28 @@ mod tests {
                     .collect();
                 let sec = deriche_sections(sigma);
                 let mut rows = vec![0.0; 5 * w];
-                let (mut a, mut b) = (vec![0.0; w * h], vec![0.0; w * h]);
                 for max_only in [false, true] {
-                    let m1 = iir_columns_portable(&u, &mut a, w, h, &sec, &mut rows, max_only);
-                    // SAFETY: the CPU has AVX2 (checked above).
-                    let m2 =
-                        unsafe { iir_columns_avx2(&u, &mut b, w, h, &sec, &mut rows, max_only) };
-                    assert_eq!(m1.to_bits(), m2.to_bits(), "max, {w} × {h}, σ {sigma}");
-                    let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "{w} × {h}, σ {sigma}");
+                    let mut results = Vec::new();
+                    for avx2 in [false, true] {
+                        let mut out = vec![0.0f32; w * h];
+                        let pass = IirPass {
+                            src: &u,
+                            dst: &mut out,
+                            size: (w, h),
+                            sec: &sec,
+                            rows: &mut rows,
+                            max_only,
+                        };
+                        let max = if avx2 {
+                            // SAFETY: the CPU has AVX2 (checked above).
+                            unsafe { iir_columns_avx2(pass) }
+                        } else {
+                            iir_columns_portable(pass)
+                        };
+                        let bits: Vec<u32> = out.iter().map(|v| v.to_bits()).collect();
+                        results.push((max.to_bits(), bits));
+                    }
+                    assert!(results[0] == results[1], "{w} × {h}, σ {sigma}, {max_only}");
                 }
             }
         }
