@@ -777,14 +777,32 @@ impl Frame {
     /// The frustum of the square `[px, px + size] × [py, py + size]` (a tile of pixels), in the
     /// same sense as [`Frame::pixel_frustum`].
     fn square_frustum(&self, px: f64, py: f64, size: f64) -> packet::PixelFrustum {
+        // The side planes from the basis in f64: the plane of the directions with image
+        // `x = x₀` is spanned by `right·x₀ + forward` and `up`, that of `y = y₀` by
+        // `forward − up·y₀` and `right`. Crossing two corner directions instead, which differ
+        // by a pixel's angle (about 1e-3), would cancel: in f32 their rounding tilts the plane
+        // by up to 1e-4 rad, more than the tests' slack of 1e-5.
+        let (r, u, f) = (
+            self.right.as_dvec3(),
+            self.up.as_dvec3(),
+            self.forward.as_dvec3(),
+        );
+        let (x1, y1) = (px + size, py + size);
+        let normals = [
+            (f - u * py).cross(r),
+            (r * x1 + f).cross(u),
+            (f - u * y1).cross(r),
+            (r * px + f).cross(u),
+        ];
         packet::PixelFrustum::new(
             self.origin,
             [
                 self.direction(px, py),
-                self.direction(px + size, py),
-                self.direction(px + size, py + size),
-                self.direction(px, py + size),
+                self.direction(x1, py),
+                self.direction(x1, y1),
+                self.direction(px, y1),
             ],
+            normals,
         )
     }
 

@@ -444,13 +444,16 @@ pub(crate) struct PixelFrustum {
 }
 
 impl PixelFrustum {
-    /// The frustum of the corner directions `corners`, in order around the pixel.
-    pub fn new(origin: Vec3A, corners: [Vec3A; 4]) -> Self {
-        let centre = corners[0] + corners[1] + corners[2] + corners[3];
+    /// The frustum of the corner directions `corners`, in order around the pixel, whose side
+    /// planes (through the origin, plane k between corners k and k + 1) have the normals
+    /// `normals` (either sign; computed in `f64` from the camera's basis, not from the
+    /// corners, whose cross products cancel: `Frame::square_frustum`).
+    pub fn new(origin: Vec3A, corners: [Vec3A; 4], normals: [DVec3; 4]) -> Self {
+        let centre = corners.iter().fold(DVec3::ZERO, |c, d| c + d.as_dvec3());
         let mut planes = [Vec3A::ZERO; 4];
-        for (k, plane) in planes.iter_mut().enumerate() {
-            let n = corners[k].cross(corners[(k + 1) % 4]).normalize_or_zero();
-            *plane = if n.dot(centre) < 0.0 { -n } else { n };
+        for (plane, n) in planes.iter_mut().zip(normals) {
+            let n = n.normalize_or_zero();
+            *plane = (if n.dot(centre) < 0.0 { -n } else { n }).as_vec3a();
         }
         let max_len = corners.iter().map(|c| c.length()).fold(0.0f32, f32::max);
         Self {

@@ -633,3 +633,59 @@ fn settings_errors_say_what_they_said_as_strings() {
         })
     );
 }
+
+#[test]
+fn sub_pixel_frusta_keep_every_hit() {
+    // The side planes come from the camera's basis, not from crossing corner directions a
+    // pixel's angle apart: with those, half-pixel frusta at D = 64 culled front triangles (7
+    // rays of this test lost their hit). Every candidate list of a half- or quarter-pixel
+    // frustum gives the traversal's hits, bit for bit, near and far.
+    let mut rng = Rng(11);
+    let (mut gathered, mut hits) = (0, 0);
+    for model in [procedural::icosphere(5), procedural::uv_sphere(40, 80)] {
+        let r = Renderer::new(&model).unwrap();
+        for (vi, view) in view_directions().iter().enumerate().step_by(3) {
+            for d in [2.0, 64.0] {
+                let cam = camera_for(&model, *view, d);
+                let settings = RenderSettings::default();
+                let light = light_direction(&settings, &cam).unwrap();
+                let ctx = Frame::new(&cam, &settings, light, 0);
+                let n = cam.window;
+                for _ in 0..40 {
+                    let i = (rng.next_u64() % n as u64) as usize;
+                    let j = n / 2 + (rng.next_u64() % (n as u64 / 4 + 1)) as usize;
+                    let (px, py) = (i as f64 - ctx.half, j.min(n - 1) as f64 - ctx.half);
+                    for size in [0.5, 0.25] {
+                        let (qx, qy) = (f64::from(rng.next_f32()) * 0.5, 0.25);
+                        let frustum = ctx.square_frustum(px + qx, py + qy, size);
+                        let mut candidates = Vec::new();
+                        if !packet::pixel_triangles(&r, &frustum, &mut candidates) {
+                            continue;
+                        }
+                        gathered += 1;
+                        let mut p = packet::Packet::empty(ctx.origin);
+                        for lane in 0..packet::LANES {
+                            // Half the lanes on the square's border, half inside.
+                            let (x, y) = if lane < 8 {
+                                ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
+                            } else {
+                                (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                            };
+                            p.set(lane, ctx.direction(px + qx + x * size, py + qy + y * size));
+                        }
+                        let (mut a, mut b) =
+                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+                        packet::trace(&r, &p, &mut a);
+                        packet::trace_candidates(&r, &candidates, &p, &mut b);
+                        let what = format!(
+                            "{} view {vi} D {d} pixel ({i}, {j}) size {size}",
+                            model.name
+                        );
+                        hits += same_hits(&a, &b, &what);
+                    }
+                }
+            }
+        }
+    }
+    assert!(gathered > 300 && hits > 2_000, "{gathered} {hits}");
+}
