@@ -968,7 +968,6 @@ fn chain_pixel(
         // can find a hit only because another ray of its packet entered the box, and other
         // packets can change such a ray's hit (one cell of the demo's preview table moved by
         // one 16-bit step when the cells came; the bunny's full table did not move).
-        let by_cells = |_: usize| cells.is_some();
         if let Some(cells) = cells {
             // The stage's points cell by cell, so that each packet's rays stay close (fewer
             // candidates per packet before every ray has its hit); the values are summed in
@@ -984,7 +983,7 @@ fn chain_pixel(
                 let chunk = &ks[..chunk.len()];
                 let rays = points.packet_of(ctx, chunk);
                 for (m, r) in renderers.iter().enumerate() {
-                    if !(active[m] && by_cells(m)) {
+                    if !active[m] {
                         continue;
                     }
                     let (vs, hs) = (&mut values[m * stride..], &mut hits[m * stride..]);
@@ -1002,42 +1001,44 @@ fn chain_pixel(
                     );
                 }
             }
-            for m in (0..models).filter(|&m| active[m] && by_cells(m)) {
+            for m in (0..models).filter(|&m| active[m]) {
                 let r = m * stride + n as usize..m * stride + next as usize;
                 for (&v, &h) in values[r.clone()].iter().zip(&hits[r]) {
                     out.total[m].add(v, h);
                 }
             }
-        }
-        let in_order = (0..models).any(|m| active[m] && !by_cells(m));
-        let mut k = if in_order { n } else { next };
-        while k < next {
-            let lanes = ((next - k) as usize).min(packet::LANES);
-            let rays = points.packet(ctx, k, lanes);
-            for (m, r) in renderers.iter().enumerate() {
-                if !active[m] || by_cells(m) {
-                    continue;
+        } else {
+            // Too few points for cells (or the point order asked for): 16 consecutive points
+            // per packet.
+            let mut k = n;
+            while k < next {
+                let lanes = ((next - k) as usize).min(packet::LANES);
+                let rays = points.packet(ctx, k, lanes);
+                for (m, r) in renderers.iter().enumerate() {
+                    if !active[m] {
+                        continue;
+                    }
+                    let base = m * stride + k as usize;
+                    let (vs, hs) = (
+                        &mut values[base..base + lanes],
+                        &mut hits[base..base + lanes],
+                    );
+                    let acc = &mut out.total[m];
+                    r.shade_packet(
+                        ctx,
+                        &candidates[m],
+                        gathered[m],
+                        &rays,
+                        lanes,
+                        &mut hit_buf,
+                        |l, v, h| {
+                            acc.add(v, h);
+                            (vs[l], hs[l]) = (v, h);
+                        },
+                    );
                 }
-                let base = m * stride + k as usize;
-                let (vs, hs) = (
-                    &mut values[base..base + lanes],
-                    &mut hits[base..base + lanes],
-                );
-                let acc = &mut out.total[m];
-                r.shade_packet(
-                    ctx,
-                    &candidates[m],
-                    gathered[m],
-                    &rays,
-                    lanes,
-                    &mut hit_buf,
-                    |l, v, h| {
-                        acc.add(v, h);
-                        (vs[l], hs[l]) = (v, h);
-                    },
-                );
+                k += lanes as u32;
             }
-            k += lanes as u32;
         }
         for (c, _) in out.count.iter_mut().zip(active.iter()).filter(|(_, &a)| a) {
             *c = next;

@@ -74,6 +74,43 @@ fn same_hits(a: &[Hit; packet::LANES], b: &[Hit; packet::LANES], what: &str) -> 
     a.iter().filter(|h| h.slot != u32::MAX).count()
 }
 
+/// The frame of `cam` with the default settings.
+fn default_frame(cam: &Camera) -> Frame {
+    let settings = RenderSettings::default();
+    let light = light_direction(&settings, cam).unwrap();
+    Frame::new(cam, &settings, light, 0)
+}
+
+/// A random pixel `(i, j)` of the window's upper middle quarter of rows below the centre (where
+/// the silhouettes of the test objects pass), with its corner in image coordinates.
+fn pixel_below_centre(ctx: &Frame, rng: &mut Rng) -> ((usize, usize), (f64, f64)) {
+    let n = ctx.window;
+    let i = (rng.next_u64() % n as u64) as usize;
+    let j = n / 2 + (rng.next_u64() % (n as u64 / 4 + 1)) as usize;
+    let j = j.min(n - 1);
+    ((i, j), (i as f64 - ctx.half, j as f64 - ctx.half))
+}
+
+/// A packet of rays through the square `[x0, x0 + size] × [y0, y0 + size]`: lanes 0–7 on its
+/// top and bottom borders (corners included), lanes 8–15 at random points inside.
+fn border_and_inside(
+    ctx: &Frame,
+    (x0, y0): (f64, f64),
+    size: f64,
+    rng: &mut Rng,
+) -> packet::Packet {
+    let mut p = packet::Packet::empty(ctx.origin);
+    for lane in 0..packet::LANES {
+        let (x, y) = if lane < 8 {
+            ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
+        } else {
+            (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+        };
+        p.set(lane, ctx.direction(x0 + x * size, y0 + y * size));
+    }
+    p
+}
+
 #[test]
 fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
     // The refinement's tile path (one traversal per 4 × 4 tile, each pixel filtering the tile's
@@ -138,15 +175,7 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                             continue;
                         }
                         pixels += 1;
-                        let mut p = packet::Packet::empty(ctx.origin);
-                        for lane in 0..packet::LANES {
-                            let (x, y) = if lane < 8 {
-                                ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
-                            } else {
-                                (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
-                            };
-                            p.set(lane, ctx.direction(px + x, py + y));
-                        }
+                        let p = border_and_inside(&ctx, (px, py), 1.0, &mut rng);
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace_candidates(&r, &own, &p, &mut a);
@@ -176,16 +205,10 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
         let r = Renderer::new(&model).unwrap();
         for (vi, view) in view_directions().iter().enumerate().step_by(3) {
             for d in [2.0, 6.0, 64.0] {
-                let cam = camera_for(&model, *view, d);
-                let settings = RenderSettings::default();
-                let light = light_direction(&settings, &cam).unwrap();
-                let ctx = Frame::new(&cam, &settings, light, 0);
-                let n = cam.window;
+                let ctx = default_frame(&camera_for(&model, *view, d));
                 for _ in 0..40 {
                     // Mostly pixels near the silhouette, where the refinement runs.
-                    let i = (rng.next_u64() % n as u64) as usize;
-                    let j = n / 2 + (rng.next_u64() % (n as u64 / 4 + 1)) as usize;
-                    let (px, py) = (i as f64 - ctx.half, j.min(n - 1) as f64 - ctx.half);
+                    let ((i, j), (px, py)) = pixel_below_centre(&ctx, &mut rng);
                     let mut candidates = Vec::new();
                     let frustum = ctx.pixel_frustum(px, py);
                     if !packet::pixel_triangles(&r, &frustum, &mut candidates) {
@@ -646,15 +669,9 @@ fn sub_pixel_frusta_keep_every_hit() {
         let r = Renderer::new(&model).unwrap();
         for (vi, view) in view_directions().iter().enumerate().step_by(3) {
             for d in [2.0, 64.0] {
-                let cam = camera_for(&model, *view, d);
-                let settings = RenderSettings::default();
-                let light = light_direction(&settings, &cam).unwrap();
-                let ctx = Frame::new(&cam, &settings, light, 0);
-                let n = cam.window;
+                let ctx = default_frame(&camera_for(&model, *view, d));
                 for _ in 0..40 {
-                    let i = (rng.next_u64() % n as u64) as usize;
-                    let j = n / 2 + (rng.next_u64() % (n as u64 / 4 + 1)) as usize;
-                    let (px, py) = (i as f64 - ctx.half, j.min(n - 1) as f64 - ctx.half);
+                    let ((i, j), (px, py)) = pixel_below_centre(&ctx, &mut rng);
                     for size in [0.5, 0.25] {
                         let (qx, qy) = (f64::from(rng.next_f32()) * 0.5, 0.25);
                         let frustum = ctx.square_frustum(px + qx, py + qy, size);
@@ -663,16 +680,7 @@ fn sub_pixel_frusta_keep_every_hit() {
                             continue;
                         }
                         gathered += 1;
-                        let mut p = packet::Packet::empty(ctx.origin);
-                        for lane in 0..packet::LANES {
-                            // Half the lanes on the square's border, half inside.
-                            let (x, y) = if lane < 8 {
-                                ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
-                            } else {
-                                (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
-                            };
-                            p.set(lane, ctx.direction(px + qx + x * size, py + qy + y * size));
-                        }
+                        let p = border_and_inside(&ctx, (px + qx, py + qy), size, &mut rng);
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace(&r, &p, &mut a);
