@@ -17,6 +17,7 @@
 //!   in a fixed order, so images are identical whatever the thread count.
 
 pub mod analytic;
+mod lanes;
 pub mod noise;
 mod packet;
 #[cfg(test)]

@@ -10,8 +10,9 @@
 //! lower BVH slot, so the hit does not depend on traversal order or on which other rays share
 //! the packet.
 
-use glam::{BVec4A, DVec3, Vec3A, Vec4};
+use glam::{DVec3, Vec3A, Vec4};
 
+use super::lanes::Lanes;
 use super::{Hit, Renderer};
 
 /// Packet width in samples.
@@ -94,31 +95,27 @@ fn safe_inverse(x: f32) -> f32 {
 }
 
 /// Lanes whose ray enters the box `[lo, hi]` (given relative to the origin) before its
-/// current `tmax`; also the smallest entry distance over those lanes. Four lanes at a time as
-/// `Vec4`s, whose `min`/`max` are [`fmin`]/[`fmax`] (`minps`/`maxps` on x86-64).
+/// current `tmax`; also the smallest entry distance over those lanes. `V::W` lanes at a time
+/// ([`Lanes`]), whose `min`/`max` are [`fmin`]/[`fmax`] (`minps`/`maxps` on x86-64).
 #[inline(always)]
-fn box_mask(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32) {
+fn box_mask<V: Lanes>(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32) {
     let mut mask = 0u32;
-    let mut tmin = Vec4::INFINITY;
-    for g in (0..LANES).step_by(4) {
-        let lanes = g..g + 4;
-        let (ix, iy, iz) = (
-            Vec4::from_slice(&ix[lanes.clone()]),
-            Vec4::from_slice(&iy[lanes.clone()]),
-            Vec4::from_slice(&iz[lanes.clone()]),
-        );
-        let (x0, x1) = (ix * lo.x, ix * hi.x);
-        let (y0, y1) = (iy * lo.y, iy * hi.y);
-        let (z0, z1) = (iz * lo.z, iz * hi.z);
-        let tn = x0.min(x1).max(y0.min(y1)).max(z0.min(z1)).max(Vec4::ZERO);
+    let mut tmin = V::splat(f32::INFINITY);
+    let s = V::splat;
+    for g in (0..LANES).step_by(V::W) {
+        let (ix, iy, iz) = (V::load(&ix[g..]), V::load(&iy[g..]), V::load(&iz[g..]));
+        let (x0, x1) = (ix * s(lo.x), ix * s(hi.x));
+        let (y0, y1) = (iy * s(lo.y), iy * s(hi.y));
+        let (z0, z1) = (iz * s(lo.z), iz * s(hi.z));
+        let tn = x0.min(x1).max(y0.min(y1)).max(z0.min(z1)).max(s(0.0));
         let tf = x0
             .max(x1)
             .min(y0.max(y1))
             .min(z0.max(z1))
-            .min(Vec4::from_slice(&tmax[lanes]));
-        let ok = tn.cmple(tf);
-        mask |= ok.bitmask() << g;
-        tmin = tmin.min(Vec4::select(ok, tn, Vec4::INFINITY));
+            .min(V::load(&tmax[g..]));
+        let ok = tn.le(tf);
+        mask |= V::bits(ok) << g;
+        tmin = tmin.min(V::select(ok, tn, s(f32::INFINITY)));
     }
     (mask, tmin.min_element())
 }
@@ -152,7 +149,7 @@ fn packet_may_hit(lo: Vec3A, hi: Vec3A, ib: &InvBounds, tfar: f32) -> bool {
 /// [`box_mask`] of a child node, after the packet-wide [`packet_may_hit`] test.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn child_mask(
+fn child_mask<V: Lanes>(
     c: &obvhs::bvh2::node::Bvh2Node,
     o: Vec3A,
     ib: &InvBounds,
@@ -164,14 +161,49 @@ fn child_mask(
 ) -> (u32, f32) {
     let (lo, hi) = (c.aabb.min - o, c.aabb.max - o);
     if packet_may_hit(lo, hi, ib, far) {
-        box_mask(lo, hi, ix, iy, iz, tmax)
+        box_mask::<V>(lo, hi, ix, iy, iz, tmax)
     } else {
         (0, f32::INFINITY)
     }
 }
 
-/// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]).
+/// Whether the kernels' AVX2 twins may run (detected once; cached by `std`).
+#[inline(always)]
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]): eight lanes at
+/// a time where the CPU has AVX2, else four; the same bits either way (module `lanes`).
 pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
+    if avx2() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is available (checked at run time).
+        unsafe {
+            trace_avx2(r, p, out)
+        }
+    } else {
+        trace_in::<Vec4>(r, p, out)
+    }
+}
+
+/// [`trace`] compiled for AVX2, with eight-lane groups.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn trace_avx2(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
+    trace_in::<super::lanes::F8>(r, p, out)
+}
+
+/// [`trace`] with `V::W`-lane groups.
+#[inline(always)]
+pub(crate) fn trace_in<V: Lanes>(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     if r.depth + 2 > STACK {
         // Deeper than the fixed stack: obvhs's own traversal, one ray at a time.
         for (lane, o) in out.iter_mut().enumerate() {
@@ -224,7 +256,7 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
         let mut stack: [(u32, f32); STACK] = [(0, 0.0); STACK];
         let mut sp = 0usize;
         let root = &nodes[0];
-        let (m, t0) = box_mask(
+        let (m, t0) = box_mask::<V>(
             root.aabb.min - o,
             root.aabb.max - o,
             &ix,
@@ -249,14 +281,14 @@ pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
                 let start = node.first_index as usize;
                 let end = start + node.prim_count as usize;
                 for s in start..end {
-                    intersect(r, s, p, &mut hits);
+                    intersect::<V>(r, s, p, &mut hits);
                 }
                 continue;
             }
             let li = node.first_index as usize;
             let (a, b) = (&nodes[li], &nodes[li + 1]);
-            let (ma, ta) = child_mask(a, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
-            let (mb, tb) = child_mask(b, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
+            let (ma, ta) = child_mask::<V>(a, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
+            let (mb, tb) = child_mask::<V>(b, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
             // Push the farther child first so the nearer one is visited next.
             let mut push = |idx: usize, t: f32, sp: &mut usize| {
                 if *sp < stack.len() {
@@ -340,55 +372,60 @@ impl Closest {
     }
 }
 
-/// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA), four lanes
-/// at a time as `Vec4`s (SSE2 on x86-64, NEON on aarch64, scalar elsewhere), each operation
-/// in the same order as the scalar formula, so every lane gets the same bits as it.
+/// Intersects BVH slot `s` with every lane (obvhs `RtTriangle::intersect`, SoA), `V::W`
+/// lanes at a time ([`Lanes`]), each operation in the same order as the scalar formula, so
+/// every lane gets the same bits as it.
 #[inline(always)]
-fn intersect(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
-    intersect_beyond(r, s, p, f32::NEG_INFINITY, hits);
+fn intersect<V: Lanes>(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
+    intersect_beyond::<V>(r, s, p, f32::NEG_INFINITY, hits);
 }
 
-/// [`intersect`] for a triangle no lane can hit before `tenter`: a group of four lanes whose
+/// [`intersect`] for a triangle no lane can hit before `tenter`: a group of lanes whose
 /// hits are all nearer than that is skipped (it could take no hit from it: `t ≥ tenter >
 /// tmax`, not even a tie).
 #[inline(always)]
-fn intersect_beyond(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
+fn intersect_beyond<V: Lanes>(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
     let Closest { tmax, slot, hu, hv } = hits;
     let tri = &r.rt[s];
     let c = tri.v0 - p.origin;
     let (e1, e2, ng) = (tri.e1, tri.e2, tri.ng);
-    let ngc = ng.dot(c);
+    let ngc = V::splat(ng.dot(c));
+    let (cx, cy, cz) = (V::splat(c.x), V::splat(c.y), V::splat(c.z));
+    let (e1x, e1y, e1z) = (V::splat(e1.x), V::splat(e1.y), V::splat(e1.z));
+    let (e2x, e2y, e2z) = (V::splat(e2.x), V::splat(e2.y), V::splat(e2.z));
+    let (ngx, ngy, ngz) = (V::splat(ng.x), V::splat(ng.y), V::splat(ng.z));
     let s32 = s as u32;
-    let eps = Vec4::splat(-EDGE_EPS);
-    for g in (0..LANES).step_by(4) {
-        let lanes = g..g + 4;
-        let tm = Vec4::from_slice(&tmax[lanes.clone()]);
-        if tm.cmpge(Vec4::splat(tenter)).bitmask() == 0 {
+    let (eps, one, zero) = (V::splat(-EDGE_EPS), V::splat(1.0), V::splat(0.0));
+    for g in (0..LANES).step_by(V::W) {
+        let tm = V::load(&tmax[g..]);
+        if V::bits(tm.ge(V::splat(tenter))) == 0 {
             continue;
         }
-        let dx = Vec4::from_slice(&p.dx[lanes.clone()]);
-        let dy = Vec4::from_slice(&p.dy[lanes.clone()]);
-        let dz = Vec4::from_slice(&p.dz[lanes.clone()]);
+        let (dx, dy, dz) = (
+            V::load(&p.dx[g..]),
+            V::load(&p.dy[g..]),
+            V::load(&p.dz[g..]),
+        );
         // r = d × c
-        let rx = dy * c.z - dz * c.y;
-        let ry = dz * c.x - dx * c.z;
-        let rz = dx * c.y - dy * c.x;
-        let inv_det = Vec4::ONE / (dx * ng.x + dy * ng.y + dz * ng.z);
-        let u = (rx * e2.x + ry * e2.y + rz * e2.z) * inv_det;
-        let v = (rx * e1.x + ry * e1.y + rz * e1.z) * inv_det;
-        let w = Vec4::ONE - u - v;
+        let rx = dy * cz - dz * cy;
+        let ry = dz * cx - dx * cz;
+        let rz = dx * cy - dy * cx;
+        let inv_det = one / (dx * ngx + dy * ngy + dz * ngz);
+        let u = (rx * e2x + ry * e2y + rz * e2z) * inv_det;
+        let v = (rx * e1x + ry * e1y + rz * e1z) * inv_det;
+        let w = one - u - v;
         // Watertight in practice: Möller–Trumbore's rounding can let a ray through the shared
         // edge or vertex of two triangles (both tests fail by an ulp) onto the back of the
         // object; a tolerance of EDGE_EPS in barycentric units closes those cracks (a ray
         // within it of an edge hits both triangles at the same t and the lower slot wins).
-        let inside = u.cmpge(eps) & v.cmpge(eps) & w.cmpge(eps);
+        let inside = V::and(V::and(u.ge(eps), v.ge(eps)), w.ge(eps));
         let t = inv_det * ngc;
-        let valid = inside & inv_det.cmpne(Vec4::ZERO) & t.cmpge(Vec4::ZERO);
-        let mut take = (valid & t.cmplt(tm)).bitmask();
+        let valid = V::and(V::and(inside, inv_det.ne(zero)), t.ge(zero));
+        let mut take = V::bits(V::and(valid, t.lt(tm)));
         // A tie in t (a ray through a shared edge) goes to the lower slot.
-        let ties = (valid & t.cmpeq(tm)).bitmask();
+        let ties = V::bits(V::and(valid, t.eq(tm)));
         if ties != 0 {
-            for k in 0..4 {
+            for k in 0..V::W {
                 if ties & (1 << k) != 0 && s32 < slot[g + k] {
                     take |= 1 << k;
                 }
@@ -397,13 +434,11 @@ fn intersect_beyond(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut 
         if take == 0 {
             continue;
         }
-        let mask = BVec4A::from_array([take & 1 != 0, take & 2 != 0, take & 4 != 0, take & 8 != 0]);
-        Vec4::select(mask, t, tm).write_to_slice(&mut tmax[lanes.clone()]);
-        Vec4::select(mask, u, Vec4::from_slice(&hu[lanes.clone()]))
-            .write_to_slice(&mut hu[lanes.clone()]);
-        Vec4::select(mask, v, Vec4::from_slice(&hv[lanes.clone()]))
-            .write_to_slice(&mut hv[lanes.clone()]);
-        for k in 0..4 {
+        let mask = V::mask_of(take);
+        V::select(mask, t, tm).store(&mut tmax[g..]);
+        V::select(mask, u, V::load(&hu[g..])).store(&mut hu[g..]);
+        V::select(mask, v, V::load(&hv[g..])).store(&mut hv[g..]);
+        for k in 0..V::W {
             if take & (1 << k) != 0 {
                 slot[g + k] = s32;
             }
@@ -807,6 +842,37 @@ pub(crate) fn trace_candidates(
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
+    if avx2() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is available (checked at run time).
+        unsafe {
+            trace_candidates_avx2(r, candidates, p, out)
+        }
+    } else {
+        trace_candidates_in::<Vec4>(r, candidates, p, out)
+    }
+}
+
+/// [`trace_candidates`] compiled for AVX2, with eight-lane groups.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn trace_candidates_avx2(
+    r: &Renderer,
+    candidates: &[Candidate],
+    p: &Packet,
+    out: &mut [Hit; LANES],
+) {
+    trace_candidates_in::<super::lanes::F8>(r, candidates, p, out)
+}
+
+/// [`trace_candidates`] with `V::W`-lane groups.
+#[inline(always)]
+pub(crate) fn trace_candidates_in<V: Lanes>(
+    r: &Renderer,
+    candidates: &[Candidate],
+    p: &Packet,
+    out: &mut [Hit; LANES],
+) {
     let mut hits = Closest::new(p);
     if p.active != 0 {
         for c in candidates {
@@ -814,7 +880,7 @@ pub(crate) fn trace_candidates(
             if c.tenter > hits.far() {
                 break;
             }
-            intersect_beyond(r, c.slot as usize, p, c.tenter, &mut hits);
+            intersect_beyond::<V>(r, c.slot as usize, p, c.tenter, &mut hits);
         }
     }
     hits.write(out);

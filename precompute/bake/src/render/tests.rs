@@ -245,6 +245,50 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
     );
 }
 
+/// The AVX2 twins of the packet kernels (eight lanes per group, chosen at run time) give every
+/// lane the portable kernels' hit (four lanes per group), bit for bit: full traversals and
+/// candidate lists, on hits, misses, edges and ties, near and far.
+#[test]
+fn the_avx2_kernels_are_the_portable_ones_bit_for_bit() {
+    #[cfg(target_arch = "x86_64")]
+    if !std::arch::is_x86_feature_detected!("avx2") {
+        eprintln!("note: no AVX2 on this CPU; the kernels' twins are the same code here");
+    }
+    let mut rng = Rng(23);
+    let (mut traced, mut listed) = (0, 0);
+    for model in [procedural::icosphere(5), procedural::cylinder(256, true)] {
+        let r = Renderer::new(&model).unwrap();
+        for (vi, view) in view_directions().iter().enumerate().step_by(4) {
+            for d in [2.0, 6.0, 64.0] {
+                let ctx = default_frame(&camera_for(&model, *view, d));
+                for _ in 0..30 {
+                    let ((i, j), (px, py)) = pixel_below_centre(&ctx, &mut rng);
+                    let what = format!("{} view {vi} D {d} pixel ({i}, {j})", model.name);
+                    // A packet over a few pixels (a base packet) and one inside the pixel.
+                    for size in [3.0, 1.0] {
+                        let p = border_and_inside(&ctx, (px, py), size, &mut rng);
+                        let (mut a, mut b) =
+                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+                        packet::trace(&r, &p, &mut a);
+                        packet::trace_in::<glam::Vec4>(&r, &p, &mut b);
+                        traced += same_hits(&a, &b, &what);
+                    }
+                    let mut candidates = Vec::new();
+                    if packet::pixel_triangles(&r, &ctx.pixel_frustum(px, py), &mut candidates) {
+                        let p = border_and_inside(&ctx, (px, py), 1.0, &mut rng);
+                        let (mut a, mut b) =
+                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+                        packet::trace_candidates(&r, &candidates, &p, &mut a);
+                        packet::trace_candidates_in::<glam::Vec4>(&r, &candidates, &p, &mut b);
+                        listed += same_hits(&a, &b, &what);
+                    }
+                }
+            }
+        }
+    }
+    assert!(traced > 2_000 && listed > 1_000, "{traced} {listed}");
+}
+
 #[test]
 fn barycentrics_weight_vertices_one_and_two() {
     let model = procedural::icosphere(1);
