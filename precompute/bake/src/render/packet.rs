@@ -454,12 +454,15 @@ pub(crate) const MAX_CANDIDATES: usize = 192;
 /// operation) and the 1e-6 barycentric tolerance of [`intersect`], so no hit is ever culled.
 const FRUSTUM_MARGIN: f32 = 1e-5;
 
-/// A triangle a pixel's frustum may reach: its BVH slot and a lower bound of the `t` of any
-/// hit on it by a ray of the frustum.
+/// A triangle a pixel's frustum may reach: its BVH slot, a lower bound of the `t` of any
+/// hit on it by a ray of the frustum, and where it lies on the image plane
+/// ([`ScreenBounds::ALL`] where not computed): [`trace_candidates`] skips it for a packet whose
+/// rays all pass outside those bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Candidate {
     pub tenter: f32,
     pub slot: u32,
+    pub bounds: ScreenBounds,
 }
 
 /// The rays through one pixel: from `origin`, with directions in the convex hull of the four
@@ -662,10 +665,21 @@ impl ScreenBounds {
         y: [f32::NEG_INFINITY, f32::INFINITY],
     };
 
+    /// The image rectangle `[x0, x1] × [y0, y1]` (pixels, as in `Frame::direction`).
+    pub(crate) fn rect(x: [f32; 2], y: [f32; 2]) -> Self {
+        Self { x, y }
+    }
+
     /// Whether the pixel square `[px, px + 1] × [py, py + 1]` meets the bounds.
     #[inline(always)]
     pub(crate) fn meets(&self, px: f32, py: f32) -> bool {
-        self.x[1] >= px && self.x[0] <= px + 1.0 && self.y[1] >= py && self.y[0] <= py + 1.0
+        self.overlaps(&Self::rect([px, px + 1.0], [py, py + 1.0]))
+    }
+
+    /// Whether the rectangle `o` meets the bounds.
+    #[inline(always)]
+    pub(crate) fn overlaps(&self, o: &Self) -> bool {
+        self.x[1] >= o.x[0] && self.x[0] <= o.x[1] && self.y[1] >= o.y[0] && self.y[0] <= o.y[1]
     }
 }
 
@@ -756,7 +770,7 @@ pub(crate) fn pixel_triangles_in(
             continue;
         }
         if let Some(c) = candidate(r, f, slot, true) {
-            out.push(c);
+            out.push(Candidate { bounds: *b, ..c });
         }
     }
     sort_candidates(out);
@@ -828,7 +842,11 @@ fn candidate(r: &Renderer, f: &PixelFrustum, slot: u32, barycentric: bool) -> Op
     // it when all three corners are behind one side plane.
     let keep =
         f.may_meet_triangle([t.v0, v1, v2], ulps) && (!barycentric || f.barycentrics_may_pass(t));
-    keep.then_some(Candidate { tenter, slot })
+    keep.then_some(Candidate {
+        tenter,
+        slot,
+        bounds: ScreenBounds::ALL,
+    })
 }
 
 /// Closest hits of the packet's active rays among the triangles `candidates` (from
@@ -836,9 +854,12 @@ fn candidate(r: &Renderer, f: &PixelFrustum, slot: u32, barycentric: bool) -> Op
 /// since the candidates include every triangle any of the rays can hit and ties go to the
 /// lower slot — except where [`trace`]'s ray–box tests round a ray grazing a box's face out of
 /// it (rare: a few rays of a bake): the candidates, tested without boxes, keep that hit.
+/// `within`: an image rectangle holding every ray of the packet (e.g. its cell of the pixel;
+/// [`ScreenBounds::ALL`] for any packet); candidates whose bounds miss it are skipped.
 pub(crate) fn trace_candidates(
     r: &Renderer,
     candidates: &[Candidate],
+    within: &ScreenBounds,
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
@@ -846,10 +867,10 @@ pub(crate) fn trace_candidates(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: AVX2 is available (checked at run time).
         unsafe {
-            trace_candidates_avx2(r, candidates, p, out)
+            trace_candidates_avx2(r, candidates, within, p, out)
         }
     } else {
-        trace_candidates_in::<Vec4>(r, candidates, p, out)
+        trace_candidates_in::<Vec4>(r, candidates, within, p, out)
     }
 }
 
@@ -859,10 +880,11 @@ pub(crate) fn trace_candidates(
 unsafe fn trace_candidates_avx2(
     r: &Renderer,
     candidates: &[Candidate],
+    within: &ScreenBounds,
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
-    trace_candidates_in::<super::lanes::F8>(r, candidates, p, out)
+    trace_candidates_in::<super::lanes::F8>(r, candidates, within, p, out)
 }
 
 /// [`trace_candidates`] with `V::W`-lane groups.
@@ -870,6 +892,7 @@ unsafe fn trace_candidates_avx2(
 pub(crate) fn trace_candidates_in<V: Lanes>(
     r: &Renderer,
     candidates: &[Candidate],
+    within: &ScreenBounds,
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
@@ -879,6 +902,11 @@ pub(crate) fn trace_candidates_in<V: Lanes>(
             // Sorted by entry: every later triangle is behind every lane's hit too.
             if c.tenter > hits.far() {
                 break;
+            }
+            // A triangle whose image lies outside the packet's rectangle is not hit by any of
+            // its rays (the bounds cover the plane test's slack, [`screen_bounds`]).
+            if !c.bounds.overlaps(within) {
+                continue;
             }
             intersect_beyond::<V>(r, c.slot as usize, p, c.tenter, &mut hits);
         }

@@ -341,7 +341,7 @@ impl Renderer {
             let rays = points.packet(ctx, k, lanes);
             self.shade_packet(
                 ctx,
-                candidates,
+                (candidates, &packet::ScreenBounds::ALL),
                 gathered,
                 &rays,
                 lanes,
@@ -356,12 +356,13 @@ impl Renderer {
     /// Traces the packet `rays` (its first `lanes` lanes) against this model's pixel
     /// candidates (the BVH where `gathered` is false) and shades each lane: `f(lane, value,
     /// hit)`, in lane order, so sums over it are in sample order whatever the grouping.
+    /// `within`: an image rectangle holding the packet's rays ([`packet::trace_candidates`]).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn shade_packet(
         &self,
         ctx: &Frame,
-        candidates: &[packet::Candidate],
+        (candidates, within): (&[packet::Candidate], &packet::ScreenBounds),
         gathered: bool,
         rays: &packet::Packet,
         lanes: usize,
@@ -369,7 +370,7 @@ impl Renderer {
         mut f: impl FnMut(usize, f32, bool),
     ) {
         if gathered {
-            packet::trace_candidates(self, candidates, rays, out);
+            packet::trace_candidates(self, candidates, within, rays, out);
         } else {
             packet::trace(self, rays, out);
         }
@@ -410,6 +411,20 @@ impl PixelPoints {
         let (x, y) = sobol(k);
         let top = |v: u32, bits: u32| v.checked_shr(32 - bits).unwrap_or(0);
         top(x ^ self.sx, bx) | top(y ^ self.sy, by) << bx
+    }
+
+    /// The image rectangle of cell `cell` of [`PixelPoints::cell`]'s cut `(bx, by)`, widened
+    /// by 1e-3 px for its rounding to `f32` (an ulp of a coordinate under 2¹⁴ px is under
+    /// 1e-3 px): every point of the cell lies in it, as the rays through them do.
+    fn cell_rect(&self, cell: u32, (bx, by): (u32, u32)) -> packet::ScreenBounds {
+        let (cx, cy) = (cell & ((1 << bx) - 1), cell >> bx);
+        let (w, h) = (0.5f64.powi(bx as i32), 0.5f64.powi(by as i32));
+        let (x0, y0) = (self.px + f64::from(cx) * w, self.py + f64::from(cy) * h);
+        const PAD: f64 = 1e-3;
+        packet::ScreenBounds::rect(
+            [(x0 - PAD) as f32, (x0 + w + PAD) as f32],
+            [(y0 - PAD) as f32, (y0 + h + PAD) as f32],
+        )
     }
 
     /// The rays through the points `ks` (at most [`packet::LANES`]).
@@ -976,6 +991,8 @@ fn chain_pixel(
             order.extend((n..next).map(|k| (points.cell(k, cells), k)));
             order.sort_unstable();
             for chunk in order.chunks(packet::LANES) {
+                // Each cell holds one packet of the stage (a (0, m, 2)-net): its rectangle.
+                let within = points.cell_rect(chunk[0].0, cells);
                 let mut ks = [0u32; packet::LANES];
                 for (k, &(_, p)) in ks.iter_mut().zip(chunk) {
                     *k = p;
@@ -989,7 +1006,7 @@ fn chain_pixel(
                     let (vs, hs) = (&mut values[m * stride..], &mut hits[m * stride..]);
                     r.shade_packet(
                         ctx,
-                        &candidates[m],
+                        (&candidates[m], &within),
                         gathered[m],
                         &rays,
                         chunk.len(),
@@ -1026,7 +1043,7 @@ fn chain_pixel(
                     let acc = &mut out.total[m];
                     r.shade_packet(
                         ctx,
-                        &candidates[m],
+                        (&candidates[m], &packet::ScreenBounds::ALL),
                         gathered[m],
                         &rays,
                         lanes,

@@ -118,6 +118,7 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
     // on every pixel's border and inside it, where both gatherings complete.
     let mut rng = Rng(12);
     let (mut pixels, mut hits, mut tested, mut skipped) = (0, 0, 0, 0);
+    let (mut listed, mut outside) = (0, 0);
     for model in [procedural::icosphere(5), procedural::cylinder(256, true)] {
         let r = Renderer::new(&model).unwrap();
         for view in view_directions().iter().step_by(5) {
@@ -160,8 +161,12 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                             packet::pixel_triangles_in(&r, &f, tile, (px, py), &mut from_tile),
                             complete
                         );
+                        let entries = |c: &[packet::Candidate]| {
+                            c.iter().map(|c| (c.tenter, c.slot)).collect::<Vec<_>>()
+                        };
                         assert_eq!(
-                            from_tile, unbounded,
+                            entries(&from_tile),
+                            entries(&unbounded),
                             "{} D {d} pixel ({i}, {j})",
                             model.name
                         );
@@ -178,10 +183,40 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                         let p = border_and_inside(&ctx, (px, py), 1.0, &mut rng);
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
-                        packet::trace_candidates(&r, &own, &p, &mut a);
-                        packet::trace_candidates(&r, &from_tile, &p, &mut b);
-                        hits +=
-                            same_hits(&a, &b, &format!("{} D {d} pixel ({i}, {j})", model.name));
+                        let all = packet::ScreenBounds::ALL;
+                        packet::trace_candidates(&r, &own, &all, &p, &mut a);
+                        packet::trace_candidates(&r, &from_tile, &all, &p, &mut b);
+                        let what = format!("{} D {d} pixel ({i}, {j})", model.name);
+                        hits += same_hits(&a, &b, &what);
+                        // A packet inside one cell of the pixel (the refinement's cuts: 2 × 2,
+                        // 4 × 2, 4 × 4), its border included, against the list filtered by the
+                        // cell's rectangle (widened by 1e-3 px, as `PixelPoints::cell_rect`).
+                        for (nx, ny) in [(2u32, 2u32), (4, 2), (4, 4)] {
+                            let (cx, cy) = (rng.next_u64() % nx as u64, rng.next_u64() % ny as u64);
+                            let (w, h) = (1.0 / f64::from(nx), 1.0 / f64::from(ny));
+                            let (x0, y0) = (px + cx as f64 * w, py + cy as f64 * h);
+                            let mut p = packet::Packet::empty(ctx.origin);
+                            for lane in 0..packet::LANES {
+                                let (x, y) = if lane < 8 {
+                                    ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
+                                } else {
+                                    (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
+                                };
+                                p.set(lane, ctx.direction(x0 + x * w, y0 + y * h));
+                            }
+                            let within = packet::ScreenBounds::rect(
+                                [(x0 - 1e-3) as f32, (x0 + w + 1e-3) as f32],
+                                [(y0 - 1e-3) as f32, (y0 + h + 1e-3) as f32],
+                            );
+                            packet::trace_candidates(&r, &from_tile, &all, &p, &mut a);
+                            packet::trace_candidates(&r, &from_tile, &within, &p, &mut b);
+                            hits += same_hits(&a, &b, &format!("{what} cell {cx}, {cy}"));
+                            listed += from_tile.len();
+                            outside += from_tile
+                                .iter()
+                                .filter(|c| !c.bounds.overlaps(&within))
+                                .count();
+                        }
                     }
                 }
             }
@@ -191,6 +226,9 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
     // The equality above is not vacuous: the bounds skip part of the tiles' triangles (18 %
     // here, where the triangles span several pixels; 85 % of the bunny's at D = 40).
     assert!(skipped * 10 > tested, "skipped {skipped} of {tested}");
+    // Likewise the cells' rectangles skip part of the pixels' lists (6.6 % here, where most
+    // triangles are larger than a pixel).
+    assert!(outside * 30 > listed, "outside {outside} of {listed}");
 }
 
 #[test]
@@ -230,7 +268,13 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace(&r, &p, &mut a);
-                        packet::trace_candidates(&r, &candidates, &p, &mut b);
+                        packet::trace_candidates(
+                            &r,
+                            &candidates,
+                            &packet::ScreenBounds::ALL,
+                            &p,
+                            &mut b,
+                        );
                         let what = format!("{} view {vi} D {d} pixel ({i}, {j})", model.name);
                         hits += same_hits(&a, &b, &what);
                     }
@@ -278,8 +322,20 @@ fn the_avx2_kernels_are_the_portable_ones_bit_for_bit() {
                         let p = border_and_inside(&ctx, (px, py), 1.0, &mut rng);
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
-                        packet::trace_candidates(&r, &candidates, &p, &mut a);
-                        packet::trace_candidates_in::<glam::Vec4>(&r, &candidates, &p, &mut b);
+                        packet::trace_candidates(
+                            &r,
+                            &candidates,
+                            &packet::ScreenBounds::ALL,
+                            &p,
+                            &mut a,
+                        );
+                        packet::trace_candidates_in::<glam::Vec4>(
+                            &r,
+                            &candidates,
+                            &packet::ScreenBounds::ALL,
+                            &p,
+                            &mut b,
+                        );
                         listed += same_hits(&a, &b, &what);
                     }
                 }
@@ -728,7 +784,13 @@ fn sub_pixel_frusta_keep_every_hit() {
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace(&r, &p, &mut a);
-                        packet::trace_candidates(&r, &candidates, &p, &mut b);
+                        packet::trace_candidates(
+                            &r,
+                            &candidates,
+                            &packet::ScreenBounds::ALL,
+                            &p,
+                            &mut b,
+                        );
                         let what = format!(
                             "{} view {vi} D {d} pixel ({i}, {j}) size {size}",
                             model.name
