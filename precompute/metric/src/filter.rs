@@ -386,6 +386,77 @@ fn transpose_into<T: Copy>(
     }
 }
 
+/// [`transpose_from`] for the spectrum's complex values: 4 × 4 blocks moved as AVX registers
+/// (a `Complex<f32>` is 8 bytes, one `f64` lane: the classic 4 × 4 `f64` transpose, pure data
+/// movement) where the CPU has AVX, the generic tiles elsewhere and at the edges. The same
+/// values land in the same places either way.
+fn transpose_complex_from(
+    src: &[Complex<f32>],
+    src_stride: usize,
+    offset: usize,
+    dst: &mut [Complex<f32>],
+    w: usize,
+    h: usize,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, the target feature's only requirement.
+        unsafe { transpose_complex_from_avx(src, src_stride, offset, dst, w, h) };
+        return;
+    }
+    transpose_from(src, src_stride, offset, dst, w, h)
+}
+
+/// [`transpose_complex_from`] with AVX: 4 × 4 blocks, then the generic loop for the last
+/// columns and rows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn transpose_complex_from_avx(
+    src: &[Complex<f32>],
+    src_stride: usize,
+    offset: usize,
+    dst: &mut [Complex<f32>],
+    w: usize,
+    h: usize,
+) {
+    use std::arch::x86_64::*;
+    let columns = src.len() / src_stride.max(1);
+    let (c4, h4) = (columns / 4 * 4, h / 4 * 4);
+    // Every block reads src[(i + a)·src_stride + offset + j .. + 4] and writes
+    // dst[(j + b)·w + i .. + 4] for i + 4 ≤ columns, j + 4 ≤ h: inside both slices (checked
+    // once here, as the generic loop would index them).
+    if c4 > 0 && h4 > 0 {
+        assert!((c4 - 1) * src_stride + offset + h4 <= src.len());
+        assert!((h4 - 1) * w + c4 <= dst.len());
+    }
+    let (s, d) = (src.as_ptr() as *const f64, dst.as_mut_ptr() as *mut f64);
+    for j in (0..h4).step_by(4) {
+        for i in (0..c4).step_by(4) {
+            // SAFETY: in bounds (asserted above); unaligned loads and stores.
+            unsafe {
+                let row = |a: usize| _mm256_loadu_pd(s.add((i + a) * src_stride + offset + j));
+                let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+                let t0 = _mm256_unpacklo_pd(r0, r1);
+                let t1 = _mm256_unpackhi_pd(r0, r1);
+                let t2 = _mm256_unpacklo_pd(r2, r3);
+                let t3 = _mm256_unpackhi_pd(r2, r3);
+                let out = |b: usize, v: __m256d| _mm256_storeu_pd(d.add((j + b) * w + i), v);
+                out(0, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                out(1, _mm256_permute2f128_pd::<0x20>(t1, t3));
+                out(2, _mm256_permute2f128_pd::<0x31>(t0, t2));
+                out(3, _mm256_permute2f128_pd::<0x31>(t1, t3));
+            }
+        }
+    }
+    // The columns right of the blocks (all rows), then the rows below them.
+    for j in 0..h {
+        let range = if j < h4 { c4..columns } else { 0..columns };
+        for i in range {
+            dst[j * w + i] = src[i * src_stride + offset + j];
+        }
+    }
+}
+
 /// `dst[j·w + i] = src[i·src_stride + offset + j]` for the `src.len() / src_stride` columns `i`
 /// of `src` and `j < h`: the inverse of [`transpose_into`] (of a block of its columns, with
 /// `dst` starting at the block's first column).
@@ -680,7 +751,7 @@ impl SignalPlan {
             let block = &mut ws.product[..bins.len()];
             fill(bins, block);
             p.col_inverse.process_with_scratch(block, &mut ws.scratch);
-            transpose_from(block, ph, p.offset_y, &mut ws.rows[kx0..], hw, h);
+            transpose_complex_from(block, ph, p.offset_y, &mut ws.rows[kx0..], hw, h);
         }
         for j in 0..h {
             let row = &mut ws.rows[j * hw..(j + 1) * hw];
@@ -877,6 +948,27 @@ impl Cell<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The AVX transpose of complex blocks moves every value where the generic one does, for
+    /// block widths, heights and offsets that leave every remainder of its 4 × 4 blocks.
+    #[test]
+    fn the_complex_transpose_is_the_generic_one() {
+        for (columns, ph, offset, h, w) in [(32, 40, 3, 33, 45), (7, 9, 0, 9, 7), (5, 12, 5, 6, 11)]
+        {
+            let src: Vec<Complex<f32>> = (0..columns * ph)
+                .map(|k| Complex::new(k as f32, -(k as f32) - 0.5))
+                .collect();
+            let (mut a, mut b) = (
+                vec![Complex::default(); h * w],
+                vec![Complex::default(); h * w],
+            );
+            transpose_complex_from(&src, ph, offset, &mut a, w, h);
+            transpose_from(&src, ph, offset, &mut b, w, h);
+            assert_eq!(a, b, "{columns} × {ph}, offset {offset}, {h} rows");
+            // Not vacuous: every row got its values.
+            assert!(a[(h - 1) * w + columns - 1] != Complex::default());
+        }
+    }
 
     #[test]
     fn smooth_sizes() {
