@@ -500,6 +500,7 @@ impl Renderer {
     }
 
     /// The value `v = a · (max(n·l, 0) + k_a)` of a hit (SPEC §1).
+    #[inline(always)]
     pub(crate) fn shade(&self, ctx: &Frame, h: &Hit, dir: Vec3A) -> f32 {
         let tri = &self.shade[h.slot as usize];
         let (u, v) = (h.u, h.v);
