@@ -509,9 +509,13 @@ impl PixelFrustum {
     #[inline(always)]
     fn reaches(&self, lo: Vec3A, hi: Vec3A) -> Option<f32> {
         let (lo, hi) = self.inside(lo, hi)?;
-        // Nearest point of the box to the origin.
-        let near = Vec3A::ZERO.clamp(lo, hi);
-        Some(near.length() / self.max_len * (1.0 - FRUSTUM_MARGIN))
+        Some(self.entry(near_length(lo, hi)))
+    }
+
+    /// The entry bound of a box whose point nearest the origin is `near` away.
+    #[inline(always)]
+    fn entry(&self, near: f32) -> f32 {
+        near / self.max_len * (1.0 - FRUSTUM_MARGIN)
     }
 
     /// Whether some ray of the frustum may hit the triangle `v` (its corners rebuilt to within
@@ -520,16 +524,20 @@ impl PixelFrustum {
     /// [`intersect`]'s barycentric tolerance (1e-6 of an edge) and its rounding.
     #[inline(always)]
     fn may_meet_triangle(&self, v: [Vec3A; 3], ulps: Vec3A) -> bool {
-        let p = v.map(|v| v - self.origin);
-        let size = (p[1] - p[0]).abs().max((p[2] - p[0]).abs()).element_sum();
-        let pad = ulps.element_sum();
+        self.corners_may_meet(&Corners::of(self.origin, v, ulps))
+    }
+
+    /// [`Self::may_meet_triangle`] of the corners `c` (relative to the origin, with their
+    /// slacks).
+    #[inline(always)]
+    fn corners_may_meet(&self, c: &Corners) -> bool {
         // Per plane (lane): whether this corner is behind it by more than the slack.
-        let behind = |p: Vec3A| {
+        let behind = |k: usize| {
+            let p = c.p[k];
             let d = self.nx * p.x + self.ny * p.y + self.nz * p.z;
-            let slack = FRUSTUM_MARGIN * (p.abs().element_sum() + size) + pad;
-            d.cmplt(Vec4::splat(-slack))
+            d.cmplt(Vec4::splat(-c.slack[k]))
         };
-        !(behind(p[0]) & behind(p[1]) & behind(p[2])).any()
+        !(behind(0) & behind(1) & behind(2)).any()
     }
 
     /// Whether [`intersect`]'s barycentric test may pass for some ray of the frustum: false
@@ -547,10 +555,20 @@ impl PixelFrustum {
     /// triangles (`|d·ng|` under 1e-3 of `|d|·|ng|` at some corner) are kept.
     #[inline]
     fn barycentrics_may_pass(&self, t: &obvhs::rt_triangle::RtTriangle) -> bool {
-        let c = (t.v0 - self.origin).as_dvec3();
-        let (e1, e2, ng) = (t.e1.as_dvec3(), t.e2.as_dvec3(), t.ng.as_dvec3());
-        let (ce2, ce1) = (c.cross(e2), c.cross(e1));
-        let ng_len = ng.length();
+        self.barycentrics_pass(&Barycentric::of(self.origin, t))
+    }
+
+    /// [`Self::barycentrics_may_pass`] of the triangle's prepared vectors `b`.
+    #[inline]
+    fn barycentrics_pass(&self, b: &Barycentric) -> bool {
+        let Barycentric {
+            ng,
+            ce2,
+            ce1,
+            ng_len,
+            c_len,
+            e_len,
+        } = *b;
         let (mut dets, mut d_max) = ([0.0f64; 4], 0.0f64);
         let mut nums = [[0.0f64; 3]; 4];
         for (k, d) in self.corners.iter().enumerate() {
@@ -571,7 +589,7 @@ impl PixelFrustum {
             return true;
         }
         let det_min = dets.iter().fold(f64::INFINITY, |a, d| a.min(d.abs()));
-        let m = 1e-6 + 1e-4 * d_max * c.length() * (e1.length() + e2.length()) / det_min;
+        let m = 1e-6 + 1e-4 * d_max * c_len * e_len / det_min;
         !(0..3).any(|b| (0..4).all(|k| sign * nums[k][b] < -m * dets[k].abs()))
     }
 
@@ -579,9 +597,13 @@ impl PixelFrustum {
     /// the frustum may meet it.
     #[inline(always)]
     fn inside(&self, lo: Vec3A, hi: Vec3A) -> Option<(Vec3A, Vec3A)> {
-        let pad =
-            (hi - lo + (hi - self.origin).abs().max((lo - self.origin).abs())) * FRUSTUM_MARGIN;
-        let (lo, hi) = (lo - pad - self.origin, hi + pad - self.origin);
+        let (lo, hi) = widen(self.origin, lo, hi);
+        self.meets_widened(lo, hi).then_some((lo, hi))
+    }
+
+    /// [`Self::inside`]'s plane test of a box already widened and relative to the origin.
+    #[inline(always)]
+    fn meets_widened(&self, lo: Vec3A, hi: Vec3A) -> bool {
         // Per plane (lane) n, the box corner p farthest along n: the box is outside when even
         // it is behind (by more than the margin; |p|₁ ≥ |p|₂, so the test only rejects less).
         let zero = Vec4::ZERO;
@@ -590,11 +612,114 @@ impl PixelFrustum {
         let pz = Vec4::select(self.nz.cmpge(zero), Vec4::splat(hi.z), Vec4::splat(lo.z));
         let d = self.nx * px + self.ny * py + self.nz * pz;
         let l1 = px.abs() + py.abs() + pz.abs();
-        if d.cmplt(-FRUSTUM_MARGIN * l1).any() {
-            return None;
-        }
-        Some((lo, hi))
+        !d.cmplt(-FRUSTUM_MARGIN * l1).any()
     }
+}
+
+/// The box `[lo, hi]` widened by the frustum margin and relative to `origin` (the part of
+/// [`PixelFrustum::inside`] that does not depend on the pixel).
+#[inline(always)]
+fn widen(origin: Vec3A, lo: Vec3A, hi: Vec3A) -> (Vec3A, Vec3A) {
+    let pad = (hi - lo + (hi - origin).abs().max((lo - origin).abs())) * FRUSTUM_MARGIN;
+    (lo - pad - origin, hi + pad - origin)
+}
+
+/// The distance from the origin to the nearest point of the box `[lo, hi]` (relative to it).
+#[inline(always)]
+fn near_length(lo: Vec3A, hi: Vec3A) -> f32 {
+    Vec3A::ZERO.clamp(lo, hi).length()
+}
+
+/// A triangle's corners relative to the origin and the slack of each
+/// ([`PixelFrustum::may_meet_triangle`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Corners {
+    p: [Vec3A; 3],
+    slack: [f32; 3],
+}
+
+impl Corners {
+    /// The corners `v` (rebuilt to within `ulps` per axis) seen from `origin`.
+    #[inline(always)]
+    fn of(origin: Vec3A, v: [Vec3A; 3], ulps: Vec3A) -> Self {
+        let p = v.map(|v| v - origin);
+        let size = (p[1] - p[0]).abs().max((p[2] - p[0]).abs()).element_sum();
+        let pad = ulps.element_sum();
+        let slack = p.map(|p| FRUSTUM_MARGIN * (p.abs().element_sum() + size) + pad);
+        Self { p, slack }
+    }
+}
+
+/// A triangle's vectors for [`PixelFrustum::barycentrics_may_pass`] in `f64` (`c = v0 −
+/// origin`, `ng`, `c × e2`, `c × e1`) and the lengths `|ng|`, `|c|`, `|e1| + |e2|`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Barycentric {
+    ng: DVec3,
+    ce2: DVec3,
+    ce1: DVec3,
+    ng_len: f64,
+    c_len: f64,
+    e_len: f64,
+}
+
+impl Barycentric {
+    #[inline(always)]
+    fn of(origin: Vec3A, t: &obvhs::rt_triangle::RtTriangle) -> Self {
+        let c = (t.v0 - origin).as_dvec3();
+        let (e1, e2, ng) = (t.e1.as_dvec3(), t.e2.as_dvec3(), t.ng.as_dvec3());
+        Self {
+            ng,
+            ce2: c.cross(e2),
+            ce1: c.cross(e1),
+            ng_len: ng.length(),
+            c_len: c.length(),
+            e_len: e1.length() + e2.length(),
+        }
+    }
+}
+
+/// A tile triangle with the parts of [`candidate`]'s tests that depend only on the triangle
+/// and the view's origin, not on the pixel ([`prepare`]): each pixel of the tile reuses them
+/// ([`pixel_triangles_in`]). The same values as [`candidate`] computes, so the same decisions.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prepared {
+    slot: u32,
+    /// The triangle's box, widened and relative to the origin ([`widen`]).
+    lo: Vec3A,
+    hi: Vec3A,
+    /// [`near_length`] of that box.
+    near: f32,
+    corners: Corners,
+    barycentric: Barycentric,
+}
+
+/// [`Prepared`] of triangles `slots` of `r` seen from `origin`, into `out`.
+pub(crate) fn prepare(r: &Renderer, origin: Vec3A, slots: &[u32], out: &mut Vec<Prepared>) {
+    out.clear();
+    out.extend(slots.iter().map(|&slot| {
+        let t = &r.rt[slot as usize];
+        let (v, ulps, lo, hi) = triangle_box(t);
+        let (lo, hi) = widen(origin, lo, hi);
+        Prepared {
+            slot,
+            lo,
+            hi,
+            near: near_length(lo, hi),
+            corners: Corners::of(origin, v, ulps),
+            barycentric: Barycentric::of(origin, t),
+        }
+    }));
+}
+
+/// A triangle's corners rebuilt from obvhs's layout (`e1 = v0 − v1`, `e2 = v2 − v0`), the
+/// per-axis bound of that rebuilding's rounding (about an ulp of the coordinates, which the
+/// pad covers), and its box widened by it.
+#[inline(always)]
+fn triangle_box(t: &obvhs::rt_triangle::RtTriangle) -> ([Vec3A; 3], Vec3A, Vec3A, Vec3A) {
+    let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
+    let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
+    let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
+    ([t.v0, v1, v2], ulps, lo, hi)
 }
 
 /// The triangles of `r`'s BVH that the pixel frustum `f` may reach (their boxes, widened by
@@ -757,20 +882,27 @@ pub(crate) fn screen_bounds(
 /// `pixel = (px, py)` (`f`'s) by more than the plane test's slack, which [`candidate`] would
 /// cull: the list is the same, only cheaper.
 pub(crate) fn pixel_triangles_in(
-    r: &Renderer,
     f: &PixelFrustum,
-    (tile, bounds): (&[u32], &[ScreenBounds]),
+    (tile, bounds): (&[Prepared], &[ScreenBounds]),
     (px, py): (f64, f64),
     out: &mut Vec<Candidate>,
 ) -> bool {
     out.clear();
     let (px, py) = (px as f32, py as f32);
-    for (&slot, b) in tile.iter().zip(bounds) {
+    for (t, b) in tile.iter().zip(bounds) {
         if !b.meets(px, py) {
             continue;
         }
-        if let Some(c) = candidate(r, f, slot, true) {
-            out.push(Candidate { bounds: *b, ..c });
+        // `candidate`'s tests in its order, on the prepared values.
+        if f.meets_widened(t.lo, t.hi)
+            && f.corners_may_meet(&t.corners)
+            && f.barycentrics_pass(&t.barycentric)
+        {
+            out.push(Candidate {
+                tenter: f.entry(t.near),
+                slot: t.slot,
+                bounds: *b,
+            });
         }
     }
     sort_candidates(out);
@@ -832,16 +964,11 @@ fn reached_leaves(r: &Renderer, f: &PixelFrustum, max: usize, mut visit: impl Fn
 #[inline(always)]
 fn candidate(r: &Renderer, f: &PixelFrustum, slot: u32, barycentric: bool) -> Option<Candidate> {
     let t = &r.rt[slot as usize];
-    // obvhs's layout: e1 = v0 − v1, e2 = v2 − v0. Rebuilding v1 and v2 rounds by about an ulp
-    // of the coordinates, which the extra pad covers.
-    let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
-    let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
-    let (lo, hi) = (t.v0.min(v1).min(v2) - ulps, t.v0.max(v1).max(v2) + ulps);
+    let (v, ulps, lo, hi) = triangle_box(t);
     let tenter = f.reaches(lo, hi)?;
     // A thin or diagonal triangle's box can meet the frustum where the triangle does not: cull
     // it when all three corners are behind one side plane.
-    let keep =
-        f.may_meet_triangle([t.v0, v1, v2], ulps) && (!barycentric || f.barycentrics_may_pass(t));
+    let keep = f.may_meet_triangle(v, ulps) && (!barycentric || f.barycentrics_may_pass(t));
     keep.then_some(Candidate {
         tenter,
         slot,

@@ -776,6 +776,8 @@ struct TileTriangles {
     slots: Vec<u32>,
     /// Each slot's reach on the image plane ([`packet::screen_bounds`]).
     bounds: Vec<packet::ScreenBounds>,
+    /// Each slot's pixel-independent test values ([`packet::prepare`]).
+    prepared: Vec<packet::Prepared>,
 }
 
 /// Per-worker buffers of [`refine_chain`]: each model's candidate triangles of the current
@@ -949,11 +951,12 @@ fn chain_pixel(
                     let screen = screen.get_or_insert_with(|| ctx.screen());
                     let reach = (reach(i), reach(j));
                     packet::screen_bounds(r, screen, &tile.slots, reach, &mut tile.bounds);
+                    packet::prepare(r, ctx.origin, &tile.slots, &mut tile.prepared);
                 }
             }
             *g = if tile.complete {
-                let tile = (&tile.slots[..], &tile.bounds[..]);
-                packet::pixel_triangles_in(r, &frustum, tile, (points.px, points.py), c)
+                let tile = (&tile.prepared[..], &tile.bounds[..]);
+                packet::pixel_triangles_in(&frustum, tile, (points.px, points.py), c)
             } else {
                 packet::pixel_triangles(r, &frustum, c)
             };

@@ -142,23 +142,24 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                     let reach = |t: usize| corner(t).abs().max((corner(t) + 4.0).abs());
                     let (screen, reach) = (ctx.screen(), (reach(ti), reach(tj)));
                     packet::screen_bounds(&r, &screen, &slots, reach, &mut bounds);
+                    let mut prepared = Vec::new();
+                    packet::prepare(&r, ctx.origin, &slots, &mut prepared);
                     let everything = vec![packet::ScreenBounds::ALL; slots.len()];
                     for (i, j) in (0..16).map(|k| (ti * 4 + k % 4, tj * 4 + k / 4)) {
                         let (px, py) = (i as f64 - ctx.half, j as f64 - ctx.half);
                         let f = ctx.pixel_frustum(px, py);
                         let (mut own, mut from_tile, mut unbounded) =
                             (Vec::new(), Vec::new(), Vec::new());
-                        let tile = (&slots[..], &bounds[..]);
+                        let tile = (&prepared[..], &bounds[..]);
                         let complete = packet::pixel_triangles_in(
-                            &r,
                             &f,
-                            (&slots, &everything),
+                            (&prepared, &everything),
                             (px, py),
                             &mut unbounded,
                         );
                         // The screen bounds only skip what the plane test culls: the same list.
                         assert_eq!(
-                            packet::pixel_triangles_in(&r, &f, tile, (px, py), &mut from_tile),
+                            packet::pixel_triangles_in(&f, tile, (px, py), &mut from_tile),
                             complete
                         );
                         let entries = |c: &[packet::Candidate]| {
