@@ -413,6 +413,33 @@ impl PixelPoints {
         top(x ^ self.sx, bx) | top(y ^ self.sy, by) << bx
     }
 
+    /// The points `ks` as `(cell, k)` pairs ([`PixelPoints::cell`] of the cut `cells`) into
+    /// `out`, sorted by cell, then point: a counting sort (stable, so each cell's points stay
+    /// in increasing order), the order `sort_unstable` gives the pairs.
+    fn by_cell(&self, ks: std::ops::Range<u32>, cells: (u32, u32), out: &mut Vec<(u32, u32)>) {
+        let mut start = [0u32; 1 + MAX_EDGE_SAMPLES as usize / packet::LANES];
+        let cell_count = 1usize << (cells.0 + cells.1);
+        out.clear();
+        if cell_count >= start.len() {
+            out.extend(ks.map(|k| (self.cell(k, cells), k)));
+            out.sort_unstable();
+            return;
+        }
+        for k in ks.clone() {
+            start[self.cell(k, cells) as usize + 1] += 1;
+        }
+        for c in 0..cell_count {
+            start[c + 1] += start[c];
+        }
+        out.resize(ks.len(), (0, 0));
+        for k in ks {
+            let c = self.cell(k, cells);
+            let at = &mut start[c as usize];
+            out[*at as usize] = (c, k);
+            *at += 1;
+        }
+    }
+
     /// The image rectangle of cell `cell` of [`PixelPoints::cell`]'s cut `(bx, by)`, widened
     /// by 1e-3 px for its rounding to `f32` (an ulp of a coordinate under 2¹⁴ px is under
     /// 1e-3 px): every point of the cell lies in it, as the rays through them do.
@@ -990,9 +1017,7 @@ fn chain_pixel(
             // The stage's points cell by cell, so that each packet's rays stay close (fewer
             // candidates per packet before every ray has its hit); the values are summed in
             // point order after.
-            order.clear();
-            order.extend((n..next).map(|k| (points.cell(k, cells), k)));
-            order.sort_unstable();
+            points.by_cell(n..next, cells, order);
             for chunk in order.chunks(packet::LANES) {
                 // Each cell holds one packet of the stage (a (0, m, 2)-net): its rectangle.
                 let within = points.cell_rect(chunk[0].0, cells);
@@ -1374,6 +1399,13 @@ mod tests {
                         count.iter().all(|&c| c == packet::LANES),
                         "{n}..{next}: {count:?}"
                     );
+                    // The counting sort of the points by cell is the pairs' sorted order.
+                    let mut sorted: Vec<_> =
+                        (n..next).map(|k| (points.cell(k, cells), k)).collect();
+                    sorted.sort_unstable();
+                    let mut by_cell = vec![(9, 9); 3];
+                    points.by_cell(n..next, cells, &mut by_cell);
+                    assert_eq!(by_cell, sorted, "{n}..{next}");
                 }
             }
         }
