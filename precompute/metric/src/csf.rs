@@ -59,26 +59,76 @@ impl Csf {
     /// `S1(ρ)` (Daly 1993, with the exponent 5; SPEC §2.4); 0 at ρ ≤ 0 and beyond the cutoff.
     #[inline]
     pub fn s1(&self, rho: f64) -> f64 {
+        self.s1_with(rho, self.low_power(rho))
+    }
+
+    /// `((3.23·(ρ²·i²)^(−0.3))^5 + 1)^(−1/5)`, the factor of `S1` that does not depend on the
+    /// luminance (only on ρ and `i²`); 0 at ρ ≤ 0.
+    #[inline]
+    fn low_power(&self, rho: f64) -> f64 {
+        if rho <= 0.0 {
+            return 0.0;
+        }
+        let low = (3.23 * (rho * rho * self.i2).powf(-0.3)).powi(5); // Daly 1993: (3.23(ρ²i²)^-0.3)^5
+        (low + 1.0).powf(-0.2)
+    }
+
+    /// [`Csf::s1`] with its [`Csf::low_power`] given.
+    #[inline]
+    fn s1_with(&self, rho: f64, low_power: f64) -> f64 {
         let be = self.b_l_eps * rho;
         if rho <= 0.0 || be > CUTOFF {
             return 0.0; // SPEC §2.4: S = 0 at DC and where B_l·ε·ρ > 50
         }
-        let low = (3.23 * (rho * rho * self.i2).powf(-0.3)).powi(5); // Daly 1993: (3.23(ρ²i²)^-0.3)^5
-        (low + 1.0).powf(-0.2)
-            * self.a_l
-            * EPSILON
-            * rho
-            * (-be).exp()
-            * (1.0 + 0.06 * be.exp()).sqrt()
+        low_power * self.a_l * EPSILON * rho * (-be).exp() * (1.0 + 0.06 * be.exp()).sqrt()
     }
 
     /// `S(ρ, θ)` with `cos 4θ` given directly (so callers on an FFT grid need no `atan2`).
     #[inline]
     pub fn sensitivity_cos4(&self, rho: f64, cos4theta: f64) -> f64 {
-        let r_theta = (1.0 - OBLIQUE) / 2.0 * cos4theta + (1.0 + OBLIQUE) / 2.0; // Daly 1993: r_θ
-        PEAK * self.s1(rho / (self.r_ae * r_theta)).min(self.s1(rho)) // Daly 1993: S = P·min(..)
+        self.sensitivity_of(&self.powers(rho, cos4theta))
     }
 
+    /// The two frequencies [`Csf::sensitivity_cos4`] evaluates `S1` at and their
+    /// [`Csf::low_power`]s: the same for every CSF with this one's `i²` and `r_a·r_e` (any
+    /// luminance), so filters that differ only in luminance can share them.
+    #[inline]
+    pub fn powers(&self, rho: f64, cos4theta: f64) -> Powers {
+        let r_theta = (1.0 - OBLIQUE) / 2.0 * cos4theta + (1.0 + OBLIQUE) / 2.0; // Daly 1993: r_θ
+        let rho_a = rho / (self.r_ae * r_theta);
+        Powers {
+            rho_a,
+            low_a: self.low_power(rho_a),
+            rho,
+            low: self.low_power(rho),
+        }
+    }
+
+    /// `S` from [`Csf::powers`] (of this CSF, or one with the same `i²` and `r_a·r_e`).
+    #[inline]
+    pub fn sensitivity_of(&self, p: &Powers) -> f64 {
+        PEAK * self
+            .s1_with(p.rho_a, p.low_a)
+            .min(self.s1_with(p.rho, p.low)) // Daly 1993: S = P·min(..)
+    }
+
+    /// Whether [`Csf::powers`] of this CSF and of `other` are the same numbers.
+    pub fn shares_powers_with(&self, other: &Csf) -> bool {
+        self.i2.to_bits() == other.i2.to_bits() && self.r_ae.to_bits() == other.r_ae.to_bits()
+    }
+}
+
+/// [`Csf::powers`]: `S1`'s two frequencies (`ρ/(r_a·r_e·r_θ)` and `ρ`) and their
+/// luminance-independent factors.
+#[derive(Clone, Copy, Debug)]
+pub struct Powers {
+    rho_a: f64,
+    low_a: f64,
+    rho: f64,
+    low: f64,
+}
+
+impl Csf {
     /// `S(ρ, θ)`: ρ in cycles/degree, θ in radians.
     #[inline]
     pub fn sensitivity(&self, rho: f64, theta: f64) -> f64 {

@@ -22,6 +22,7 @@
 use std::ops::Range;
 use std::sync::Arc;
 
+use rayon::prelude::*;
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
@@ -579,6 +580,64 @@ impl CsfFilter {
         Ok(f)
     }
 
+    /// Stored filters ([`CsfFilter::new`]) for `viewings`, which must share the CSF's powers
+    /// ([`Csf::shares_powers_with`]: the same observer distance and eccentricity, any
+    /// luminance): each bin's frequencies and luminance-independent powers are evaluated once
+    /// for all of them ([`Csf::powers`], the same numbers each filter's own evaluation gives,
+    /// so the same weights bit for bit), in parallel over columns. `None` when they do not
+    /// share them.
+    pub(crate) fn new_sharing(
+        plan: &SignalPlan,
+        viewings: &[Viewing],
+    ) -> Result<Option<Vec<Self>>, MetricError> {
+        let mut filters = viewings
+            .iter()
+            .map(|v| Self::unstored(plan, v))
+            .collect::<Result<Vec<_>, _>>()?;
+        let Some(first) = filters.first() else {
+            return Ok(Some(filters));
+        };
+        if !filters
+            .iter()
+            .all(|f| f.ppd.to_bits() == first.ppd.to_bits() && f.csf.shares_powers_with(&first.csf))
+        {
+            return Ok(None);
+        }
+        let (_, _, pw, ph) = plan.dims();
+        let mut weights = vec![vec![0.0f32; (pw / 2 + 1) * ph]; filters.len()];
+        // Column kx of every filter, as one task.
+        let mut columns: Vec<Vec<&mut [f32]>> = (0..=pw / 2).map(|_| Vec::new()).collect();
+        for w in weights.iter_mut() {
+            for (kx, col) in w.chunks_exact_mut(ph).enumerate() {
+                columns[kx].push(col);
+            }
+        }
+        let filters_ref = &filters;
+        columns
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(kx, cols)| Self::columns_sharing(filters_ref, kx, cols));
+        for (f, w) in filters.iter_mut().zip(weights) {
+            f.weights = w;
+        }
+        Ok(Some(filters))
+    }
+
+    /// [`CsfFilter::column`] `kx` of each of `filters` (sharing their powers) into `cols`.
+    fn columns_sharing(filters: &[Self], kx: usize, cols: &mut [&mut [f32]]) {
+        let Some(first) = filters.first() else {
+            return;
+        };
+        first.each_bin(kx, |ky, rho, cos4| {
+            let powers = first.csf.powers(rho, cos4);
+            for (f, col) in filters.iter().zip(cols.iter_mut()) {
+                let s = f.weight(f.csf.sensitivity_of(&powers));
+                col[ky] = s;
+                col[(f.plan.dims().3 - ky) % f.plan.dims().3] = s; // S(fx, −fy) = S(fx, fy)
+            }
+        });
+    }
+
     /// [`CsfFilter::new`] without the stored weights: each filtering evaluates them per column
     /// of bins ([`CsfFilter::is_stored`] false). Bit-identical results, no `4·S` bytes held.
     pub fn unstored(plan: &SignalPlan, viewing: &Viewing) -> Result<Self, MetricError> {
@@ -617,8 +676,19 @@ impl CsfFilter {
     /// The weights of column `kx` (`PH` bins, `ky` = 0..PH) into `col`: `S/(PW·PH)`, the
     /// inverse FFT's normalisation folded in.
     fn column(&self, kx: usize, col: &mut [f32]) {
+        let ph = self.plan.dims().3;
+        self.each_bin(kx, |ky, rho, cos4| {
+            let s = self.weight(self.csf.sensitivity_cos4(rho, cos4));
+            col[ky] = s;
+            col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
+        });
+    }
+
+    /// Calls `bin(ky, ρ, cos 4θ)` for the bins `ky = 0 ..= PH/2` of column `kx` (ρ in cycles
+    /// per degree).
+    #[inline]
+    fn each_bin(&self, kx: usize, mut bin: impl FnMut(usize, f64, f64)) {
         let (_, _, pw, ph) = self.plan.dims();
-        let norm = 1.0 / (pw as f64 * ph as f64); // inverse FFT normalisation, folded in
         let fx = kx as f64 / pw as f64;
         for ky in 0..=ph / 2 {
             let fy = ky as f64 / ph as f64;
@@ -628,10 +698,17 @@ impl CsfFilter {
             } else {
                 1.0
             };
-            let s = (self.csf.sensitivity_cos4(self.ppd * f2.sqrt(), cos4) * norm) as f32;
-            col[ky] = s;
-            col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
+            bin(ky, self.ppd * f2.sqrt(), cos4);
         }
+    }
+
+    /// The stored weight of sensitivity `s`: `S/(PW·PH)`, the inverse FFT's normalisation
+    /// folded in.
+    #[inline]
+    fn weight(&self, s: f64) -> f32 {
+        let (_, _, pw, ph) = self.plan.dims();
+        let norm = 1.0 / (pw as f64 * ph as f64);
+        (s * norm) as f32
     }
 
     /// The viewing condition.

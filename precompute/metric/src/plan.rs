@@ -161,6 +161,52 @@ impl Reference {
     }
 }
 
+/// The filters of `cells` on `signal`, the first `stored` stored: the stored filters of cells
+/// that differ only in luminance are planned together ([`CsfFilter::new_sharing`], in
+/// parallel over columns); the rest one by one (in parallel over cells). The same filters, in
+/// the cells' order, as planning each alone.
+fn plan_filters(
+    signal: &SignalPlan,
+    cells: &[Viewing],
+    stored: usize,
+) -> Result<Vec<CsfFilter>, MetricError> {
+    let mut filters: Vec<Option<CsfFilter>> = (0..cells.len()).map(|_| None).collect();
+    // Stored cells grouped by everything but the luminance, in first-appearance order.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, v) in cells.iter().enumerate().take(stored) {
+        let key = |v: &Viewing| {
+            [v.pixel_pitch_m, v.observer_distance_m, v.eccentricity_deg].map(f64::to_bits)
+        };
+        match groups.iter_mut().find(|g| key(&cells[g[0]]) == key(v)) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    for g in &groups {
+        let viewings: Vec<Viewing> = g.iter().map(|&i| cells[i]).collect();
+        if let Some(planned) = CsfFilter::new_sharing(signal, &viewings)? {
+            for (&i, f) in g.iter().zip(planned) {
+                filters[i] = Some(f);
+            }
+        }
+    }
+    let rest: Vec<usize> = (0..cells.len()).filter(|&i| filters[i].is_none()).collect();
+    let planned = rest
+        .par_iter()
+        .map(|&i| {
+            if i < stored {
+                CsfFilter::new(signal, &cells[i])
+            } else {
+                CsfFilter::unstored(signal, &cells[i])
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    for (&i, f) in rest.iter().zip(planned) {
+        filters[i] = Some(f);
+    }
+    Ok(filters.into_iter().flatten().collect())
+}
+
 impl MetricPlan {
     /// Plans the metric for `width × height` windows and one CSF filter per viewing in `cells`.
     pub fn new(
@@ -188,17 +234,7 @@ impl MetricPlan {
         let channels = settings.masking && settings.masking_channels;
         // The filters are independent (and costly: 2.4 s for 30 cells at 1280² on one core of
         // the project's machine), so they are planned on the caller's rayon pool, in order.
-        let filters = cells
-            .par_iter()
-            .enumerate()
-            .map(|(i, v)| {
-                if i < stored || channels {
-                    CsfFilter::new(&signal, v)
-                } else {
-                    CsfFilter::unstored(&signal, v)
-                }
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let filters = plan_filters(&signal, cells, if channels { usize::MAX } else { stored })?;
         let banks = if channels {
             filters
                 .par_iter()

@@ -394,6 +394,46 @@ fn unit_values(seed: u64, n: usize) -> Vec<f32> {
         .collect()
 }
 
+/// Filters planned together (cells that differ only in luminance share the CSF's powers) are
+/// the filters planned one by one, weight for weight, in the cells' order, whatever is stored.
+#[test]
+fn filters_planned_together_are_each_filter_bit_for_bit() {
+    let n = 40;
+    // Two observer distances, interleaved with three luminances, and a lone third distance.
+    let cells: Vec<Viewing> = [
+        (0.5, 1.0),
+        (2.0, 1.0),
+        (0.5, 30.0),
+        (2.0, 30.0),
+        (0.5, 300.0),
+        (3.0, 100.0),
+        (2.0, 300.0),
+    ]
+    .iter()
+    .map(|&(d, l)| Viewing::new(d, l))
+    .collect();
+    for stored in [usize::MAX, 4] {
+        let plan = MetricPlan::with_stored_filters(n, n, &cells, MetricSettings::default(), stored)
+            .unwrap();
+        let signal = plan.signal_plan();
+        let (_, _, pw, ph) = signal.dims();
+        for (i, (f, v)) in plan.filters().iter().zip(&cells).enumerate() {
+            assert_eq!(f.viewing(), v);
+            assert_eq!(f.is_stored(), i < stored);
+            let alone = CsfFilter::new(signal, v).unwrap();
+            for kx in 0..=pw / 2 {
+                for ky in 0..ph {
+                    assert_eq!(
+                        f.sensitivity_at(kx, ky).to_bits(),
+                        alone.sensitivity_at(kx, ky).to_bits(),
+                        "cell {i} bin ({kx}, {ky})"
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn the_plan_equals_contrast_then_filter_bit_for_bit() {
     // `MetricPlan` computes the reference's response once; each comparison must still give
