@@ -89,8 +89,8 @@ impl Csf {
         self.sensitivity_of(&self.powers(rho, cos4theta))
     }
 
-    /// The two frequencies [`Csf::sensitivity_cos4`] evaluates `S1` at and their
-    /// [`Csf::low_power`]s: the same for every CSF with this one's `i²` and `r_a·r_e` (any
+    /// The two frequencies [`Csf::sensitivity_cos4`] evaluates `S1` at and their factors
+    /// `((3.23·(ρ²·i²)^(−0.3))^5 + 1)^(−1/5)`: the same for every CSF with this one's `i²` and `r_a·r_e` (any
     /// luminance), so filters that differ only in luminance can share them.
     #[inline]
     pub fn powers(&self, rho: f64, cos4theta: f64) -> Powers {
