@@ -434,11 +434,41 @@ impl Renderer {
         let inv_s = 1.0 / s as f64;
         let sample_cols = width * s;
         let sample_rows = rows * s;
-        // Per-sample values and hits, then a per-pixel sum in a fixed order (sub-row, then
-        // sub-column), so a pixel does not depend on how samples were grouped into packets.
-        let mut sval = vec![0.0f32; sample_cols * sample_rows];
-        let mut shit = vec![false; sample_cols * sample_rows];
+        // The direction of sample (column c, row r) of the band is `right·x − up·y + forward`
+        // (SPEC §1): the two products per column and per row, each the same `f32` operation
+        // as per sample. Sample row r is pixel row j0 + r / s, sub-row r % s; its image y is
+        // j + (b' + 0.5)/s − N/2, and likewise x.
+        let xs: Vec<Vec3A> = (0..sample_cols)
+            .map(|c| {
+                let x = (ctx.x0 * s + c) as f64 * inv_s + 0.5 * inv_s - ctx.half;
+                ctx.right * x as f32
+            })
+            .collect();
+        let ys: Vec<Vec3A> = (0..sample_rows)
+            .map(|r| {
+                let y = (j0 * s + r) as f64 * inv_s + 0.5 * inv_s - ctx.half;
+                ctx.up * y as f32
+            })
+            .collect();
+        let inv = 1.0 / (s * s) as f32;
+        let mut hits = 0u64;
+        let mut write = |p: usize, (v, h, lo, hi): (f32, u32, f32, f32)| {
+            out_band.value[p] = v * inv;
+            out_band.coverage[p] = h as f32 * inv;
+            out_band.span[p] = hi - lo;
+            hits += u64::from(h);
+        };
         let mut out = [Hit::MISS; packet::LANES];
+        let mut values = [0.0f32; packet::LANES];
+        // Where s divides the packet's sides every packet holds whole pixels (the band's
+        // sample rows and columns are multiples of s): each pixel is summed from the packet
+        // right away. Otherwise the samples are kept and summed after.
+        let whole = packet::LANES_X.is_multiple_of(s) && packet::LANES_Y.is_multiple_of(s);
+        let mut samples = if whole {
+            Vec::new()
+        } else {
+            vec![(0.0f32, false); sample_cols * sample_rows]
+        };
         let mut sy = 0;
         while sy < sample_rows {
             let rows_here = (sample_rows - sy).min(packet::LANES_Y);
@@ -447,25 +477,39 @@ impl Renderer {
                 let cols_here = (sample_cols - sx).min(packet::LANES_X);
                 let mut rays = packet::Packet::empty(ctx.origin);
                 for b in 0..rows_here {
-                    // Sample row (sy + b) of the band: pixel row j0 + (sy + b) / s, sub-row
-                    // (sy + b) % s; its image y is j + (b' + 0.5)/s − N/2 (SPEC §1).
-                    let y = (j0 * s + sy + b) as f64 * inv_s + 0.5 * inv_s - ctx.half;
                     for a in 0..cols_here {
-                        let x = (ctx.x0 * s + sx + a) as f64 * inv_s + 0.5 * inv_s - ctx.half;
-                        let d = ctx.right * x as f32 - ctx.up * y as f32 + ctx.forward;
+                        let d = xs[sx + a] - ys[sy + b] + ctx.forward;
                         rays.set(b * packet::LANES_X + a, d);
                     }
                 }
                 packet::trace(self, &rays, &mut out);
                 for b in 0..rows_here {
                     for a in 0..cols_here {
-                        let h = out[b * packet::LANES_X + a];
-                        let k = (sy + b) * sample_cols + sx + a;
-                        if h.slot != u32::MAX {
-                            sval[k] = self.shade(ctx, &h, rays.dir(b * packet::LANES_X + a));
-                            shit[k] = true;
+                        let lane = b * packet::LANES_X + a;
+                        let h = &out[lane];
+                        values[lane] = if h.slot != u32::MAX {
+                            self.shade(ctx, h, rays.dir(lane))
                         } else {
-                            sval[k] = ctx.settings.background;
+                            ctx.settings.background
+                        };
+                    }
+                }
+                if whole {
+                    for pb in (0..rows_here).step_by(s) {
+                        for pa in (0..cols_here).step_by(s) {
+                            let lanes = (pb..pb + s)
+                                .flat_map(|b| (pa..pa + s).map(move |a| b * packet::LANES_X + a));
+                            let pixel =
+                                pixel_sum(lanes.map(|l| (values[l], out[l].slot != u32::MAX)));
+                            write(((sy + pb) / s) * width + (sx + pa) / s, pixel);
+                        }
+                    }
+                } else {
+                    for b in 0..rows_here {
+                        for a in 0..cols_here {
+                            let lane = b * packet::LANES_X + a;
+                            samples[(sy + b) * sample_cols + sx + a] =
+                                (values[lane], out[lane].slot != u32::MAX);
                         }
                     }
                 }
@@ -473,27 +517,15 @@ impl Renderer {
             }
             sy += rows_here;
         }
-        let inv = 1.0 / (s * s) as f32;
-        let mut hits = 0u64;
-        for pr in 0..rows {
-            for pc in 0..width {
-                let (mut v, mut h) = (0.0f32, 0u32);
-                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-                for b in 0..s {
-                    let row = (pr * s + b) * sample_cols + pc * s;
-                    for a in 0..s {
-                        let x = sval[row + a];
-                        v += x;
-                        lo = lo.min(x);
-                        hi = hi.max(x);
-                        h += u32::from(shit[row + a]);
-                    }
+        if !whole {
+            let samples = &samples;
+            for pr in 0..rows {
+                for pc in 0..width {
+                    let row = |b: usize| (pr * s + b) * sample_cols + pc * s;
+                    let pixel =
+                        pixel_sum((0..s).flat_map(|b| (0..s).map(move |a| samples[row(b) + a])));
+                    write(pr * width + pc, pixel);
                 }
-                let p = pr * width + pc;
-                out_band.value[p] = v * inv;
-                out_band.coverage[p] = h as f32 * inv;
-                out_band.span[p] = hi - lo;
-                hits += u64::from(h);
             }
         }
         hits
@@ -558,6 +590,22 @@ impl Renderer {
             Hit::MISS
         }
     }
+}
+
+/// A pixel's samples `(value, hit)` in their order (sub-row, then sub-column): the sum of the
+/// values, the hit count, and the smallest and largest value (`<`/`>`, which give `f32::min`'s
+/// and `max`'s values on non-NaN inputs and also skip a NaN).
+#[inline(always)]
+fn pixel_sum(samples: impl Iterator<Item = (f32, bool)>) -> (f32, u32, f32, f32) {
+    let (mut v, mut h) = (0.0f32, 0u32);
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for (x, hit) in samples {
+        v += x;
+        lo = if x < lo { x } else { lo };
+        hi = if x > hi { x } else { hi };
+        h += u32::from(hit);
+    }
+    (v, h, lo, hi)
 }
 
 /// Checks the model's arrays ([`Model::check`]: lengths, finite positions, vertex and material
