@@ -74,6 +74,18 @@ fn same_hits(a: &[Hit; packet::LANES], b: &[Hit; packet::LANES], what: &str) -> 
     a.iter().filter(|h| h.slot != u32::MAX).count()
 }
 
+/// The packet's hits by the traversal and by the candidate list `candidates`.
+fn traversal_and_candidates(
+    r: &Renderer,
+    candidates: &[packet::Candidate],
+    p: &packet::Packet,
+) -> ([Hit; packet::LANES], [Hit; packet::LANES]) {
+    let (mut a, mut b) = ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
+    packet::trace(r, p, &mut a);
+    packet::trace_candidates(r, candidates, &packet::ScreenBounds::ALL, p, &mut b);
+    (a, b)
+}
+
 /// The frame of `cam` with the default settings.
 fn default_frame(cam: &Camera) -> Frame {
     let settings = RenderSettings::default();
@@ -92,11 +104,17 @@ fn pixel_below_centre(ctx: &Frame, rng: &mut Rng) -> ((usize, usize), (f64, f64)
 }
 
 /// A packet of rays through the square `[x0, x0 + size] × [y0, y0 + size]`: lanes 0–7 on its
-/// top and bottom borders (corners included), lanes 8–15 at random points inside.
-fn border_and_inside(
+/// top and bottom borders (corners included), lanes 8–15 at random points inside. `size` is a
+/// side, or `(width, height)` with [`border_and_inside_rect`].
+fn border_and_inside(ctx: &Frame, corner: (f64, f64), size: f64, rng: &mut Rng) -> packet::Packet {
+    border_and_inside_rect(ctx, corner, (size, size), rng)
+}
+
+/// [`border_and_inside`] for the rectangle `[x0, x0 + w] × [y0, y0 + h]`.
+fn border_and_inside_rect(
     ctx: &Frame,
     (x0, y0): (f64, f64),
-    size: f64,
+    (w, h): (f64, f64),
     rng: &mut Rng,
 ) -> packet::Packet {
     let mut p = packet::Packet::empty(ctx.origin);
@@ -106,7 +124,7 @@ fn border_and_inside(
         } else {
             (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
         };
-        p.set(lane, ctx.direction(x0 + x * size, y0 + y * size));
+        p.set(lane, ctx.direction(x0 + x * w, y0 + y * h));
     }
     p
 }
@@ -196,15 +214,7 @@ fn a_tiles_candidates_give_each_pixels_hits_bit_for_bit() {
                             let (cx, cy) = (rng.next_u64() % nx as u64, rng.next_u64() % ny as u64);
                             let (w, h) = (1.0 / f64::from(nx), 1.0 / f64::from(ny));
                             let (x0, y0) = (px + cx as f64 * w, py + cy as f64 * h);
-                            let mut p = packet::Packet::empty(ctx.origin);
-                            for lane in 0..packet::LANES {
-                                let (x, y) = if lane < 8 {
-                                    ((lane % 4) as f64 / 3.0, (lane / 4) as f64)
-                                } else {
-                                    (f64::from(rng.next_f32()), f64::from(rng.next_f32()))
-                                };
-                                p.set(lane, ctx.direction(x0 + x * w, y0 + y * h));
-                            }
+                            let p = border_and_inside_rect(&ctx, (x0, y0), (w, h), &mut rng);
                             let within = packet::ScreenBounds::rect(
                                 [(x0 - 1e-3) as f32, (x0 + w + 1e-3) as f32],
                                 [(y0 - 1e-3) as f32, (y0 + h + 1e-3) as f32],
@@ -266,16 +276,7 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
                             };
                             p.set(lane, ctx.direction(px + x, py + y));
                         }
-                        let (mut a, mut b) =
-                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
-                        packet::trace(&r, &p, &mut a);
-                        packet::trace_candidates(
-                            &r,
-                            &candidates,
-                            &packet::ScreenBounds::ALL,
-                            &p,
-                            &mut b,
-                        );
+                        let (a, b) = traversal_and_candidates(&r, &candidates, &p);
                         let what = format!("{} view {vi} D {d} pixel ({i}, {j})", model.name);
                         hits += same_hits(&a, &b, &what);
                     }
@@ -782,16 +783,7 @@ fn sub_pixel_frusta_keep_every_hit() {
                         }
                         gathered += 1;
                         let p = border_and_inside(&ctx, (px + qx, py + qy), size, &mut rng);
-                        let (mut a, mut b) =
-                            ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
-                        packet::trace(&r, &p, &mut a);
-                        packet::trace_candidates(
-                            &r,
-                            &candidates,
-                            &packet::ScreenBounds::ALL,
-                            &p,
-                            &mut b,
-                        );
+                        let (a, b) = traversal_and_candidates(&r, &candidates, &p);
                         let what = format!(
                             "{} view {vi} D {d} pixel ({i}, {j}) size {size}",
                             model.name
