@@ -449,12 +449,21 @@ unsafe fn transpose_complex_from_avx(
             }
         }
     }
-    // The columns right of the blocks (all rows), then the rows below them.
-    for j in 0..h {
-        let range = if j < h4 { c4..columns } else { 0..columns };
-        for i in range {
-            dst[j * w + i] = src[i * src_stride + offset + j];
-        }
+    // The generic tiles for the columns right of the blocks (all rows), then for the rows
+    // below them.
+    if c4 < columns {
+        transpose_from(
+            &src[c4 * src_stride..],
+            src_stride,
+            offset,
+            &mut dst[c4..],
+            w,
+            h,
+        );
+    }
+    if h4 < h {
+        let (src, below) = (&src[..c4 * src_stride], &mut dst[h4 * w..]);
+        transpose_from(src, src_stride, offset + h4, below, w, h - h4);
     }
 }
 
@@ -628,12 +637,13 @@ impl CsfFilter {
         let Some(first) = filters.first() else {
             return;
         };
+        let ph = first.plan.dims().3;
         first.each_bin(kx, |ky, rho, cos4| {
             let powers = first.csf.powers(rho, cos4);
             for (f, col) in filters.iter().zip(cols.iter_mut()) {
                 let s = f.weight(f.csf.sensitivity_of(&powers));
                 col[ky] = s;
-                col[(f.plan.dims().3 - ky) % f.plan.dims().3] = s; // S(fx, −fy) = S(fx, fy)
+                col[(ph - ky) % ph] = s; // S(fx, −fy) = S(fx, fy)
             }
         });
     }
@@ -1030,15 +1040,18 @@ mod tests {
     /// block widths, heights and offsets that leave every remainder of its 4 × 4 blocks.
     #[test]
     fn the_complex_transpose_is_the_generic_one() {
-        for (columns, ph, offset, h, w) in [(32, 40, 3, 33, 45), (7, 9, 0, 9, 7), (5, 12, 5, 6, 11)]
-        {
+        for (columns, ph, offset, h, w) in [
+            (32, 40, 3, 33, 45),
+            (7, 9, 0, 9, 7),
+            (5, 12, 5, 6, 11),
+            (8, 16, 2, 8, 11),
+        ] {
             let src: Vec<Complex<f32>> = (0..columns * ph)
                 .map(|k| Complex::new(k as f32, -(k as f32) - 0.5))
                 .collect();
-            let (mut a, mut b) = (
-                vec![Complex::default(); h * w],
-                vec![Complex::default(); h * w],
-            );
+            // As short as the last row allows (the bake's blocks start mid-row).
+            let len = (h - 1) * w + columns;
+            let (mut a, mut b) = (vec![Complex::default(); len], vec![Complex::default(); len]);
             transpose_complex_from(&src, ph, offset, &mut a, w, h);
             transpose_from(&src, ph, offset, &mut b, w, h);
             assert_eq!(a, b, "{columns} × {ph}, offset {offset}, {h} rows");

@@ -840,9 +840,8 @@ pub(crate) fn screen_bounds(
     out.extend(slots.iter().map(|&slot| {
         let t = &r.rt[slot as usize];
         // As in `candidate` and `may_meet_triangle`, bit for bit.
-        let (v1, v2) = (t.v0 - t.e1, t.v0 + t.e2);
-        let ulps = (t.v0.abs() + t.e1.abs() + t.e2.abs()) * 1e-6;
-        let p = [t.v0, v1, v2].map(|v| v - screen.origin);
+        let (v, ulps, _, _) = triangle_box(t);
+        let p = v.map(|v| v - screen.origin);
         let size = (p[1] - p[0]).abs().max((p[2] - p[0]).abs()).element_sum();
         let pad = f64::from(ulps.element_sum());
         let (mut x, mut y) = (
