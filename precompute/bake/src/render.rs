@@ -22,6 +22,7 @@ pub mod noise;
 mod packet;
 #[cfg(test)]
 mod paper_checks;
+mod raster;
 pub mod refine;
 #[cfg(test)]
 mod tests;
@@ -383,6 +384,19 @@ impl Renderer {
         columns: std::ops::Range<usize>,
         rows: std::ops::Range<usize>,
     ) -> Result<Render, RenderError> {
+        self.render_region_with(camera, settings, columns, rows, None)
+    }
+
+    /// [`Renderer::render_region`] with the closest hits found by `visibility` (`None`: as
+    /// [`Renderer::visibility_for`] chooses).
+    pub(crate) fn render_region_with(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        columns: std::ops::Range<usize>,
+        rows: std::ops::Range<usize>,
+        visibility: Option<Visibility>,
+    ) -> Result<Render, RenderError> {
         settings.validate()?;
         let light = light_direction(settings, camera)?;
         let n = camera.window;
@@ -395,7 +409,29 @@ impl Renderer {
         let mut value = vec![0.0f32; width * height];
         let mut coverage = vec![0.0f32; width * height];
         let mut span = vec![0.0f32; width * height];
-        let band = BAND_ROWS * width;
+        let visibility =
+            visibility.unwrap_or_else(|| self.visibility_for((width * height * s * s) as u64));
+        let (band_rows, bins) = match visibility {
+            Visibility::Traverse => (BAND_ROWS, None),
+            _ => {
+                let grid = raster::Grid {
+                    s,
+                    x0: columns.start,
+                    y0: rows.start,
+                    width,
+                    height,
+                    half: ctx.half,
+                    band_rows: BIN_BAND_ROWS,
+                };
+                let bins = match visibility {
+                    #[cfg(test)]
+                    Visibility::Everything => raster::Bins::everywhere(self, &grid),
+                    _ => raster::Bins::new(self, &ctx.screen(), &grid),
+                };
+                (BIN_BAND_ROWS, Some(bins))
+            }
+        };
+        let band = band_rows * width;
         let hits: u64 = if width == 0 {
             0
         } else {
@@ -410,7 +446,8 @@ impl Renderer {
                         coverage: cband,
                         span: sband,
                     };
-                    self.render_band(&ctx, rows.start + b * BAND_ROWS, width, out)
+                    let entries = bins.as_ref().map(|bins| bins.band(b));
+                    self.render_band(&ctx, rows.start + b * band_rows, width, out, entries)
                 })
                 .sum()
         };
@@ -426,9 +463,28 @@ impl Renderer {
         })
     }
 
-    /// A band of up to [`BAND_ROWS`] pixel rows starting at window row `j0`: its `rows·s`
-    /// sample rows are traced in packets of 4 × 4 neighbouring samples.
-    fn render_band(&self, ctx: &Frame, j0: usize, width: usize, out_band: BandOut<'_>) -> u64 {
+    /// The choice [`Renderer::render_region`] makes for a region of `samples` samples: bins
+    /// ([`raster`]) where the region has at least [`BIN_SAMPLES_PER_TRIANGLE`] samples per
+    /// triangle, else the traversal.
+    pub(crate) fn visibility_for(&self, samples: u64) -> Visibility {
+        if samples >= BIN_SAMPLES_PER_TRIANGLE * self.rt.len() as u64 {
+            Visibility::Bins
+        } else {
+            Visibility::Traverse
+        }
+    }
+
+    /// A band of pixel rows starting at window row `j0`: its `rows·s` sample rows are traced in
+    /// packets of 4 × 4 neighbouring samples, by the traversal or, given the band's `entries`,
+    /// by its bins ([`raster::trace_band`]).
+    fn render_band(
+        &self,
+        ctx: &Frame,
+        j0: usize,
+        width: usize,
+        out_band: BandOut<'_>,
+        entries: Option<&[raster::Entry]>,
+    ) -> u64 {
         let s = ctx.s;
         let rows = out_band.value.len() / width;
         let inv_s = 1.0 / s as f64;
@@ -450,6 +506,24 @@ impl Renderer {
                 ctx.up * y as f32
             })
             .collect();
+        // The packet of block (bx, by): samples 4·bx … and rows 4·by … of the band.
+        let packet_of = |bx: usize, by: usize| {
+            let (sx, sy) = (bx * packet::LANES_X, by * packet::LANES_Y);
+            let rows_here = (sample_rows - sy).min(packet::LANES_Y);
+            let cols_here = (sample_cols - sx).min(packet::LANES_X);
+            let mut rays = packet::Packet::empty(ctx.origin);
+            for b in 0..rows_here {
+                for a in 0..cols_here {
+                    let d = xs[sx + a] - ys[sy + b] + ctx.forward;
+                    rays.set(b * packet::LANES_X + a, d);
+                }
+            }
+            rays
+        };
+        let blocks_x = sample_cols.div_ceil(packet::LANES_X);
+        let blocks_y = sample_rows.div_ceil(packet::LANES_Y);
+        let mut binned =
+            entries.map(|e| raster::trace_band(self, e, (blocks_x, blocks_y), packet_of));
         let inv = 1.0 / (s * s) as f32;
         let mut hits = 0u64;
         let mut write = |p: usize, (v, h, lo, hi): (f32, u32, f32, f32)| {
@@ -462,27 +536,53 @@ impl Renderer {
         let mut values = [0.0f32; packet::LANES];
         // Where s divides the packet's sides every packet holds whole pixels (the band's
         // sample rows and columns are multiples of s): each pixel is summed from the packet
-        // right away. Otherwise the samples are kept and summed after.
+        // right away, and a packet whose samples all miss gives each of its pixels the sum of
+        // s² background samples, computed once. Otherwise the samples are kept and summed
+        // after.
         let whole = packet::LANES_X.is_multiple_of(s) && packet::LANES_Y.is_multiple_of(s);
+        let background = ctx.settings.background;
+        let missed = pixel_sum(std::iter::repeat_n((background, false), s * s));
         let mut samples = if whole {
             Vec::new()
         } else {
             vec![(0.0f32, false); sample_cols * sample_rows]
         };
-        let mut sy = 0;
-        while sy < sample_rows {
+        for by in 0..blocks_y {
+            let sy = by * packet::LANES_Y;
             let rows_here = (sample_rows - sy).min(packet::LANES_Y);
-            let mut sx = 0;
-            while sx < sample_cols {
+            for bx in 0..blocks_x {
+                let sx = bx * packet::LANES_X;
                 let cols_here = (sample_cols - sx).min(packet::LANES_X);
-                let mut rays = packet::Packet::empty(ctx.origin);
-                for b in 0..rows_here {
-                    for a in 0..cols_here {
-                        let d = xs[sx + a] - ys[sy + b] + ctx.forward;
-                        rays.set(b * packet::LANES_X + a, d);
+                let traced;
+                let rays = match &mut binned {
+                    Some(blocks) => match &blocks[by * blocks_x + bx] {
+                        Some((rays, closest)) => {
+                            closest.write(&mut out);
+                            Some(rays)
+                        }
+                        None => None,
+                    },
+                    None => {
+                        traced = packet_of(bx, by);
+                        packet::trace(self, &traced, &mut out);
+                        Some(&traced)
                     }
-                }
-                packet::trace(self, &rays, &mut out);
+                };
+                let rays = match rays {
+                    Some(rays) if out.iter().any(|h| h.slot != u32::MAX) => rays,
+                    _ if whole => {
+                        for pb in (0..rows_here).step_by(s) {
+                            for pa in (0..cols_here).step_by(s) {
+                                write(((sy + pb) / s) * width + (sx + pa) / s, missed);
+                            }
+                        }
+                        continue;
+                    }
+                    _ => {
+                        out = [Hit::MISS; packet::LANES];
+                        &packet::Packet::empty(ctx.origin)
+                    }
+                };
                 for b in 0..rows_here {
                     for a in 0..cols_here {
                         let lane = b * packet::LANES_X + a;
@@ -490,7 +590,7 @@ impl Renderer {
                         values[lane] = if h.slot != u32::MAX {
                             self.shade(ctx, h, rays.dir(lane))
                         } else {
-                            ctx.settings.background
+                            background
                         };
                     }
                 }
@@ -513,9 +613,7 @@ impl Renderer {
                         }
                     }
                 }
-                sx += cols_here;
             }
-            sy += rows_here;
         }
         if !whole {
             let samples = &samples;
@@ -772,6 +870,27 @@ fn bvh_depth(bvh: &Bvh2) -> usize {
 
 /// Pixel rows per parallel work item.
 const BAND_ROWS: usize = 4;
+
+/// Pixel rows per parallel work item with bins: a triangle whose bounds span two bands is
+/// listed in both, so bands taller than the traversal's halve those repeats.
+const BIN_BAND_ROWS: usize = 8;
+
+/// Samples per triangle from which a region's closest hits are found by bins ([`raster`]):
+/// each triangle then costs about as much as a few of the region's packets. Measured on the
+/// bunny (docs/benchmarks/bake.md).
+const BIN_SAMPLES_PER_TRIANGLE: u64 = 4;
+
+/// How a region's closest hits are found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Visibility {
+    /// A BVH traversal per packet ([`packet::trace`]).
+    Traverse,
+    /// Triangles sorted into bands by their image-plane bounds ([`raster`]).
+    Bins,
+    /// Every sample against every triangle (tests: what the bins must give).
+    #[cfg(test)]
+    Everything,
+}
 
 /// The output rows of one band.
 struct BandOut<'a> {

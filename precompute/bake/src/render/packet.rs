@@ -169,7 +169,7 @@ fn child_mask<V: Lanes>(
 
 /// Whether the kernels' AVX2 twins may run (detected once; cached by `std`).
 #[inline(always)]
-fn avx2() -> bool {
+pub(crate) fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx2")
@@ -319,7 +319,7 @@ pub(crate) fn trace_in<V: Lanes>(r: &Renderer, p: &Packet, out: &mut [Hit; LANES
 const NO_SLOT: u32 = u32::MAX;
 
 /// Each lane's closest hit so far: distance, BVH slot and barycentrics.
-struct Closest {
+pub(crate) struct Closest {
     tmax: F,
     slot: [u32; LANES],
     hu: F,
@@ -329,7 +329,7 @@ struct Closest {
 impl Closest {
     /// No hits yet: active lanes search to infinity, inactive ones nowhere.
     #[inline(always)]
-    fn new(p: &Packet) -> Self {
+    pub(crate) fn new(p: &Packet) -> Self {
         let mut tmax = [f32::NEG_INFINITY; LANES];
         for (l, t) in tmax.iter_mut().enumerate() {
             if p.active & (1 << l) != 0 {
@@ -356,7 +356,7 @@ impl Closest {
 
     /// The hits as [`Hit`]s ([`Hit::MISS`] where a lane found none).
     #[inline(always)]
-    fn write(&self, out: &mut [Hit; LANES]) {
+    pub(crate) fn write(&self, out: &mut [Hit; LANES]) {
         for (l, o) in out.iter_mut().enumerate() {
             *o = if self.slot[l] != NO_SLOT {
                 Hit {
@@ -385,6 +385,21 @@ fn intersect<V: Lanes>(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
 /// tmax`, not even a tie).
 #[inline(always)]
 fn intersect_beyond<V: Lanes>(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
+    intersect_rows::<V>(r, s, p, tenter, (0, LANES_Y - 1), hits);
+}
+
+/// [`intersect_beyond`] on the lane groups that hold some of the packet's sample rows
+/// `rows.0 ..= rows.1` (a group of `V::W` lanes holds `V::W / LANES_X` rows): the others
+/// keep their hits. The same arithmetic on every lane it tests.
+#[inline(always)]
+pub(crate) fn intersect_rows<V: Lanes>(
+    r: &Renderer,
+    s: usize,
+    p: &Packet,
+    tenter: f32,
+    rows: (usize, usize),
+    hits: &mut Closest,
+) {
     let Closest { tmax, slot, hu, hv } = hits;
     let tri = &r.rt[s];
     let c = tri.v0 - p.origin;
@@ -397,6 +412,9 @@ fn intersect_beyond<V: Lanes>(r: &Renderer, s: usize, p: &Packet, tenter: f32, h
     let s32 = s as u32;
     let (eps, one, zero) = (V::splat(-EDGE_EPS), V::splat(1.0), V::splat(0.0));
     for g in (0..LANES).step_by(V::W) {
+        if (g + V::W - 1) / LANES_X < rows.0 || g / LANES_X > rows.1 {
+            continue;
+        }
         let tm = V::load(&tmax[g..]);
         if V::bits(tm.ge(V::splat(tenter))) == 0 {
             continue;
@@ -795,6 +813,16 @@ impl ScreenBounds {
         Self { x, y }
     }
 
+    /// Image `x` range `[x0, x1]` (pixels, as in `Frame::direction`).
+    pub(crate) fn x(&self) -> [f32; 2] {
+        self.x
+    }
+
+    /// Image `y` range `[y0, y1]` (pixels, down).
+    pub(crate) fn y(&self) -> [f32; 2] {
+        self.y
+    }
+
     /// Whether the pixel square `[px, px + 1] × [py, py + 1]` meets the bounds.
     #[inline(always)]
     pub(crate) fn meets(&self, px: f32, py: f32) -> bool {
@@ -828,16 +856,46 @@ pub(crate) fn screen_bounds(
     reach: (f64, f64),
     out: &mut Vec<ScreenBounds>,
 ) {
-    let (fx2, fy2) = (
-        1.0 / screen.right.length_squared(),
-        1.0 / screen.up.length_squared(),
-    );
-    let (gx, gy) = (
-        (fx2 + reach.0 * reach.0).sqrt(),
-        (fy2 + reach.1 * reach.1).sqrt(),
-    );
+    let projector = Projector::new(screen, reach);
     out.clear();
-    out.extend(slots.iter().map(|&slot| {
+    out.extend(slots.iter().map(|&slot| projector.bounds(r, slot)));
+}
+
+/// [`screen_bounds`]' constants for one image plane and reach.
+pub(crate) struct Projector<'a> {
+    screen: &'a Screen,
+    /// `f²` for `x` and `y` (`1 / |right|²`, `1 / |up|²`).
+    f2: (f64, f64),
+    /// `√(f² + reach²)` for `x` and `y`.
+    g: (f64, f64),
+}
+
+impl<'a> Projector<'a> {
+    /// For the pixels whose edges lie within `reach = (max |x|, max |y|)` of the principal
+    /// point ([`screen_bounds`]).
+    pub(crate) fn new(screen: &'a Screen, reach: (f64, f64)) -> Self {
+        let (fx2, fy2) = (
+            1.0 / screen.right.length_squared(),
+            1.0 / screen.up.length_squared(),
+        );
+        Self {
+            screen,
+            f2: (fx2, fy2),
+            g: (
+                (fx2 + reach.0 * reach.0).sqrt(),
+                (fy2 + reach.1 * reach.1).sqrt(),
+            ),
+        }
+    }
+
+    /// The [`ScreenBounds`] of triangle `slot` of `r`.
+    #[inline]
+    pub(crate) fn bounds(&self, r: &Renderer, slot: u32) -> ScreenBounds {
+        let Self {
+            screen,
+            f2: (fx2, fy2),
+            g: (gx, gy),
+        } = *self;
         let t = &r.rt[slot as usize];
         // As in `candidate` and `may_meet_triangle`, bit for bit.
         let (v, ulps, _, _) = triangle_box(t);
@@ -865,7 +923,7 @@ pub(crate) fn screen_bounds(
             x: x.map(|v| v as f32),
             y: y.map(|v| v as f32),
         }
-    }));
+    }
 }
 
 /// [`pixel_triangles`] for a pixel frustum `f` inside the tile frustum that gave `tile`

@@ -443,6 +443,57 @@ fn phong_sphere_matches_analytic_lambert_away_from_the_silhouette() {
     assert!(max_err < 3e-3 && mean < 5e-4, "max {max_err}, mean {mean}");
 }
 
+/// The base render by bins ([`raster`]) is, bit for bit, the render that tests every sample
+/// against every triangle (the bounds only skip triangles that cannot be hit), and on these
+/// models, views and distances also the traversal's (which can differ only where a hit within
+/// the edge tolerance lies outside its leaf box); `s` = 3 takes the path that keeps samples.
+#[test]
+fn bins_give_every_triangles_hits_and_the_traversals_images() {
+    let region = |r: &Renderer, cam: &Camera, s: &RenderSettings, v: Visibility| {
+        let n = cam.window;
+        r.render_region_with(cam, s, 0..n, 0..n, Some(v)).unwrap()
+    };
+    let mut hits = 0;
+    for (model, distances) in [
+        (procedural::icosphere(2), &[2.0, 5.0][..]),
+        (procedural::cylinder(24, true), &[2.0, 5.0][..]),
+    ] {
+        let r = Renderer::new(&model).unwrap();
+        for (vi, view) in view_directions().iter().enumerate().step_by(5) {
+            for &d in distances {
+                let mut cam = camera_for(&model, *view, d);
+                // Small windows keep the every-triangle render quick in a debug build.
+                cam.window = cam.window.min(48);
+                for samples_per_axis in [1, 2, 3] {
+                    let s = RenderSettings {
+                        samples_per_axis,
+                        ..RenderSettings::default()
+                    };
+                    let bins = region(&r, &cam, &s, Visibility::Bins);
+                    let what = format!("{} view {vi} D {d} s {samples_per_axis}", model.name);
+                    assert_eq!(bins, region(&r, &cam, &s, Visibility::Everything), "{what}");
+                    assert_eq!(bins, region(&r, &cam, &s, Visibility::Traverse), "{what}");
+                    hits += bins.hits;
+                }
+            }
+        }
+    }
+    // Larger models and windows against the traversal only.
+    for model in [procedural::icosphere(5), procedural::uv_sphere(40, 80)] {
+        let r = Renderer::new(&model).unwrap();
+        for view in view_directions().iter().step_by(7) {
+            for d in [2.0, 3.0, 8.0] {
+                let cam = camera_for(&model, *view, d);
+                let s = RenderSettings::default();
+                let bins = region(&r, &cam, &s, Visibility::Bins);
+                assert_eq!(bins, region(&r, &cam, &s, Visibility::Traverse));
+                hits += bins.hits;
+            }
+        }
+    }
+    assert!(hits > 1_000_000, "{hits}");
+}
+
 #[test]
 fn results_do_not_depend_on_the_thread_count_or_the_region() {
     let model = procedural::icosphere(3);
@@ -467,13 +518,15 @@ fn results_do_not_depend_on_the_thread_count_or_the_region() {
     assert_eq!(one, three);
     // A region is the same pixels as the full window.
     let n = cam.window;
-    let part = r
-        .render_region(&cam, &settings, 5..n - 7, 9..n - 3)
-        .unwrap();
-    for j in 0..part.value.height() {
-        for i in 0..part.value.width() {
-            assert_eq!(part.value.get(i, j), one.value.get(i + 5, j + 9));
-            assert_eq!(part.coverage.get(i, j), one.coverage.get(i + 5, j + 9));
+    for v in [Visibility::Bins, Visibility::Traverse] {
+        let part = r
+            .render_region_with(&cam, &settings, 5..n - 7, 9..n - 3, Some(v))
+            .unwrap();
+        for j in 0..part.value.height() {
+            for i in 0..part.value.width() {
+                assert_eq!(part.value.get(i, j), one.value.get(i + 5, j + 9));
+                assert_eq!(part.coverage.get(i, j), one.coverage.get(i + 5, j + 9));
+            }
         }
     }
 }
