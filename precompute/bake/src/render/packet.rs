@@ -465,8 +465,10 @@ pub(crate) fn intersect_rows<V: Lanes>(
 }
 
 /// Most triangles [`pixel_triangles`] looks at before it gives up: past it, the per-packet
-/// traversal ([`trace`]) costs less than testing every candidate.
-pub(crate) const MAX_CANDIDATES: usize = 192;
+/// traversal ([`trace`]) costs less than testing every candidate. (Since the tile lists, the
+/// cell rectangles and the AVX2 kernels, 768 beats 192 and 4,096 on the bunny's far
+/// distances: docs/benchmarks/bake.md.)
+pub(crate) const MAX_CANDIDATES: usize = 768;
 
 /// Relative margin of [`PixelFrustum`]'s tests, far above `f32` rounding (≈ 6e-8 per
 /// operation) and the 1e-6 barycentric tolerance of [`intersect`], so no hit is ever culled.

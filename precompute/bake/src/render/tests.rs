@@ -253,7 +253,8 @@ fn pixel_candidates_give_the_traversals_hits_bit_for_bit() {
     ] {
         let r = Renderer::new(&model).unwrap();
         for (vi, view) in view_directions().iter().enumerate().step_by(3) {
-            for d in [2.0, 6.0, 64.0] {
+            // At D = 256 a pixel of the icosphere reaches more than MAX_CANDIDATES triangles.
+            for d in [2.0, 6.0, 64.0, 256.0] {
                 let ctx = default_frame(&camera_for(&model, *view, d));
                 for _ in 0..40 {
                     // Mostly pixels near the silhouette, where the refinement runs.
