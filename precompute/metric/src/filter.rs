@@ -24,7 +24,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use realfft::num_complex::Complex;
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use realfft::{RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
 use super::aggregate::{aggregate, aggregate_one};
@@ -131,7 +131,7 @@ struct PlanInner {
     offset_x: usize,
     offset_y: usize,
     r2c: Arc<dyn RealToComplex<f32>>,
-    c2r: Arc<dyn ComplexToReal<f32>>,
+    c2r: crate::c2r::RowInverse,
     col_forward: Arc<dyn Fft<f32>>,
     col_inverse: Arc<dyn Fft<f32>>,
     scratch_len: usize,
@@ -185,12 +185,12 @@ impl SignalPlan {
         let mut real = RealFftPlanner::<f32>::new();
         let mut cplx = FftPlanner::<f32>::new();
         let r2c = real.plan_fft_forward(pw);
-        let c2r = real.plan_fft_inverse(pw);
+        let c2r = crate::c2r::RowInverse::new(pw);
         let col_forward = cplx.plan_fft_forward(ph);
         let col_inverse = cplx.plan_fft_inverse(ph);
         let scratch_len = r2c
             .get_scratch_len()
-            .max(c2r.get_scratch_len())
+            .max(c2r.scratch_len())
             .max(col_forward.get_inplace_scratch_len())
             .max(col_inverse.get_inplace_scratch_len());
         Ok(Self {
@@ -847,7 +847,7 @@ impl SignalPlan {
                 row[hw - 1].im = 0.0; // likewise the Nyquist bin
             }
             p.c2r
-                .process_with_scratch(row, &mut ws.real_row, &mut ws.scratch)
+                .process(row, &mut ws.real_row, &mut ws.scratch)
                 .map_err(fft_err)?;
             let cropped = &mut ws.real_row[p.offset_x..p.offset_x + w];
             let u_row = &mut ws.u[j * w..(j + 1) * w];

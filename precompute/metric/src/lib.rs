@@ -23,6 +23,7 @@
 //! ```
 
 pub mod aggregate;
+mod c2r;
 pub mod channels;
 pub mod contrast;
 pub mod csf;

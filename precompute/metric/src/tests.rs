@@ -381,7 +381,7 @@ fn single_aggregator_evaluation_equals_the_full_one() {
 }
 
 /// A seeded generator of values in [0, 1) (splitmix64), for test images.
-fn unit_values(seed: u64, n: usize) -> Vec<f32> {
+pub(crate) fn unit_values(seed: u64, n: usize) -> Vec<f32> {
     let mut state = seed;
     (0..n)
         .map(|_| {
