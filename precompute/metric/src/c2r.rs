@@ -44,7 +44,11 @@ impl RowInverse {
             };
         }
         // As realfft's `ComplexToRealEven::new` and `compute_twiddle`.
-        let count = if len.is_multiple_of(4) { len / 4 } else { len / 4 + 1 };
+        let count = if len.is_multiple_of(4) {
+            len / 4
+        } else {
+            len / 4 + 1
+        };
         let twiddles = (1..count)
             .map(|i| {
                 let angle = -2f64 * std::f64::consts::PI / len as f64 * i as f64;

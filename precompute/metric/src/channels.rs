@@ -189,7 +189,10 @@ impl ChannelBank {
                 }
             }
         };
-        filter.plan().inverse_blocks(ws, fill, false, per_row)
+        filter
+            .plan()
+            .inverse_blocks(ws, fill, false, per_row, |_| false)
+            .map(|_| ())
     }
 
     /// The masker's envelope `m_k` in every channel, `CHANNELS` maps of the image, channel-major

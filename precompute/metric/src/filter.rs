@@ -32,8 +32,8 @@ use super::channels::CHANNELS;
 use super::contrast::check_image;
 use super::csf::{Csf, CsfParams};
 use super::masking::MaskingMap;
-use super::pooling::GaussianPool;
 use super::pooling::PoolScratch;
+use super::pooling::{GaussianPool, SaturationWatch};
 use super::viewing::Viewing;
 use super::{psychometric, Aggregator, Footprint, MetricError, MetricSettings, Probabilities};
 use crate::image::Image;
@@ -757,7 +757,7 @@ impl CsfFilter {
         spectrum: &Spectrum,
         ws: &'w mut Workspace,
     ) -> Result<&'w [f32], MetricError> {
-        self.filter_rows(spectrum, ws, true, |_, _, _| {})?;
+        self.filter_rows(spectrum, ws, true, |_, _, _| {}, |_| false)?;
         Ok(&ws.c)
     }
 
@@ -771,7 +771,8 @@ impl CsfFilter {
         ws: &mut Workspace,
         keep: bool,
         per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
-    ) -> Result<(), MetricError> {
+        stop: impl FnMut(&[f32]) -> bool,
+    ) -> Result<bool, MetricError> {
         let dims = self.plan.dims();
         check_dims("spectrum", dims, spectrum.dims)?;
         check_dims("workspace", dims, ws.dims)?;
@@ -783,7 +784,7 @@ impl CsfFilter {
                 *o = Complex::new(s.re * g, s.im * g);
             }
         };
-        self.plan.inverse_blocks(ws, multiply, keep, per_row)
+        self.plan.inverse_blocks(ws, multiply, keep, per_row, stop)
     }
 
     /// The weights of the whole columns `bins` (indices `kx·PH + ky`): the stored ones, or for
@@ -805,6 +806,9 @@ impl CsfFilter {
     }
 }
 
+/// Rows between [`SignalPlan::inverse_blocks`]' calls of its `stop` test.
+const STOP_ROWS: usize = 32;
+
 /// Columns (`kx`) per block of [`SignalPlan::inverse_blocks`]: 32 columns of a 1280-point
 /// transform are 320 KiB, which the product, its column FFTs and the transpose share in L2.
 const COLUMN_BLOCK: usize = 32;
@@ -818,14 +822,17 @@ impl SignalPlan {
     /// column transforms and its part of the transpose run while it is in cache. Each
     /// column's transform is the same computation as in one call over every column, so the
     /// result is bit-identical. `keep`: also leave the cropped result in `ws.c` (else each row
-    /// is only lent to `per_row`).
+    /// is only lent to `per_row`). Every [`STOP_ROWS`] rows `stop(u)` sees the rows of `ws.u`
+    /// written so far; `true` ends the transform there (`Ok(true)`; the later rows of `ws.u`
+    /// and `ws.c` are then stale).
     pub(crate) fn inverse_blocks(
         &self,
         ws: &mut Workspace,
         mut fill: impl FnMut(Range<usize>, &mut [Complex<f32>]),
         keep: bool,
         mut per_row: impl FnMut(usize, &mut [f32], &mut [f32]),
-    ) -> Result<(), MetricError> {
+        mut stop: impl FnMut(&[f32]) -> bool,
+    ) -> Result<bool, MetricError> {
         let (w, h, pw, ph) = self.dims();
         let p = &self.inner;
         let hw = pw / 2 + 1;
@@ -858,8 +865,11 @@ impl SignalPlan {
             } else {
                 per_row(j, cropped, u_row);
             }
+            if (j + 1) % STOP_ROWS == 0 && j + 1 < h && stop(&ws.u[..(j + 1) * w]) {
+                return Ok(true);
+            }
         }
-        Ok(())
+        Ok(false)
     }
 }
 
@@ -886,6 +896,8 @@ pub struct Cell<'a> {
     width: usize,
     height: usize,
     ws: &'a mut Workspace,
+    /// The rows stopped early: the pooled maximum is certainly saturated (`detect` is 1.0).
+    saturated: bool,
 }
 
 impl CsfFilter {
@@ -936,6 +948,8 @@ impl CsfFilter {
             None => None,
         };
         let (alpha, beta) = (settings.alpha as f32, settings.beta as f32);
+        let pool = GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree());
+        let mut saturated = false;
         if let Some(bank) = masking.and_then(MaskingMap::bank) {
             // Per channel: u += (|t_k|·f_k/α)^β (the `channels` module), then c is shown as the
             // single contrast of the same summed exponent, α·u^(1/β).
@@ -959,22 +973,33 @@ impl CsfFilter {
                 }
             }
         } else {
-            self.filter_rows(spectrum, ws, keep, |j, c, u| {
-                if let Some(f) = factors {
-                    for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
-                        *c *= f; // SPEC §2.7
+            // Only a `detect` probability, and no maps: the rows may stop as soon as the
+            // pooled maximum is certainly saturated (`SaturationWatch`).
+            let watch_pool = (!keep && settings.aggregator == Aggregator::Detect).then_some(&pool);
+            let mut watch = watch_pool.map(|p| SaturationWatch::new(p, w));
+            saturated = self.filter_rows(
+                spectrum,
+                ws,
+                keep,
+                |j, c, u| {
+                    if let Some(f) = factors {
+                        for (c, &f) in c.iter_mut().zip(&f[j * w..(j + 1) * w]) {
+                            *c *= f; // SPEC §2.7
+                        }
                     }
-                }
-                psychometric::exponents(c, alpha, beta, u);
-            })?;
+                    psychometric::exponents(c, alpha, beta, u);
+                },
+                |u| watch.as_mut().is_some_and(|watch| watch.saturated(u)),
+            )?;
         }
         Ok(Cell {
             footprint,
             aggregator: settings.aggregator,
-            pool: GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree()),
+            pool,
             width: w,
             height: h,
             ws,
+            saturated,
         })
     }
 }
@@ -991,10 +1016,11 @@ impl Cell<'_> {
             width,
             height,
             ws,
+            saturated,
         } = self;
         if aggregator == Aggregator::Detect {
             // A pooled maximum certainly past saturation gives exactly 1.0 below.
-            if pool.saturates(&ws.u, width, height) {
+            if saturated || pool.saturates(&ws.u, width, height) {
                 return 1.0;
             }
             let pooled_max = pool.max_pooled(&ws.u, width, height, &mut ws.pool);

@@ -67,6 +67,65 @@ pub struct GaussianPool {
 /// 1280-pixel window are 320 KiB per buffer.
 const STRIP: usize = 64;
 
+/// [`GaussianPool::saturates`] on an image still being written row by row (the inverse
+/// transform's rows): it keeps the largest `u` of the rows seen so far and, once the ±σ window
+/// around it is complete, tries the bound there, once per such maximum. The rows not yet
+/// written only add terms ≥ 0 to the window's sum, so a bound that holds on the first rows
+/// holds on the whole image: the cell's `detect` probability is then exactly 1.0 and the
+/// remaining rows need not be computed.
+#[derive(Debug)]
+pub(crate) struct SaturationWatch<'p> {
+    pool: &'p GaussianPool,
+    w: usize,
+    umax: f32,
+    at: (usize, usize),
+    seen: usize,
+    tested: Option<(usize, usize)>,
+}
+
+impl<'p> SaturationWatch<'p> {
+    /// A watch over rows of width `w`, none seen yet.
+    pub(crate) fn new(pool: &'p GaussianPool, w: usize) -> Self {
+        Self {
+            pool,
+            w,
+            umax: f32::NEG_INFINITY,
+            at: (0, 0),
+            seen: 0,
+            tested: None,
+        }
+    }
+
+    /// Whether the pooled maximum of the image whose first `u.len() / w` rows are `u` is
+    /// certainly at least [`SATURATED`] (rows not yet seen are scanned first).
+    pub(crate) fn saturated(&mut self, u: &[f32]) -> bool {
+        let w = self.w;
+        if w == 0 {
+            return false;
+        }
+        let rows = u.len() / w;
+        for j in self.seen..rows {
+            let r = &u[j * w..(j + 1) * w];
+            let m = row_max(r);
+            if m > self.umax {
+                self.umax = m;
+                self.at = (r.iter().position(|&v| v == m).unwrap_or(0), j);
+            }
+        }
+        self.seen = self.seen.max(rows);
+        let umax = f64::from(self.umax);
+        if !(umax >= SATURATED && umax.is_finite())
+            || self.tested == Some(self.at)
+            || rows <= self.at.1 + self.pool.window_radius(1.0)
+        {
+            return false;
+        }
+        self.tested = Some(self.at);
+        self.pool
+            .window_saturates(&u[..rows * w], w, rows, self.at, umax, 1.0)
+    }
+}
+
 /// Per-thread buffers for [`GaussianPool`].
 #[derive(Clone, Debug, Default)]
 pub struct PoolScratch {
@@ -160,6 +219,32 @@ impl GaussianPool {
             return false;
         }
         let (x0, y0) = (at % w, at / w);
+        [1.0, 4.0]
+            .into_iter()
+            .any(|reach| self.window_saturates(u, w, h, (x0, y0), umax, reach))
+    }
+
+    /// The half width of [`GaussianPool::window_saturates`]' window of `reach` σ.
+    fn window_radius(&self, reach: f64) -> usize {
+        match &self.kind {
+            Kind::Identity => 0,
+            Kind::Fir(k) => k.len() / 2,
+            Kind::Iir(_) => (reach * self.sigma).ceil() as usize,
+        }
+    }
+
+    /// [`GaussianPool::saturates`]' bound at `(x0, y0)`, where `u` is `umax` (≥ [`SATURATED`]),
+    /// with a window of ±`reach`·σ for the recursion. `u` may be the first `h` rows of a
+    /// taller image: the rows below add terms ≥ 0, so a bound that holds here holds there.
+    fn window_saturates(
+        &self,
+        u: &[f32],
+        w: usize,
+        h: usize,
+        (x0, y0): (usize, usize),
+        umax: f64,
+        reach: f64,
+    ) -> bool {
         match &self.kind {
             Kind::Identity => true,
             // The kernel itself; f32 sums of (2r + 1)² terms round by far less than 1e-4.
@@ -175,13 +260,11 @@ impl GaussianPool {
             Kind::Iir(_) => {
                 let sigma = self.sigma;
                 let total = (2.0 * std::f64::consts::PI).sqrt() * sigma * (1.0 + 1e-12);
-                [1.0, 4.0].into_iter().any(|reach| {
-                    let r = (reach * sigma).ceil() as i64;
-                    let g: Vec<f64> = (-r..=r)
-                        .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp() / total)
-                        .collect();
-                    window_sum(u, w, h, (x0, y0), &g) - IIR_BOUND * umax >= SATURATED
-                })
+                let r = self.window_radius(reach) as i64;
+                let g: Vec<f64> = (-r..=r)
+                    .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp() / total)
+                    .collect();
+                window_sum(u, w, h, (x0, y0), &g) - IIR_BOUND * umax >= SATURATED
             }
         }
     }
@@ -547,7 +630,7 @@ mod tests {
         for x in [SATURATED, 60.0, 1e3, 1e30, f64::INFINITY] {
             assert_eq!(-(-x).exp_m1(), 1.0, "{x}");
         }
-        let mut claimed = 0;
+        let (mut claimed, mut watched, mut early) = (0, 0, 0);
         for (k, sigma) in [0.0, 1.3, 2.5, 6.0, 14.0].into_iter().enumerate() {
             let (w, h) = (96, 80);
             let pool = GaussianPool::new(sigma);
@@ -577,11 +660,24 @@ mod tests {
                             "σ {sigma} shape {shape} ×{gain}: {pooled}"
                         );
                     }
+                    // The watch over the rows as they come, every 8 rows: it may claim only
+                    // what the whole image's maximum bears out.
+                    let mut watch = SaturationWatch::new(&pool, w);
+                    if let Some(rows) = (8..h).step_by(8).find(|&r| watch.saturated(&u[..r * w])) {
+                        watched += 1;
+                        early += usize::from(rows < h / 2);
+                        assert!(
+                            pooled >= SATURATED,
+                            "watch, σ {sigma} shape {shape} ×{gain}: {pooled} after {rows} rows"
+                        );
+                    }
                 }
             }
         }
-        // Not vacuous: the blob and the noise saturate at the larger gains for every σ.
+        // Not vacuous: the blob and the noise saturate at the larger gains for every σ, and
+        // the watch sees the blob (rows 0 … 40) saturate from its first half.
         assert!(claimed >= 20, "{claimed}");
+        assert!(watched >= 15 && early >= 10, "{watched} {early}");
     }
 
     #[test]

@@ -434,6 +434,56 @@ fn filters_planned_together_are_each_filter_bit_for_bit() {
     }
 }
 
+/// A `detect` cell whose rows stop early (the pooled maximum certainly saturated in the first
+/// rows: `SaturationWatch`) gives what the whole cell gives, 1.0, and a cell that does not
+/// saturate is computed whole: the plan's `compare` (which may stop) against the maps
+/// (which never do), bit for bit.
+#[test]
+fn rows_stopped_at_saturation_give_the_whole_cells_probability() {
+    let (w, h) = (64, 256);
+    let reference = Image::filled(w, h, 0.5);
+    let cov = Image::filled(w, h, 1.0);
+    for (gain, saturates) in [(1.0f32, true), (0.004, false)] {
+        // A faceting signal in the first rows only: the watch can decide by row 64 of 256.
+        let lod = Image::from_vec(
+            w,
+            h,
+            unit_values(9, w * h)
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    if i / w < 40 {
+                        0.5 + gain * (v - 0.5)
+                    } else {
+                        0.5
+                    }
+                })
+                .collect(),
+        )
+        .unwrap();
+        let cells = [Viewing::new(0.5, 100.0), Viewing::new(3.0, 1.0)];
+        let plan = MetricPlan::new(w, h, &cells, MetricSettings::default()).unwrap();
+        let mut scratch = plan.scratch();
+        let prepared = plan
+            .prepare_reference(&reference, &cov, &mut scratch)
+            .unwrap();
+        let mut got = [0.0; 2];
+        plan.compare(&prepared, &lod, &cov, &mut scratch, &mut got)
+            .unwrap();
+        for (k, &p) in got.iter().enumerate() {
+            let maps = plan
+                .compare_maps(&prepared, &lod, &cov, k, &mut scratch)
+                .unwrap();
+            assert_eq!(
+                p.to_bits(),
+                maps.probabilities.detect.to_bits(),
+                "gain {gain} cell {k}"
+            );
+        }
+        assert_eq!(got[0] == 1.0, saturates, "{got:?}");
+    }
+}
+
 #[test]
 fn the_plan_equals_contrast_then_filter_bit_for_bit() {
     // `MetricPlan` computes the reference's response once; each comparison must still give
