@@ -483,7 +483,7 @@ impl Renderer {
         j0: usize,
         width: usize,
         out_band: BandOut<'_>,
-        entries: Option<&[raster::Entry]>,
+        entries: Option<raster::Band<'_>>,
     ) -> u64 {
         let s = ctx.s;
         let rows = out_band.value.len() / width;

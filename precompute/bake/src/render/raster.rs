@@ -29,7 +29,12 @@ pub(crate) struct Entry {
     slot: u32,
     cols: [u32; 2],
     rows: [u32; 2],
+    /// The triangle's [`Edges`] in [`Bins`]' list, or [`NO_EDGES`].
+    edges: u32,
 }
+
+/// [`Entry::edges`] of a triangle without [`Edges`].
+const NO_EDGES: u32 = u32::MAX;
 
 /// The sample grid of a region (`Renderer::render_region`), cut into bands of
 /// `band_rows` pixel rows.
@@ -70,11 +75,101 @@ impl Grid {
     }
 }
 
+/// A triangle's image, widened, as three half-planes `a·x + b·y + c ≥ 0` (image pixels, as
+/// in `Frame::direction`): every sample the triangle test can give a hit lies inside all three.
+/// The triangle is first widened on its own plane by `δ = 1e-6 + E` in barycentric units (the
+/// test's edge tolerance, plus `E`, 1e-4 of the test's rounding scale `|c|·(|e1| + |e2|)·|p| /
+/// |ng·c|`, the margin the refinement's barycentric cull keeps) and then projected; each edge
+/// is moved out by [`EDGE_PAD`] more for the image coordinates' and the rays' `f32` rounding.
+/// Triangles for which `E` exceeds 1e-2 (nearly edge-on, or tiny far away) or a widened corner
+/// is near the eye plane get none: their bounds alone decide.
+#[derive(Clone, Copy, Debug)]
+struct Edges([[f64; 3]; 3]);
+
+/// How far each edge of [`Edges`] is moved out (pixels): the `f32` image coordinates and ray
+/// directions round by under 1e-3 px below 2¹⁴ px.
+const EDGE_PAD: f64 = 1e-2;
+
+/// Packet columns from which a triangle's bounds are worth narrowing by its edges, row by row.
+const EDGES_FROM_BLOCKS: u32 = 3;
+
+impl Edges {
+    fn of(r: &Renderer, screen: &Screen, slot: u32) -> Option<Edges> {
+        let t = &r.rt[slot as usize];
+        let o = screen.origin.as_dvec3();
+        let (v0, e1, e2) = (t.v0.as_dvec3(), t.e1.as_dvec3(), t.e2.as_dvec3());
+        // obvhs: e1 = v0 − v1, e2 = v2 − v0.
+        let v = [v0, v0 - e1, v0 + e2];
+        let c = v0 - o;
+        let ngc = t.ng.as_dvec3().dot(c).abs();
+        let far = v.iter().map(|&p| (p - o).length()).fold(0.0, f64::max);
+        let rounding = 1e-4 * c.length() * (e1.length() + e2.length()) * far / ngc;
+        // Also NaN (a degenerate or edge-on triangle, `ngc` = 0).
+        if rounding.is_nan() || rounding >= 1e-2 {
+            return None;
+        }
+        let delta = 1e-6 + rounding;
+        let centroid = (v[0] + v[1] + v[2]) / 3.0;
+        let (fx2, fy2) = (
+            1.0 / screen.right.length_squared(),
+            1.0 / screen.up.length_squared(),
+        );
+        let mut q = [[0.0f64; 2]; 3];
+        for (q, &p) in q.iter_mut().zip(&v) {
+            // The corner where the other two barycentrics are −δ.
+            let p = p + (p - centroid) * (3.0 * delta) - o;
+            let z = p.dot(screen.forward);
+            if !p.is_finite() || z <= 1e-3 * p.length() {
+                return None;
+            }
+            *q = [p.dot(screen.right) * fx2 / z, -p.dot(screen.up) * fy2 / z];
+        }
+        let mut e = [[0.0f64; 3]; 3];
+        for (k, e) in e.iter_mut().enumerate() {
+            let (p, n, opposite) = (q[k], q[(k + 1) % 3], q[(k + 2) % 3]);
+            let (mut a, mut b) = (p[1] - n[1], n[0] - p[0]);
+            let mut c = -(a * p[0] + b * p[1]);
+            if a * opposite[0] + b * opposite[1] + c < 0.0 {
+                (a, b, c) = (-a, -b, -c);
+            }
+            *e = [a, b, c + EDGE_PAD * (a.abs() + b.abs())];
+        }
+        e.iter()
+            .flatten()
+            .all(|v| v.is_finite())
+            .then_some(Edges(e))
+    }
+
+    /// The image `x` range `[lo, hi]` where some point with `y` in `[y0, y1]` may lie inside
+    /// all three half-planes (each edge's loosest bound over the two ends; `None`: empty).
+    fn x_range(&self, y0: f64, y1: f64) -> Option<(f64, f64)> {
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for &[a, b, c] in &self.0 {
+            let g = (b * y0 + c).max(b * y1 + c);
+            if a > 0.0 {
+                lo = lo.max(-g / a);
+            } else if a < 0.0 {
+                hi = hi.min(-g / a);
+            } else if g < 0.0 {
+                return None;
+            }
+        }
+        if lo.is_nan() || hi.is_nan() {
+            // Cannot happen with finite edges; never cull on it.
+            return Some((f64::NEG_INFINITY, f64::INFINITY));
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
 /// Triangles sorted into the bands of a region, each band's in slot order.
 pub(crate) struct Bins {
     /// Band `b`'s entries are `entries[starts[b]..starts[b + 1]]`.
     starts: Vec<usize>,
     entries: Vec<Entry>,
+    /// The [`Edges`] of the triangles wide enough for them ([`EDGES_FROM_BLOCKS`]).
+    edges: Vec<Edges>,
+    grid: Grid,
 }
 
 impl Bins {
@@ -93,9 +188,11 @@ impl Bins {
         let projector = Projector::new(screen, reach);
         let band_samples = grid.band_rows * s;
         let bands = grid.height.div_ceil(grid.band_rows);
-        // Each triangle's sample rectangle (region-relative), then a counting sort by band.
-        let mut rects: Vec<(u32, [u32; 2], [u32; 2])> = Vec::with_capacity(r.rt.len());
+        // Each triangle's sample rectangle (region-relative) and, for a wide one, its edges
+        // (an index into `edges`), then a counting sort by band.
+        let mut rects: Vec<(u32, [u32; 2], [u32; 2], u32)> = Vec::with_capacity(r.rt.len());
         let mut counts = vec![0usize; bands + 1];
+        let mut edges = Vec::new();
         for slot in 0..r.rt.len() as u32 {
             let b = projector.bounds(r, slot);
             let (x, y) = (b.x(), b.y());
@@ -108,7 +205,14 @@ impl Bins {
             for band in rows[0] as usize / band_samples..=rows[1] as usize / band_samples {
                 counts[band + 1] += 1;
             }
-            rects.push((slot, cols, rows));
+            let mut edge = NO_EDGES;
+            if cols[1] / LANES_X as u32 >= cols[0] / LANES_X as u32 + EDGES_FROM_BLOCKS {
+                if let Some(e) = Edges::of(r, screen, slot) {
+                    edge = edges.len() as u32;
+                    edges.push(e);
+                }
+            }
+            rects.push((slot, cols, rows, edge));
         }
         for b in 0..bands {
             counts[b + 1] += counts[b];
@@ -120,10 +224,11 @@ impl Bins {
                 slot: 0,
                 cols: [0, 0],
                 rows: [0, 0],
+                edges: NO_EDGES,
             };
             starts[bands]
         ];
-        for (slot, cols, rows) in rects {
+        for (slot, cols, rows, edges) in rects {
             for band in rows[0] as usize / band_samples..=rows[1] as usize / band_samples {
                 let first = (band * band_samples) as u32;
                 let last = first + band_samples as u32 - 1;
@@ -131,11 +236,17 @@ impl Bins {
                     slot,
                     cols,
                     rows: [rows[0].max(first) - first, rows[1].min(last) - first],
+                    edges,
                 };
                 next[band] += 1;
             }
         }
-        Self { starts, entries }
+        Self {
+            starts,
+            entries,
+            edges,
+            grid: *grid,
+        }
     }
 
     /// Every triangle of `r` in every band, over all of it: each sample is tested against
@@ -154,16 +265,56 @@ impl Bins {
                     slot,
                     cols: [0, last_col],
                     rows: [0, rows.min(band_samples) - 1],
+                    edges: NO_EDGES,
                 });
             }
             starts.push(entries.len());
         }
-        Self { starts, entries }
+        Self {
+            starts,
+            entries,
+            edges: Vec::new(),
+            grid: *grid,
+        }
     }
 
-    /// The entries of band `b` (rows relative to the band's first sample row).
-    pub(crate) fn band(&self, b: usize) -> &[Entry] {
-        &self.entries[self.starts[b]..self.starts[b + 1]]
+    /// Band `b`: its entries (rows relative to the band's first sample row) and what
+    /// narrows them ([`Band`]).
+    pub(crate) fn band(&self, b: usize) -> Band<'_> {
+        Band {
+            entries: &self.entries[self.starts[b]..self.starts[b + 1]],
+            edges: &self.edges,
+            grid: self.grid,
+            first_row: self.grid.y0 * self.grid.s + b * self.grid.band_rows * self.grid.s,
+        }
+    }
+}
+
+/// One band of [`Bins`].
+#[derive(Clone, Copy)]
+pub(crate) struct Band<'a> {
+    entries: &'a [Entry],
+    edges: &'a [Edges],
+    grid: Grid,
+    /// The window's sample row of the band's first row.
+    first_row: usize,
+}
+
+impl Band<'_> {
+    /// The sample columns of entry `e` (region-relative, inclusive) in the band's sample rows
+    /// `rows` (band-relative, inclusive): its bounds' columns, narrowed by its edges where it
+    /// has them.
+    #[inline]
+    fn columns(&self, e: &Entry, rows: (usize, usize)) -> Option<[u32; 2]> {
+        let Some(edges) = self.edges.get(e.edges as usize) else {
+            return Some(e.cols);
+        };
+        let g = &self.grid;
+        let y = |r: usize| (self.first_row + r) as f64 / g.s as f64 + 0.5 / g.s as f64 - g.half;
+        let (lo, hi) = edges.x_range(y(rows.0), y(rows.1))?;
+        let [a, b] = g.samples_in((lo as f32, hi as f32), g.x0 * g.s, g.width * g.s)?;
+        let (a, b) = (a.max(e.cols[0]), b.min(e.cols[1]));
+        (a <= b).then_some([a, b])
     }
 }
 
@@ -172,42 +323,57 @@ impl Bins {
 /// `None` for a packet no triangle reaches (all its samples miss).
 pub(crate) fn trace_band(
     r: &Renderer,
-    entries: &[Entry],
+    band: Band<'_>,
     (blocks_x, blocks_y): (usize, usize),
     packet_of: impl Fn(usize, usize) -> Packet,
 ) -> Vec<Option<(Packet, Closest)>> {
-    let mut blocks = reached_blocks(entries, (blocks_x, blocks_y), packet_of);
+    let mut blocks = reached_blocks(band, (blocks_x, blocks_y), packet_of);
     if packet::avx2() {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: AVX2 is available (checked at run time).
         unsafe {
-            intersect_entries_avx2(r, entries, blocks_x, &mut blocks)
+            intersect_entries_avx2(r, band, blocks_x, &mut blocks)
         }
     } else {
-        intersect_entries::<glam::Vec4>(r, entries, blocks_x, &mut blocks)
+        intersect_entries::<glam::Vec4>(r, band, blocks_x, &mut blocks)
     }
     blocks
 }
 
+/// Calls `f(bx, by, rows)` for every packet `(bx, by)` entry `e` reaches, with the packet's
+/// sample rows `rows` (0 … 3) that the entry covers.
+#[inline(always)]
+fn each_block(band: &Band<'_>, e: &Entry, mut f: impl FnMut(usize, usize, (usize, usize))) {
+    let (r0, r1) = (e.rows[0] as usize, e.rows[1] as usize);
+    for by in r0 / LANES_Y..=r1 / LANES_Y {
+        let top = by * LANES_Y;
+        let rows = (r0.max(top), r1.min(top + LANES_Y - 1));
+        let Some(cols) = band.columns(e, rows) else {
+            continue;
+        };
+        for bx in cols[0] as usize / LANES_X..=cols[1] as usize / LANES_X {
+            f(bx, by, (rows.0 - top, rows.1 - top));
+        }
+    }
+}
+
 /// The band's packets that some entry reaches, built, with no hits yet.
 fn reached_blocks(
-    entries: &[Entry],
+    band: Band<'_>,
     (blocks_x, blocks_y): (usize, usize),
     packet_of: impl Fn(usize, usize) -> Packet,
 ) -> Vec<Option<(Packet, Closest)>> {
     let mut blocks: Vec<Option<(Packet, Closest)>> = Vec::new();
     blocks.resize_with(blocks_x * blocks_y, || None);
-    for e in entries {
-        for by in e.rows[0] as usize / LANES_Y..=e.rows[1] as usize / LANES_Y {
-            for bx in e.cols[0] as usize / LANES_X..=e.cols[1] as usize / LANES_X {
-                let b = &mut blocks[by * blocks_x + bx];
-                if b.is_none() {
-                    let p = packet_of(bx, by);
-                    let c = Closest::new(&p);
-                    *b = Some((p, c));
-                }
+    for e in band.entries {
+        each_block(&band, e, |bx, by, _| {
+            let b = &mut blocks[by * blocks_x + bx];
+            if b.is_none() {
+                let p = packet_of(bx, by);
+                let c = Closest::new(&p);
+                *b = Some((p, c));
             }
-        }
+        });
     }
     blocks
 }
@@ -217,39 +383,27 @@ fn reached_blocks(
 #[target_feature(enable = "avx2")]
 unsafe fn intersect_entries_avx2(
     r: &Renderer,
-    entries: &[Entry],
+    band: Band<'_>,
     blocks_x: usize,
     blocks: &mut [Option<(Packet, Closest)>],
 ) {
-    intersect_entries::<super::lanes::F8>(r, entries, blocks_x, blocks)
+    intersect_entries::<super::lanes::F8>(r, band, blocks_x, blocks)
 }
 
 /// Each entry's triangle against the sample rows it may hit of every packet it reaches.
 #[inline(always)]
 fn intersect_entries<V: Lanes>(
     r: &Renderer,
-    entries: &[Entry],
+    band: Band<'_>,
     blocks_x: usize,
     blocks: &mut [Option<(Packet, Closest)>],
 ) {
-    for e in entries {
-        let (r0, r1) = (e.rows[0] as usize, e.rows[1] as usize);
-        for by in r0 / LANES_Y..=r1 / LANES_Y {
-            let top = by * LANES_Y;
-            let rows = (r0.max(top) - top, r1.min(top + LANES_Y - 1) - top);
-            for bx in e.cols[0] as usize / LANES_X..=e.cols[1] as usize / LANES_X {
-                if let Some((p, hits)) = &mut blocks[by * blocks_x + bx] {
-                    packet::intersect_rows::<V>(
-                        r,
-                        e.slot as usize,
-                        p,
-                        f32::NEG_INFINITY,
-                        rows,
-                        hits,
-                    );
-                }
+    for e in band.entries {
+        each_block(&band, e, |bx, by, rows| {
+            if let Some((p, hits)) = &mut blocks[by * blocks_x + bx] {
+                packet::intersect_rows::<V>(r, e.slot as usize, p, f32::NEG_INFINITY, rows, hits);
             }
-        }
+        });
     }
 }
 

@@ -445,7 +445,8 @@ fn phong_sphere_matches_analytic_lambert_away_from_the_silhouette() {
 }
 
 /// The base render by bins ([`raster`]) is, bit for bit, the render that tests every sample
-/// against every triangle (the bounds only skip triangles that cannot be hit), and on these
+/// against every triangle (the bounds, and the edges of the wider triangles, only skip
+/// samples a triangle cannot be hit at: both fixtures have triangles with edges), and on these
 /// models, views and distances also the traversal's (which can differ only where a hit within
 /// the edge tolerance lies outside its leaf box); `s` = 3 takes the path that keeps samples.
 #[test]
