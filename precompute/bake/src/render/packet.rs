@@ -497,8 +497,10 @@ pub(crate) struct PixelFrustum {
     nz: Vec4,
     /// Longest corner direction: `t ≥ distance / max |d|` for a hit at that distance.
     max_len: f32,
-    /// The corner directions.
-    corners: [Vec3A; 4],
+    /// The corner directions in `f64`, one array per axis (corner k in lane k), and their
+    /// lengths: what [`PixelFrustum::barycentrics_pass`] needs of them, computed once.
+    corner_axes: [[f64; 4]; 3],
+    corner_lengths: [f64; 4],
 }
 
 impl PixelFrustum {
@@ -514,13 +516,15 @@ impl PixelFrustum {
             *plane = (if n.dot(centre) < 0.0 { -n } else { n }).as_vec3a();
         }
         let max_len = corners.iter().map(|c| c.length()).fold(0.0f32, f32::max);
+        let d = corners.map(|c| c.as_dvec3());
         Self {
             origin,
             nx: Vec4::from_array(planes.map(|n| n.x)),
             ny: Vec4::from_array(planes.map(|n| n.y)),
             nz: Vec4::from_array(planes.map(|n| n.z)),
             max_len,
-            corners,
+            corner_axes: [d.map(|d| d.x), d.map(|d| d.y), d.map(|d| d.z)],
+            corner_lengths: d.map(|d| d.length()),
         }
     }
 
@@ -579,7 +583,7 @@ impl PixelFrustum {
     }
 
     /// [`Self::barycentrics_may_pass`] of the triangle's prepared vectors `b`.
-    #[inline]
+    #[inline(always)]
     fn barycentrics_pass(&self, b: &Barycentric) -> bool {
         let Barycentric {
             ng,
@@ -589,21 +593,21 @@ impl PixelFrustum {
             c_len,
             e_len,
         } = *b;
-        let (mut dets, mut d_max) = ([0.0f64; 4], 0.0f64);
-        let mut nums = [[0.0f64; 3]; 4];
-        for (k, d) in self.corners.iter().enumerate() {
-            let d = d.as_dvec3();
-            let det = d.dot(ng);
-            let len = d.length();
-            if det.abs() < 1e-3 * len * ng_len {
-                return true;
-            }
-            dets[k] = det;
-            d_max = d_max.max(len);
-            // u·det, v·det and w·det: d·(c × e2) is (d × c)·e2, as intersect computes u.
-            let (un, vn) = (d.dot(ce2), d.dot(ce1));
-            nums[k] = [un, vn, det - un - vn];
+        // Corner by corner as glam's `DVec3::dot` and `length` compute them (the same
+        // operations in the same order), four corners per loop so that they vectorise.
+        let [x, y, z] = &self.corner_axes;
+        let dot =
+            |v: DVec3| std::array::from_fn::<f64, 4, _>(|k| x[k] * v.x + y[k] * v.y + z[k] * v.z);
+        let dets = dot(ng);
+        // u·det, v·det and w·det: d·(c × e2) is (d × c)·e2, as intersect computes u.
+        let (uns, vns) = (dot(ce2), dot(ce1));
+        let lens = &self.corner_lengths;
+        if (0..4).any(|k| dets[k].abs() < 1e-3 * lens[k] * ng_len) {
+            return true;
         }
+        let d_max = lens.iter().fold(0.0f64, |m, &l| m.max(l));
+        let nums: [[f64; 3]; 4] =
+            std::array::from_fn(|k| [uns[k], vns[k], dets[k] - uns[k] - vns[k]]);
         let sign = dets[0].signum();
         if dets.iter().any(|d| d.signum() != sign) {
             return true;
@@ -941,6 +945,37 @@ impl<'a> Projector<'a> {
 /// `pixel = (px, py)` (`f`'s) by more than the plane test's slack, which [`candidate`] would
 /// cull: the list is the same, only cheaper.
 pub(crate) fn pixel_triangles_in(
+    f: &PixelFrustum,
+    tile: (&[Prepared], &[ScreenBounds]),
+    pixel: (f64, f64),
+    out: &mut Vec<Candidate>,
+) -> bool {
+    if avx2() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is available (checked at run time).
+        unsafe {
+            return pixel_triangles_in_avx2(f, tile, pixel, out);
+        }
+    }
+    pixel_triangles_in_for_target(f, tile, pixel, out)
+}
+
+/// [`pixel_triangles_in`] compiled for AVX2 (four `f64` lanes for the barycentric test's
+/// corners; the same operations, so the same list).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pixel_triangles_in_avx2(
+    f: &PixelFrustum,
+    tile: (&[Prepared], &[ScreenBounds]),
+    pixel: (f64, f64),
+    out: &mut Vec<Candidate>,
+) -> bool {
+    pixel_triangles_in_for_target(f, tile, pixel, out)
+}
+
+/// [`pixel_triangles_in`]'s body, for the build's target (and inlined into its AVX2 twin).
+#[inline(always)]
+fn pixel_triangles_in_for_target(
     f: &PixelFrustum,
     (tile, bounds): (&[Prepared], &[ScreenBounds]),
     (px, py): (f64, f64),
