@@ -24,28 +24,35 @@ use super::config::BakeSettings;
 use crate::camera;
 use facetlod_metric::SignalPlan;
 
-/// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included): 49–85 ns on the
-/// shared models' bakes (fandisk 49, spot 62, bunny 62–71, demo 81–85), portable build.
-pub const BASE_RAY_NS: f64 = 70.0;
+/// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included), since the bins
+/// of 2026-12-18 (`render::raster`): 14–22 ns on the bakes of `docs/reliability.md#time`
+/// (bunny default grid 14.6, demo 21.6, demo preview 23), rounded up so that the estimate errs
+/// high; portable build.
+pub const BASE_RAY_NS: f64 = 25.0;
 
-/// CPU nanoseconds per refinement ray (the per-pixel candidate gathering included), since the
-/// per-pixel chain refinement of 2026-12-17: bunny default grid 85, bunny preview 95–117
-/// (`docs/reliability.md#time` has the others).
-pub const REFINE_RAY_NS: f64 = 95.0;
+/// CPU nanoseconds per *estimated* refinement ray (the per-pixel candidate gathering included;
+/// the probe's ray count, [`RefineRate`], times this is the refinement's CPU time), 2026-12-18:
+/// bunny default grid 46, its preview 48, fandisk preview 39, demo 28–36, rounded up
+/// (`docs/reliability.md#time`).
+pub const REFINE_RAY_NS: f64 = 55.0;
 
-/// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal (1024² window
-/// padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`).
-pub const FORWARD_NS: f64 = 0.23;
+/// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal: 0.23 when first
+/// measured (1024² window padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`); the metric's
+/// three rates were all scaled by 0.4 on 2026-12-18, when the bakes' metric took 0.24–0.40 of
+/// the time they predicted (cells that stop at saturation, the rows' vectorised c2r).
+pub const FORWARD_NS: f64 = 0.092;
 
 /// CPU nanoseconds per `P·log₂P` of one `detect` cell's CSF multiply and inverse transform
-/// (1024² window padded to 1215²: 19.0 ms a cell, half of it these).
-pub const CELL_FFT_NS: f64 = 0.31;
+/// (first 0.31: a 1024² window padded to 1215², 19.0 ms a cell, half of it these; scaled by 0.4
+/// as [`FORWARD_NS`]).
+pub const CELL_FFT_NS: f64 = 0.124;
 
 /// CPU nanoseconds per window pixel of one cell's psychometric function and pooling: 9 ns where
 /// the cell is pooled (the other half of the 19.0 ms), about half that on average over a bake's
 /// cells, many of which are saturated and skip the pooling (`facetlod_metric`'s
-/// `GaussianPool::saturates`; fitted to the bunny's default bake: 51.6 s of metric).
-pub const CELL_PIXEL_NS: f64 = 4.5;
+/// `GaussianPool::saturates`; fitted to the bunny's default bake: 51.6 s of metric), then
+/// scaled by 0.4 as [`FORWARD_NS`].
+pub const CELL_PIXEL_NS: f64 = 1.8;
 
 /// Masking's factor on a cell (`docs/benchmarks/metric.md#masking`, pointwise).
 const MASKED_CELL_FACTOR: f64 = 1.2;
