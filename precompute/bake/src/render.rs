@@ -446,8 +446,8 @@ impl Renderer {
                         coverage: cband,
                         span: sband,
                     };
-                    let entries = bins.as_ref().map(|bins| bins.band(b));
-                    self.render_band(&ctx, rows.start + b * band_rows, width, out, entries)
+                    let band = bins.as_ref().map(|bins| bins.band(b));
+                    self.render_band(&ctx, rows.start + b * band_rows, width, out, band)
                 })
                 .sum()
         };
@@ -475,15 +475,15 @@ impl Renderer {
     }
 
     /// A band of pixel rows starting at window row `j0`: its `rows·s` sample rows are traced in
-    /// packets of 4 × 4 neighbouring samples, by the traversal or, given the band's `entries`,
-    /// by its bins ([`raster::trace_band`]).
+    /// packets of 4 × 4 neighbouring samples, by the traversal or, given the band of the
+    /// region's bins, by them ([`raster::trace_band`]).
     fn render_band(
         &self,
         ctx: &Frame,
         j0: usize,
         width: usize,
         out_band: BandOut<'_>,
-        entries: Option<raster::Band<'_>>,
+        bins: Option<raster::Band<'_>>,
     ) -> u64 {
         let s = ctx.s;
         let rows = out_band.value.len() / width;
@@ -522,8 +522,7 @@ impl Renderer {
         };
         let blocks_x = sample_cols.div_ceil(packet::LANES_X);
         let blocks_y = sample_rows.div_ceil(packet::LANES_Y);
-        let mut binned =
-            entries.map(|e| raster::trace_band(self, e, (blocks_x, blocks_y), packet_of));
+        let binned = bins.map(|b| raster::trace_band(self, b, (blocks_x, blocks_y), packet_of));
         let inv = 1.0 / (s * s) as f32;
         let mut hits = 0u64;
         let mut write = |p: usize, (v, h, lo, hi): (f32, u32, f32, f32)| {
@@ -553,14 +552,18 @@ impl Renderer {
             for bx in 0..blocks_x {
                 let sx = bx * packet::LANES_X;
                 let cols_here = (sample_cols - sx).min(packet::LANES_X);
+                // The packet's hits (a packet no bin reaches has none, and no rays).
                 let traced;
-                let rays = match &mut binned {
+                let rays = match &binned {
                     Some(blocks) => match &blocks[by * blocks_x + bx] {
                         Some((rays, closest)) => {
                             closest.write(&mut out);
                             Some(rays)
                         }
-                        None => None,
+                        None => {
+                            out = [Hit::MISS; packet::LANES];
+                            None
+                        }
                     },
                     None => {
                         traced = packet_of(bx, by);
@@ -568,29 +571,21 @@ impl Renderer {
                         Some(&traced)
                     }
                 };
-                let rays = match rays {
-                    Some(rays) if out.iter().any(|h| h.slot != u32::MAX) => rays,
-                    _ if whole => {
-                        for pb in (0..rows_here).step_by(s) {
-                            for pa in (0..cols_here).step_by(s) {
-                                write(((sy + pb) / s) * width + (sx + pa) / s, missed);
-                            }
+                if whole && out.iter().all(|h| h.slot == u32::MAX) {
+                    for pb in (0..rows_here).step_by(s) {
+                        for pa in (0..cols_here).step_by(s) {
+                            write(((sy + pb) / s) * width + (sx + pa) / s, missed);
                         }
-                        continue;
                     }
-                    _ => {
-                        out = [Hit::MISS; packet::LANES];
-                        &packet::Packet::empty(ctx.origin)
-                    }
-                };
+                    continue;
+                }
                 for b in 0..rows_here {
                     for a in 0..cols_here {
                         let lane = b * packet::LANES_X + a;
                         let h = &out[lane];
-                        values[lane] = if h.slot != u32::MAX {
-                            self.shade(ctx, h, rays.dir(lane))
-                        } else {
-                            background
+                        values[lane] = match rays {
+                            Some(rays) if h.slot != u32::MAX => self.shade(ctx, h, rays.dir(lane)),
+                            _ => background,
                         };
                     }
                 }

@@ -975,8 +975,8 @@ impl CsfFilter {
         } else {
             // Only a `detect` probability, and no maps: the rows may stop as soon as the
             // pooled maximum is certainly saturated (`SaturationWatch`).
-            let watch_pool = (!keep && settings.aggregator == Aggregator::Detect).then_some(&pool);
-            let mut watch = watch_pool.map(|p| SaturationWatch::new(p, w));
+            let mut watch = (!keep && settings.aggregator == Aggregator::Detect)
+                .then(|| SaturationWatch::new(&pool, w));
             saturated = self.filter_rows(
                 spectrum,
                 ws,

@@ -894,14 +894,31 @@ impl<'a> Projector<'a> {
         }
     }
 
+    /// The image plane.
+    pub(crate) fn screen(&self) -> &'a Screen {
+        self.screen
+    }
+
+    /// The image point `(x, y)` of `q` (relative to the origin) and its depth `q·forward`;
+    /// `None` for a point that is not finite or lies near or behind the eye plane.
+    #[inline(always)]
+    pub(crate) fn image(&self, q: DVec3) -> Option<(f64, f64, f64)> {
+        let (screen, (fx2, fy2)) = (self.screen, self.f2);
+        let c = q.dot(screen.forward);
+        if !q.is_finite() || c <= 1e-3 * q.length() {
+            return None;
+        }
+        Some((
+            q.dot(screen.right) * fx2 / c,
+            -q.dot(screen.up) * fy2 / c,
+            c,
+        ))
+    }
+
     /// The [`ScreenBounds`] of triangle `slot` of `r`.
     #[inline]
     pub(crate) fn bounds(&self, r: &Renderer, slot: u32) -> ScreenBounds {
-        let Self {
-            screen,
-            f2: (fx2, fy2),
-            g: (gx, gy),
-        } = *self;
+        let (screen, (gx, gy)) = (self.screen, self.g);
         let t = &r.rt[slot as usize];
         // As in `candidate` and `may_meet_triangle`, bit for bit.
         let (v, ulps, _, _) = triangle_box(t);
@@ -915,12 +932,9 @@ impl<'a> Projector<'a> {
         for p in p {
             let slack =
                 2.0 * (f64::from(FRUSTUM_MARGIN) * f64::from(p.abs().element_sum() + size) + pad);
-            let q = p.as_dvec3();
-            let c = q.dot(screen.forward);
-            if !q.is_finite() || c <= 1e-3 * q.length() {
+            let Some((sx, sy, c)) = self.image(p.as_dvec3()) else {
                 return ScreenBounds::ALL;
-            }
-            let (sx, sy) = (q.dot(screen.right) * fx2 / c, -q.dot(screen.up) * fy2 / c);
+            };
             let (mx, my) = (slack * gx / c + SCREEN_PAD, slack * gy / c + SCREEN_PAD);
             x = [x[0].min(sx - mx), x[1].max(sx + mx)];
             y = [y[0].min(sy - my), y[1].max(sy + my)];

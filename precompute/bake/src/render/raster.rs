@@ -94,9 +94,9 @@ const EDGE_PAD: f64 = 1e-2;
 const EDGES_FROM_BLOCKS: u32 = 3;
 
 impl Edges {
-    fn of(r: &Renderer, screen: &Screen, slot: u32) -> Option<Edges> {
+    fn of(r: &Renderer, projector: &Projector<'_>, slot: u32) -> Option<Edges> {
         let t = &r.rt[slot as usize];
-        let o = screen.origin.as_dvec3();
+        let o = projector.screen().origin.as_dvec3();
         let (v0, e1, e2) = (t.v0.as_dvec3(), t.e1.as_dvec3(), t.e2.as_dvec3());
         // obvhs: e1 = v0 − v1, e2 = v2 − v0.
         let v = [v0, v0 - e1, v0 + e2];
@@ -110,19 +110,11 @@ impl Edges {
         }
         let delta = 1e-6 + rounding;
         let centroid = (v[0] + v[1] + v[2]) / 3.0;
-        let (fx2, fy2) = (
-            1.0 / screen.right.length_squared(),
-            1.0 / screen.up.length_squared(),
-        );
         let mut q = [[0.0f64; 2]; 3];
         for (q, &p) in q.iter_mut().zip(&v) {
             // The corner where the other two barycentrics are −δ.
-            let p = p + (p - centroid) * (3.0 * delta) - o;
-            let z = p.dot(screen.forward);
-            if !p.is_finite() || z <= 1e-3 * p.length() {
-                return None;
-            }
-            *q = [p.dot(screen.right) * fx2 / z, -p.dot(screen.up) * fy2 / z];
+            let (x, y, _) = projector.image(p + (p - centroid) * (3.0 * delta) - o)?;
+            *q = [x, y];
         }
         let mut e = [[0.0f64; 3]; 3];
         for (k, e) in e.iter_mut().enumerate() {
@@ -176,14 +168,14 @@ impl Bins {
     /// Sorts every triangle of `r` into the bands of `grid` that its bounds on `screen` meet.
     pub(crate) fn new(r: &Renderer, screen: &Screen, grid: &Grid) -> Self {
         let s = grid.s;
-        let edge = |a: usize, b: usize| {
+        let farthest = |a: usize, b: usize| {
             (a as f64 - grid.half)
                 .abs()
                 .max((b as f64 - grid.half).abs())
         };
         let reach = (
-            edge(grid.x0, grid.x0 + grid.width),
-            edge(grid.y0, grid.y0 + grid.height),
+            farthest(grid.x0, grid.x0 + grid.width),
+            farthest(grid.y0, grid.y0 + grid.height),
         );
         let projector = Projector::new(screen, reach);
         let band_samples = grid.band_rows * s;
@@ -207,7 +199,7 @@ impl Bins {
             }
             let mut edge = NO_EDGES;
             if cols[1] / LANES_X as u32 >= cols[0] / LANES_X as u32 + EDGES_FROM_BLOCKS {
-                if let Some(e) = Edges::of(r, screen, slot) {
+                if let Some(e) = Edges::of(r, &projector, slot) {
                     edge = edges.len() as u32;
                     edges.push(e);
                 }
