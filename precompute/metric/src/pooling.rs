@@ -17,6 +17,8 @@
 //! `1.2e-3 · max u · exp(−G∗u)` (≤ 4.4e-4 where `max u ≤ 1`). Below σ = 2 px an exact truncated
 //! sampled Gaussian (radius ⌈5σ⌉) is used; σ = 0 disables pooling.
 
+use std::ops::Range;
+
 /// Deriche 1993, 4th order: `h(x) = (a0 cos(w0 x/σ) + a1 sin(w0 x/σ)) e^{−b0 x/σ}
 /// + (c0 cos(w1 x/σ) + c1 sin(w1 x/σ)) e^{−b1 x/σ}` for x ≥ 0.
 const DERICHE: [(f64, f64, f64, f64); 2] = [
@@ -425,7 +427,6 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
     let (p2, rest) = rest.split_at_mut(w);
     let q2 = &mut rest[..w];
     zero.fill(0.0);
-    let [s1, s2] = *sec;
     // Causal pass: y+[j] from x[j], x[j−1], y+[j−1] (p), y+[j−2] (q).
     for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
         v.fill(0.0);
@@ -438,17 +439,8 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
         } else {
             &zero[..w]
         };
-        let out = &mut dst[j * w..][..w];
-        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
-        for i in 0..w {
-            let n1 = s1.b0 * x[i] + s1.b1 * xm[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
-            let n2 = s2.b0 * x[i] + s2.b1 * xm[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
-            q1[i] = p1[i];
-            p1[i] = n1;
-            q2[i] = p2[i];
-            p2[i] = n2;
-            out[i] = n1 + n2;
-        }
+        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
+        causal_row(sec, [x, xm], &mut dst[j * w..][..w], state);
     }
     // Anti-causal pass: y−[j] from x[j+1], x[j+2], y−[j+1], y−[j+2]; added to the output.
     let mut max = 0.0f32;
@@ -467,16 +459,8 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
             &zero[..w]
         };
         let out = &mut dst[j * w..][..w];
-        let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
-        for i in 0..w {
-            let n1 = s1.c1 * x1[i] + s1.c2 * x2[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
-            let n2 = s2.c1 * x1[i] + s2.c2 * x2[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
-            q1[i] = p1[i];
-            p1[i] = n1;
-            q2[i] = p2[i];
-            p2[i] = n2;
-            out[i] += n1 + n2;
-        }
+        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
+        anticausal_row(sec, [x1, x2], out, state);
         if max_only {
             // The row's maximum while it is still in L1.
             max = max.max(row_max(out));
@@ -485,18 +469,133 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
     max
 }
 
-/// Out-of-place transpose of the `w × h` row-major `src` into `dst` (`h × w`), in 32×32 tiles.
-pub(crate) fn transpose<T: Copy>(src: &[T], dst: &mut [T], w: usize, h: usize) {
+/// One row of [`iir_columns`]' causal pass: `y+[j]` from `x[j]`, `x[j−1]` (`x`) and the two
+/// sections' last two outputs (`state`: p1, q1, p2, q2, updated), into `out`. A function of its
+/// own (inlined) so that its slices are distinct arguments: the compiler then knows they do not
+/// alias and vectorises the loop without run-time overlap checks.
+#[inline(always)]
+fn causal_row(sec: &[Section; 2], x: [&[f32]; 2], out: &mut [f32], state: [&mut [f32]; 4]) {
+    let [s1, s2] = *sec;
+    let [x, xm] = x;
+    let [p1, q1, p2, q2] = state;
+    let w = out.len();
+    let (x, xm) = (&x[..w], &xm[..w]);
+    let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
+    for i in 0..w {
+        let n1 = s1.b0 * x[i] + s1.b1 * xm[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+        let n2 = s2.b0 * x[i] + s2.b1 * xm[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+        q1[i] = p1[i];
+        p1[i] = n1;
+        q2[i] = p2[i];
+        p2[i] = n2;
+        out[i] = n1 + n2;
+    }
+}
+
+/// One row of [`iir_columns`]' anti-causal pass: `y−[j]` from `x[j+1]`, `x[j+2]` (`x`) and
+/// the sections' state, added to `out` ([`causal_row`]'s form, for the same reason).
+#[inline(always)]
+fn anticausal_row(sec: &[Section; 2], x: [&[f32]; 2], out: &mut [f32], state: [&mut [f32]; 4]) {
+    let [s1, s2] = *sec;
+    let [x1, x2] = x;
+    let [p1, q1, p2, q2] = state;
+    let w = out.len();
+    let (x1, x2) = (&x1[..w], &x2[..w]);
+    let (p1, q1, p2, q2) = (&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]);
+    for i in 0..w {
+        let n1 = s1.c1 * x1[i] + s1.c2 * x2[i] + s1.a1 * p1[i] + s1.a2 * q1[i];
+        let n2 = s2.c1 * x1[i] + s2.c2 * x2[i] + s2.a1 * p2[i] + s2.a2 * q2[i];
+        q1[i] = p1[i];
+        p1[i] = n1;
+        q2[i] = p2[i];
+        p2[i] = n2;
+        out[i] += n1 + n2;
+    }
+}
+
+/// Out-of-place transpose of the `w × h` row-major `src` into `dst` (`h × w`): 8 × 8 blocks in
+/// AVX registers where the CPU has AVX, the generic 32 × 32 tiles elsewhere and for the last
+/// columns and rows. Moves only, so both give the same bits.
+pub(crate) fn transpose(src: &[f32], dst: &mut [f32], w: usize, h: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, the target feature's only requirement.
+        unsafe { transpose_avx(src, dst, w, h) };
+        return;
+    }
+    transpose_tiles(src, dst, (w, h), 0..w, 0..h);
+}
+
+/// [`transpose`]'s generic loop over the columns `cols` and rows `rows` of `src`, in 32 × 32
+/// tiles.
+fn transpose_tiles(
+    src: &[f32],
+    dst: &mut [f32],
+    (w, h): (usize, usize),
+    cols: Range<usize>,
+    rows: Range<usize>,
+) {
     const T: usize = 32;
-    for jb in (0..h).step_by(T) {
-        for ib in (0..w).step_by(T) {
-            for j in jb..(jb + T).min(h) {
-                for i in ib..(ib + T).min(w) {
+    for jb in rows.clone().step_by(T) {
+        for ib in cols.clone().step_by(T) {
+            for j in jb..(jb + T).min(rows.end) {
+                for i in ib..(ib + T).min(cols.end) {
                     dst[i * h + j] = src[j * w + i];
                 }
             }
         }
     }
+}
+
+/// [`transpose`] with AVX: 8 × 8 blocks (the classic unpack / shuffle / lane-permute
+/// sequence), then the generic loop for the last columns and rows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn transpose_avx(src: &[f32], dst: &mut [f32], w: usize, h: usize) {
+    use std::arch::x86_64::*;
+    let (w8, h8) = (w / 8 * 8, h / 8 * 8);
+    // Every block reads src[(j + a)·w + i .. + 8] and writes dst[(i + b)·h + j .. + 8] for
+    // i + 8 ≤ w, j + 8 ≤ h: inside both slices, checked once here.
+    assert!(src.len() >= w * h && dst.len() >= w * h);
+    let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
+    for j in (0..h8).step_by(8) {
+        for i in (0..w8).step_by(8) {
+            // SAFETY: in bounds (asserted above); unaligned loads and stores.
+            unsafe {
+                let row = |a: usize| _mm256_loadu_ps(s.add((j + a) * w + i));
+                let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+                let (r4, r5, r6, r7) = (row(4), row(5), row(6), row(7));
+                let t0 = _mm256_unpacklo_ps(r0, r1);
+                let t1 = _mm256_unpackhi_ps(r0, r1);
+                let t2 = _mm256_unpacklo_ps(r2, r3);
+                let t3 = _mm256_unpackhi_ps(r2, r3);
+                let t4 = _mm256_unpacklo_ps(r4, r5);
+                let t5 = _mm256_unpackhi_ps(r4, r5);
+                let t6 = _mm256_unpacklo_ps(r6, r7);
+                let t7 = _mm256_unpackhi_ps(r6, r7);
+                let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+                let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+                let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+                let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+                let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+                let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+                let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+                let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+                let out = |b: usize, v: __m256| _mm256_storeu_ps(d.add((i + b) * h + j), v);
+                out(0, _mm256_permute2f128_ps::<0x20>(u0, u4));
+                out(1, _mm256_permute2f128_ps::<0x20>(u1, u5));
+                out(2, _mm256_permute2f128_ps::<0x20>(u2, u6));
+                out(3, _mm256_permute2f128_ps::<0x20>(u3, u7));
+                out(4, _mm256_permute2f128_ps::<0x31>(u0, u4));
+                out(5, _mm256_permute2f128_ps::<0x31>(u1, u5));
+                out(6, _mm256_permute2f128_ps::<0x31>(u2, u6));
+                out(7, _mm256_permute2f128_ps::<0x31>(u3, u7));
+            }
+        }
+    }
+    // The columns right of the blocks (all rows), then the rows below them.
+    transpose_tiles(src, dst, (w, h), w8..w, 0..h);
+    transpose_tiles(src, dst, (w, h), 0..w8, h8..h);
 }
 
 /// Second-order sections of Deriche's 4th-order Gaussian at σ pixels, normalised to DC gain 1.
@@ -611,6 +710,32 @@ mod tests {
                     assert!(results[0] == results[1], "{w} × {h}, σ {sigma}, {max_only}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_transpose_is_the_definition() {
+        // Sizes below, at and past the 8 × 8 blocks, with both remainders.
+        let mut next = rng(5);
+        for (w, h) in [(1, 1), (3, 8), (8, 8), (9, 17), (64, 40), (203, 117)] {
+            let src: Vec<f32> = (0..w * h).map(|_| next()).collect();
+            let mut dst = vec![f32::NAN; w * h];
+            transpose(&src, &mut dst, w, h);
+            for j in 0..h {
+                for i in 0..w {
+                    assert_eq!(
+                        dst[i * h + j].to_bits(),
+                        src[j * w + i].to_bits(),
+                        "{w} × {h}"
+                    );
+                }
+            }
+            let mut generic = vec![f32::NAN; w * h];
+            transpose_tiles(&src, &mut generic, (w, h), 0..w, 0..h);
+            assert!(generic
+                .iter()
+                .zip(&dst)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
         }
     }
 
