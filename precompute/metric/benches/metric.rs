@@ -53,6 +53,11 @@ fn bench(c: &mut Criterion) {
         let plan = SignalPlan::for_viewings(n, n, &viewings).expect("plan");
         let mut ws = plan.workspace();
         let mut spectrum = plan.zero_spectrum();
+        // The spectrum every cell below filters: computed here, not only inside the forward
+        // benchmark, which a filter on the benchmark names may skip (the cells then timed an
+        // all-zero spectrum).
+        plan.forward_into(&contrast, &mut spectrum, &mut ws)
+            .expect("fwd");
         let label = format!("{n}² (padded {}²)", plan.padded_width());
         c.bench_function(&format!("metric/forward {label}"), |b| {
             b.iter(|| {

@@ -39,6 +39,13 @@ pub const SATURATED: f64 = 45.0;
 /// rounding (the sections' few ulps per step over the kernel's memory, ≈ 1e-5), rounded up.
 const IIR_BOUND: f64 = 2e-3;
 
+/// The relative loss `g²/(2σ²)` allowed between the rows that [`GaussianPool::max_pooled`]
+/// filters first (15 %: a gap of 0.55 σ, 5 rows at σ = 9.4 px, 31 at 57 px); only the rows
+/// next to those within this loss of the largest are filtered after them. Measured on the
+/// benchmark's cells (docs/benchmarks/metric.md): 5 % filters more rows first, 30 % more rows
+/// after, both slower.
+const SAMPLED_LOSS: f64 = 0.15;
+
 /// One second-order section: causal `y[n] = b0 x[n] + b1 x[n−1] + a1 y[n−1] + a2 y[n−2]`,
 /// anti-causal `y[n] = c1 x[n+1] + c2 x[n+2] + a1 y[n+1] + a2 y[n+2]`.
 #[derive(Clone, Copy, Debug)]
@@ -134,6 +141,10 @@ pub struct PoolScratch {
     a: Vec<f32>,
     b: Vec<f32>,
     rows: Vec<f32>,
+    /// [`GaussianPool::max_sampled`]'s rows filtered first, their maxima, the rows between.
+    list: Vec<usize>,
+    maxima: Vec<f32>,
+    between: Vec<usize>,
 }
 
 impl GaussianPool {
@@ -167,28 +178,113 @@ impl GaussianPool {
         if let Kind::Identity = self.kind {
             return u.iter().copied().fold(0.0, f32::max);
         }
-        if let Kind::Iir(sec) = &self.kind {
-            // Columns into `a`, then its rows in strips of STRIP rows: each strip transposed
-            // (so its rows are columns again), filtered keeping only the running maximum. Each
-            // column's recursion is the same arithmetic whatever the strip, so the maximum is
-            // bit-identical to one transpose of the whole image, without a second image.
-            s.a.resize(w * h, 0.0);
-            s.rows.resize(5 * w.max(h), 0.0);
-            iir_columns(u, &mut s.a, w, h, sec, &mut s.rows, false);
-            let strip = STRIP.min(h);
-            s.b.resize(2 * strip * w, 0.0);
-            let (src, dst) = s.b.split_at_mut(strip * w);
-            let mut max = 0.0f32;
-            for j0 in (0..h).step_by(strip) {
-                let rows = strip.min(h - j0);
-                let (src, dst) = (&mut src[..rows * w], &mut dst[..rows * w]);
-                transpose(&s.a[j0 * w..(j0 + rows) * w], src, w, rows);
-                max = max.max(iir_columns(src, dst, rows, w, sec, &mut s.rows, true));
-            }
-            return max;
+        if let Kind::Iir(_) = &self.kind {
+            return self.max_sampled(u, w, h, s, self.row_step());
         }
         self.run(u, w, h, s);
         s.a.iter().copied().fold(0.0, f32::max)
+    }
+
+    /// Rows between the rows [`GaussianPool::max_sampled`] filters first: the gap `g` whose
+    /// bound `g²/(2σ²)` is [`SAMPLED_LOSS`] (1 for σ below 1.9 px: every row).
+    fn row_step(&self) -> usize {
+        ((2.0 * SAMPLED_LOSS).sqrt() * self.sigma).floor().max(1.0) as usize
+    }
+
+    /// [`GaussianPool::max_pooled`] for the recursion: columns (all of them) into `s.a`, then
+    /// the row filter on every `step`-th row and the last, and only then on the rows between
+    /// two of those rows that may hold the maximum. The result is bit-identical to filtering
+    /// every row: each row's recursion is the same arithmetic whichever rows are filtered with
+    /// it, and the rows skipped provably hold no larger value.
+    ///
+    /// The bound. Let `f = G_σ ∗ u` be the exact pooled map, continued between pixels, `f̃` the
+    /// recursion's (`|f̃ − f| ≤ E = IIR_BOUND·max u`, the module's error bound), and `F` its
+    /// largest value, at pixel `(x, y)` between the filtered rows `a < y < b` (`b − a ≤ g`).
+    /// Along any line a Gaussian's second derivative is at least `−G/σ²`, and `u ≥ 0`, so
+    /// `f'' ≥ −f/σ² ≥ −F_c/σ²` on the column `x`, with `F_c` the continuous maximum of `f`.
+    /// On the side of `y` where `f` does not decrease, the filtered row `r ∈ {a, b}` then has
+    /// `f(x, r) ≥ f(x, y) − F_c·g²/(2σ²)`. At the continuous maximum the gradient is zero and a
+    /// pixel lies within `√2/2`, so `F_c ≤ (F + E)/(1 − 1/(4σ²))`. With
+    /// `ε = g²/(2σ²)/(1 − 1/(4σ²))`: row `r`'s largest `f̃` is at least
+    /// `F·(1 − ε) − E·(2 + ε) ≥ M·(1 − ε) − E·(2 + ε) = T`, `M` being the largest value on the
+    /// filtered rows. So the rows between two filtered rows that both stay below `T` cannot
+    /// hold `F`; all the others are filtered.
+    fn max_sampled(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch, step: usize) -> f32 {
+        let Kind::Iir(sec) = &self.kind else {
+            return self.max_pooled(u, w, h, s);
+        };
+        s.a.resize(w * h, 0.0);
+        s.rows.resize(5 * w.max(h), 0.0);
+        iir_columns(u, &mut s.a, w, h, sec, &mut s.rows, None);
+        let mut list = std::mem::take(&mut s.list);
+        let mut maxima = std::mem::take(&mut s.maxima);
+        list.clear();
+        if step <= 1 || h <= 2 * step {
+            list.extend(0..h);
+        } else {
+            list.extend((0..h).step_by(step));
+            if list.last() != Some(&(h - 1)) {
+                list.push(h - 1);
+            }
+        }
+        self.rows_max(w, h, &list, &mut maxima, s);
+        let mut max = maxima.iter().copied().fold(0.0f32, f32::max);
+        if list.len() < h {
+            let umax = f64::from(u.chunks_exact(w).map(row_max).fold(0.0, f32::max));
+            let (sigma, gap) = (self.sigma, step as f64);
+            let eps = gap * gap / (2.0 * sigma * sigma) / (1.0 - 1.0 / (4.0 * sigma * sigma));
+            let e = IIR_BOUND * umax;
+            let t = f64::from(max) * (1.0 - eps) - e * (2.0 + eps);
+            let mut between = std::mem::take(&mut s.between);
+            between.clear();
+            for (k, pair) in list.windows(2).enumerate() {
+                if f64::from(maxima[k]) >= t || f64::from(maxima[k + 1]) >= t {
+                    between.extend(pair[0] + 1..pair[1]);
+                }
+            }
+            self.rows_max(w, h, &between, &mut maxima, s);
+            max = maxima.iter().copied().fold(max, f32::max);
+            s.between = between;
+        }
+        s.list = list;
+        s.maxima = maxima;
+        max
+    }
+
+    /// The largest value of each row `rows[k]` of the row-filtered `s.a` (`w × h`, the column
+    /// pass's result) into `maxima[k]`: the rows in strips of up to [`STRIP`], each transposed
+    /// (so its rows are columns again) and filtered keeping only each column's maximum.
+    fn rows_max(
+        &self,
+        w: usize,
+        h: usize,
+        rows: &[usize],
+        maxima: &mut Vec<f32>,
+        s: &mut PoolScratch,
+    ) {
+        maxima.clear();
+        let Kind::Iir(sec) = &self.kind else {
+            return;
+        };
+        let strip = STRIP.min(h);
+        s.b.resize(2 * strip * w, 0.0);
+        let (src, dst) = s.b.split_at_mut(strip * w);
+        for chunk in rows.chunks(strip) {
+            let n = chunk.len();
+            let (src, dst) = (&mut src[..n * w], &mut dst[..n * w]);
+            if chunk[n - 1] - chunk[0] == n - 1 {
+                let j0 = chunk[0];
+                transpose(&s.a[j0 * w..(j0 + n) * w], src, w, n);
+            } else {
+                for (k, &j) in chunk.iter().enumerate() {
+                    dst[k * w..(k + 1) * w].copy_from_slice(&s.a[j * w..(j + 1) * w]);
+                }
+                transpose(dst, src, w, n);
+            }
+            let at = maxima.len();
+            maxima.resize(at + n, f32::NEG_INFINITY);
+            iir_columns(src, dst, n, w, sec, &mut s.rows, Some(&mut maxima[at..]));
+        }
     }
 
     /// Whether [`GaussianPool::max_pooled`] of `u` (non-negative exponents, `w × h`) is
@@ -316,7 +412,7 @@ impl GaussianPool {
                 }
             }
             Kind::Iir(sec) => {
-                iir_columns(src, dst, w, h, sec, rows, false);
+                iir_columns(src, dst, w, h, sec, rows, None);
             }
         }
     }
@@ -367,8 +463,8 @@ fn window_sum(u: &[f32], w: usize, h: usize, (x0, y0): (usize, usize), g: &[f64]
 }
 
 /// Filters every column of the `w × h` image `src` into `dst` (rows vectorised across the
-/// row); with `max_only` also returns the maximum of the result, taken row by row while each
-/// row is in cache (otherwise 0).
+/// row); with `lane_max` (one value per column, initially −∞) keeps each column's maximum
+/// there instead of the result (`dst` is then scratch) and returns the largest (otherwise 0).
 ///
 /// Compiled twice: for the build's target and, on x86-64, for AVX2, which runs where the CPU
 /// has it (8 lanes instead of SSE2's 4). Both do the same additions and multiplications in the
@@ -381,7 +477,7 @@ fn iir_columns(
     h: usize,
     sec: &[Section; 2],
     rows: &mut [f32],
-    max_only: bool,
+    lane_max: Option<&mut [f32]>,
 ) -> f32 {
     let pass = IirPass {
         src,
@@ -389,7 +485,7 @@ fn iir_columns(
         size: (w, h),
         sec,
         rows,
-        max_only,
+        lane_max,
     };
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -406,7 +502,7 @@ struct IirPass<'a> {
     size: (usize, usize),
     sec: &'a [Section; 2],
     rows: &'a mut [f32],
-    max_only: bool,
+    lane_max: Option<&'a mut [f32]>,
 }
 
 /// [`iir_columns`] compiled for CPUs with AVX2.
@@ -420,7 +516,7 @@ fn iir_columns_avx2(pass: IirPass<'_>) -> f32 {
 #[inline(always)]
 fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
     let (src, dst, (w, h)) = (pass.src, pass.dst, pass.size);
-    let (sec, rows, max_only) = (pass.sec, pass.rows, pass.max_only);
+    let (sec, rows, mut lane_max) = (pass.sec, pass.rows, pass.lane_max);
     let (zero, rest) = rows.split_at_mut(w);
     let (p1, rest) = rest.split_at_mut(w);
     let (q1, rest) = rest.split_at_mut(w);
@@ -461,10 +557,15 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
         let out = &mut dst[j * w..][..w];
         let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
         anticausal_row(sec, [x1, x2], out, state);
-        if max_only {
-            // The row's maximum while it is still in L1.
-            max = max.max(row_max(out));
+        if let Some(m) = lane_max.as_deref_mut() {
+            // Each column's maximum while the row is still in L1.
+            for (m, &v) in m[..w].iter_mut().zip(out.iter()) {
+                *m = if v > *m { v } else { *m };
+            }
         }
+    }
+    if let Some(m) = lane_max {
+        max = m[..w].iter().copied().fold(max, f32::max);
     }
     max
 }
@@ -690,13 +791,14 @@ mod tests {
                     let mut results = Vec::new();
                     for avx2 in [false, true] {
                         let mut out = vec![0.0f32; w * h];
+                        let mut lanes = vec![f32::NEG_INFINITY; w];
                         let pass = IirPass {
                             src: &u,
                             dst: &mut out,
                             size: (w, h),
                             sec: &sec,
                             rows: &mut rows,
-                            max_only,
+                            lane_max: max_only.then_some(&mut lanes[..]),
                         };
                         let max = if avx2 {
                             // SAFETY: the CPU has AVX2 (checked above).
@@ -704,7 +806,8 @@ mod tests {
                         } else {
                             iir_columns_portable(pass)
                         };
-                        let bits: Vec<u32> = out.iter().map(|v| v.to_bits()).collect();
+                        let bits: Vec<u32> =
+                            out.iter().chain(&lanes).map(|v| v.to_bits()).collect();
                         results.push((max.to_bits(), bits));
                     }
                     assert!(results[0] == results[1], "{w} × {h}, σ {sigma}, {max_only}");
@@ -736,6 +839,76 @@ mod tests {
                 .iter()
                 .zip(&dst)
                 .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn the_rows_skipped_never_hold_the_maximum() {
+        // max_pooled filters every few rows first, then only the rows that may hold the
+        // maximum: bit-identical to filtering every row, on images built to defeat the bound
+        // (isolated peaks between filtered rows, ridges across and along the rows, plateaus,
+        // a peak far above a broad background) and for gaps up to 1.5 σ.
+        let mut next = rng(29);
+        let (w, h) = (97, 131);
+        let mut images: Vec<(String, Vec<f32>)> = Vec::new();
+        for peaks in [1usize, 3, 40] {
+            let mut u = vec![0.0f32; w * h];
+            for _ in 0..peaks {
+                let at = (next() * (w * h) as f32) as usize % (w * h);
+                u[at] = 1.0 + 100.0 * next();
+            }
+            images.push((format!("{peaks} peaks"), u));
+        }
+        for slope in [0.0f32, 0.3, 7.0] {
+            let u = (0..w * h)
+                .map(|k| {
+                    let (x, y) = ((k % w) as f32, (k / w) as f32);
+                    let d = (y - slope * x - 40.0).abs();
+                    if d < 2.0 {
+                        3.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            images.push((format!("ridge {slope}"), u));
+        }
+        let plateau = (0..w * h)
+            .map(|k| if (k / w) % 50 < 30 { 2.0 } else { 0.0 })
+            .collect();
+        images.push(("plateau".into(), plateau));
+        let spiky = (0..w * h)
+            .map(|k| {
+                if k == w * 64 + 40 {
+                    500.0
+                } else {
+                    0.2 + 0.1 * next()
+                }
+            })
+            .collect();
+        images.push(("spike on noise".into(), spiky));
+        images.push(("noise".into(), (0..w * h).map(|_| next()).collect()));
+        for sigma in [2.5, 6.0, 9.5, 20.0, 57.0] {
+            let pool = GaussianPool::new(sigma);
+            let mut s = PoolScratch::default();
+            for (name, u) in &images {
+                let every = pool.max_sampled(u, w, h, &mut s, 1);
+                let gaps = [pool.row_step(), 2, 3, 5, (1.5 * sigma) as usize];
+                for step in gaps {
+                    let got = pool.max_sampled(u, w, h, &mut s, step);
+                    assert_eq!(
+                        got.to_bits(),
+                        every.to_bits(),
+                        "{name}, σ {sigma}, gap {step}"
+                    );
+                }
+                assert_eq!(pool.max_pooled(u, w, h, &mut s).to_bits(), every.to_bits());
+                // Against the pooled image itself.
+                let mut out = vec![0.0f32; w * h];
+                pool.pool(u, w, h, &mut s, &mut out);
+                let full = out.iter().copied().fold(0.0f32, f32::max);
+                assert_eq!(full.to_bits(), every.to_bits(), "{name}, σ {sigma}");
+            }
         }
     }
 
