@@ -1,6 +1,6 @@
 //! Benchmarks of the perceptual metric (issue 3): the forward transform of a faceting signal and
-//! one (light, observer distance) cell (CSF multiply + inverse FFT + psychometric + all
-//! aggregators incl. `detect` pooling), at 512² and 1024², padded for the bake's default
+//! one (light, observer distance) cell as the bake evaluates it (`CsfFilter::probability`: CSF
+//! multiply + inverse FFT + psychometric function + the aggregator, `detect` pooling by default), at 512² and 1024², padded for the bake's default
 //! observer distances (up to 3 m: 95 px per side → 720² and 1215²). Run:
 //! `cargo bench -p facetlod-metric --bench metric -- --measurement-time 3 --warm-up-time 1`.
 
@@ -73,8 +73,7 @@ fn bench(c: &mut Criterion) {
         };
         c.bench_function(&format!("metric/cell d=3 m {label}"), |b| {
             b.iter(|| {
-                far.evaluate(black_box(&spectrum), &footprint, None, &detect, &mut ws)
-                    .map(|cell| cell.probability())
+                far.probability(black_box(&spectrum), &footprint, None, &detect, &mut ws)
                     .expect("cell")
             })
         });
@@ -88,8 +87,7 @@ fn bench(c: &mut Criterion) {
                             ..settings
                         };
                         filter
-                            .evaluate(black_box(&spectrum), &footprint, None, &one, &mut ws)
-                            .map(|cell| cell.probability())
+                            .probability(black_box(&spectrum), &footprint, None, &one, &mut ws)
                             .expect("cell")
                     })
                 },
@@ -102,8 +100,11 @@ fn bench(c: &mut Criterion) {
                     .expect("filter");
             })
         });
-        let u: Vec<f32> = ws
-            .filtered_contrast()
+        // The d = 0.5 m cell's exponents, computed here (not left by a benchmark that a name
+        // filter may skip).
+        let u: Vec<f32> = filter
+            .filter(&spectrum, &mut ws)
+            .expect("filter")
             .iter()
             .map(|c| c.abs().powf(3.5))
             .collect();
@@ -152,14 +153,13 @@ fn bench(c: &mut Criterion) {
                 c.bench_function(&format!("metric/cell masked {name} d=0.5 m {label}"), |b| {
                     b.iter(|| {
                         filter
-                            .evaluate(
+                            .probability(
                                 black_box(&spectrum),
                                 &footprint,
                                 Some(&map),
                                 &masked,
                                 &mut ws,
                             )
-                            .map(|cell| cell.probability())
                             .expect("cell")
                     })
                 });

@@ -33,7 +33,7 @@ use super::contrast::check_image;
 use super::csf::{Csf, CsfParams};
 use super::masking::MaskingMap;
 use super::pooling::PoolScratch;
-use super::pooling::{GaussianPool, SaturationWatch};
+use super::pooling::{GaussianPool, Peak, SaturationWatch};
 use super::viewing::Viewing;
 use super::{psychometric, Aggregator, Footprint, MetricError, MetricSettings, Probabilities};
 use crate::image::Image;
@@ -898,6 +898,8 @@ pub struct Cell<'a> {
     ws: &'a mut Workspace,
     /// The rows stopped early: the pooled maximum is certainly saturated (`detect` is 1.0).
     saturated: bool,
+    /// The largest exponent and its place, where the rows were watched (`detect`).
+    peak: Option<Peak>,
 }
 
 impl CsfFilter {
@@ -914,6 +916,40 @@ impl CsfFilter {
         ws: &'a mut Workspace,
     ) -> Result<Cell<'a>, MetricError> {
         self.evaluate_keeping(spectrum, footprint, masking, settings, ws, true)
+    }
+
+    /// The cell's probability of visibility under the settings' aggregator: what
+    /// [`CsfFilter::evaluate`] then [`Cell::probability`] give (the same bits), without keeping
+    /// the filtered contrast, so that a `detect` cell may stop its rows as soon as the pooled
+    /// maximum is certainly saturated. The bake's path.
+    ///
+    /// ```
+    /// use facetlod_metric::{Footprint, CsfFilter, MetricSettings, SignalPlan, Viewing};
+    /// use facetlod_metric::image::Image;
+    /// let viewing = Viewing::new(0.5, 100.0);
+    /// let plan = SignalPlan::for_viewings(64, 64, [&viewing]).unwrap();
+    /// let filter = CsfFilter::new(&plan, &viewing).unwrap();
+    /// let mut ws = plan.workspace();
+    /// // A faceting signal: a bar of 0.5 contrast (about 12 times threshold after the CSF).
+    /// let bar = (0..64 * 64).map(|i| if (28..36).contains(&(i % 64)) { 0.5 } else { 0.0 });
+    /// let signal = Image::from_vec(64, 64, bar.collect()).unwrap();
+    /// let spectrum = plan.forward(&signal, &mut ws).unwrap();
+    /// let footprint = Footprint::full(64, 64);
+    /// let p = filter
+    ///     .probability(&spectrum, &footprint, None, &MetricSettings::default(), &mut ws)
+    ///     .unwrap();
+    /// assert!(p > 0.99);
+    /// ```
+    pub fn probability(
+        &self,
+        spectrum: &Spectrum,
+        footprint: &Footprint,
+        masking: Option<&MaskingMap>,
+        settings: &MetricSettings,
+        ws: &mut Workspace,
+    ) -> Result<f64, MetricError> {
+        self.evaluate_keeping(spectrum, footprint, masking, settings, ws, false)
+            .map(Cell::probability)
     }
 
     /// [`CsfFilter::evaluate`]; `keep` false leaves no filtered contrast in the workspace
@@ -950,6 +986,7 @@ impl CsfFilter {
         let (alpha, beta) = (settings.alpha as f32, settings.beta as f32);
         let pool = GaussianPool::new(settings.pooling_sigma_deg * self.pixels_per_degree());
         let mut saturated = false;
+        let mut peak = None;
         if let Some(bank) = masking.and_then(MaskingMap::bank) {
             // Per channel: u += (|t_k|·f_k/α)^β (the `channels` module), then c is shown as the
             // single contrast of the same summed exponent, α·u^(1/β).
@@ -973,10 +1010,12 @@ impl CsfFilter {
                 }
             }
         } else {
-            // Only a `detect` probability, and no maps: the rows may stop as soon as the
-            // pooled maximum is certainly saturated (`SaturationWatch`).
-            let mut watch = (!keep && settings.aggregator == Aggregator::Detect)
-                .then(|| SaturationWatch::new(&pool, w));
+            // `detect`: the watch keeps the largest exponent of the rows as they come (for the
+            // saturation bound and the pooling's row choice, without another pass over the
+            // image); with no maps to keep, the rows may stop as soon as the pooled maximum is
+            // certainly saturated.
+            let mut watch =
+                (settings.aggregator == Aggregator::Detect).then(|| SaturationWatch::new(&pool, w));
             saturated = self.filter_rows(
                 spectrum,
                 ws,
@@ -989,8 +1028,11 @@ impl CsfFilter {
                     }
                     psychometric::exponents(c, alpha, beta, u);
                 },
-                |u| watch.as_mut().is_some_and(|watch| watch.saturated(u)),
+                |u| !keep && watch.as_mut().is_some_and(|watch| watch.saturated(u)),
             )?;
+            if !saturated {
+                peak = watch.as_mut().and_then(|watch| watch.peak(&ws.u));
+            }
         }
         Ok(Cell {
             footprint,
@@ -1000,6 +1042,7 @@ impl CsfFilter {
             height: h,
             ws,
             saturated,
+            peak,
         })
     }
 }
@@ -1017,13 +1060,23 @@ impl Cell<'_> {
             height,
             ws,
             saturated,
+            peak,
         } = self;
         if aggregator == Aggregator::Detect {
             // A pooled maximum certainly past saturation gives exactly 1.0 below.
-            if saturated || pool.saturates(&ws.u, width, height) {
+            let (u, (w, h)) = (&ws.u, (width, height));
+            if saturated
+                || peak.map_or_else(
+                    || pool.saturates(u, w, h),
+                    |peak| pool.saturates_at(u, w, h, peak),
+                )
+            {
                 return 1.0;
             }
-            let pooled_max = pool.max_pooled(&ws.u, width, height, &mut ws.pool);
+            let pooled_max = match peak {
+                Some(peak) => pool.max_pooled_peak(u, w, h, &mut ws.pool, peak),
+                None => pool.max_pooled(u, w, h, &mut ws.pool),
+            };
             -(-f64::from(pooled_max).max(0.0)).exp_m1()
         } else {
             aggregate_one(&ws.u, footprint, aggregator)

@@ -72,6 +72,10 @@ pub struct GaussianPool {
     kind: Kind,
 }
 
+/// Lanes of the widest vectors the recursion runs on (AVX: 8 × f32): the strips of the
+/// second pass are padded to a multiple.
+const PAD: usize = 8;
+
 /// Rows of the image per strip of [`GaussianPool::max_pooled`]'s second pass: 64 rows of a
 /// 1280-pixel window are 320 KiB per buffer.
 const STRIP: usize = 64;
@@ -105,12 +109,22 @@ impl<'p> SaturationWatch<'p> {
         }
     }
 
-    /// Whether the pooled maximum of the image whose first `u.len() / w` rows are `u` is
-    /// certainly at least [`SATURATED`] (rows not yet seen are scanned first).
-    pub(crate) fn saturated(&mut self, u: &[f32]) -> bool {
+    /// The largest `u` of the image whose rows are `u` and its first place `(x, y)` (rows not
+    /// yet seen are scanned first): what [`GaussianPool::saturates`] and
+    /// [`GaussianPool::max_pooled`] would scan the image for. `None` for an empty image.
+    pub(crate) fn peak(&mut self, u: &[f32]) -> Option<Peak> {
+        self.scan(u);
+        (self.seen > 0).then_some(Peak {
+            umax: self.umax,
+            at: self.at,
+        })
+    }
+
+    /// Takes the rows of `u` not seen yet into the running maximum.
+    fn scan(&mut self, u: &[f32]) {
         let w = self.w;
         if w == 0 {
-            return false;
+            return;
         }
         let rows = u.len() / w;
         for j in self.seen..rows {
@@ -122,6 +136,17 @@ impl<'p> SaturationWatch<'p> {
             }
         }
         self.seen = self.seen.max(rows);
+    }
+
+    /// Whether the pooled maximum of the image whose first `u.len() / w` rows are `u` is
+    /// certainly at least [`SATURATED`] (rows not yet seen are scanned first).
+    pub(crate) fn saturated(&mut self, u: &[f32]) -> bool {
+        let w = self.w;
+        if w == 0 {
+            return false;
+        }
+        self.scan(u);
+        let rows = self.seen;
         let umax = f64::from(self.umax);
         if !(umax >= SATURATED && umax.is_finite())
             || self.tested == Some(self.at)
@@ -133,6 +158,14 @@ impl<'p> SaturationWatch<'p> {
         self.pool
             .window_saturates(&u[..rows * w], w, rows, self.at, umax, 1.0)
     }
+}
+
+/// The largest exponent of an image and its first place `(x, y)` in row-major order (NaNs
+/// ignored; −∞ at (0, 0) for an image of NaNs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Peak {
+    pub(crate) umax: f32,
+    pub(crate) at: (usize, usize),
 }
 
 /// Per-thread buffers for [`GaussianPool`].
@@ -179,10 +212,26 @@ impl GaussianPool {
             return u.iter().copied().fold(0.0, f32::max);
         }
         if let Kind::Iir(_) = &self.kind {
-            return self.max_sampled(u, w, h, s, self.row_step());
+            return self.max_sampled(u, w, h, s, self.row_step(), None);
         }
         self.run(u, w, h, s);
         s.a.iter().copied().fold(0.0, f32::max)
+    }
+
+    /// [`GaussianPool::max_pooled`] with the image's largest value already known (the
+    /// [`SaturationWatch`]'s [`Peak`]); the same bits.
+    pub(crate) fn max_pooled_peak(
+        &self,
+        u: &[f32],
+        w: usize,
+        h: usize,
+        s: &mut PoolScratch,
+        peak: Peak,
+    ) -> f32 {
+        if let Kind::Iir(_) = &self.kind {
+            return self.max_sampled(u, w, h, s, self.row_step(), Some(peak.umax));
+        }
+        self.max_pooled(u, w, h, s)
     }
 
     /// Rows between the rows [`GaussianPool::max_sampled`] filters first: the gap `g` whose
@@ -209,12 +258,20 @@ impl GaussianPool {
     /// `F·(1 − ε) − E·(2 + ε) ≥ M·(1 − ε) − E·(2 + ε) = T`, `M` being the largest value on the
     /// filtered rows. So the rows between two filtered rows that both stay below `T` cannot
     /// hold `F`; all the others are filtered.
-    fn max_sampled(&self, u: &[f32], w: usize, h: usize, s: &mut PoolScratch, step: usize) -> f32 {
+    fn max_sampled(
+        &self,
+        u: &[f32],
+        w: usize,
+        h: usize,
+        s: &mut PoolScratch,
+        step: usize,
+        umax: Option<f32>,
+    ) -> f32 {
         let Kind::Iir(sec) = &self.kind else {
             return self.max_pooled(u, w, h, s);
         };
         s.a.resize(w * h, 0.0);
-        s.rows.resize(5 * w.max(h), 0.0);
+        s.rows.resize(5 * w.max(h.next_multiple_of(PAD)), 0.0);
         iir_columns(u, &mut s.a, w, h, sec, &mut s.rows, None);
         let mut list = std::mem::take(&mut s.list);
         let mut maxima = std::mem::take(&mut s.maxima);
@@ -230,7 +287,8 @@ impl GaussianPool {
         self.rows_max(w, h, &list, &mut maxima, s);
         let mut max = maxima.iter().copied().fold(0.0f32, f32::max);
         if list.len() < h {
-            let umax = f64::from(u.chunks_exact(w).map(row_max).fold(0.0, f32::max));
+            let umax = umax.unwrap_or_else(|| u.chunks_exact(w).map(row_max).fold(0.0, f32::max));
+            let umax = f64::from(umax.max(0.0));
             let (sigma, gap) = (self.sigma, step as f64);
             let eps = gap * gap / (2.0 * sigma * sigma) / (1.0 - 1.0 / (4.0 * sigma * sigma));
             let e = IIR_BOUND * umax;
@@ -266,24 +324,30 @@ impl GaussianPool {
         let Kind::Iir(sec) = &self.kind else {
             return;
         };
+        // Strips a whole number of vectors wide (zero rows added), so that no lane of the
+        // recursion runs in a scalar remainder loop.
         let strip = STRIP.min(h);
-        s.b.resize(2 * strip * w, 0.0);
-        let (src, dst) = s.b.split_at_mut(strip * w);
+        let cap = strip.next_multiple_of(PAD);
+        s.b.resize(2 * cap * w, 0.0);
+        let (src, dst) = s.b.split_at_mut(cap * w);
         for chunk in rows.chunks(strip) {
             let n = chunk.len();
-            let (src, dst) = (&mut src[..n * w], &mut dst[..n * w]);
-            if chunk[n - 1] - chunk[0] == n - 1 {
+            let m = n.next_multiple_of(PAD);
+            let (src, dst) = (&mut src[..m * w], &mut dst[..m * w]);
+            if n == m && chunk[n - 1] - chunk[0] == n - 1 {
                 let j0 = chunk[0];
                 transpose(&s.a[j0 * w..(j0 + n) * w], src, w, n);
             } else {
                 for (k, &j) in chunk.iter().enumerate() {
                     dst[k * w..(k + 1) * w].copy_from_slice(&s.a[j * w..(j + 1) * w]);
                 }
-                transpose(dst, src, w, n);
+                dst[n * w..].fill(0.0);
+                transpose(dst, src, w, m);
             }
             let at = maxima.len();
-            maxima.resize(at + n, f32::NEG_INFINITY);
-            iir_columns(src, dst, n, w, sec, &mut s.rows, Some(&mut maxima[at..]));
+            maxima.resize(at + m, f32::NEG_INFINITY);
+            iir_columns(src, dst, m, w, sec, &mut s.rows, Some(&mut maxima[at..]));
+            maxima.truncate(at + n);
         }
     }
 
@@ -298,28 +362,21 @@ impl GaussianPool {
         if w == 0 || h == 0 || u.len() != w * h {
             return false;
         }
-        // The first largest u: the row holding it (a vectorised maximum per row), then its
-        // place in that row.
-        let (mut umax, mut row) = (f32::NEG_INFINITY, 0usize);
-        for (j, r) in u.chunks_exact(w).enumerate() {
-            let m = row_max(r);
-            if m > umax {
-                (umax, row) = (m, j);
-            }
-        }
-        let at = row * w
-            + u[row * w..(row + 1) * w]
-                .iter()
-                .position(|&v| v == umax)
-                .unwrap_or(0);
-        let umax = f64::from(umax);
-        if !(umax >= SATURATED && umax.is_finite()) {
+        let mut watch = SaturationWatch::new(self, w);
+        watch
+            .peak(u)
+            .is_some_and(|peak| self.saturates_at(u, w, h, peak))
+    }
+
+    /// [`GaussianPool::saturates`] with the image's [`Peak`] already known.
+    pub(crate) fn saturates_at(&self, u: &[f32], w: usize, h: usize, peak: Peak) -> bool {
+        let umax = f64::from(peak.umax);
+        if !(umax >= SATURATED && umax.is_finite()) || u.len() != w * h {
             return false;
         }
-        let (x0, y0) = (at % w, at / w);
         [1.0, 4.0]
             .into_iter()
-            .any(|reach| self.window_saturates(u, w, h, (x0, y0), umax, reach))
+            .any(|reach| self.window_saturates(u, w, h, peak.at, umax, reach))
     }
 
     /// The half width of [`GaussianPool::window_saturates`]' window of `reach` σ.
@@ -527,7 +584,17 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
     for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
         v.fill(0.0);
     }
-    for j in 0..h {
+    // Row 0, then blocks of BLOCK rows (each state loaded and stored once per block), then
+    // the last rows one at a time; every row's arithmetic is the same in both forms.
+    let mut j = 0;
+    while j < h {
+        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
+        if j > 0 && j + BLOCK <= h {
+            let x = &src[(j - 1) * w..(j + BLOCK) * w];
+            causal_rows::<BLOCK>(sec, x, &mut dst[j * w..(j + BLOCK) * w], state);
+            j += BLOCK;
+            continue;
+        }
         // Re-slicing to exactly `w` lets the compiler drop bounds checks and vectorise.
         let x = &src[j * w..][..w];
         let xm: &[f32] = if j > 0 {
@@ -535,15 +602,31 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
         } else {
             &zero[..w]
         };
-        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
         causal_row(sec, [x, xm], &mut dst[j * w..][..w], state);
+        j += 1;
     }
     // Anti-causal pass: y−[j] from x[j+1], x[j+2], y−[j+1], y−[j+2]; added to the output.
+    // The last rows one at a time (they read the zeros below the image), then blocks down to
+    // row 0 (a block of rows j0 .. j0 + BLOCK reads rows j0 + 1 ..= j0 + BLOCK + 1).
     let mut max = 0.0f32;
     for v in [&mut *p1, &mut *q1, &mut *p2, &mut *q2] {
         v.fill(0.0);
     }
-    for j in (0..h).rev() {
+    let mut j = h; // rows j.. are done
+    while j > 0 {
+        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
+        if j + 2 <= h && j % BLOCK == 0 {
+            let j0 = j - BLOCK;
+            let x = &src[(j0 + 1) * w..(j + 2) * w];
+            let out = &mut dst[j0 * w..j * w];
+            match lane_max.as_deref_mut() {
+                Some(m) => anticausal_rows::<BLOCK, true>(sec, x, out, state, &mut m[..w]),
+                None => anticausal_rows::<BLOCK, false>(sec, x, out, state, &mut []),
+            }
+            j = j0;
+            continue;
+        }
+        j -= 1;
         let x1: &[f32] = if j + 1 < h {
             &src[(j + 1) * w..][..w]
         } else {
@@ -555,7 +638,6 @@ fn iir_columns_portable(pass: IirPass<'_>) -> f32 {
             &zero[..w]
         };
         let out = &mut dst[j * w..][..w];
-        let state = [&mut p1[..w], &mut q1[..w], &mut p2[..w], &mut q2[..w]];
         anticausal_row(sec, [x1, x2], out, state);
         if let Some(m) = lane_max.as_deref_mut() {
             // Each column's maximum while the row is still in L1.
@@ -590,6 +672,75 @@ fn causal_row(sec: &[Section; 2], x: [&[f32]; 2], out: &mut [f32], state: [&mut 
         q2[i] = p2[i];
         p2[i] = n2;
         out[i] = n1 + n2;
+    }
+}
+
+/// Rows per block of [`causal_rows`] and [`anticausal_rows`]: each state is loaded and stored
+/// once per 4 rows instead of every row (the recursion's memory traffic, most of its cost).
+const BLOCK: usize = 4;
+
+/// [`causal_row`] on `K` consecutive rows: `x` holds the row above them and the `K` rows, `out`
+/// the `K` output rows; the state stays in registers from row to row.
+#[inline(always)]
+fn causal_rows<const K: usize>(
+    sec: &[Section; 2],
+    x: &[f32],
+    out: &mut [f32],
+    state: [&mut [f32]; 4],
+) {
+    let [s1, s2] = *sec;
+    let [p1, q1, p2, q2] = state;
+    let w = p1.len();
+    let (x, out) = (&x[..(K + 1) * w], &mut out[..K * w]);
+    let (q1, p2, q2) = (&mut q1[..w], &mut p2[..w], &mut q2[..w]);
+    for i in 0..w {
+        let (mut a1, mut b1, mut a2, mut b2) = (p1[i], q1[i], p2[i], q2[i]);
+        for r in 0..K {
+            let (xr, xm) = (x[(r + 1) * w + i], x[r * w + i]);
+            let n1 = s1.b0 * xr + s1.b1 * xm + s1.a1 * a1 + s1.a2 * b1;
+            let n2 = s2.b0 * xr + s2.b1 * xm + s2.a1 * a2 + s2.a2 * b2;
+            (b1, a1, b2, a2) = (a1, n1, a2, n2);
+            out[r * w + i] = n1 + n2;
+        }
+        (p1[i], q1[i], p2[i], q2[i]) = (a1, b1, a2, b2);
+    }
+}
+
+/// [`anticausal_row`] on `K` consecutive rows `j0 .. j0 + K`, from the last up: `x` holds the
+/// rows `j0 + 1 ..= j0 + K + 1`, `out` the `K` rows; with `MAX`, each column's maximum of the
+/// results is kept in `max`.
+#[inline(always)]
+fn anticausal_rows<const K: usize, const MAX: bool>(
+    sec: &[Section; 2],
+    x: &[f32],
+    out: &mut [f32],
+    state: [&mut [f32]; 4],
+    max: &mut [f32],
+) {
+    let [s1, s2] = *sec;
+    let [p1, q1, p2, q2] = state;
+    let w = p1.len();
+    let (x, out) = (&x[..(K + 1) * w], &mut out[..K * w]);
+    let (q1, p2, q2) = (&mut q1[..w], &mut p2[..w], &mut q2[..w]);
+    let max = if MAX { &mut max[..w] } else { max };
+    for i in 0..w {
+        let (mut a1, mut b1, mut a2, mut b2) = (p1[i], q1[i], p2[i], q2[i]);
+        let mut m = if MAX { max[i] } else { 0.0 };
+        for r in (0..K).rev() {
+            let (x1, x2) = (x[r * w + i], x[(r + 1) * w + i]);
+            let n1 = s1.c1 * x1 + s1.c2 * x2 + s1.a1 * a1 + s1.a2 * b1;
+            let n2 = s2.c1 * x1 + s2.c2 * x2 + s2.a1 * a2 + s2.a2 * b2;
+            (b1, a1, b2, a2) = (a1, n1, a2, n2);
+            let v = out[r * w + i] + (n1 + n2);
+            out[r * w + i] = v;
+            if MAX {
+                m = if v > m { v } else { m };
+            }
+        }
+        (p1[i], q1[i], p2[i], q2[i]) = (a1, b1, a2, b2);
+        if MAX {
+            max[i] = m;
+        }
     }
 }
 
@@ -892,10 +1043,10 @@ mod tests {
             let pool = GaussianPool::new(sigma);
             let mut s = PoolScratch::default();
             for (name, u) in &images {
-                let every = pool.max_sampled(u, w, h, &mut s, 1);
+                let every = pool.max_sampled(u, w, h, &mut s, 1, None);
                 let gaps = [pool.row_step(), 2, 3, 5, (1.5 * sigma) as usize];
                 for step in gaps {
-                    let got = pool.max_sampled(u, w, h, &mut s, step);
+                    let got = pool.max_sampled(u, w, h, &mut s, step, None);
                     assert_eq!(
                         got.to_bits(),
                         every.to_bits(),
@@ -908,6 +1059,83 @@ mod tests {
                 pool.pool(u, w, h, &mut s, &mut out);
                 let full = out.iter().copied().fold(0.0f32, f32::max);
                 assert_eq!(full.to_bits(), every.to_bits(), "{name}, σ {sigma}");
+            }
+        }
+    }
+
+    /// The recursion one row at a time (the form before the blocks), from `causal_row` and
+    /// `anticausal_row` alone: the reference the blocks must match bit for bit.
+    fn iir_rows(src: &[f32], dst: &mut [f32], (w, h): (usize, usize), sec: &[Section; 2]) {
+        let zero = vec![0.0f32; w];
+        let mut st = vec![vec![0.0f32; w]; 4];
+        for j in 0..h {
+            let xm = if j > 0 {
+                &src[(j - 1) * w..j * w]
+            } else {
+                &zero[..]
+            };
+            let [p1, q1, p2, q2] = &mut st[..] else {
+                unreachable!()
+            };
+            let x = [&src[j * w..(j + 1) * w], xm];
+            causal_row(sec, x, &mut dst[j * w..(j + 1) * w], [p1, q1, p2, q2]);
+        }
+        st.iter_mut().for_each(|v| v.fill(0.0));
+        for j in (0..h).rev() {
+            let x1 = if j + 1 < h {
+                &src[(j + 1) * w..(j + 2) * w]
+            } else {
+                &zero[..]
+            };
+            let x2 = if j + 2 < h {
+                &src[(j + 2) * w..(j + 3) * w]
+            } else {
+                &zero[..]
+            };
+            let [p1, q1, p2, q2] = &mut st[..] else {
+                unreachable!()
+            };
+            anticausal_row(
+                sec,
+                [x1, x2],
+                &mut dst[j * w..(j + 1) * w],
+                [p1, q1, p2, q2],
+            );
+        }
+    }
+
+    #[test]
+    fn the_blocks_are_the_rows_bit_for_bit() {
+        // Heights around the blocks' (row 0 alone, blocks, the last rows alone), both passes,
+        // with and without the columns' maxima.
+        let mut next = rng(41);
+        for (w, h) in [(3, 1), (5, 2), (9, 5), (16, 6), (7, 9), (33, 23), (64, 130)] {
+            for sigma in [2.5, 9.5, 57.0] {
+                let u: Vec<f32> = (0..w * h).map(|_| next() * 10.0).collect();
+                let sec = deriche_sections(sigma);
+                let mut want = vec![0.0f32; w * h];
+                iir_rows(&u, &mut want, (w, h), &sec);
+                let mut rows = vec![0.0; 5 * w];
+                let mut got = vec![0.0f32; w * h];
+                iir_columns(&u, &mut got, w, h, &sec, &mut rows, None);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "{w} × {h}, σ {sigma}");
+                let mut lanes = vec![f32::NEG_INFINITY; w];
+                let max = iir_columns(&u, &mut got, w, h, &sec, &mut rows, Some(&mut lanes));
+                for i in 0..w {
+                    let column = (0..h)
+                        .map(|j| want[j * w + i])
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    assert_eq!(
+                        lanes[i].to_bits(),
+                        column.to_bits(),
+                        "{w} × {h}, column {i}"
+                    );
+                }
+                assert_eq!(
+                    max.to_bits(),
+                    want.iter().copied().fold(0.0, f32::max).to_bits()
+                );
             }
         }
     }
