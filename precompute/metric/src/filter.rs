@@ -19,6 +19,7 @@
 //! `k ≤ M/2` and `(k − M)/M` above; `ρ = ppd·√(fx² + fy²)` cycles/degree, `θ = atan2(fy, fx)`
 //! (`cos 4θ = 1 − 8 fx² fy² / (fx² + fy²)²`).
 
+use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -780,9 +781,7 @@ impl CsfFilter {
         let mut buf = Vec::new();
         let multiply = |bins: Range<usize>, out: &mut [Complex<f32>]| {
             let weights = self.block_weights(bins.clone(), &mut buf);
-            for ((o, s), &g) in out.iter_mut().zip(&data[bins]).zip(weights) {
-                *o = Complex::new(s.re * g, s.im * g);
-            }
+            weigh(out, &data[bins], weights);
         };
         self.plan.inverse_blocks(ws, multiply, keep, per_row, stop)
     }
@@ -803,6 +802,33 @@ impl CsfFilter {
             self.column(bins.start / ph + c, col);
         }
         buf
+    }
+}
+
+/// `out[k] = spectrum[k]·weights[k]` (the CSF multiply): with AVX where the CPU has it (four
+/// complex values per instruction), the same products either way.
+fn weigh(out: &mut [Complex<f32>], spectrum: &[Complex<f32>], weights: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, the target feature's only requirement.
+        unsafe { weigh_avx(out, spectrum, weights) };
+        return;
+    }
+    weigh_portable(out, spectrum, weights);
+}
+
+/// [`weigh`] compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn weigh_avx(out: &mut [Complex<f32>], spectrum: &[Complex<f32>], weights: &[f32]) {
+    weigh_portable(out, spectrum, weights);
+}
+
+/// [`weigh`]'s loop.
+#[inline(always)]
+fn weigh_portable(out: &mut [Complex<f32>], spectrum: &[Complex<f32>], weights: &[f32]) {
+    for ((o, s), &g) in out.iter_mut().zip(spectrum).zip(weights) {
+        *o = Complex::new(s.re * g, s.im * g);
     }
 }
 
@@ -1014,8 +1040,8 @@ impl CsfFilter {
             // saturation bound and the pooling's row choice, without another pass over the
             // image); with no maps to keep, the rows may stop as soon as the pooled maximum is
             // certainly saturated.
-            let mut watch =
-                (settings.aggregator == Aggregator::Detect).then(|| SaturationWatch::new(&pool, w));
+            let watch = (settings.aggregator == Aggregator::Detect)
+                .then(|| RefCell::new(SaturationWatch::new(&pool, w)));
             saturated = self.filter_rows(
                 spectrum,
                 ws,
@@ -1027,11 +1053,14 @@ impl CsfFilter {
                         }
                     }
                     psychometric::exponents(c, alpha, beta, u);
+                    if let Some(watch) = &watch {
+                        watch.borrow_mut().row(j, u); // while the row is in L1
+                    }
                 },
-                |u| !keep && watch.as_mut().is_some_and(|watch| watch.saturated(u)),
+                |u| !keep && watch.as_ref().is_some_and(|w| w.borrow_mut().saturated(u)),
             )?;
             if !saturated {
-                peak = watch.as_mut().and_then(|watch| watch.peak(&ws.u));
+                peak = watch.and_then(|watch| watch.into_inner().peak(&ws.u));
             }
         }
         Ok(Cell {

@@ -91,7 +91,8 @@ pub(crate) struct SaturationWatch<'p> {
     pool: &'p GaussianPool,
     w: usize,
     umax: f32,
-    at: (usize, usize),
+    /// The first row holding `umax` (its place in the row is found when needed).
+    row: usize,
     seen: usize,
     tested: Option<(usize, usize)>,
 }
@@ -103,7 +104,7 @@ impl<'p> SaturationWatch<'p> {
             pool,
             w,
             umax: f32::NEG_INFINITY,
-            at: (0, 0),
+            row: 0,
             seen: 0,
             tested: None,
         }
@@ -114,10 +115,30 @@ impl<'p> SaturationWatch<'p> {
     /// [`GaussianPool::max_pooled`] would scan the image for. `None` for an empty image.
     pub(crate) fn peak(&mut self, u: &[f32]) -> Option<Peak> {
         self.scan(u);
-        (self.seen > 0).then_some(Peak {
+        (self.seen > 0).then(|| Peak {
             umax: self.umax,
-            at: self.at,
+            at: self.at(u),
         })
+    }
+
+    /// The first place `(x, y)` of `umax` in `u` (the rows seen).
+    fn at(&self, u: &[f32]) -> (usize, usize) {
+        let (w, m) = (self.w, self.umax);
+        let row = &u[self.row * w..(self.row + 1) * w];
+        (row.iter().position(|&v| v == m).unwrap_or(0), self.row)
+    }
+
+    /// Takes row `j` (the next one: rows come in order) into the running maximum, as it is
+    /// written.
+    pub(crate) fn row(&mut self, j: usize, row: &[f32]) {
+        if j != self.seen {
+            return; // out of order: `scan` will see it
+        }
+        let m = row_max(row);
+        if m > self.umax {
+            (self.umax, self.row) = (m, j);
+        }
+        self.seen = j + 1;
     }
 
     /// Takes the rows of `u` not seen yet into the running maximum.
@@ -126,16 +147,9 @@ impl<'p> SaturationWatch<'p> {
         if w == 0 {
             return;
         }
-        let rows = u.len() / w;
-        for j in self.seen..rows {
-            let r = &u[j * w..(j + 1) * w];
-            let m = row_max(r);
-            if m > self.umax {
-                self.umax = m;
-                self.at = (r.iter().position(|&v| v == m).unwrap_or(0), j);
-            }
+        for j in self.seen..u.len() / w {
+            self.row(j, &u[j * w..(j + 1) * w]);
         }
-        self.seen = self.seen.max(rows);
     }
 
     /// Whether the pooled maximum of the image whose first `u.len() / w` rows are `u` is
@@ -149,14 +163,17 @@ impl<'p> SaturationWatch<'p> {
         let rows = self.seen;
         let umax = f64::from(self.umax);
         if !(umax >= SATURATED && umax.is_finite())
-            || self.tested == Some(self.at)
-            || rows <= self.at.1 + self.pool.window_radius(1.0)
+            || rows <= self.row + self.pool.window_radius(1.0)
         {
             return false;
         }
-        self.tested = Some(self.at);
+        let at = self.at(u);
+        if self.tested == Some(at) {
+            return false;
+        }
+        self.tested = Some(at);
         self.pool
-            .window_saturates(&u[..rows * w], w, rows, self.at, umax, 1.0)
+            .window_saturates(&u[..rows * w], w, rows, at, umax, 1.0)
     }
 }
 

@@ -19,10 +19,7 @@ pub fn probability(c: f64, alpha: f64, beta: f64) -> f64 {
 pub fn exponents(c: &[f32], alpha: f32, beta: f32, u: &mut [f32]) {
     let inv = 1.0 / alpha;
     if beta == 3.5 {
-        for (u, &c) in u.iter_mut().zip(c) {
-            let t = c.abs() * inv;
-            *u = t * t * t * t.sqrt(); // SPEC §2.8: t^3.5
-        }
+        cube_sqrt(c, inv, u);
     } else if beta == 2.0 {
         for (u, &c) in u.iter_mut().zip(c) {
             let t = c.abs() * inv;
@@ -32,6 +29,35 @@ pub fn exponents(c: &[f32], alpha: f32, beta: f32, u: &mut [f32]) {
         for (u, &c) in u.iter_mut().zip(c) {
             *u = (c.abs() * inv).powf(beta);
         }
+    }
+}
+
+/// `u = t³·√t` with `t = |c|·inv` (β = 3.5): with AVX where the CPU has it (8 square roots per
+/// instruction instead of 4), the same correctly rounded operations either way, so the same
+/// bits.
+fn cube_sqrt(c: &[f32], inv: f32, u: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, the target feature's only requirement.
+        unsafe { cube_sqrt_avx(c, inv, u) };
+        return;
+    }
+    cube_sqrt_portable(c, inv, u);
+}
+
+/// [`cube_sqrt`] compiled for AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn cube_sqrt_avx(c: &[f32], inv: f32, u: &mut [f32]) {
+    cube_sqrt_portable(c, inv, u);
+}
+
+/// [`cube_sqrt`]'s loop.
+#[inline(always)]
+fn cube_sqrt_portable(c: &[f32], inv: f32, u: &mut [f32]) {
+    for (u, &c) in u.iter_mut().zip(c) {
+        let t = c.abs() * inv;
+        *u = t * t * t * t.sqrt(); // SPEC §2.8: t^3.5
     }
 }
 
@@ -89,6 +115,23 @@ mod tests {
         }
         assert_eq!(exp_neg(0.0), 1.0);
         assert!(exp_neg(1e30) >= 0.0 && exp_neg(1e30) < 1e-37);
+    }
+
+    #[test]
+    fn the_avx_exponents_are_the_portable_ones() {
+        // Every remainder of the vector loops, values from 0 through huge contrasts.
+        let c: Vec<f32> = (0..67)
+            .map(|i| (i as f32 - 30.0) * 0.37f32.powi(i % 9 - 4))
+            .collect();
+        for n in [0, 1, 7, 8, 9, 31, 67] {
+            let (mut a, mut b) = (vec![0.0f32; n], vec![0.0f32; n]);
+            cube_sqrt(&c[..n], 1.25, &mut a);
+            cube_sqrt_portable(&c[..n], 1.25, &mut b);
+            assert!(
+                a.iter().zip(&b).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{n}"
+            );
+        }
     }
 
     #[test]
