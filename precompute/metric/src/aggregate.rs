@@ -48,7 +48,7 @@ fn p_of(x: f64) -> f64 {
 
 /// Aggregates the exponent map `u` (image size) given the footprint and `max G∗u`.
 pub fn aggregate(u: &[f32], footprint: &Footprint, pooled_max: f32) -> Probabilities {
-    let (sum_p, sum_u, max_u) = sums::<true, true, true>(u, footprint);
+    let (sum_p, sum_u, max_u) = sums_fast::<true, true, true>(u, footprint);
     let n = footprint.count();
     Probabilities {
         detect: p_of(f64::from(pooled_max)),
@@ -66,18 +66,42 @@ pub fn aggregate_one(u: &[f32], footprint: &Footprint, aggregator: Aggregator) -
     match aggregator {
         Aggregator::Mean => {
             let n = footprint.count();
-            let (sum_p, _, _) = sums::<true, false, false>(u, footprint);
+            let (sum_p, _, _) = sums_fast::<true, false, false>(u, footprint);
             if n > 0 {
                 sum_p / n as f64
             } else {
                 0.0
             }
         }
-        Aggregator::Psum => p_of(sums::<false, true, false>(u, footprint).1),
+        Aggregator::Psum => p_of(sums_fast::<false, true, false>(u, footprint).1),
         Aggregator::Max | Aggregator::Detect => {
-            p_of(f64::from(sums::<false, false, true>(u, footprint).2))
+            p_of(f64::from(sums_fast::<false, false, true>(u, footprint).2))
         }
     }
+}
+
+/// [`sums`], compiled for AVX2 where the CPU has it (its 8 lanes one register instead of two;
+/// the same operations, so the same bits).
+fn sums_fast<const P: bool, const U: bool, const M: bool>(
+    u: &[f32],
+    footprint: &Footprint,
+) -> (f64, f64, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, the target feature's only requirement.
+        return unsafe { sums_avx2::<P, U, M>(u, footprint) };
+    }
+    sums::<P, U, M>(u, footprint)
+}
+
+/// [`sums`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sums_avx2<const P: bool, const U: bool, const M: bool>(
+    u: &[f32],
+    footprint: &Footprint,
+) -> (f64, f64, f32) {
+    sums::<P, U, M>(u, footprint)
 }
 
 /// `(Σ_footprint (1 − e^{−u}), Σ_footprint u, max u)`, each only if asked for (else 0).
@@ -135,4 +159,33 @@ fn sums<const P: bool, const U: bool, const M: bool>(
         }
     }
     (sum_p, sum_u, max_u)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Image;
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_sums_are_the_portable_ones_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            println!("no AVX2 on this CPU: the portable sums are the only ones");
+            return;
+        }
+        // Sizes around the 8 lanes and the 4096-pixel chunks, a footprint with holes, values
+        // from 0 to saturated.
+        for (w, h) in [(1, 1), (7, 3), (64, 65), (97, 131)] {
+            let u: Vec<f32> = (0..w * h).map(|k| (k % 37) as f32 * 0.11).collect();
+            let cov: Vec<f32> = (0..w * h).map(|k| f32::from(k % 5 != 0)).collect();
+            let cov = Image::from_vec(w, h, cov).expect("image");
+            let fp = Footprint::new(&cov, &cov).expect("footprint");
+            // SAFETY: the CPU has AVX2 (checked above).
+            let fast = unsafe { sums_avx2::<true, true, true>(&u, &fp) };
+            let portable = sums::<true, true, true>(&u, &fp);
+            assert_eq!(fast.0.to_bits(), portable.0.to_bits(), "{w} × {h}");
+            assert_eq!(fast.1.to_bits(), portable.1.to_bits(), "{w} × {h}");
+            assert_eq!(fast.2.to_bits(), portable.2.to_bits(), "{w} × {h}");
+        }
+    }
 }

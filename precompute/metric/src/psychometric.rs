@@ -86,13 +86,21 @@ const ROUND_MAGIC: f32 = 12_582_912.0; // 1.5·2^23: adding and subtracting roun
 #[inline(always)]
 pub fn exp_neg(u: f32) -> f32 {
     let x = (-u).clamp(-87.0, 0.0);
-    let n = (x * LOG2E + ROUND_MAGIC) - ROUND_MAGIC;
+    let t = x * LOG2E + ROUND_MAGIC;
+    let n = t - ROUND_MAGIC;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     let p = 1.0
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    let bits = ((n as i32 + 127) as u32) << 23;
+    // 2^n from the integer n held in t's mantissa (t is in [2^23, 2^24), one unit per ulp):
+    // integer operations only, so the loop vectorises (a float-to-int cast saturates, which
+    // does not); n + 127 ≥ 1 since x ≥ −87.
+    let bits = t
+        .to_bits()
+        .wrapping_sub(ROUND_MAGIC.to_bits())
+        .wrapping_add(127)
+        << 23;
     p * f32::from_bits(bits)
 }
 
@@ -114,6 +122,21 @@ mod tests {
             u += 0.0137;
         }
         assert_eq!(exp_neg(0.0), 1.0);
+        // The exponent bits from the mantissa are the cast's (the form before, 2026-12-18).
+        let mut u = 0.0f32;
+        while u < 100.0 {
+            let x = (-u).clamp(-87.0, 0.0);
+            let n = (x * LOG2E + ROUND_MAGIC) - ROUND_MAGIC;
+            let r = (x - n * LN2_HI) - n * LN2_LO;
+            let p = 1.0
+                + r * (1.0
+                    + r * (0.5
+                        + r * (1.0 / 6.0
+                            + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+            let cast = p * f32::from_bits(((n as i32 + 127) as u32) << 23);
+            assert_eq!(exp_neg(u).to_bits(), cast.to_bits(), "exp(-{u})");
+            u += 0.0071;
+        }
         assert!(exp_neg(1e30) >= 0.0 && exp_neg(1e30) < 1e-37);
     }
 
