@@ -1,8 +1,10 @@
 //! Benchmarks of the perceptual metric (issue 3): the forward transform of a faceting signal and
 //! one (light, observer distance) cell as the bake evaluates it (`CsfFilter::probability`: CSF
-//! multiply + inverse FFT + psychometric function + the aggregator, `detect` pooling by default), at 512² and 1024², padded for the bake's default
-//! observer distances (up to 3 m: 95 px per side → 720² and 1215²). Run:
-//! `cargo bench -p facetlod-metric --bench metric -- --measurement-time 3 --warm-up-time 1`.
+//! multiply + inverse FFT + psychometric function + the aggregator, `detect` pooling by
+//! default), at 512² and 1024², padded for the bake's default observer distances (up to 3 m:
+//! 95 px per side, padded by cost to 720² and 1280²). Run:
+//! `cargo bench -p facetlod-metric --bench metric -- --measurement-time 3 --warm-up-time 1`
+//! (`examples/cell_times` gives minima and medians of many runs, steadier on a noisy host).
 
 use std::hint::black_box;
 
