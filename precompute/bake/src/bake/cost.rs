@@ -39,20 +39,23 @@ pub const REFINE_RAY_NS: f64 = 55.0;
 /// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal: 0.23 when first
 /// measured (1024² window padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`); the metric's
 /// three rates were all scaled by 0.4 on 2026-12-18, when the bakes' metric took 0.24–0.40 of
-/// the time they predicted (cells that stop at saturation, the rows' vectorised c2r).
-pub const FORWARD_NS: f64 = 0.092;
+/// the time they predicted (cells that stop at saturation, the rows' vectorised c2r), and the
+/// two FFT rates by 0.75 later that day, when the bunny's default bake still spent about 23 s of
+/// CPU on a metric estimated at about 60 (`docs/reliability.md#time`).
+pub const FORWARD_NS: f64 = 0.069;
 
 /// CPU nanoseconds per `P·log₂P` of one `detect` cell's CSF multiply and inverse transform
 /// (first 0.31: a 1024² window padded to 1215², 19.0 ms a cell, half of it these; scaled by 0.4
-/// as [`FORWARD_NS`]).
-pub const CELL_FFT_NS: f64 = 0.124;
+/// as [`FORWARD_NS`], then by 0.75).
+pub const CELL_FFT_NS: f64 = 0.093;
 
 /// CPU nanoseconds per window pixel of one cell's psychometric function and pooling: 9 ns where
 /// the cell is pooled (the other half of the 19.0 ms), about half that on average over a bake's
 /// cells, many of which are saturated and skip the pooling (`facetlod_metric`'s
 /// `GaussianPool::saturates`; fitted to the bunny's default bake: 51.6 s of metric), then
-/// scaled by 0.4 as [`FORWARD_NS`].
-pub const CELL_PIXEL_NS: f64 = 1.8;
+/// scaled by 0.4 as [`FORWARD_NS`], then halved when the pooling became 4× faster (its row pass
+/// vectorised and run only on the rows that may hold the maximum, 2026-12-18).
+pub const CELL_PIXEL_NS: f64 = 0.9;
 
 /// Masking's factor on a cell (`docs/benchmarks/metric.md#masking`, pointwise).
 const MASKED_CELL_FACTOR: f64 = 1.2;
