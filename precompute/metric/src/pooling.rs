@@ -301,7 +301,7 @@ impl GaussianPool {
                 list.push(h - 1);
             }
         }
-        self.rows_max(w, h, &list, &mut maxima, s);
+        rows_max(sec, (w, h), &list, &mut maxima, s);
         let mut max = maxima.iter().copied().fold(0.0f32, f32::max);
         if list.len() < h {
             let umax = umax.unwrap_or_else(|| u.chunks_exact(w).map(row_max).fold(0.0, f32::max));
@@ -317,55 +317,13 @@ impl GaussianPool {
                     between.extend(pair[0] + 1..pair[1]);
                 }
             }
-            self.rows_max(w, h, &between, &mut maxima, s);
+            rows_max(sec, (w, h), &between, &mut maxima, s);
             max = maxima.iter().copied().fold(max, f32::max);
             s.between = between;
         }
         s.list = list;
         s.maxima = maxima;
         max
-    }
-
-    /// The largest value of each row `rows[k]` of the row-filtered `s.a` (`w × h`, the column
-    /// pass's result) into `maxima[k]`: the rows in strips of up to [`STRIP`], each transposed
-    /// (so its rows are columns again) and filtered keeping only each column's maximum.
-    fn rows_max(
-        &self,
-        w: usize,
-        h: usize,
-        rows: &[usize],
-        maxima: &mut Vec<f32>,
-        s: &mut PoolScratch,
-    ) {
-        maxima.clear();
-        let Kind::Iir(sec) = &self.kind else {
-            return;
-        };
-        // Strips a whole number of vectors wide (zero rows added), so that no lane of the
-        // recursion runs in a scalar remainder loop.
-        let strip = STRIP.min(h);
-        let cap = strip.next_multiple_of(PAD);
-        s.b.resize(2 * cap * w, 0.0);
-        let (src, dst) = s.b.split_at_mut(cap * w);
-        for chunk in rows.chunks(strip) {
-            let n = chunk.len();
-            let m = n.next_multiple_of(PAD);
-            let (src, dst) = (&mut src[..m * w], &mut dst[..m * w]);
-            if n == m && chunk[n - 1] - chunk[0] == n - 1 {
-                let j0 = chunk[0];
-                transpose(&s.a[j0 * w..(j0 + n) * w], src, w, n);
-            } else {
-                for (k, &j) in chunk.iter().enumerate() {
-                    dst[k * w..(k + 1) * w].copy_from_slice(&s.a[j * w..(j + 1) * w]);
-                }
-                dst[n * w..].fill(0.0);
-                transpose(dst, src, w, m);
-            }
-            let at = maxima.len();
-            maxima.resize(at + m, f32::NEG_INFINITY);
-            iir_columns(src, dst, m, w, sec, &mut s.rows, Some(&mut maxima[at..]));
-            maxima.truncate(at + n);
-        }
     }
 
     /// Whether [`GaussianPool::max_pooled`] of `u` (non-negative exponents, `w × h`) is
@@ -489,6 +447,44 @@ impl GaussianPool {
                 iir_columns(src, dst, w, h, sec, rows, None);
             }
         }
+    }
+}
+
+/// The largest value of each row `rows[k]` of the row-filtered `s.a` (`w × h`, the column
+/// pass's result) into `maxima[k]`: the rows in strips of up to [`STRIP`], each transposed
+/// (so its rows are columns again) and filtered keeping only each column's maximum.
+fn rows_max(
+    sec: &[Section; 2],
+    (w, h): (usize, usize),
+    rows: &[usize],
+    maxima: &mut Vec<f32>,
+    s: &mut PoolScratch,
+) {
+    maxima.clear();
+    // Strips a whole number of vectors wide (zero rows added), so that no lane of the
+    // recursion runs in a scalar remainder loop.
+    let strip = STRIP.min(h);
+    let cap = strip.next_multiple_of(PAD);
+    s.b.resize(2 * cap * w, 0.0);
+    let (src, dst) = s.b.split_at_mut(cap * w);
+    for chunk in rows.chunks(strip) {
+        let n = chunk.len();
+        let m = n.next_multiple_of(PAD);
+        let (src, dst) = (&mut src[..m * w], &mut dst[..m * w]);
+        if n == m && chunk[n - 1] - chunk[0] == n - 1 {
+            let j0 = chunk[0];
+            transpose(&s.a[j0 * w..(j0 + n) * w], src, w, n);
+        } else {
+            for (k, &j) in chunk.iter().enumerate() {
+                dst[k * w..(k + 1) * w].copy_from_slice(&s.a[j * w..(j + 1) * w]);
+            }
+            dst[n * w..].fill(0.0);
+            transpose(dst, src, w, m);
+        }
+        let at = maxima.len();
+        maxima.resize(at + m, f32::NEG_INFINITY);
+        iir_columns(src, dst, m, w, sec, &mut s.rows, Some(&mut maxima[at..]));
+        maxima.truncate(at + n);
     }
 }
 
