@@ -51,10 +51,13 @@ fn faceted(n: usize) -> Image {
 }
 
 fn main() {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .map(|a| a.parse().expect("numbers: runs, then window sizes"))
-        .collect();
+    let args: Vec<usize> = match std::env::args().skip(1).map(|a| a.parse()).collect() {
+        Ok(args) => args,
+        Err(e) => {
+            eprintln!("cell_times: the arguments are numbers (runs, then window sizes): {e}");
+            std::process::exit(2);
+        }
+    };
     let runs = args.first().copied().unwrap_or(60).max(1);
     let sizes = if args.len() > 1 {
         args[1..].to_vec()
@@ -68,7 +71,13 @@ fn main() {
     let settings = MetricSettings::default();
     println!("{runs} runs each; min / median, ms (one core)");
     for n in sizes {
-        let plan = SignalPlan::for_viewings(n, n, &viewings).expect("plan");
+        let plan = match SignalPlan::for_viewings(n, n, &viewings) {
+            Ok(plan) => plan,
+            Err(e) => {
+                eprintln!("cell_times: no {n}² window: {e}");
+                std::process::exit(2);
+            }
+        };
         let mut ws = plan.workspace();
         let signal = faceted(n);
         let footprint = Footprint::full(n, n);
