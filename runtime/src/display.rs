@@ -73,10 +73,13 @@ impl Selector<'_> {
     /// `outside_grid` (visibility unknown).
     pub fn table_observer_distance(&self, display: &Display, observer_distance_m: f32) -> f32 {
         let p = display.pixel_pitch_m;
-        if p > 0.0 && p.is_finite() {
-            observer_distance_m * self.pixel_pitch() / p
-        } else {
+        if !(p > 0.0 && p.is_finite()) {
             f32::NAN
+        } else if p == self.pixel_pitch() {
+            // No conversion: the value passes through bit for bit (`d · p / p` is not always d).
+            observer_distance_m
+        } else {
+            observer_distance_m * self.pixel_pitch() / p
         }
     }
 

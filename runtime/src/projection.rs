@@ -64,10 +64,11 @@ impl Projection {
 }
 
 /// `world_distance / bounding_radius`, the camera distance in bounding radii without a projection
-/// change; NaN when `bounding_radius` is not finite and > 0, or `world_distance` is NaN.
+/// change; NaN when `bounding_radius` is not finite and > 0, or `world_distance` is negative or
+/// NaN (a distance is never negative: such a value is a caller's bug, answered with LOD 0).
 #[inline]
 pub fn camera_distance_in_radii(world_distance: f32, bounding_radius: f32) -> f32 {
-    if bounding_radius > 0.0 && bounding_radius.is_finite() {
+    if bounding_radius > 0.0 && bounding_radius.is_finite() && world_distance >= 0.0 {
         world_distance / bounding_radius
     } else {
         f32::NAN

@@ -33,10 +33,11 @@ pub struct ExportArgs {
     /// Visibility threshold τ: each LOD is used from where its probability is ≤ τ.
     #[arg(long, short, value_name = "T")]
     pub threshold: f32,
-    /// Hysteresis margin in probability units: moving away an LOD is taken at τ − margin
-    /// (engines with a distance hysteresis or cross-fade get the band between).
-    #[arg(long, value_name = "M", default_value_t = 0.05)]
-    pub margin: f32,
+    /// Hysteresis margin in probability units (default 0.05): moving away an LOD is taken at
+    /// τ − margin (three.js and Bevy get the band between; formats without a hysteresis that
+    /// keeps one LOD drawn, unity/unreal/godot/gltf, refuse an explicit margin > 0).
+    #[arg(long, value_name = "M")]
+    pub margin: Option<f32>,
     /// Light level L in cd/m² (default 100, or the --display preset's).
     #[arg(long, value_name = "L")]
     pub light: Option<f32>,
@@ -77,7 +78,16 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
 pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
     let format = a.format;
     check::probability("--threshold", a.threshold.into())?;
-    check::probability("--margin", a.margin.into())?;
+    if let Some(m) = a.margin {
+        check::probability("--margin", m.into())?;
+        if m > 0.0 && !format.has_hysteresis() {
+            anyhow::bail!(
+                "--margin {m}: {} cannot express a hysteresis band while drawing exactly one LOD \
+                 (docs/export.md); leave out --margin (each LOD then switches at the threshold)",
+                format.engine()
+            );
+        }
+    }
     if let Some(f) = a.fov {
         if !(f > 0.0 && f < 180.0) {
             anyhow::bail!("--fov {f} must be in (0, 180) degrees");
@@ -125,7 +135,12 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         light: v.light,
         observer: v.table_observer,
         threshold: a.threshold,
-        margin: a.margin,
+        // Formats without hysteresis switch at τ: their files say margin 0.
+        margin: a.margin.unwrap_or(if format.has_hysteresis() {
+            export::DEFAULT_MARGIN
+        } else {
+            0.0
+        }),
         fov_y_deg: a.fov,
         viewport_height_px: viewport,
         radius: a.radius.or(bounds.map(|b| b.radius)),
@@ -149,17 +164,14 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
             suffix: "",
             bytes: export::gltf::write(&plan, &name, &c.lods)?,
         }],
-        _ => export::render(format, &plan, &name)?,
+        _ => {
+            let file = a.output.as_deref().and_then(Path::file_name);
+            let file = file.map(|f| f.to_string_lossy().into_owned());
+            export::render_file(format, &plan, &name, file.as_deref())?
+        }
     };
-    for (lod, why) in &plan.omitted {
-        eprintln!("note: LOD {lod} left out ({why:?})");
-    }
-    if !plan.monotone {
-        eprintln!(
-            "warning: the runtime's choice is not monotone in distance at L = {}, d = {}: the \
-             exported levels are never coarser than it, and finer in places",
-            v.light, v.observer
-        );
+    for note in plan.notes(format) {
+        eprintln!("note: {note}");
     }
     match &a.output {
         None => {

@@ -56,7 +56,12 @@ pub struct SelectArgs {
     #[arg(long, short, value_name = "T")]
     pub threshold: f32,
     /// Object-space direction centre → camera (per-view tables select on the nearest view).
-    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',')]
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub view_dir: Option<Vec<f32>>,
     /// Print JSON.
     #[arg(long)]

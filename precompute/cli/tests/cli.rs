@@ -1017,6 +1017,134 @@ fn export_writes_every_format_from_the_runtimes_switch_distances() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn export_never_writes_what_an_engine_cannot_follow() {
+    let dir = scratch("export-engines");
+    let mut args = vec!["bake"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let table = "facetlod-demo.facetlod";
+    let export = |extra: &[&str]| {
+        let mut a = vec![
+            "export",
+            table,
+            "--light",
+            "100",
+            "--observer",
+            "0.5",
+            "--demo",
+        ];
+        a.extend_from_slice(extra);
+        run(&dir, &a)
+    };
+    // τ ≤ margin: no LOD reaches τ − margin; every band is cut (a note on stderr and in the
+    // file), and no three.js distance is null (three.js files a null level at distance 0).
+    let o = export(&["--format", "threejs", "--threshold", "0.05"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let levels = doc["levels"].as_array().unwrap();
+    assert!(levels.len() >= 2, "{doc}");
+    for l in levels {
+        assert!(l["distance"].is_f64() && l["hysteresis"].is_f64(), "{l}");
+    }
+    assert!(
+        stderr(&o).contains("note: LOD") && stderr(&o).contains("is cut at"),
+        "{}",
+        stderr(&o)
+    );
+    let about = doc["about"].to_string();
+    assert!(about.contains("is cut at"), "{about}");
+    // Formats without a hysteresis that keeps one LOD drawn refuse an explicit margin by name,
+    // and without one say margin 0 and write no Godot margins.
+    for format in ["godot", "unity", "unreal", "gltf"] {
+        let line = error_line(&export(&[
+            "--format", format, "-t", "0.25", "--margin", "0.1",
+        ]));
+        assert!(
+            line.contains("--margin 0.1") && line.contains("hysteresis"),
+            "{format}: {line}"
+        );
+    }
+    let o = export(&["--format", "godot", "-t", "0.25"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let g = stdout(&o);
+    assert!(
+        g.starts_with("[gd_scene format=3]") && !g.contains("_margin"),
+        "{g}"
+    );
+    assert!(g.contains("hysteresis margin 0.0"), "{g}");
+    // The Unreal script's usage line names the file it is written to.
+    let o = export(&["--format", "unreal", "-t", "0.25", "-o", "bunny_lods.py"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let py = std::fs::read_to_string(dir.join("bunny_lods.py")).unwrap();
+    assert!(
+        py.contains("`py bunny_lods.py ") && !py.contains("set_lods.py"),
+        "{py}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn select_takes_negative_view_directions_and_passes_the_observer_through() {
+    let dir = scratch("select-exact");
+    let mut args = vec!["bake"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let table = "facetlod-demo.facetlod";
+    let bytes = std::fs::read(dir.join(table)).unwrap();
+    let selector = Selector::open(&bytes).unwrap();
+    // `--view-dir -1,0,0` (docs/cli.md), not "unexpected argument '-1'".
+    let o = run(
+        &dir,
+        &[
+            "select",
+            table,
+            "--light",
+            "100",
+            "--observer",
+            "0.5",
+            "--distance",
+            "4",
+            "-t",
+            "0.25",
+            "--view-dir",
+            "-1,0,0",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Observer distances that `d · p / p` in f32 moves by an ulp (the value among them):
+    // without a pitch conversion they reach the runtime unchanged, so the CLI equals the C API
+    // (which takes the observer as given) bit for bit.
+    for observer in ["1.95121455", "0.7", "2.3", "1.1", "0.30000001"] {
+        let o = run(
+            &dir,
+            &[
+                "select",
+                table,
+                "--light",
+                "36.4995766",
+                "--observer",
+                observer,
+                "--distance",
+                "3.24649286",
+                "--threshold",
+                "0.5",
+                "--json",
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        let given: f32 = observer.parse().unwrap();
+        let seen: f32 = doc["viewing"]["table_observer"].to_string().parse().unwrap();
+        assert_eq!(seen.to_bits(), given.to_bits(), "{observer}: {doc}");
+        let (light, distance) = ("36.4995766".parse().unwrap(), "3.24649286".parse().unwrap());
+        let want = selector.select(&Query::new(light, given, distance), 0.5);
+        let p: f32 = doc["probability"].to_string().parse().unwrap();
+        assert_eq!(p.to_bits(), want.probability.to_bits(), "{observer}: {doc}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A tiny per-view demo table and its report (`--threshold 0.1,0.25`), in `dir`.
 fn demo_report(dir: &Path) -> (Vec<u8>, String) {
     // TINY's grid with all 24 views (per-view values need them).

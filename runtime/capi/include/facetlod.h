@@ -180,8 +180,8 @@ const char *facetlod_status_str(uint32_t status);
 // selection.
 //
 // # Safety
-// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` null or
-// writable; `out_monotone` null or writable.
+// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` writable
+// (null returns `NullPointer`); `out_monotone` null or writable.
 enum FacetlodStatus facetlod_switch_distances(const struct FacetlodTable *table,
                                               float light,
                                               float observer,
@@ -194,7 +194,8 @@ enum FacetlodStatus facetlod_switch_distances(const struct FacetlodTable *table,
 // The camera distance at the table's reference projection of an object whose bounding sphere
 // has world radius `radius`, its centre `world_distance` from a camera with vertical field of
 // view `fov_y_rad` (radians) and viewport height `viewport_height_px`. NaN for a null table or
-// invalid arguments (which select LOD 0).
+// invalid arguments (a negative or NaN `world_distance`, a `radius` that is not finite and > 0,
+// a FOV outside (0, π), a viewport that is not finite and > 0), which select LOD 0.
 //
 // # Safety
 // See [`facetlod_table_open`].

@@ -399,8 +399,8 @@ pub extern "C" fn facetlod_status_str(status: u32) -> *const core::ffi::c_char {
 /// selection.
 ///
 /// # Safety
-/// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` null or
-/// writable; `out_monotone` null or writable.
+/// See [`facetlod_table_open`]; `out` null or `capacity` writable floats; `out_len` writable
+/// (null returns `NullPointer`); `out_monotone` null or writable.
 #[no_mangle]
 pub unsafe extern "C" fn facetlod_switch_distances(
     table: *const FacetlodTable,
@@ -442,7 +442,8 @@ pub unsafe extern "C" fn facetlod_switch_distances(
 /// The camera distance at the table's reference projection of an object whose bounding sphere
 /// has world radius `radius`, its centre `world_distance` from a camera with vertical field of
 /// view `fov_y_rad` (radians) and viewport height `viewport_height_px`. NaN for a null table or
-/// invalid arguments (which select LOD 0).
+/// invalid arguments (a negative or NaN `world_distance`, a `radius` that is not finite and > 0,
+/// a FOV outside (0, π), a viewport that is not finite and > 0), which select LOD 0.
 ///
 /// # Safety
 /// See [`facetlod_table_open`].

@@ -3,10 +3,12 @@
 //! and `end_margin.start` and cross-fades it (dithered) inside the margins; a switch that the
 //! runtime makes at `D` (coming closer) and `D_h` (moving away) becomes the cross-fade band
 //! `R·D .. R·D_h`, where the coarser LOD is already acceptable. `use_aabb: true` (Bevy ≥ 0.15)
-//! measures the distance to the mesh's AABB centre, the table's bounding-sphere centre. The
-//! component's path is `bevy_render::view::visibility::range::VisibilityRange` up to Bevy 0.16
-//! (`bevy_camera::visibility::range::…` from 0.17), and a scene file can hold it only once the app
-//! registers serialisation for `Range<f32>`; the JSON serves code that builds the components.
+//! measures the distance to the mesh's AABB centre, the table's bounding-sphere centre. The scene
+//! targets Bevy 0.19 (the newest release that builds with the project's toolchain; loaded by
+//! `bevy_world_serialization`'s `WorldDeserializer` in `tests/bevy-scene/`): the component path
+//! `bevy_camera::visibility::range::VisibilityRange` (Bevy ≥ 0.17), entity keys that are valid
+//! `Entity::to_bits()` from Bevy 0.16 on, `inf` for an open end. The app must register
+//! serialisation for `Range<f32>`; the JSON serves code that builds the components.
 //! Sources: `docs/export.md`.
 
 use super::{jnum, num, provenance, ExportError, Format, Output, SwitchPlan};
@@ -23,6 +25,13 @@ pub fn ranges(plan: &SwitchPlan, radius: f32) -> Vec<([f32; 2], [f32; 2])> {
         .collect()
 }
 
+/// The scene's key of level `k`: `Entity::to_bits()` of index `k + 1`, generation 1 in Bevy
+/// 0.16's layout, which Bevy 0.17+ (low 32 bits stored inverted, never 0) also accepts; keys are
+/// only labels, the loader spawns new entities.
+pub fn entity_key(k: usize) -> u64 {
+    (1u64 << 32) | (k as u64 + 1)
+}
+
 /// A number in RON (`inf` for +∞).
 fn ron(x: f32) -> String {
     if x.is_infinite() {
@@ -37,18 +46,20 @@ pub fn write(plan: &SwitchPlan, name: &str) -> Result<Vec<Output>, ExportError> 
     let r = plan.radius(Format::Bevy)?;
     let rs = ranges(plan, r);
     let mut s = String::new();
-    for line in provenance(plan, name) {
+    for line in provenance(plan, name, Format::Bevy) {
         s += &format!("// {line}\n");
     }
     s += "// One entity per LOD level (add its Mesh3d and Transform); distances in world units.\n";
-    s += "// Bevy >= 0.15 (use_aabb); from 0.17 the path is bevy_camera::visibility::range::VisibilityRange.\n";
+    s += "// Bevy 0.17-0.20 (bevy_camera::visibility::range::VisibilityRange); checked with Bevy 0.19.1.\n";
+    s += "// Entity keys are Entity::to_bits() labels, (1 << 32) | (k + 1): valid from Bevy 0.16 on.\n";
     s += "// Loading it needs Range<f32> registered with ReflectSerialize/ReflectDeserialize.\n";
     s += "(\n  resources: {},\n  entities: {\n";
     for (k, ((start, end), level)) in rs.iter().zip(&plan.levels).enumerate() {
         s += &format!(
-            "    // {name} LOD {} ({} triangles)\n    {k}: (\n      components: {{\n        \"bevy_render::view::visibility::range::VisibilityRange\": (\n          start_margin: (start: {}, end: {}),\n          end_margin: (start: {}, end: {}),\n          use_aabb: true,\n        ),\n      }},\n    ),\n",
+            "    // {name} LOD {} ({} triangles)\n    {}: (\n      components: {{\n        \"bevy_camera::visibility::range::VisibilityRange\": (\n          start_margin: (start: {}, end: {}),\n          end_margin: (start: {}, end: {}),\n          use_aabb: true,\n        ),\n      }},\n    ),\n",
             level.lod,
             level.triangles,
+            entity_key(k),
             ron(start[0]),
             ron(start[1]),
             ron(end[0]),

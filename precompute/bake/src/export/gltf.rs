@@ -1,14 +1,15 @@
 //! glTF: the LOD chain written into one GLB, LOD 0's node carrying the `MSFT_lod` extension (the
 //! other levels' nodes in order of distance) and `extras.MSFT_screencoverage`, the screen-height
-//! fraction below which each level gives way to the next (what UnityGLTF and Babylon.js read),
-//! plus `extras.facetlod` with the raw switch distances, L, d, τ and the target projection so any
-//! importer can recompute. The meshes are the chain as the bake saw it (node transforms applied,
+//! fraction below which each level gives way to the next (UnityGLTF's reading; Babylon.js loads
+//! `MSFT_lod` progressively and keeps the coverages only as metadata), plus `extras.facetlod`
+//! with the numeric bounding radius and centre, the switch distances, L, d, τ and the target
+//! projection, so any importer can recompute (`docs/export.md` has the Babylon recipe). The meshes are the chain as the bake saw it (node transforms applied,
 //! positions and normals) with grey materials of the same luminance; textures, texture
 //! coordinates and the original materials stay in the source assets. Sources: `docs/export.md`.
 
 use serde_json::json;
 
-use super::{jnum, provenance, unity, ExportError, SwitchPlan};
+use super::{jnum, provenance, unity, ExportError, Format, SwitchPlan};
 use crate::scene::gltf_writer::GltfWriter;
 use crate::scene::Model;
 
@@ -54,17 +55,25 @@ pub fn write(plan: &SwitchPlan, name: &str, chain: &[Model]) -> Result<Vec<u8>, 
     node["extras"] = json!({
         "MSFT_screencoverage": coverages.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
         "facetlod": {
-            "about": provenance(plan, name),
+            "about": provenance(plan, name, Format::Gltf),
             "light": jnum(s.light),
             "observer": jnum(s.observer),
             "threshold": jnum(s.threshold),
             "margin": jnum(s.margin),
             "fov_y_deg": jnum(plan.fov_y_deg),
             "viewport_height_px": jnum(plan.viewport_height_px),
+            "radius": s.radius.map_or(serde_json::Value::Null, jnum),
+            "center": s.center.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
+            "projection": {
+                "fov_y_deg": jnum(plan.fov_y_deg),
+                "viewport_height_px": jnum(plan.viewport_height_px),
+                "radius_and_center": "facetlod's bounding sphere of LOD 0 (SPEC §1), in the GLB's coordinates",
+            },
             "lods": plan.levels.iter().map(|l| l.lod).collect::<Vec<_>>(),
+            "switch_distances_hysteresis": plan.levels[1..].iter().map(|l| jnum(l.begin_hysteresis)).collect::<Vec<_>>(),
             "switch_distances": plan.levels[1..].iter().map(|l| jnum(l.begin)).collect::<Vec<_>>(),
             "switch_distances_table": plan.levels[1..].iter().map(|l| jnum(l.begin_table)).collect::<Vec<_>>(),
-            "distances": "camera distance to the bounding-sphere centre in bounding radii, at the target camera (switch_distances) and at the table's reference projection (switch_distances_table)",
+            "distances": "camera distance to the bounding-sphere centre in bounding radii (world distance = radius × value): where each level after the first begins at the target camera (switch_distances, the runtime's select at the threshold), the same moving away with hysteresis (switch_distances_hysteresis) and at the table's reference projection (switch_distances_table); docs/export.md converts them for importers whose bounding sphere or coverage measure differ",
         },
     });
     w.add_root(root);

@@ -29,6 +29,7 @@
 pub mod bevy;
 pub mod gltf;
 pub mod godot;
+pub mod paths;
 pub mod table;
 pub mod threejs;
 pub mod unity;
@@ -86,6 +87,28 @@ impl Format {
         }
     }
 
+    /// Whether the engine's rule can follow the runtime's hysteresis band (three.js's per-level
+    /// hysteresis, Bevy's cross-fade) while drawing exactly one LOD at a time. Godot's margins
+    /// cannot (a hidden node appears only inside the narrowed range, so a camera that starts or
+    /// jumps into the band sees nothing), and Unity, Unreal and glTF have none.
+    pub fn has_hysteresis(self) -> bool {
+        matches!(self, Self::Threejs | Self::Bevy | Self::Json | Self::Csv)
+    }
+
+    /// The engine or file kind, for messages.
+    pub fn engine(self) -> &'static str {
+        match self {
+            Self::Unity => "Unity's LODGroup",
+            Self::Unreal => "Unreal's LOD screen size",
+            Self::Godot => "Godot's visibility range",
+            Self::Bevy => "Bevy's VisibilityRange",
+            Self::Threejs => "three.js's LOD",
+            Self::Gltf => "glTF MSFT_lod",
+            Self::Json => "JSON",
+            Self::Csv => "CSV",
+        }
+    }
+
     /// Whether the format's numbers are world distances (so it needs the bounding radius).
     pub fn needs_radius(self) -> bool {
         matches!(self, Self::Godot | Self::Bevy | Self::Threejs)
@@ -132,6 +155,9 @@ pub enum ExportError {
     Chain(String),
 }
 
+/// The hysteresis margin of [`ExportSettings::new`] and of `facetlod export` without `--margin`.
+pub const DEFAULT_MARGIN: f32 = 0.05;
+
 /// The viewing condition and target camera of an export.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ExportSettings {
@@ -163,7 +189,7 @@ impl ExportSettings {
             light,
             observer,
             threshold,
-            margin: 0.05,
+            margin: DEFAULT_MARGIN,
             fov_y_deg: None,
             viewport_height_px: None,
             radius: None,
@@ -216,8 +242,9 @@ pub struct Level {
     /// or coarser, at τ: where an engine without hysteresis switches to it, and where one with
     /// hysteresis switches back to the finer level. 0 for the first level.
     pub begin: f32,
-    /// The same at τ − margin (≥ `begin`, ≤ the next level's `begin`): where an engine with
-    /// hysteresis switches to this level when moving away. 0 for the first level.
+    /// The same at τ − margin (≥ `begin`, at most halfway in ln D to the next level's `begin`,
+    /// see [`Clip`]): where an engine with hysteresis switches to this level when moving away.
+    /// 0 for the first level.
     pub begin_hysteresis: f32,
     /// `begin` on the table's own camera axis (reference projection).
     pub begin_table: f32,
@@ -235,6 +262,22 @@ pub enum Omitted {
     EmptyRange,
 }
 
+/// A hysteresis band cut short: the τ − margin switch lies at or past halfway (in ln D) to the
+/// next level's begin (or is infinite, or past the table's far end for the last level). A band
+/// reaching the next switch makes engines that keep per-level state (three.js) skip a level on
+/// the way back; the band then ends at the halfway point (the table's far end for the last).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Clip {
+    /// The table's LOD index.
+    pub lod: usize,
+    /// Where the band would end (target camera, bounding radii; may be infinite).
+    pub wanted: f32,
+    /// Where it ends.
+    pub end: f32,
+    /// The next level's begin (`None` for the last level).
+    pub next: Option<f32>,
+}
+
 /// The LODs an engine draws for one viewing condition, and where each begins.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SwitchPlan {
@@ -248,6 +291,8 @@ pub struct SwitchPlan {
     pub levels: Vec<Level>,
     /// The LODs left out.
     pub omitted: Vec<(usize, Omitted)>,
+    /// The levels whose hysteresis band was cut short (see [`Clip`]).
+    pub clipped: Vec<Clip>,
     /// Whether the runtime's choice never decreased with distance (then the engine's choice is
     /// the runtime's at every distance; otherwise never coarser).
     pub monotone: bool,
@@ -288,8 +333,9 @@ impl SwitchPlan {
             begin_hysteresis_table: 0.0,
         }];
         let mut omitted = Vec::new();
+        let mut kept = Vec::new();
         for j in 1..=n {
-            let (d, dh) = (at_tau[j - 1], at_margin[j - 1]);
+            let d = at_tau[j - 1];
             if !d.is_finite() {
                 omitted.push((j, Omitted::NeverReached));
                 continue;
@@ -299,9 +345,26 @@ impl SwitchPlan {
                 omitted.push((j, Omitted::EmptyRange));
                 continue;
             }
-            // The hysteresis band ends at the next level's begin (never overlaps it).
-            let next = at_tau[j..n].first().copied().unwrap_or(f32::INFINITY);
-            let dh = dh.max(d).min(next);
+            kept.push((j, d, at_margin[j - 1]));
+        }
+        let far = selector.table().camera_axis().iter().last().unwrap_or(1.0);
+        let mut clipped = Vec::new();
+        for (k, &(j, d, dh)) in kept.iter().enumerate() {
+            // The band ends halfway (in ln D) to the next level's begin, or at the table's far
+            // end: never at or past the next switch, never infinite (docs/export.md).
+            let cap = kept
+                .get(k + 1)
+                .map_or(far.max(d), |&(_, next, _)| (d * next).sqrt().clamp(d, next));
+            let want = dh.max(d);
+            let dh = want.min(cap);
+            if want > cap {
+                clipped.push(Clip {
+                    lod: j,
+                    wanted: want,
+                    end: dh,
+                    next: kept.get(k + 1).map(|&(_, next, _)| to_camera(next)),
+                });
+            }
             levels.push(Level {
                 lod: j,
                 triangles: triangles.get(j).copied().unwrap_or(0),
@@ -310,6 +373,10 @@ impl SwitchPlan {
                 begin_table: d,
                 begin_hysteresis_table: dh,
             });
+        }
+        for c in &mut clipped {
+            c.wanted = to_camera(c.wanted);
+            c.end = to_camera(c.end);
         }
         let table_axis: Vec<f32> = selector.table().camera_axis().iter().collect();
         let camera_axis = table_axis.iter().map(|&d| to_camera(d)).collect();
@@ -331,6 +398,7 @@ impl SwitchPlan {
             viewport_height_px,
             levels,
             omitted,
+            clipped,
             monotone: sw.monotone,
             table_axis,
             camera_axis,
@@ -384,9 +452,20 @@ impl Output {
 /// The files of `format` for `plan`; `name` names the object in them. The glTF format needs the
 /// models: use [`gltf::write`].
 pub fn render(format: Format, plan: &SwitchPlan, name: &str) -> Result<Vec<Output>, ExportError> {
+    render_file(format, plan, name, None)
+}
+
+/// [`render`] for a main output file named `file` (the Unreal script's usage line names it;
+/// default `NAME_set_lods.py`).
+pub fn render_file(
+    format: Format,
+    plan: &SwitchPlan,
+    name: &str,
+    file: Option<&str>,
+) -> Result<Vec<Output>, ExportError> {
     Ok(match format {
         Format::Unity => unity::write(plan, name),
-        Format::Unreal => unreal::write(plan, name),
+        Format::Unreal => unreal::write(plan, name, file),
         Format::Godot => vec![Output::main(godot::write(plan, name)?)],
         Format::Bevy => bevy::write(plan, name)?,
         Format::Threejs => vec![Output::main(threejs::write(plan, name)?)],
@@ -426,29 +505,75 @@ pub(crate) fn jnum(x: f32) -> serde_json::Value {
     }
 }
 
-/// A header comment's lines: what the numbers were made for.
-pub(crate) fn provenance(plan: &SwitchPlan, name: &str) -> Vec<String> {
+/// A header comment's lines: what the numbers were made for, and the notes of
+/// [`SwitchPlan::notes`] for `format`.
+pub(crate) fn provenance(plan: &SwitchPlan, name: &str, format: Format) -> Vec<String> {
     let s = &plan.settings;
     let mut lines = vec![
         format!("facetlod export of {name}: switch distances for L = {} cd/m², observer {} m (table axis), threshold {}, hysteresis margin {}", num(s.light), num(s.observer), num(s.threshold), num(s.margin)),
         format!("target camera: vertical FOV {}°, viewport height {} px{}", num(plan.fov_y_deg), num(plan.viewport_height_px),
             s.radius.map_or(String::new(), |r| format!(", bounding radius {}", num(r)))),
     ];
-    for (lod, why) in &plan.omitted {
-        lines.push(match why {
-            Omitted::NeverReached => {
-                format!("LOD {lod} is left out: never acceptable within the table's distances")
-            }
-            Omitted::EmptyRange => {
-                format!("LOD {lod} is left out: a coarser LOD is acceptable from the same distance")
-            }
-        });
-    }
-    if !plan.monotone {
-        lines.push("the runtime's choice is not monotone in distance: these levels are never coarser than it, and finer in places".into());
-    }
+    lines.extend(plan.notes(format));
     lines
 }
 
+impl SwitchPlan {
+    /// What a user of `format`'s file should know: left-out LODs, a choice that is not
+    /// monotone, a margin the format cannot express, hysteresis bands cut short. The CLI prints
+    /// them on stderr; every file carries them in its header.
+    pub fn notes(&self, format: Format) -> Vec<String> {
+        let mut lines = Vec::new();
+        for (lod, why) in &self.omitted {
+            lines.push(match why {
+                Omitted::NeverReached => {
+                    format!("LOD {lod} is left out: never acceptable within the table's distances")
+                }
+                Omitted::EmptyRange => format!(
+                    "LOD {lod} is left out: a coarser LOD is acceptable from the same distance"
+                ),
+            });
+        }
+        if !self.monotone {
+            lines.push("the runtime's choice is not monotone in distance: these levels are never coarser than it, and finer in places".into());
+        }
+        if self.settings.margin > 0.0 && !format.has_hysteresis() && self.levels.len() > 1 {
+            lines.push(format!(
+                "{} has no hysteresis that keeps exactly one LOD drawn: each LOD switches at \
+                 threshold {} both ways (the margin is not used)",
+                format.engine(),
+                num(self.settings.threshold)
+            ));
+        }
+        if format.has_hysteresis() {
+            for c in &self.clipped {
+                let wanted = if c.wanted.is_finite() {
+                    format!("D {}", num(c.wanted))
+                } else {
+                    "no distance (never reached at threshold − margin)".into()
+                };
+                lines.push(match c.next {
+                    Some(next) => format!(
+                        "LOD {}'s hysteresis band is cut at D {} (halfway in ln D to the next \
+                         switch at D {next}) instead of {wanted}, so that no level is skipped on \
+                         the way back",
+                        c.lod,
+                        num(c.end)
+                    ),
+                    None => format!(
+                        "LOD {}'s hysteresis band is cut at the table's far end D {} instead of \
+                         {wanted}",
+                        c.lod,
+                        num(c.end)
+                    ),
+                });
+            }
+        }
+        lines
+    }
+}
+
+#[cfg(test)]
+mod engine_tests;
 #[cfg(test)]
 mod tests;

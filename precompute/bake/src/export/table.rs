@@ -3,7 +3,7 @@
 //! a radius), the projected-size values the engines use, and the table slice (each LOD's
 //! probability along the camera axis at the plan's L and d) they came from.
 
-use super::{jnum, provenance, unity, SwitchPlan};
+use super::{jnum, provenance, unity, Format, SwitchPlan};
 
 /// The JSON document.
 pub fn json(plan: &SwitchPlan, name: &str) -> String {
@@ -39,7 +39,7 @@ pub fn json(plan: &SwitchPlan, name: &str) -> String {
         .collect();
     let doc = serde_json::json!({
         "object": name,
-        "about": provenance(plan, name),
+        "about": provenance(plan, name, Format::Json),
         "light": jnum(s.light),
         "observer": jnum(s.observer),
         "threshold": jnum(s.threshold),

@@ -1,11 +1,11 @@
 //! Export: each format's numbers taken back through its engine's own formula (written here from
-//! the engines' sources, `docs/export.md`) to the runtime's switch distances; engine selection
-//! simulated along out-and-back camera paths against the runtime's `Hysteresis`; golden files;
-//! the glTF read back as an `MSFT_lod` chain.
+//! the engines' sources, `docs/export.md`) to the runtime's switch distances (the engines' rules
+//! along camera paths are in `engine_tests.rs`); golden files; the glTF read back as an `MSFT_lod`
+//! chain.
 
 use std::path::Path;
 
-use facetlod_runtime::{Hysteresis, Query, Selector};
+use facetlod_runtime::{Query, Selector};
 use facetlod_tables::{write_table, Metadata, TableInput};
 use serde_json::Value;
 
@@ -17,7 +17,7 @@ const SEGMENTS: [u32; 4] = [64, 24, 12, 8];
 
 /// The fixed table: 4 LODs over L ∈ {10, 100}, d ∈ {0.5, 1}, D ∈ {2 … 64}; p_k = min(1,
 /// a_k (4/D)^1.5 s(L, d)), falling with distance and rising with the LOD index.
-fn fixed_table() -> Vec<u8> {
+pub(super) fn fixed_table() -> Vec<u8> {
     let (light, observer, camera) = (
         vec![10.0, 100.0],
         vec![0.5, 1.0],
@@ -52,7 +52,7 @@ fn fixed_table() -> Vec<u8> {
 }
 
 /// L = 100, d = 0.5, τ = 0.25, margin 0.05, a 70° camera on 1440 px, radius 1.5.
-fn fixed_settings() -> ExportSettings {
+pub(super) fn fixed_settings() -> ExportSettings {
     ExportSettings {
         margin: 0.05,
         fov_y_deg: Some(70.0),
@@ -168,24 +168,19 @@ fn each_engines_formula_gives_back_the_switch_distances() {
         .text()
         .contains(&format!("SCREEN_SIZES = [1.0, {}", num(sizes[1] as f32))));
 
-    // Godot (fade disabled): visible LOD hides past end + margin; the next one shows from
-    // begin + margin, and the finer one comes back below end − margin.
+    // Godot (margins 0, fade disabled): LOD i + 1 from begin on, LOD i up to the f32 below it.
     let g = render(Format::Godot, &plan, "fixed").unwrap()[0]
         .text()
         .into_owned();
-    let (end, end_m) = (
+    let (end, begin) = (
         values_after(&g, "visibility_range_end ="),
-        values_after(&g, "visibility_range_end_margin ="),
-    );
-    let (begin, begin_m) = (
         values_after(&g, "visibility_range_begin ="),
-        values_after(&g, "visibility_range_begin_margin ="),
     );
     assert_eq!((end.len(), begin.len()), (3, 3));
+    assert!(!g.contains("_margin ="), "no margins: {g}");
     for i in 0..3 {
-        assert_eq!((end[i], end_m[i]), (begin[i], begin_m[i]));
-        close((end[i] + end_m[i]) / r, at_margin[i], "godot away");
-        close((end[i] - end_m[i]) / r, at_tau[i], "godot back");
+        assert_eq!(end[i] as f32, (begin[i] as f32).next_down());
+        close(begin[i] / r, at_tau[i], "godot");
     }
 
     // Bevy: LOD i + 1 fades in over start_margin, LOD i out over the same end_margin.
@@ -240,109 +235,16 @@ fn each_engines_formula_gives_back_the_switch_distances() {
     for i in 0..3 {
         close(1.0 / (cov[i] * t), at_tau[i], "MSFT_screencoverage");
     }
-    let raw = floats(&node["extras"]["facetlod"]["switch_distances"]);
+    let facetlod = &node["extras"]["facetlod"];
+    let raw = floats(&facetlod["switch_distances"]);
+    let raw_h = floats(&facetlod["switch_distances_hysteresis"]);
     for i in 0..3 {
         close(raw[i], at_tau[i], "extras.facetlod");
+        close(raw_h[i], at_margin[i], "extras.facetlod hysteresis");
     }
-}
-
-/// The runtime's hysteresis along `path` (camera distances at the target camera).
-fn runtime_path(selector: &Selector<'_>, plan: &SwitchPlan, path: &[f64]) -> Vec<usize> {
-    let p = plan.projection(selector);
-    let mut h = Hysteresis::new();
-    path.iter()
-        .map(|&d| {
-            let q = Query::new(100.0, 0.5, p.reference_distance(d as f32));
-            h.select(selector, &q, 0.25, 0.05).lod
-        })
-        .collect()
-}
-
-#[test]
-fn engines_with_hysteresis_switch_where_the_runtime_does() {
-    let (bytes, plan) = plan();
-    let selector = Selector::open(&bytes).unwrap();
-    let r = 1.5f64;
-    // Out from D = 1.5 to 60 and back, 4,000 steps each way.
-    let n = 4000;
-    let mut path: Vec<f64> = (0..n)
-        .map(|i| 1.5 * 40f64.powf(i as f64 / (n - 1) as f64))
-        .collect();
-    let back: Vec<f64> = path.iter().rev().copied().collect();
-    path.extend(back);
-    let runtime = runtime_path(&selector, &plan, &path);
-
-    // Godot, fade disabled (renderer_scene_cull.cpp): per node, visible → hidden outside
-    // [begin − begin_margin, end + end_margin]; hidden → visible inside [begin + begin_margin,
-    // end − end_margin]; 0 disables a bound.
-    let g = render(Format::Godot, &plan, "fixed").unwrap()[0]
-        .text()
-        .into_owned();
-    let mut nodes: Vec<[f64; 4]> = Vec::new();
-    for block in g.split("[node ").skip(1) {
-        let v = |k: &str| values_after(block, k).first().copied().unwrap_or(0.0);
-        nodes.push([
-            v("visibility_range_begin ="),
-            v("visibility_range_begin_margin ="),
-            v("visibility_range_end ="),
-            v("visibility_range_end_margin ="),
-        ]);
-    }
-    let mut visible: Vec<bool> = vec![false; nodes.len()];
-    // three.js LOD.update: level i wins when d ≥ distance_i, lowered by hysteresis while shown.
-    let j: Value = serde_json::from_str(&threejs::write(&plan, "fixed").unwrap()).unwrap();
-    let three: Vec<(f64, f64)> = j["levels"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|l| {
-            (
-                l["distance"].as_f64().unwrap(),
-                l["hysteresis"].as_f64().unwrap(),
-            )
-        })
-        .collect();
-    let mut shown = 0usize;
-    let mut checked = 0;
-    for (step, (&d, &rt)) in path.iter().zip(&runtime).enumerate() {
-        let w = d * r;
-        for (k, node) in nodes.iter().enumerate() {
-            let [b, bm, e, em] = *node;
-            visible[k] = if visible[k] || step == 0 {
-                let inside = (b == 0.0 || w >= b - bm) && (e == 0.0 || w <= e + em);
-                if step == 0 {
-                    (b == 0.0 || w >= b) && (e == 0.0 || w < e)
-                } else {
-                    inside
-                }
-            } else {
-                (b == 0.0 || w >= b + bm) && (e == 0.0 || w <= e - em)
-            };
-        }
-        let mut lod3 = 0;
-        for (i, &(dist, hy)) in three.iter().enumerate().skip(1) {
-            let threshold = if shown == i { dist - dist * hy } else { dist };
-            if w >= threshold {
-                lod3 = i;
-            } else {
-                break;
-            }
-        }
-        shown = lod3;
-        // Within 1e-4 of a switch distance the f32 text can fall either side.
-        let near = plan.levels[1..].iter().any(|l| {
-            (d / f64::from(l.begin) - 1.0).abs() < 1e-4
-                || (d / f64::from(l.begin_hysteresis) - 1.0).abs() < 1e-4
-        });
-        if near {
-            continue;
-        }
-        let on: Vec<usize> = (0..nodes.len()).filter(|&k| visible[k]).collect();
-        assert_eq!(on, vec![rt], "Godot at D {d} (step {step})");
-        assert_eq!(plan.levels[lod3].lod, rt, "three.js at D {d} (step {step})");
-        checked += 1;
-    }
-    assert!(checked > 7900);
+    // Numbers, not prose: an importer recomputes from them.
+    assert_eq!(facetlod["radius"].as_f64(), Some(1.5));
+    assert_eq!(floats(&facetlod["center"]), vec![0.0, 0.25, 0.0]);
 }
 
 #[test]

@@ -2,8 +2,10 @@
 //! level `i` once the camera distance (to the `LOD` object's position, divided by `camera.zoom`)
 //! reaches `distance_i`, and while a level is shown its threshold is lowered to
 //! `distance_i · (1 − hysteresis_i)`; a switch that the runtime makes at `D` (coming closer) and
-//! `D_h` (moving away) is `distance = R·D_h`, `hysteresis = 1 − D/D_h`. Sources:
-//! `docs/export.md`.
+//! `D_h` (moving away) is `distance = R·D_h`, `hysteresis = 1 − D/D_h`. A level whose band is
+//! hidden uses `distance` itself, so a band reaching the next level's switch would make three.js
+//! skip a level coming back: the plan ends each band halfway to the next switch ([`super::Clip`]).
+//! Sources: `docs/export.md`; checked with three.js itself in `tests/engines/threejs.mjs`.
 
 use super::{jnum, provenance, ExportError, Format, SwitchPlan};
 
@@ -40,9 +42,11 @@ pub fn write(plan: &SwitchPlan, name: &str) -> Result<String, ExportError> {
         .collect();
     let json = serde_json::json!({
         "object": name,
-        "about": provenance(plan, name),
+        "about": provenance(plan, name, Format::Threejs),
         "usage": "for (const l of levels) lod.addLevel(meshes[l.lod], l.distance, l.hysteresis)",
         "radius": jnum(r),
+        "center": plan.settings.center.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
+        "placement": "put the LOD object at `center` (the bounding-sphere centre, model coordinates): three.js measures to the LOD object's position",
         "levels": levels,
     });
     Ok(serde_json::to_string_pretty(&json).unwrap_or_default() + "\n")

@@ -7,7 +7,7 @@
 //! reference point at the bounding sphere's centre, a switch at camera distance `D` (bounding
 //! radii) is the height `1 / (D · tan(fov/2))`: `√3 / D` at a 60° FOV. Sources: `docs/export.md`.
 
-use super::{num, provenance, Output, SwitchPlan};
+use super::{num, provenance, Format, Output, SwitchPlan};
 
 /// Screen-relative height of a bounding sphere (with `m_Size = 2R`) at camera distance `d`
 /// (bounding radii), for lodBias 1.
@@ -40,7 +40,7 @@ pub fn write(plan: &SwitchPlan, name: &str) -> Vec<Output> {
     let size = plan.settings.radius.map_or(2.0, |r| 2.0 * r);
     let [cx, cy, cz] = plan.settings.center;
     let mut y = String::from("%YAML 1.1\n%TAG !u! tag:unity3d.com,2011:\n--- !u!205 &2050000001\n");
-    for line in provenance(plan, name) {
+    for line in provenance(plan, name, Format::Unity) {
         y += &format!("# {line}\n");
     }
     y += "# Paste into the prefab of the object (its LOD renderers assigned in the editor). m_Size is\n";
@@ -66,7 +66,7 @@ pub fn write(plan: &SwitchPlan, name: &str) -> Vec<Output> {
     }
     y += "  m_Enabled: 1\n";
     let mut m = String::new();
-    for line in provenance(plan, name) {
+    for line in provenance(plan, name, Format::Unity) {
         m += &format!("# {line}\n");
     }
     m +=

@@ -5,7 +5,7 @@
 //! (D_k · tan(fov_y/2))`, LOD 0 = 1.0. `.uasset` is a binary format, so the sizes are written as
 //! an editor Python script (and JSON). Sources: `docs/export.md`.
 
-use super::{jnum, num, provenance, Output, SwitchPlan};
+use super::{jnum, num, provenance, Format, Output, SwitchPlan};
 
 /// UE's screen size of the bounding sphere at camera distance `d` (bounding radii), for UE's
 /// bounds radius equal to the table's (`ratio` = R_ue / R otherwise).
@@ -33,16 +33,18 @@ pub fn screen_sizes(plan: &SwitchPlan) -> Vec<f32> {
         .collect()
 }
 
-/// The editor Python script and the JSON (suffix `.json`).
-pub fn write(plan: &SwitchPlan, name: &str) -> Vec<Output> {
+/// The editor Python script and the JSON (suffix `.json`); `file` is the script's file name for
+/// its usage line (default `NAME_set_lods.py`).
+pub fn write(plan: &SwitchPlan, name: &str, file: Option<&str>) -> Vec<Output> {
     let sizes = screen_sizes(plan);
+    let script = file.map_or_else(|| format!("{name}_set_lods.py"), str::to_owned);
     let mut py = String::new();
-    for line in provenance(plan, name) {
+    for line in provenance(plan, name, Format::Unreal) {
         py += &format!("# {line}\n");
     }
     py += &format!(
         "# LOD screen sizes for the static mesh of {name}: run in the Unreal Editor (Python Editor\n\
-         # Script Plugin), e.g. `py set_lods.py /Game/Path/To/Mesh`. Its LODs 0..{} must be the\n\
+         # Script Plugin), e.g. `py {script} /Game/Path/To/Mesh`. Its LODs 0..{} must be the\n\
          # exported levels in order:\n",
         sizes.len() - 1
     );
@@ -80,7 +82,7 @@ if __name__ == \"__main__\":
 ";
     let json = serde_json::json!({
         "object": name,
-        "about": provenance(plan, name),
+        "about": provenance(plan, name, Format::Unreal),
         "screen_sizes": sizes.iter().map(|&s| jnum(s)).collect::<Vec<_>>(),
         "lods": plan.levels.iter().map(|l| l.lod).collect::<Vec<_>>(),
     });

@@ -70,6 +70,10 @@ static void check_errors(const unsigned char *bytes, size_t len) {
     CHECK(facetlod_lod_count(NULL) == 0);
     CHECK(isnan(facetlod_camera_distance(NULL, 9, 1.5f, 1.2f, 1080)));
     CHECK(isnan(facetlod_camera_distance(&table, 9, -1.5f, 1.2f, 1080)));
+    /* A negative world distance is an invalid argument: NaN, as the header says. */
+    CHECK(isnan(facetlod_camera_distance(&table, -3, 1.5f, 1.2f, 1080)));
+    CHECK(isnan(facetlod_camera_distance(&table, NAN, 1.5f, 1.2f, 1080)));
+    CHECK(facetlod_camera_distance(&table, 0, 1.5f, 1.2f, 1080) == 0.0f);
     CHECK(isnan(facetlod_table_observer_distance(&table, 0.0f, 0.6f)));
     CHECK(facetlod_hysteresis_init(NULL) == FACETLOD_STATUS_NULL_POINTER);
     /* NaN: LOD 0, probability 1, outside the grid. */
@@ -100,6 +104,7 @@ static void check_switch_distances(void) {
     CHECK(len == n - 1);
     CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, NULL, 4, &len, NULL) ==
           FACETLOD_STATUS_NULL_POINTER);
+    /* `out_len` must be writable: null is refused (the header says so). */
     CHECK(facetlod_switch_distances(&table, 100, 0.5f, 0.25f, d, 16, NULL, NULL) ==
           FACETLOD_STATUS_NULL_POINTER);
     CHECK(facetlod_switch_distances(NULL, 100, 0.5f, 0.25f, d, 16, &len, NULL) ==

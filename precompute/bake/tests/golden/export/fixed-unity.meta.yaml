@@ -1,5 +1,6 @@
 # facetlod export of fixed: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.05
 # target camera: vertical FOV 70.0°, viewport height 1440.0 px, bounding radius 1.5
+# Unity's LODGroup has no hysteresis that keeps exactly one LOD drawn: each LOD switches at threshold 0.25 both ways (the margin is not used)
 # Model importer settings (the model's .meta file): under `ModelImporter:` → `meshes:`,
 # for meshes named *_LOD0 … *_LODn, one entry per level in this order:
 #   fixed_LOD0 ← facetlod LOD 0

@@ -3,6 +3,7 @@
 --- !u!205 &2050000001
 # facetlod export of fixed: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.05
 # target camera: vertical FOV 70.0°, viewport height 1440.0 px, bounding radius 1.5
+# Unity's LODGroup has no hysteresis that keeps exactly one LOD drawn: each LOD switches at threshold 0.25 both ways (the margin is not used)
 # Paste into the prefab of the object (its LOD renderers assigned in the editor). m_Size is
 # the bounding diameter in the group's local units; QualitySettings.lodBias 1.
 LODGroup:

@@ -1,7 +1,8 @@
 # facetlod export of fixed: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.05
 # target camera: vertical FOV 70.0°, viewport height 1440.0 px, bounding radius 1.5
+# Unreal's LOD screen size has no hysteresis that keeps exactly one LOD drawn: each LOD switches at threshold 0.25 both ways (the margin is not used)
 # LOD screen sizes for the static mesh of fixed: run in the Unreal Editor (Python Editor
-# Script Plugin), e.g. `py set_lods.py /Game/Path/To/Mesh`. Its LODs 0..3 must be the
+# Script Plugin), e.g. `py fixed_set_lods.py /Game/Path/To/Mesh`. Its LODs 0..3 must be the
 # exported levels in order:
 #   UE LOD 0 = facetlod LOD 0 (256 triangles)
 #   UE LOD 1 = facetlod LOD 1 (96 triangles)
