@@ -1,7 +1,7 @@
 %YAML 1.1
 %TAG !u! tag:unity3d.com,2011:
 --- !u!205 &2050000001
-# facetlod export of facetlod-demo: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.05
+# facetlod export of facetlod-demo: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.0
 # target camera: vertical FOV 60.0°, viewport height 1080.0 px, bounding radius 1.4142135
 # Paste into the prefab of the object (its LOD renderers assigned in the editor). m_Size is
 # the bounding diameter in the group's local units; QualitySettings.lodBias 1.
@@ -18,10 +18,10 @@ LODGroup:
   m_AnimateCrossFading: 0
   m_LastLODIsBillboard: 0
   m_LODs:
-  - screenRelativeHeight: 0.06636088
+  - screenRelativeHeight: 0.06629293
     fadeTransitionWidth: 0
     renderers: []  # facetlod-demo LOD 0 (1024 triangles)
-  - screenRelativeHeight: 0.031982604
+  - screenRelativeHeight: 0.03195503
     fadeTransitionWidth: 0
     renderers: []  # facetlod-demo LOD 1 (256 triangles)
   - screenRelativeHeight: 0.027191317

@@ -1,7 +1,7 @@
-# facetlod export of facetlod-demo: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.05
+# facetlod export of facetlod-demo: switch distances for L = 100.0 cd/m², observer 0.5 m (table axis), threshold 0.25, hysteresis margin 0.0
 # target camera: vertical FOV 60.0°, viewport height 1080.0 px, bounding radius 1.4142135
 # LOD screen sizes for the static mesh of facetlod-demo: run in the Unreal Editor (Python Editor
-# Script Plugin), e.g. `py set_lods.py /Game/Path/To/Mesh`. Its LODs 0..4 must be the
+# Script Plugin), e.g. `py demo_set_lods.py /Game/Path/To/Mesh`. Its LODs 0..4 must be the
 # exported levels in order:
 #   UE LOD 0 = facetlod LOD 0 (1024 triangles)
 #   UE LOD 1 = facetlod LOD 1 (256 triangles)
@@ -14,7 +14,7 @@ import sys
 
 import unreal
 
-SCREEN_SIZES = [1.0, 0.06636088, 0.031982604, 0.027191317, 0.013882861]
+SCREEN_SIZES = [1.0, 0.06629293, 0.03195503, 0.027191317, 0.013882861]
 
 def apply(asset_path, screen_sizes=SCREEN_SIZES):
     mesh = unreal.EditorAssetLibrary.load_asset(asset_path)
