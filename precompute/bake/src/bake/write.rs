@@ -1,10 +1,16 @@
-//! Atomic table writes: the bytes go to `<name>.tmp-<pid>` beside the target, are flushed to
-//! disk, and the file is renamed over the target. A bake that fails or is killed midway never
-//! leaves a partial table under the target name and never damages an existing one (a killed
-//! process may leave its `.tmp-<pid>` file behind; the next bake of the same target removes
-//! stale temporaries of its own name). A program that handles Ctrl-C or SIGTERM calls
-//! [`remove_live_temporaries`] before it exits, so that even that file goes. After the rename the
-//! directory is synced too, so that a power cut cannot leave the new name pointing at nothing.
+//! Atomic table writes. On Linux the bytes go to an unnamed temporary file in the target's
+//! folder (`O_TMPFILE`), are flushed to disk, and only then get a name (`linkat` through
+//! `/proc/self/fd`): straight under the target's name when there is no file there yet, else under
+//! `<name>.tmp-<pid>` renamed over the target at once. A process killed while writing (even with
+//! SIGKILL in the last milliseconds of a bake) leaves nothing behind: the kernel frees an
+//! unnamed file with its last descriptor. Elsewhere, and on filesystems without `O_TMPFILE`, the
+//! bytes go to `<name>.tmp-<pid>` beside the target, are flushed, and the file is renamed over the
+//! target (a killed process may leave that `.tmp-<pid>` file behind; the next bake of the same
+//! target removes stale temporaries of its own name). Either way a bake that fails or is killed
+//! midway never leaves a partial table under the target name and never damages an existing one.
+//! A program that handles Ctrl-C or SIGTERM calls [`remove_live_temporaries`] before it exits, so
+//! that even a named temporary goes. After the rename (or link) the directory is synced too, so
+//! that a power cut cannot leave the new name pointing at nothing.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -139,9 +145,29 @@ pub fn temp_path(target: &Path) -> PathBuf {
     target.with_file_name(format!("{name}.tmp-{}", std::process::id()))
 }
 
-/// Writes `bytes` to `target` atomically (temporary file, `fsync`, rename). Creates the parent
-/// directory when missing.
+/// Writes `bytes` to `target` atomically (an unnamed temporary file on Linux, else a named one;
+/// `fsync`; link or rename into place). Creates the parent directory when missing.
 pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_atomic_with(target, bytes, Temporary::Unnamed, &mut || {})
+}
+
+/// How [`write_atomic_with`] holds the bytes before they get the target's name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Temporary {
+    /// `O_TMPFILE` where the platform and filesystem have it, else [`Temporary::Named`].
+    Unnamed,
+    /// `<name>.tmp-<pid>` beside the target.
+    Named,
+}
+
+/// [`write_atomic`] with the kind of temporary and a hook called once the bytes are on disk,
+/// just before they are named (the tests look at the folder there).
+fn write_atomic_with(
+    target: &Path,
+    bytes: &[u8],
+    temporary: Temporary,
+    synced: &mut dyn FnMut(),
+) -> Result<(), WriteError> {
     if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| WriteError {
             path: dir.to_path_buf(),
@@ -150,13 +176,37 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         })?;
     }
     remove_stale_temporaries(target);
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    #[cfg(target_os = "linux")]
+    if temporary == Temporary::Unnamed {
+        if let Some(result) = unnamed::write(dir, target, bytes, synced) {
+            return result.and_then(|()| {
+                sync_dir(dir).map_err(|source| WriteError {
+                    path: dir.to_path_buf(),
+                    what: "cannot sync the directory after the rename",
+                    source,
+                })
+            });
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = temporary;
+    write_named(dir, target, bytes, synced)
+}
+
+/// The portable path: the bytes under `<name>.tmp-<pid>`, `fsync`, rename over `target`.
+fn write_named(
+    dir: &Path,
+    target: &Path,
+    bytes: &[u8],
+    synced: &mut dyn FnMut(),
+) -> Result<(), WriteError> {
     let tmp = temp_path(target);
     if !live().register(&tmp) {
-        return Err(WriteError {
-            path: tmp,
-            what: "not written: the process is exiting",
-            source: std::io::Error::from(std::io::ErrorKind::Interrupted),
-        });
+        return Err(exiting(tmp));
     }
     let result = (|| {
         let mut file = std::fs::File::create(&tmp).map_err(|source| WriteError {
@@ -172,15 +222,12 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
                 source,
             })?;
         drop(file);
+        synced();
         std::fs::rename(&tmp, target).map_err(|source| WriteError {
             path: target.to_path_buf(),
             what: "cannot rename the temporary file into place",
             source,
         })?;
-        let dir = match target.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
         sync_dir(dir).map_err(|source| WriteError {
             path: dir.to_path_buf(),
             what: "cannot sync the directory after the rename",
@@ -192,6 +239,93 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     }
     live().unregister(&tmp);
     result
+}
+
+/// The refusal of a write that starts while the process is exiting.
+fn exiting(path: PathBuf) -> WriteError {
+    WriteError {
+        path,
+        what: "not written: the process is exiting",
+        source: std::io::Error::from(std::io::ErrorKind::Interrupted),
+    }
+}
+
+/// Linux: an unnamed temporary (`O_TMPFILE`) named only once its bytes are on disk.
+#[cfg(target_os = "linux")]
+mod unnamed {
+    use std::io::Write;
+    use std::os::fd::AsRawFd;
+    use std::path::Path;
+
+    use rustix::fs::{AtFlags, Mode, OFlags, CWD};
+    use rustix::io::Errno;
+
+    use super::{exiting, live, temp_path, WriteError};
+
+    /// Writes `bytes` to `target` through an unnamed file in `dir`; `None` when the platform
+    /// cannot (no `O_TMPFILE` on this filesystem, no `/proc`): the caller falls back to a named
+    /// temporary. Does not sync `dir`.
+    pub(super) fn write(
+        dir: &Path,
+        target: &Path,
+        bytes: &[u8],
+        synced: &mut dyn FnMut(),
+    ) -> Option<Result<(), WriteError>> {
+        if !Path::new("/proc/self/fd").is_dir() {
+            return None;
+        }
+        // 0o666 less the umask, as `File::create` gives a named file.
+        let fd = rustix::fs::open(
+            dir,
+            OFlags::TMPFILE | OFlags::WRONLY | OFlags::CLOEXEC,
+            Mode::from_raw_mode(0o666),
+        )
+        .ok()?;
+        let mut file = std::fs::File::from(fd);
+        if let Err(source) = file.write_all(bytes).and_then(|()| file.sync_all()) {
+            return Some(Err(WriteError {
+                path: target.to_path_buf(),
+                what: "cannot write the table (unnamed temporary file)",
+                source,
+            }));
+        }
+        synced();
+        let proc_path = format!("/proc/self/fd/{}", file.as_raw_fd());
+        let link = |to: &Path| rustix::fs::linkat(CWD, &proc_path, CWD, to, AtFlags::SYMLINK_FOLLOW);
+        if live().closed {
+            return Some(Err(exiting(target.to_path_buf())));
+        }
+        // No file under the target's name yet: the link alone puts the table in place.
+        match link(target) {
+            Ok(()) => return Some(Ok(())),
+            Err(Errno::EXIST) => {}
+            // Linking refused here (a security module, an odd /proc): the named way.
+            Err(_) => return None,
+        }
+        // Replacing a table: a name of its own for the instant between link and rename.
+        let tmp = temp_path(target);
+        if !live().register(&tmp) {
+            return Some(Err(exiting(tmp)));
+        }
+        let result = link(&tmp)
+            .map_err(|e| WriteError {
+                path: tmp.clone(),
+                what: "cannot create the temporary file",
+                source: e.into(),
+            })
+            .and_then(|()| {
+                std::fs::rename(&tmp, target).map_err(|source| {
+                    let _ = std::fs::remove_file(&tmp);
+                    WriteError {
+                        path: target.to_path_buf(),
+                        what: "cannot rename the temporary file into place",
+                        source,
+                    }
+                })
+            });
+        live().unregister(&tmp);
+        Some(result)
+    }
 }
 
 /// Removes `<target>.tmp-<pid>` files whose process no longer runs (left by a killed bake).
@@ -263,6 +397,74 @@ mod tests {
         std::fs::write(temp_path(&target).join("x"), b"block").unwrap();
         assert!(write_atomic(&target, b"new").is_err());
         assert_eq!(std::fs::read(&target).unwrap(), b"old");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_kill_after_the_bytes_are_written_leaves_no_temporary() {
+        // The hook runs once the bytes are on disk and before they are named: where a SIGKILL
+        // in the last milliseconds of a bake lands. On Linux nothing but the old table may be
+        // in the folder then (an unnamed `O_TMPFILE`), for a new table and for a replaced one.
+        let dir = scratch("unnamed");
+        let target = dir.join("e.facetlod");
+        let mut seen = Vec::new();
+        write_atomic_with(&target, b"first", Temporary::Unnamed, &mut || {
+            seen.push(names(&dir))
+        })
+        .unwrap();
+        write_atomic_with(&target, b"second", Temporary::Unnamed, &mut || {
+            seen.push(names(&dir))
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"second");
+        assert_eq!(names(&dir), vec!["e.facetlod"], "only the table remains");
+        if cfg!(target_os = "linux") {
+            assert_eq!(
+                seen,
+                vec![vec![], vec!["e.facetlod".to_string()]],
+                "nothing named before the link"
+            );
+        }
+        // The portable fallback names its temporary (which a kill there would leave) and still
+        // ends with the table alone.
+        let mut named = Vec::new();
+        write_atomic_with(&target, b"third", Temporary::Named, &mut || {
+            named = names(&dir)
+        })
+        .unwrap();
+        assert_eq!(
+            named,
+            vec![
+                "e.facetlod".to_string(),
+                format!("e.facetlod.tmp-{}", std::process::id())
+            ]
+        );
+        assert_eq!(std::fs::read(&target).unwrap(), b"third");
+        assert_eq!(names(&dir), vec!["e.facetlod"]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn tables_get_the_same_permissions_either_way() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = scratch("mode");
+        let (a, b) = (dir.join("a.facetlod"), dir.join("b.facetlod"));
+        write_atomic_with(&a, b"x", Temporary::Unnamed, &mut || {}).unwrap();
+        write_atomic_with(&b, b"x", Temporary::Named, &mut || {}).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&a), mode(&b));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
