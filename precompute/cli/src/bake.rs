@@ -60,6 +60,7 @@ impl Reporter {
 impl Reporter {
     /// One line on stderr, above the bar when one is drawn; nothing with `--quiet`.
     fn line(&self, text: &str) {
+        let text = &crate::shorten_long_words(text);
         match self {
             Reporter::Bar(bar) => match lock(bar).as_ref() {
                 Some(pb) => pb.println(text),
@@ -144,7 +145,7 @@ impl Progress for Reporter {
             .unwrap_or_default();
         let threads = estimate.threads;
         self.line(&format!(
-            "{job}: estimated {} on {threads} thread{}{memory}",
+            "{job}: estimated {} on {threads} thread{} of an idle machine{memory}",
             cost::human(estimate.wall()),
             if threads == 1 { "" } else { "s" }
         ));

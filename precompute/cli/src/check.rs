@@ -1,12 +1,26 @@
 //! Numeric options checked by name and rule, so that a bad value gets one line naming the option
 //! and what it must be (clap is told to accept negative numbers, so that these checks answer).
+//! The value is echoed as the user typed it: an `f32` option widened to `f64` for the check
+//! prints as the `f32` it is (`-0.1`, not `-0.10000000149011612`), see [`shown`].
+
+/// `v` as typed: the shortest decimal that parses back to it, taken in `f32` when `v` is exactly
+/// an `f32` (the options parsed as `f32`, widened for the check), else in `f64`. A value typed
+/// for an `f64` option that happens to be an `f32` (`0.5`, `-2`) prints the same either way.
+pub fn shown(v: f64) -> String {
+    let narrow = v as f32;
+    if f64::from(narrow) == v || v.is_nan() {
+        narrow.to_string()
+    } else {
+        v.to_string()
+    }
+}
 
 /// `name` must be a finite number > 0.
 pub fn positive(name: &str, v: f64) -> anyhow::Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        anyhow::bail!("{name} {v} must be a finite number > 0")
+        anyhow::bail!("{name} {} must be a finite number > 0", shown(v))
     }
 }
 
@@ -15,7 +29,7 @@ pub fn probability(name: &str, v: f64) -> anyhow::Result<()> {
     if (0.0..=1.0).contains(&v) {
         Ok(())
     } else {
-        anyhow::bail!("{name} {v} is not a probability in [0, 1]")
+        anyhow::bail!("{name} {} is not a probability in [0, 1]", shown(v))
     }
 }
 
@@ -24,7 +38,7 @@ pub fn non_negative(name: &str, v: f64) -> anyhow::Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        anyhow::bail!("{name} {v} must be a finite number ≥ 0")
+        anyhow::bail!("{name} {} must be a finite number ≥ 0", shown(v))
     }
 }
 
@@ -58,5 +72,22 @@ mod tests {
         assert!(direction("--d", &[0.0, 0.0, 0.0]).is_err());
         assert!(direction("--d", &[f32::NAN, 0.0, 1.0]).is_err());
         assert!(direction("--d", &[1.0, 2.0]).is_err());
+    }
+
+    #[test]
+    fn values_are_echoed_as_typed() {
+        let e = probability("--threshold", f64::from(-0.1f32)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--threshold -0.1 is not a probability in [0, 1]"
+        );
+        let e = positive("--observer", f64::from(-0.3f32)).unwrap_err();
+        assert!(e.to_string().starts_with("--observer -0.3 must"), "{e}");
+        // f64 options keep their own digits.
+        assert_eq!(shown(0.1), "0.1");
+        assert_eq!(shown(1.0 / 3.0), (1.0f64 / 3.0).to_string());
+        assert_eq!(shown(1e-7), "0.0000001");
+        assert_eq!(shown(f64::NAN), "NaN");
+        assert_eq!(shown(f64::INFINITY), "inf");
     }
 }

@@ -11,7 +11,8 @@ use facetlod::bake::hash::hex;
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
-  facetlod inspect bunny.facetlod
+  facetlod inspect bunny.facetlod                               # a summary per LOD
+  facetlod inspect bunny.facetlod --cells                       # every (L, d) slice
   facetlod inspect bunny.facetlod --light 100 --observer 0.5   # only that (L, d) slice
   facetlod inspect bunny.facetlod --json | jq '.lods'";
 
@@ -29,6 +30,10 @@ pub struct InspectArgs {
     /// Show only the probabilities at the observer distance nearest to d (m).
     #[arg(long, value_name = "D")]
     pub observer: Option<f64>,
+    /// Print the probabilities of every (L, d) slice (default: a summary per LOD; --light and
+    /// --observer print the slices they pick).
+    #[arg(long)]
+    pub cells: bool,
 }
 
 fn shading(s: Shading) -> &'static str {
@@ -381,6 +386,76 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
         };
         outln!("  LOD {i:<3} {t:>10} triangles ({pct:.1} % of LOD 0)");
     }
+    if a.cells || a.light.is_some() || a.observer.is_some() {
+        print_slices(&table, &a);
+    } else {
+        print_summary(&table);
+    }
+    Ok(())
+}
+
+/// Per LOD: the range of its probabilities over the whole table, at the nearest and at the
+/// farthest camera distance; then how to see every cell.
+fn print_summary(table: &Table<'_>) {
+    let (nl, no, nc) = (
+        table.light_axis().len(),
+        table.observer_axis().len(),
+        table.camera_axis().len(),
+    );
+    let cam: Vec<f32> = table.camera_axis().iter().collect();
+    let range = |lod: usize, cams: &[usize]| {
+        let mut lo = f32::INFINITY;
+        let mut hi = f32::NEG_INFINITY;
+        for l in 0..nl {
+            for o in 0..no {
+                for &c in cams {
+                    let p = table.probability(None, l, o, c, lod).unwrap_or(f32::NAN);
+                    lo = lo.min(p);
+                    hi = hi.max(p);
+                }
+            }
+        }
+        format!("{lo:.4} .. {hi:.4}")
+    };
+    let (near, far) = (cam.first().copied(), cam.last().copied());
+    let plural =
+        |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    outln!(
+        "probability of visibility: its range per LOD over the table's {} × {} (--cells for \
+         every value)",
+        plural(nl, "light level", "light levels"),
+        plural(no, "observer distance", "observer distances")
+    );
+    outln!(
+        "    {:<7} {:>16} {:>20} {:>20}",
+        "LOD",
+        "all cells",
+        format!("at D = {}", near.unwrap_or(f32::NAN)),
+        format!("at D = {}", far.unwrap_or(f32::NAN))
+    );
+    let all: Vec<usize> = (0..nc).collect();
+    for lod in 0..table.lod_count() {
+        outln!(
+            "    {:<7} {:>16} {:>20} {:>20}",
+            format!("LOD {lod}"),
+            range(lod, &all),
+            range(lod, &[0]),
+            range(lod, &[nc.saturating_sub(1)])
+        );
+    }
+    outln!(
+        "  {} of {}: `--cells` prints them all, `--light L --observer D` the nearest one; \
+         `facetlod tune` gives the switch distances",
+        plural(nl * no, "(L, d) slice", "(L, d) slices"),
+        plural(nc, "camera distance", "camera distances")
+    );
+}
+
+/// The probabilities of the (L, d) slices `a` picks (all with `--cells` alone).
+fn print_slices(table: &Table<'_>, a: &InspectArgs) {
+    let light: Vec<f32> = table.light_axis().iter().collect();
+    let obs: Vec<f32> = table.observer_axis().iter().collect();
+    let cam: Vec<f32> = table.camera_axis().iter().collect();
     outln!("probability of visibility (rows: camera distance D; columns: LOD)");
     for l in nearest(&light, a.light) {
         for o in nearest(&obs, a.observer) {
@@ -400,5 +475,4 @@ pub(super) fn run(a: InspectArgs) -> anyhow::Result<()> {
             }
         }
     }
-    Ok(())
 }

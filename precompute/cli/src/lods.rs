@@ -106,6 +106,12 @@ fn distances(a: &LodsArgs) -> anyhow::Result<Vec<f64>> {
     }
 }
 
+/// What the per-evaluation lines say, printed before them.
+pub(crate) const LEGEND: &str = "  each line: a candidate LOD (D = its target distance), its \
+triangles and its probability of visibility P at D; `P = x` is the probability over every view, \
+`P > x` a lower bound: the first views alone already put it over τ, so the search stopped \
+rendering that candidate early (it is too coarse either way)";
+
 /// Per-evaluation lines on standard error (one per candidate scored), unless quiet.
 struct Lines {
     quiet: bool,
@@ -115,6 +121,7 @@ impl bake::Progress for Lines {
     fn begin(&self, job: &str, total: u64) {
         if !self.quiet {
             eprintln!("{job}: searching (at most {total} metric evaluations)");
+            eprintln!("{LEGEND}");
         }
     }
     fn advance(&self, amount: u64, what: &str) {
@@ -200,7 +207,7 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     }
     let loaded = scene::load_with(&a.model, &load)?;
     for w in &loaded.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", crate::shorten_long_words(w));
     }
     let recompute = loaded.stats.file_normals == 0;
     let stem = file_stem(&a.model);

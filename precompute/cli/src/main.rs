@@ -216,13 +216,17 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    let cli = match Cli::try_parse_from(args) {
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
                 out!("{e}");
                 return Ok(());
+            }
+            if let Some(hint) = spaced_list(&args, &e) {
+                anyhow::bail!("{hint} (see `facetlod --help`)");
             }
             // clap's message ends with a usage hint and a help line; keep what comes before
             // them on one line (a message ending in `:` lists the missing arguments below it).
@@ -262,12 +266,131 @@ where
     }
 }
 
-/// Reads a table file; errors name the file.
+/// For `--view-dir 0 0 1` (a list option given its values apart, which clap reports as
+/// "unexpected argument '0' found"): the line saying the form is one comma-separated argument.
+fn spaced_list(args: &[OsString], e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    use clap::CommandFactory;
+    if e.kind() != ErrorKind::UnknownArgument {
+        return None;
+    }
+    let Some(ContextValue::String(unexpected)) = e.get(ContextKind::InvalidArg) else {
+        return None;
+    };
+    let words: Vec<String> = args
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    let cli = Cli::command();
+    let sub = cli.find_subcommand(words.get(1)?)?;
+    let number = |w: &str| w.parse::<f64>().is_ok();
+    for (i, w) in words.iter().enumerate().skip(2) {
+        let Some(long) = w.strip_prefix("--") else {
+            continue;
+        };
+        let Some(arg) = sub
+            .get_arguments()
+            .find(|a| a.get_long() == Some(long) && a.get_value_delimiter() == Some(','))
+        else {
+            continue;
+        };
+        // The option's first value, then the numbers that should have followed it after commas.
+        let rest: Vec<&String> = words[i + 1..]
+            .iter()
+            .take_while(|v| number(v.as_str()) && !v.contains(','))
+            .collect();
+        if rest.len() < 2 || rest[1] != unexpected {
+            continue;
+        }
+        let form = arg
+            .get_value_names()
+            .and_then(|n| n.first())
+            .map_or("A,B,..".to_string(), |n| n.to_string());
+        let joined: Vec<&str> = rest.iter().map(|v| v.as_str()).collect();
+        return Some(format!(
+            "{w} takes its values as one comma-separated argument, {form} (e.g. `{w} {}`), not \
+             `{w} {}`",
+            joined.join(","),
+            joined.join(" ")
+        ));
+    }
+    None
+}
+
+/// The longest run of characters without a space or quote that an error line keeps whole; a
+/// longer one (a 100,000-character URI or node name) keeps its first and last characters.
+const LONG_WORD: usize = 240;
+
+/// `line` (an error or a warning) with every run of more than [`LONG_WORD`] characters (not spaces, quotes, brackets or
+/// commas) cut to its first 160 and last 40 characters around `…`: a hostile name cannot make a
+/// message of 100 kB, and the end of a path (its extension) stays readable.
+pub(crate) fn shorten_long_words(line: &str) -> String {
+    let breaks = |c: char| c.is_whitespace() || "\"'`()[]{},;".contains(c);
+    let mut out = String::with_capacity(line.len().min(4096));
+    let mut word: Vec<char> = Vec::new();
+    let flush = |word: &mut Vec<char>, out: &mut String| {
+        if word.len() > LONG_WORD {
+            out.extend(&word[..160]);
+            out.push('…');
+            out.extend(&word[word.len() - 40..]);
+        } else {
+            out.extend(word.iter());
+        }
+        word.clear();
+    };
+    for c in line.chars() {
+        if breaks(c) {
+            flush(&mut word, &mut out);
+            out.push(c);
+        } else {
+            word.push(c);
+        }
+    }
+    flush(&mut word, &mut out);
+    out
+}
+
+/// Reads a table file; errors name the file, and a model given instead of a table (a `.glb`, an
+/// `.obj`, …) is named as one, with the command that bakes it.
 pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
-    let bytes = facetlod_tables::read_file(path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read the table: {e}", path.display()))?;
+    use facetlod::scene::format::{self, FileKind};
+    let not_a_table = || -> Option<anyhow::Error> {
+        if !path.is_file() {
+            return None;
+        }
+        let name = path.display().to_string();
+        let bake = |what: &str| {
+            if path.extension().is_some_and(|e| e == "facetlod") {
+                return anyhow::anyhow!(
+                    "{name}: {what} under a table's name, not a facetlod table: give it a .glb \
+                     name and `facetlod bake` it"
+                );
+            }
+            // `bake` writes into the current directory unless told otherwise.
+            let table = format!("{}.facetlod", facetlod::scene::file_stem(path));
+            anyhow::anyhow!(
+                "{name}: {what}, not a facetlod table: bake it first (`facetlod bake {name}` \
+                 writes {}), then give that table",
+                facetlod::scene::uri::shortened(&table)
+            )
+        };
+        match format::sniff(&format::read_head(path), &name)? {
+            FileKind::Table => None,
+            FileKind::Gltf => Some(bake("a glTF model")),
+            FileKind::OtherModel(f) => Some(anyhow::anyhow!(
+                "{name}: {} model, not a facetlod table: facetlod bakes glTF 2.0 models; {}, \
+                 then `facetlod bake` it",
+                format::with_article(f),
+                format::conversion_hint(f, &name)
+            )),
+        }
+    };
+    let bytes = facetlod_tables::read_file(path).map_err(|e| {
+        not_a_table()
+            .unwrap_or_else(|| anyhow::anyhow!("{}: cannot read the table: {e}", path.display()))
+    })?;
     if let Err(e) = facetlod_tables::Table::open(&bytes) {
-        anyhow::bail!("{}: {e}", path.display());
+        return Err(not_a_table().unwrap_or_else(|| anyhow::anyhow!("{}: {e}", path.display())));
     }
     Ok(bytes)
 }
@@ -322,7 +445,7 @@ fn main() -> ExitCode {
     match run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("facetlod: error: {}", one_line(&e));
+            eprintln!("facetlod: error: {}", shorten_long_words(&one_line(&e)));
             ExitCode::FAILURE
         }
     }
@@ -342,6 +465,17 @@ mod tests {
             line.starts_with("loading: x.gltf: invalid glTF JSON"),
             "{line}"
         );
+    }
+
+    #[test]
+    fn long_words_are_cut_and_short_ones_kept() {
+        let long = format!("{}.bin", "a".repeat(100_000));
+        let line = shorten_long_words(&format!("x.gltf: buffer 0 (uri \"{long}\"): missing"));
+        assert!(line.len() < 400, "{}", line.len());
+        assert!(line.starts_with("x.gltf: buffer 0 (uri \"aaa"), "{line}");
+        assert!(line.ends_with("aaa.bin\"): missing"), "{line}");
+        let path = format!("/{}/model.glb", "d".repeat(200));
+        assert_eq!(shorten_long_words(&path), path);
     }
 
     #[test]

@@ -153,7 +153,7 @@ pub(super) fn load_models(
                 load,
             )?;
             for w in &chain.warnings {
-                eprintln!("warning: {w}");
+                eprintln!("warning: {}", crate::shorten_long_words(w));
             }
             for n in &chain.notes {
                 eprintln!("{n}");
@@ -191,7 +191,7 @@ pub(super) fn load_models(
                 );
             }
             for w in &chain.warnings {
-                eprintln!("warning: {w}");
+                eprintln!("warning: {}", crate::shorten_long_words(w));
             }
             let counts: Vec<String> = chain
                 .triangle_counts()

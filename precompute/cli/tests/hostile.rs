@@ -294,6 +294,25 @@ fn corpus(table: &[u8]) -> Vec<Case> {
         b"{}".to_vec(),
         Error("invalid glTF JSON"),
     ));
+    // Models of other formats, and tables given as models: named, with what to do.
+    c.push(model_case(
+        "an OBJ model",
+        "m.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        Error("a Wavefront OBJ file, not glTF 2.0"),
+    ));
+    c.push(model_case(
+        "binary STL under .stl",
+        "m.stl",
+        vec![0; 84],
+        Error("an STL file, not glTF 2.0"),
+    ));
+    c.push(model_case(
+        "a table given as a model",
+        "m.gltf",
+        b"FACETLOD\x02\0\0\0".to_vec(),
+        Error("a facetlod table, not glTF 2.0"),
+    ));
     c.push(model_case(
         "JSON nested 100 000 deep",
         "m.gltf",
@@ -571,6 +590,14 @@ fn corpus(table: &[u8]) -> Vec<Case> {
         Warning("image 0"),
     ));
     // --- tables -----------------------------------------------------------------------------
+    for command in ["inspect", "select", "tune"] {
+        c.push(table_case(
+            &format!("a glTF model given to {command}"),
+            command,
+            cube_writer(1.0).to_glb(),
+            Error("a glTF model under a table's name, not a facetlod table"),
+        ));
+    }
     c.push(table_case(
         "empty table",
         "inspect",

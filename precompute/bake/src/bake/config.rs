@@ -102,7 +102,7 @@ impl Preset {
             }
             Preset::Preview => {
                 "A coarse grid: 3 × 3 × 8 cells (D = 2 … 256), H = 360, the default sampling (the \
-                 demo in about 15 s, the bunny with four LODs in about 2 minutes on 2 cores)"
+                 demo in about 4 s, the bunny with four LODs in about 12 s on 2 idle cores)"
             }
         }
     }
@@ -468,7 +468,7 @@ pub struct RawTable {
 #[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct RawConfig {
-    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse: the demo in about 15 s) [config: preset].
+    /// Preset defaults: `default` (SPEC's grid) or `preview` (coarse: the demo in about 4 s on 2 idle cores) [config: preset].
     #[cfg_attr(feature = "clap", arg(long, value_parser = flags::preset(), help_heading = "Settings"))]
     pub preset: Option<Preset>,
     /// `[grid]`.

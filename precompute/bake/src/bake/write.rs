@@ -156,7 +156,8 @@ pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<(), WriteError> {
 enum Temporary {
     /// `O_TMPFILE` where the platform and filesystem have it, else [`Temporary::Named`].
     Unnamed,
-    /// `<name>.tmp-<pid>` beside the target.
+    /// `<name>.tmp-<pid>` beside the target (the tests' way to reach the fallback).
+    #[cfg_attr(not(test), allow(dead_code))]
     Named,
 }
 
@@ -291,7 +292,8 @@ mod unnamed {
         }
         synced();
         let proc_path = format!("/proc/self/fd/{}", file.as_raw_fd());
-        let link = |to: &Path| rustix::fs::linkat(CWD, &proc_path, CWD, to, AtFlags::SYMLINK_FOLLOW);
+        let link =
+            |to: &Path| rustix::fs::linkat(CWD, &proc_path, CWD, to, AtFlags::SYMLINK_FOLLOW);
         if live().closed {
             return Some(Err(exiting(target.to_path_buf())));
         }

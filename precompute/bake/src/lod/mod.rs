@@ -142,6 +142,52 @@ fn sphere_deviation(s: (Vec3, f32), r: (Vec3, f32)) -> f32 {
     }
 }
 
+/// A sphere as `centre (x, y, z), radius r` (4 significant decimals).
+fn sphere_words((c, r): (Vec3, f32)) -> String {
+    format!(
+        "centre ({:.4}, {:.4}, {:.4}), radius {:.4}",
+        c.x, c.y, c.z, r
+    )
+}
+
+/// The warning for LOD `k` whose bounding sphere `s` is `deviation` away from the reference's
+/// `rs`: both spheres, their size ratio, and what it costs.
+fn misaligned(
+    k: usize,
+    m: &Model,
+    s: (Vec3, f32),
+    rs: (Vec3, f32),
+    reference_is_lod0: bool,
+    deviation: f32,
+) -> String {
+    let reference = if reference_is_lod0 {
+        "LOD 0's"
+    } else {
+        "the reference's"
+    };
+    let scale = if rs.1 > 0.0 && s.1 > 0.0 {
+        let ratio = s.1 / rs.1;
+        if ratio >= 1.0 {
+            format!(", {ratio:.2}× as large")
+        } else {
+            format!(", {:.2}× smaller", 1.0 / ratio)
+        }
+    } else {
+        String::new()
+    };
+    format!(
+        "LOD {k} ({:?}): its bounding sphere ({}) does not match {reference} ({}){scale}: {:.1} % of \
+         {reference} radius apart (tolerance {:.0} %). Another model, other units or a moved \
+         pivot? The cameras frame {reference} sphere, so the metric measures the misalignment \
+         instead of the faceting, and the bake can take far longer than estimated",
+        m.name,
+        sphere_words(s),
+        sphere_words(rs),
+        100.0 * deviation,
+        100.0 * BOUNDS_TOLERANCE
+    )
+}
+
 fn take_warnings(loaded: LoadedModel, warnings: &mut Vec<String>) -> Model {
     warnings.extend(loaded.warnings);
     loaded.model
@@ -192,16 +238,13 @@ impl LodChain {
             .collect();
         for (k, (i, m)) in info.iter().zip(&lods).enumerate() {
             if i.bounds_deviation > BOUNDS_TOLERANCE {
-                warnings.push(format!(
-                    "LOD {k} ({:?}): bounding sphere differs from the reference's by {:.1} % of \
-                     its radius (centre offset {:.4}, radius {:.4} vs {:.4}; tolerance {:.0} %): \
-                     misaligned LODs make the metric meaningless",
-                    m.name,
-                    100.0 * i.bounds_deviation,
-                    i.sphere.0.distance(rs.0),
-                    i.sphere.1,
-                    rs.1,
-                    100.0 * BOUNDS_TOLERANCE
+                warnings.push(misaligned(
+                    k,
+                    m,
+                    i.sphere,
+                    rs,
+                    reference_is_lod0,
+                    i.bounds_deviation,
                 ));
             }
             if k > 0 && i.triangles > info[k - 1].triangles {

@@ -92,6 +92,14 @@ fn from_models_flags_misaligned_lods_by_index() {
         "{}",
         chain.warnings[0]
     );
+    // Both spheres are named: the LOD's and LOD 0's centres and radii.
+    assert!(
+        chain.warnings[0].contains("(centre (0.2000, 0.0000, 0.0000), radius 0.8660)")
+            && chain.warnings[0]
+                .contains("LOD 0's (centre (0.0000, 0.0000, 0.0000), radius 0.8660)"),
+        "{}",
+        chain.warnings[0]
+    );
     // A separate reference: deviations are measured against it.
     let chain = LodChain::from_models(
         Some(cube_model(1.2, Vec3::ZERO)),

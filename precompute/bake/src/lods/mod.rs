@@ -274,6 +274,8 @@ pub struct Generation {
     pub threshold: f64,
     /// Wall time of the whole search.
     pub seconds: f64,
+    /// Metric evaluations of steps [`Self::keep`] left out (they ran all the same).
+    pub dropped_evaluations: usize,
 }
 
 impl Generation {
@@ -370,15 +372,24 @@ impl Generation {
             })
             .cloned()
             .collect();
-        Generation {
+        let kept = Generation {
             steps,
+            dropped_evaluations: 0,
             ..self.clone()
+        };
+        Generation {
+            dropped_evaluations: self.evaluations() - kept.evaluations(),
+            ..kept
         }
     }
 
-    /// Total metric evaluations.
+    /// Total metric evaluations the search ran, those of steps [`Self::keep`] left out included.
     pub fn evaluations(&self) -> usize {
-        self.steps.iter().map(|s| s.evaluations.len()).sum()
+        self.steps
+            .iter()
+            .map(|s| s.evaluations.len())
+            .sum::<usize>()
+            + self.dropped_evaluations
     }
 
     /// One line per target distance whose search found no LOD: which LOD stays in use there.
@@ -575,6 +586,7 @@ fn search_all(
         steps,
         threshold: settings.threshold,
         seconds: start.elapsed().as_secs_f64(),
+        dropped_evaluations: 0,
     })
 }
 

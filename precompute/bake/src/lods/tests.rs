@@ -267,7 +267,17 @@ fn the_budget_keeps_the_fewest_lods_under_it() {
         distance: d,
         lod: Some(simplify_to(&lod0, t, &SimplifyOptions::default(), false).model),
         chosen: None,
-        evaluations: Vec::new(),
+        // Five candidates scored per distance.
+        evaluations: vec![
+            Evaluation {
+                target: t,
+                triangles: t,
+                probability: 0.2,
+                lower_bound: false,
+                method: Method::Regular,
+            };
+            5
+        ],
         finer_triangles: 0,
         seconds: 0.0,
     };
@@ -276,6 +286,7 @@ fn the_budget_keeps_the_fewest_lods_under_it() {
         steps: vec![step(4.0, 1000), step(16.0, 300), step(64.0, 50)],
         threshold: 0.25,
         seconds: 0.0,
+        dropped_evaluations: 0,
     };
     let t: Vec<f64> = g.lods().map(|(m, _)| m.triangle_count() as f64).collect();
     let n0 = lod0.triangle_count() as f64;
@@ -292,5 +303,9 @@ fn the_budget_keeps_the_fewest_lods_under_it() {
     assert!(g.cheapest_within(all - 1.0, 2.0, 256.0).is_none());
     // Keeping renumbers: the kept generation has the chosen LODs only.
     assert_eq!(g.keep(&[0, 2]).lods().count(), 2);
+    // The metric evaluations that ran stay counted when the budget leaves their LOD out.
+    assert_eq!(g.evaluations(), 15);
+    assert_eq!(g.keep(&[0]).evaluations(), 15);
+    assert_eq!(g.keep(&[0, 2]).keep(&[1]).evaluations(), 15);
     assert_eq!(budget_distances(256.0).len(), 13);
 }

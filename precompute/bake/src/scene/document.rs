@@ -124,11 +124,27 @@ impl Document {
         } else {
             (bytes, None)
         };
-        let root: json::Root =
-            serde_json::from_slice(json_bytes).map_err(|source| SceneError::Json {
-                file: file.clone(),
-                source,
-            })?;
+        let root: json::Root = serde_json::from_slice(json_bytes).map_err(|source| {
+            let head = &bytes[..bytes.len().min(super::format::SNIFF_BYTES)];
+            match super::format::sniff(head, &file) {
+                Some(super::format::FileKind::OtherModel(format)) => SceneError::NotGltf {
+                    what: format!("{} file", super::format::with_article(format)),
+                    hint: super::format::conversion_hint(format, &file),
+                    file: file.clone(),
+                },
+                Some(super::format::FileKind::Table) => SceneError::NotGltf {
+                    what: "a facetlod table".into(),
+                    hint: "give the model it was baked from (`facetlod inspect` shows a \
+                               table)"
+                        .into(),
+                    file: file.clone(),
+                },
+                _ => SceneError::Json {
+                    file: file.clone(),
+                    source,
+                },
+            }
+        })?;
         let mut warnings = Vec::new();
         for ext in &root.extensions_required {
             if SUPPORTED_REQUIRED.contains(&ext.as_str()) {

@@ -17,6 +17,7 @@
 mod accessor;
 mod bounds;
 mod document;
+pub mod format;
 mod glb;
 pub mod gltf_writer;
 mod graph;
@@ -464,6 +465,16 @@ pub enum SceneError {
         /// The parser's error (with line and column).
         #[source]
         source: serde_json::Error,
+    },
+    /// A file of another kind than glTF: a model in another format (OBJ, FBX, …) or a table.
+    #[error("{file}: {what}, not glTF 2.0 (.glb or .gltf), the format facetlod reads: {hint}")]
+    NotGltf {
+        /// The file.
+        file: String,
+        /// What it is (`a Wavefront OBJ file`).
+        what: String,
+        /// What to do (how to convert it).
+        hint: String,
     },
     /// The file declares a required extension this loader cannot decode.
     #[error("{file}: requires the glTF extension `{extension}`, which facetlod cannot decode")]
