@@ -413,6 +413,33 @@ mod tests {
         v
     }
 
+    /// Whether `dir`'s filesystem takes `O_TMPFILE` (all of Linux's usual ones; overlayfs
+    /// before Linux 6.6 does not, and the write falls back to a named temporary there).
+    fn unnamed_supported(dir: &Path) -> bool {
+        #[cfg(target_os = "linux")]
+        {
+            use rustix::fs::{Mode, OFlags};
+            let ok = rustix::fs::open(
+                dir,
+                OFlags::TMPFILE | OFlags::WRONLY,
+                Mode::from_raw_mode(0o600),
+            )
+            .is_ok();
+            if !ok {
+                eprintln!(
+                    "{}: no O_TMPFILE here; only the fallback is checked",
+                    dir.display()
+                );
+            }
+            ok && Path::new("/proc/self/fd").is_dir()
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            let _ = dir;
+            false
+        }
+    }
+
     #[test]
     fn a_kill_after_the_bytes_are_written_leaves_no_temporary() {
         // The hook runs once the bytes are on disk and before they are named: where a SIGKILL
@@ -431,7 +458,7 @@ mod tests {
         .unwrap();
         assert_eq!(std::fs::read(&target).unwrap(), b"second");
         assert_eq!(names(&dir), vec!["e.facetlod"], "only the table remains");
-        if cfg!(target_os = "linux") {
+        if unnamed_supported(&dir) {
             assert_eq!(
                 seen,
                 vec![vec![], vec!["e.facetlod".to_string()]],
