@@ -277,6 +277,28 @@ pub enum Mark {
     Line,
     /// A small filled circle at each point.
     Points,
+    /// A hollow circle at each point.
+    Ring,
+    /// A filled triangle at each point.
+    Triangle,
+    /// A cross at each point.
+    Cross,
+}
+
+impl Mark {
+    /// The point marks in the order that series of points (e.g. one per threshold) take them.
+    pub const POINTS: [Mark; 4] = [Mark::Points, Mark::Ring, Mark::Triangle, Mark::Cross];
+}
+
+/// Dash length, gap (pixels) and grey level of the k-th horizontal reference line: every line of
+/// a plot (and its legend entry) looks different, so several thresholds stay apart.
+const HLINE_STYLES: [(i32, i32, u8); 4] = [(8, 5, 110), (2, 4, 30), (16, 4, 150), (6, 2, 70)];
+
+/// How a legend entry's sample is drawn.
+enum Sample {
+    Line(RGBColor),
+    Dashed(i32, i32, RGBColor),
+    Marker(Mark, RGBColor),
 }
 
 /// One curve of a [`LinePlot`].
@@ -400,6 +422,40 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0, 0, 0),
 ];
 
+/// Tick values for a logarithmic axis over `[lo, hi]`: the 1–2–5 values, or every integer
+/// multiple of a power of ten where those are fewer than three; at most `max` (every k-th).
+pub fn log_ticks(lo: f64, hi: f64, max: usize) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let pick = |mantissas: &[f64]| {
+        let mut out = Vec::new();
+        let mut e = lo.log10().floor() as i32;
+        while 10f64.powi(e) <= hi {
+            for &m in mantissas {
+                let v = m * 10f64.powi(e);
+                if v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9) {
+                    out.push(v);
+                }
+            }
+            e += 1;
+        }
+        out
+    };
+    let mut t = pick(&[1.0, 2.0, 5.0]);
+    if t.len() < 3 {
+        t = pick(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
+    }
+    let k = t.len().div_ceil(max.max(1)).max(1);
+    t.into_iter().step_by(k).collect()
+}
+
+/// A tick value as text: three decimals at most, no trailing zeros (`2`, `0.5`, `100`).
+pub fn tick_text(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 fn finite_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
@@ -453,11 +509,23 @@ impl LinePlot {
                 message: e.to_string(),
             };
             let ((x0, x1), (y0, y1)) = self.ranges();
+            let n = if self.compact() { 5 } else { 10 };
+            let (xt, yt) = (log_ticks(x0, x1, n), log_ticks(y0, y1, n));
             match (self.x_log, self.y_log) {
                 (false, false) => self.draw(&root, x0..x1, y0..y1, text),
-                (true, false) => self.draw(&root, (x0..x1).log_scale(), y0..y1, text),
-                (false, true) => self.draw(&root, x0..x1, (y0..y1).log_scale(), text),
-                (true, true) => self.draw(&root, (x0..x1).log_scale(), (y0..y1).log_scale(), text),
+                (true, false) => {
+                    let x = (x0..x1).log_scale().with_key_points(xt);
+                    self.draw(&root, x, y0..y1, text)
+                }
+                (false, true) => {
+                    let y = (y0..y1).log_scale().with_key_points(yt);
+                    self.draw(&root, x0..x1, y, text)
+                }
+                (true, true) => {
+                    let x = (x0..x1).log_scale().with_key_points(xt);
+                    let y = (y0..y1).log_scale().with_key_points(yt);
+                    self.draw(&root, x, y, text)
+                }
             }
             .map_err(|e| plot_err(&e))?;
             root.present().map_err(|e| plot_err(&e))?;
@@ -480,11 +548,23 @@ impl LinePlot {
             };
             root.fill(&WHITE).map_err(|e| plot_err(&e))?;
             let ((x0, x1), (y0, y1)) = self.ranges();
+            let n = if self.compact() { 5 } else { 10 };
+            let (xt, yt) = (log_ticks(x0, x1, n), log_ticks(y0, y1, n));
             match (self.x_log, self.y_log) {
                 (false, false) => self.draw(&root, x0..x1, y0..y1, text),
-                (true, false) => self.draw(&root, (x0..x1).log_scale(), y0..y1, text),
-                (false, true) => self.draw(&root, x0..x1, (y0..y1).log_scale(), text),
-                (true, true) => self.draw(&root, (x0..x1).log_scale(), (y0..y1).log_scale(), text),
+                (true, false) => {
+                    let x = (x0..x1).log_scale().with_key_points(xt);
+                    self.draw(&root, x, y0..y1, text)
+                }
+                (false, true) => {
+                    let y = (y0..y1).log_scale().with_key_points(yt);
+                    self.draw(&root, x0..x1, y, text)
+                }
+                (true, true) => {
+                    let x = (x0..x1).log_scale().with_key_points(xt);
+                    let y = (y0..y1).log_scale().with_key_points(yt);
+                    self.draw(&root, x, y, text)
+                }
             }
             .map_err(|e| plot_err(&e))?;
             root.present().map_err(|e| plot_err(&e))?;
@@ -492,6 +572,37 @@ impl LinePlot {
         Ok(svg)
     }
 
+    /// Whether the plot is a small multiple: smaller text, fewer ticks.
+    fn compact(&self) -> bool {
+        self.size.0 < 400 || self.size.1 < 300
+    }
+
+    /// The legend's entries: named curves, then the reference lines, then named point series.
+    fn legend_entries(&self) -> Vec<(&str, Sample)> {
+        let colour = |k: usize, s: &Series| s.colour.unwrap_or(PALETTE[k % PALETTE.len()]);
+        let named = |mark: bool| {
+            self.series
+                .iter()
+                .enumerate()
+                .filter(move |(_, s)| !s.name.is_empty() && (s.mark != Mark::Line) == mark)
+        };
+        let mut out: Vec<(&str, Sample)> = named(false)
+            .map(|(k, s)| (s.name.as_str(), Sample::Line(colour(k, s))))
+            .collect();
+        for (k, (_, label)) in self.hlines.iter().enumerate() {
+            if !label.is_empty() {
+                let (dash, gap, g) = HLINE_STYLES[k % HLINE_STYLES.len()];
+                out.push((label.as_str(), Sample::Dashed(dash, gap, RGBColor(g, g, g))));
+            }
+        }
+        out.extend(
+            named(true).map(|(k, s)| (s.name.as_str(), Sample::Marker(s.mark, colour(k, s)))),
+        );
+        out
+    }
+
+    /// Draws the plot on `root`: the chart on the left, the legend (if any entry is named) in a
+    /// column on its right, outside the plotting area, so that it never covers a curve.
     fn draw<DB, X, Y>(
         &self,
         root: &DrawingArea<DB, plotters::coord::Shift>,
@@ -507,13 +618,31 @@ impl LinePlot {
         Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
     {
         let e = |e: &dyn std::fmt::Display| e.to_string();
-        let mut builder = ChartBuilder::on(root);
-        builder.margin(18);
+        let compact = self.compact();
+        let (font, caption) = if compact { (11, 13) } else { (15, 22) };
+        let entries = if text {
+            self.legend_entries()
+        } else {
+            Vec::new()
+        };
+        let legend_width = entries
+            .iter()
+            .map(|(label, _)| {
+                root.estimate_text_size(label, &TextStyle::from(("sans-serif", font).into_font()))
+                    .map_or(120, |s| s.0)
+            })
+            .max()
+            .map_or(0, |w| w + 48);
+        let (w, _) = root.dim_in_pixel();
+        let (area, legend) = root.split_horizontally(w.saturating_sub(legend_width) as i32);
+        let mut builder = ChartBuilder::on(&area);
+        builder.margin(if compact { 8 } else { 18 });
         if text {
+            let (xa, ya) = if compact { (30, 40) } else { (48, 64) };
             builder
-                .caption(&self.title, ("sans-serif", 22))
-                .x_label_area_size(48)
-                .y_label_area_size(64);
+                .caption(&self.title, ("sans-serif", caption))
+                .x_label_area_size(xa)
+                .y_label_area_size(ya);
         } else {
             builder.x_label_area_size(8).y_label_area_size(8);
         }
@@ -522,7 +651,17 @@ impl LinePlot {
         if text {
             mesh.x_desc(&self.x_label)
                 .y_desc(&self.y_label)
-                .label_style(("sans-serif", 15));
+                .label_style(("sans-serif", font))
+                .axis_desc_style(("sans-serif", font));
+            if compact {
+                mesh.x_labels(5).y_labels(3);
+            }
+            if self.x_log {
+                mesh.x_label_formatter(&|v: &f64| tick_text(*v));
+            }
+            if self.y_log {
+                mesh.y_label_formatter(&|v: &f64| tick_text(*v));
+            }
         } else {
             mesh.x_labels(0).y_labels(0);
         }
@@ -535,123 +674,102 @@ impl LinePlot {
                 && (!self.y_log || p.1 > 0.0)
         };
         let (xr, _) = self.ranges();
-        for (value, label) in &self.hlines {
-            let grey = RGBColor(110, 110, 110);
+        for (k, (value, _)) in self.hlines.iter().enumerate() {
+            let (dash, gap, g) = HLINE_STYLES[k % HLINE_STYLES.len()];
             let pts = vec![(xr.0, *value), (xr.1, *value)];
-            let series = chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, grey.stroke_width(2)))
+            let style = RGBColor(g, g, g).stroke_width(2);
+            chart
+                .draw_series(DashedLineSeries::new(pts, dash, gap, style))
                 .map_err(|x| e(&x))?;
-            if text && !label.is_empty() {
-                series.label(label.as_str()).legend(move |(lx, ly)| {
-                    PathElement::new(vec![(lx, ly), (lx + 18, ly)], grey.stroke_width(2))
-                });
-            }
         }
         for (k, s) in self.series.iter().enumerate() {
             let colour = s.colour.unwrap_or(PALETTE[k % PALETTE.len()]);
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(log_ok).collect();
-            let anno = match s.mark {
+            match s.mark {
                 Mark::Line => chart
                     .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-                    .map_err(|x| e(&x))?,
+                    .map(|_| ()),
                 Mark::Points => chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
-                    .map_err(|x| e(&x))?,
-            };
-            if text && !s.name.is_empty() {
-                anno.label(s.name.as_str()).legend(move |(lx, ly)| {
-                    PathElement::new(vec![(lx, ly), (lx + 18, ly)], colour.stroke_width(3))
-                });
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                    .map(|_| ()),
+                Mark::Ring => chart
+                    .draw_series(
+                        pts.into_iter()
+                            .map(|p| Circle::new(p, 5, colour.stroke_width(2))),
+                    )
+                    .map(|_| ()),
+                Mark::Triangle => chart
+                    .draw_series(
+                        pts.into_iter()
+                            .map(|p| TriangleMarker::new(p, 6, colour.filled())),
+                    )
+                    .map(|_| ()),
+                Mark::Cross => chart
+                    .draw_series(
+                        pts.into_iter()
+                            .map(|p| Cross::new(p, 5, colour.stroke_width(2))),
+                    )
+                    .map(|_| ()),
+            }
+            .map_err(|x| e(&x))?;
+        }
+        draw_legend(
+            &legend,
+            &entries,
+            font,
+            if text { 18 + caption + 12 } else { 18 },
+        )
+    }
+}
+
+/// The legend column: one row per entry, its sample then its text.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(&str, Sample)],
+    font: i32,
+    top: i32,
+) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let row = font + 9;
+    for (k, (label, sample)) in entries.iter().enumerate() {
+        let (x, y) = (6, top + k as i32 * row + font / 2);
+        match *sample {
+            Sample::Line(c) => area
+                .draw(&PathElement::new(
+                    vec![(x, y), (x + 24, y)],
+                    c.stroke_width(3),
+                ))
+                .map_err(|x| e(&x))?,
+            Sample::Dashed(dash, gap, c) => {
+                let mut x0 = x;
+                while x0 < x + 24 {
+                    let x1 = (x0 + dash).min(x + 24);
+                    area.draw(&PathElement::new(vec![(x0, y), (x1, y)], c.stroke_width(2)))
+                        .map_err(|x| e(&x))?;
+                    x0 = x1 + gap;
+                }
+            }
+            Sample::Marker(mark, c) => {
+                let p = (x + 12, y);
+                match mark {
+                    Mark::Line | Mark::Points => area.draw(&Circle::new(p, 4, c.filled())),
+                    Mark::Ring => area.draw(&Circle::new(p, 5, c.stroke_width(2))),
+                    Mark::Triangle => area.draw(&TriangleMarker::new(p, 6, c.filled())),
+                    Mark::Cross => area.draw(&Cross::new(p, 5, c.stroke_width(2))),
+                }
+                .map_err(|x| e(&x))?;
             }
         }
-        if text
-            && (self.series.iter().any(|s| !s.name.is_empty())
-                || self.hlines.iter().any(|h| !h.1.is_empty()))
-        {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 15))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|x| e(&x))?;
-        }
-        Ok(())
+        area.draw(&Text::new(
+            label.to_string(),
+            (x + 32, y - font / 2 - 1),
+            ("sans-serif", font).into_font().color(&BLACK),
+        ))
+        .map_err(|x| e(&x))?;
     }
+    Ok(())
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn tmp(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("facetlod-figure-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
-    }
-
-    #[test]
-    fn colour_maps_are_ordered_and_centred() {
-        assert_eq!(diverging(0.0), [255, 255, 255]);
-        assert!(diverging(1.0)[0] > diverging(1.0)[2]); // red end
-        assert!(diverging(-1.0)[2] > diverging(-1.0)[0]); // blue end
-                                                          // Viridis-like ramp: brightness (sum) grows monotonically.
-        let lum = |t: f32| heat(t).iter().map(|&c| c as u32).sum::<u32>();
-        let mut last = 0;
-        for k in 0..=20 {
-            let l = lum(k as f32 / 20.0);
-            assert!(l >= last, "heat ramp not monotone at {k}");
-            last = l;
-        }
-    }
-
-    #[test]
-    fn images_round_trip_through_png_and_exr() {
-        let img = Image::from_vec(4, 2, vec![-1.0, -0.5, 0.0, 0.5, 1.0, 0.25, 0.75, 0.0]).unwrap();
-        let p = tmp("signed.png");
-        assert_eq!(save_signed(&p, &img, None).unwrap(), 1.0);
-        let back = ::image::open(&p).unwrap().to_rgb8();
-        assert_eq!(back.dimensions(), (4, 2));
-        assert_eq!(back.get_pixel(2, 0).0, [255, 255, 255]);
-        let e = tmp("values.exr");
-        save_exr(&e, &img).unwrap();
-        let back = ::image::open(&e).unwrap().to_rgb32f();
-        assert_eq!(back.get_pixel(1, 0).0[0], -0.5);
-        let empty = Image::filled(0, 0, 0.0);
-        assert!(save_heat(&tmp("empty.png"), &empty).is_err());
-    }
-
-    #[test]
-    fn plots_are_written() {
-        let plot = LinePlot {
-            title: "test".into(),
-            x_log: true,
-            series: vec![Series::line(
-                "a",
-                vec![(1.0, 0.1), (10.0, 0.5), (100.0, 0.2)],
-            )],
-            hlines: vec![(0.3, "threshold".into())],
-            size: (320, 240),
-            ..LinePlot::default()
-        };
-        let p = tmp("plot.png");
-        plot.save_png(&p).unwrap();
-        assert_eq!(
-            ::image::open(&p).unwrap().to_rgb8().dimensions(),
-            (320, 240)
-        );
-    }
-
-    #[test]
-    fn stacking_and_upscaling_keep_values() {
-        let a = Image::from_vec(2, 1, vec![1.0, 2.0]).unwrap();
-        let b = Image::from_vec(1, 2, vec![3.0, 4.0]).unwrap();
-        let s = hstack(&[&a, &b], 1, 0.0);
-        assert_eq!((s.width(), s.height()), (4, 2));
-        assert_eq!(s.data(), vec![1.0, 2.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0]);
-        let u = upscale(&a, 3);
-        assert_eq!((u.width(), u.height()), (6, 3));
-        assert_eq!(u.get(5, 2), Some(2.0));
-    }
-}
+#[path = "figure_tests.rs"]
+mod tests;

@@ -1135,7 +1135,10 @@ fn select_takes_negative_view_directions_and_passes_the_observer_through() {
         assert!(o.status.success(), "{}", stderr(&o));
         let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
         let given: f32 = observer.parse().unwrap();
-        let seen: f32 = doc["viewing"]["table_observer"].to_string().parse().unwrap();
+        let seen: f32 = doc["viewing"]["table_observer"]
+            .to_string()
+            .parse()
+            .unwrap();
         assert_eq!(seen.to_bits(), given.to_bits(), "{observer}: {doc}");
         let (light, distance) = ("36.4995766".parse().unwrap(), "3.24649286".parse().unwrap());
         let want = selector.select(&Query::new(light, given, distance), 0.5);
@@ -1184,6 +1187,7 @@ fn demo_report(dir: &Path) -> (Vec<u8>, String) {
 fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
     let dir = scratch("report");
     let (bytes, html) = demo_report(&dir);
+    assert_report_reads_well(&html, &bytes, &[0.1, 0.25]);
     let selector = Selector::open(&bytes).unwrap();
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
     let dom = tl::parse(&html, tl::ParserOptions::default()).expect("parses as HTML");
@@ -1325,6 +1329,221 @@ fn report_is_one_self_contained_page_with_the_runtimes_numbers() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A tiny table without per-view values (TINY) in `dir`, `a.facetlod`.
+fn aggregate_table(dir: &Path) -> Vec<u8> {
+    let mut args = vec!["bake", "-o", "a.facetlod"];
+    args.extend(TINY);
+    let o = run(dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::read(dir.join("a.facetlod")).unwrap()
+}
+
+fn tag_attr(t: &tl::HTMLTag<'_>, k: &str) -> Option<String> {
+    t.attributes()
+        .get(k)
+        .flatten()
+        .map(|v| v.as_utf8_str().into_owned())
+}
+
+/// Whether the figures' font is on this machine (plots have text only then).
+fn plot_font() -> bool {
+    std::env::var_os("FACETLOD_FONT").is_some()
+        || [
+            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+            "/usr/share/fonts/TTF/DejaVuSans.ttf",
+            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+            "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+        ]
+        .iter()
+        .any(|p| Path::new(p).is_file())
+}
+
+/// The page as a reader meets it: every section has content (a table, plot or picture), the
+/// content hash is shown once, every plot has both axes labelled and ticked, the large plot's
+/// legend tells the thresholds' switch points apart, and "what next" has the export commands.
+fn assert_report_reads_well(html: &str, bytes: &[u8], thresholds: &[f32]) {
+    let selector = Selector::open(bytes).unwrap();
+    let hash: String = selector
+        .table()
+        .content_hash()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(
+        html.matches(&hash).count(),
+        1,
+        "the content hash is shown once"
+    );
+    let dom = tl::parse(html, tl::ParserOptions::default()).expect("parses as HTML");
+    let parser = dom.parser();
+    let mut ids = Vec::new();
+    for s in dom.query_selector("section").unwrap() {
+        let s = s.get(parser).unwrap().as_tag().unwrap();
+        let id = tag_attr(s, "id").unwrap_or_default();
+        let content: usize = ["table", "svg", "figure", "img"]
+            .iter()
+            .map(|t| s.query_selector(parser, t).unwrap().count())
+            .sum();
+        assert!(
+            content > 0,
+            "section #{id} has no content: {}",
+            s.inner_text(parser)
+        );
+        ids.push(id);
+    }
+    assert!(
+        ids.iter().any(|i| i == "next"),
+        "no \"what next\" section: {ids:?}"
+    );
+    let text_of = |svg: &tl::HTMLTag<'_>| -> Vec<String> {
+        svg.query_selector(parser, "text")
+            .unwrap()
+            .map(|t| t.get(parser).unwrap().inner_text(parser).trim().to_string())
+            .collect()
+    };
+    let font = plot_font();
+    let mut plots = 0;
+    for id in ["probability", "lod-map"] {
+        let sec = dom.get_element_by_id(id).unwrap();
+        let sec = sec.get(parser).unwrap().as_tag().unwrap();
+        for svg in sec.query_selector(parser, "svg").unwrap() {
+            let svg = svg.get(parser).unwrap().as_tag().unwrap();
+            let texts = text_of(svg);
+            if id == "probability" && !font {
+                continue;
+            }
+            plots += 1;
+            assert!(
+                texts.iter().any(|t| t.starts_with("camera distance")),
+                "#{id}: a plot without an x-axis label: {texts:?}"
+            );
+            assert!(
+                texts
+                    .iter()
+                    .any(|t| t.starts_with("probability") || t.starts_with("observer distance")),
+                "#{id}: a plot without a y-axis label: {texts:?}"
+            );
+            let ticks = texts.iter().filter(|t| t.parse::<f64>().is_ok()).count();
+            assert!(ticks >= 4, "#{id}: {ticks} tick labels: {texts:?}");
+            // Not the eleven 0.0–1.0 ticks that overlapped on a small multiple.
+            let width: f64 = tag_attr(svg, "width").unwrap().parse().unwrap();
+            let unit: Vec<_> = texts
+                .iter()
+                .filter(|t| t.starts_with("0.") || *t == "1.0")
+                .collect();
+            assert!(
+                width >= 400.0 || unit.len() <= 6,
+                "#{id}: {} probability ticks on a {width}-px plot: {unit:?}",
+                unit.len()
+            );
+        }
+    }
+    assert!(plots > 2, "{plots} plots checked");
+    if font {
+        let sec = dom.get_element_by_id("probability").unwrap();
+        let sec = sec.get(parser).unwrap().as_tag().unwrap();
+        let big = sec.query_selector(parser, "svg").unwrap().next().unwrap();
+        let texts = text_of(big.get(parser).unwrap().as_tag().unwrap());
+        for t in thresholds {
+            for want in [format!("τ = {t}"), format!("switch, τ = {t}")] {
+                assert!(texts.contains(&want), "legend entry {want:?}: {texts:?}");
+            }
+        }
+    }
+}
+
+/// The report's export commands (section "what next") run as written and give the runtime's
+/// switch distances; with --radius the page gives each switch in metres and on screen.
+#[test]
+fn report_reads_well_and_its_export_command_runs() {
+    let dir = scratch("report-reads");
+    let bytes = aggregate_table(&dir);
+    let o = run(
+        &dir,
+        &[
+            "report",
+            "a.facetlod",
+            "-t",
+            "0.1,0.3",
+            "--radius",
+            "2",
+            "-o",
+            "a.html",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(dir.join("a.html")).unwrap();
+    assert_report_reads_well(&html, &bytes, &[0.1, 0.3]);
+    assert!(
+        !html.contains("id=\"views\""),
+        "a per-view section for an aggregate table"
+    );
+    let selector = Selector::open(&bytes).unwrap();
+    let m = selector.table().metadata();
+    let tan = (m.fov_y_deg.to_radians() * 0.5).tan();
+    let dom = tl::parse(&html, tl::ParserOptions::default()).unwrap();
+    let parser = dom.parser();
+    let mut rows = 0;
+    let tables = dom.query_selector("table.switches").unwrap();
+    for row in tables.flat_map(|t| {
+        let t = t.get(parser).unwrap().as_tag().unwrap();
+        t.query_selector(parser, "tr").unwrap().collect::<Vec<_>>()
+    }) {
+        let row = row.get(parser).unwrap().as_tag().unwrap();
+        let cell = |k: &str| {
+            row.query_selector(parser, &format!("td[{k}]"))
+                .unwrap()
+                .next()
+                .map(|c| tag_attr(c.get(parser).unwrap().as_tag().unwrap(), k).unwrap())
+        };
+        let Some(d) = cell("data-camera") else {
+            continue;
+        };
+        let d: f32 = d.parse().unwrap();
+        let px: f32 = cell("data-px").unwrap().parse().unwrap();
+        let pct: f32 = cell("data-percent").unwrap().parse().unwrap();
+        let metres: f32 = cell("data-metres").unwrap().parse().unwrap();
+        let want = m.viewport_height_px as f32 / (tan * (d * d - 1.0).sqrt());
+        assert!((px - want).abs() <= 1e-3 * want, "{px} px, want {want}");
+        assert!((pct - 100.0 * want / m.viewport_height_px as f32).abs() < 1e-3 * pct);
+        assert_eq!(metres, 2.0 * d);
+        rows += 1;
+    }
+    assert!(rows > 0, "no finite switch distance");
+    // The JSON export command, as the page shows it, run in the table's folder.
+    let next = dom.get_element_by_id("next").unwrap();
+    let codes: Vec<String> = next
+        .get(parser)
+        .unwrap()
+        .as_tag()
+        .unwrap()
+        .query_selector(parser, "code")
+        .unwrap()
+        .map(|c| c.get(parser).unwrap().inner_text(parser).into_owned())
+        .collect();
+    let cmd = codes
+        .iter()
+        .find(|l| l.contains("--format json"))
+        .unwrap_or_else(|| panic!("no JSON export command: {codes:?}"));
+    let words: Vec<&str> = cmd.split_whitespace().collect();
+    assert_eq!(&words[..3], ["facetlod", "export", "a.facetlod"], "{cmd}");
+    for want in ["--threshold", "0.1", "--light", "--observer"] {
+        assert!(words.contains(&want), "{want} in {cmd}");
+    }
+    let o = run(&dir, &words[1..]);
+    assert!(o.status.success(), "{cmd}: {}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("a-lods.json")).unwrap()).unwrap();
+    let mut d = vec![0f32; selector.lod_count() - 1];
+    selector.switch_distances(100.0, 0.5, 0.1, &mut d);
+    let first = d.iter().copied().find(|x| x.is_finite()).unwrap();
+    assert!(
+        json.to_string().contains(&first.to_string()),
+        "switch {first} not in {json}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn report_renders_in_a_headless_browser() {
     let browser = ["chromium", "chromium-browser", "google-chrome"]
@@ -1384,7 +1603,65 @@ fn report_renders_in_a_headless_browser() {
         .count();
     assert!(ink / total > 0.02, "ink {:.3}", ink / total);
     assert!(blue > 500, "blue pixels {blue}");
+    // Laid out by the browser, for the per-view page and one without per-view values: every
+    // section shows a table, plot or picture; every plot has an x-axis label (horizontal) and a
+    // y-axis label (vertical); no two texts of a plot overlap (ticks, labels, legend).
+    aggregate_table(&dir);
+    let o = run(&dir, &["report", "a.facetlod", "-o", "a.html"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for page in ["r.html", "a.html"] {
+        let problems = browser_layout_problems(browser, &dir, page);
+        assert_eq!(problems, "ok", "{page}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What the browser's layout of `page` (in `dir`) shows wrong, or `ok`: a copy of the page with a
+/// checking script appended is loaded and its DOM dumped (`--dump-dom`).
+fn browser_layout_problems(browser: &str, dir: &Path, page: &str) -> String {
+    const CHECK: &str = r#"<script>(function(){var out=[];
+function box(e){return e.getBoundingClientRect();}
+document.querySelectorAll('section').forEach(function(s){
+ var c=[].slice.call(s.querySelectorAll('table,svg,figure,img')).filter(function(e){return box(e).height>20;});
+ if(!c.length) out.push('section #'+s.id+' shows no table, plot or picture');});
+document.querySelectorAll('#probability svg, #lod-map svg').forEach(function(svg,i){
+ var t=[].slice.call(svg.querySelectorAll('text')).filter(function(e){return e.textContent.trim().length>0;});
+ var r=t.map(box);
+ if(!t.some(function(e,k){return /distance/.test(e.textContent)&&r[k].width>r[k].height;})) out.push('plot '+i+': no x-axis label');
+ if(!t.some(function(e,k){return /probability|observer/.test(e.textContent)&&r[k].height>r[k].width;})) out.push('plot '+i+': no y-axis label');
+ for(var a=0;a<r.length;a++)for(var b=a+1;b<r.length;b++){
+  var w=Math.min(r[a].right,r[b].right)-Math.max(r[a].left,r[b].left);
+  var h=Math.min(r[a].bottom,r[b].bottom)-Math.max(r[a].top,r[b].top);
+  if(w>1&&h>1) out.push('plot '+i+': "'+t[a].textContent+'" overlaps "'+t[b].textContent+'"');}});
+var p=document.createElement('pre');p.id='layout-checks';p.textContent=out.length?out.join('\n'):'ok';
+document.body.appendChild(p);})();</script>"#;
+    let html = std::fs::read_to_string(dir.join(page)).unwrap();
+    let checked = dir.join(format!("checked-{page}"));
+    std::fs::write(
+        &checked,
+        html.replace("</body>", &format!("{CHECK}</body>")),
+    )
+    .unwrap();
+    let o = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--window-size=1280,2000",
+            "--dump-dom",
+        ])
+        .arg(format!("file://{}", checked.display()))
+        .output()
+        .expect("browser runs");
+    let dom = String::from_utf8_lossy(&o.stdout);
+    let start = dom
+        .find("<pre id=\"layout-checks\">")
+        .unwrap_or_else(|| panic!("no checks in the dumped DOM: {}", stderr(&o)));
+    let rest = &dom[start + "<pre id=\"layout-checks\">".len()..];
+    rest[..rest.find("</pre>").unwrap()]
+        .replace("&quot;", "\"")
+        .replace("&amp;", "&")
 }
 
 /// `facetlod lods` writes one file per LOD (or one packed file), reports a line per LOD, bakes
