@@ -1605,7 +1605,8 @@ fn report_renders_in_a_headless_browser() {
     assert!(blue > 500, "blue pixels {blue}");
     // Laid out by the browser, for the per-view page and one without per-view values: every
     // section shows a table, plot or picture; every plot has an x-axis label (horizontal) and a
-    // y-axis label (vertical); no two texts of a plot overlap (ticks, labels, legend).
+    // y-axis label (vertical), the views' map too; no two texts of a plot overlap (ticks, labels,
+    // legend).
     aggregate_table(&dir);
     let o = run(&dir, &["report", "a.facetlod", "-o", "a.html"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -1624,11 +1625,11 @@ function box(e){return e.getBoundingClientRect();}
 document.querySelectorAll('section').forEach(function(s){
  var c=[].slice.call(s.querySelectorAll('table,svg,figure,img')).filter(function(e){return box(e).height>20;});
  if(!c.length) out.push('section #'+s.id+' shows no table, plot or picture');});
-document.querySelectorAll('#probability svg, #lod-map svg').forEach(function(svg,i){
+document.querySelectorAll('#probability svg, #lod-map svg, #views svg').forEach(function(svg,i){
  var t=[].slice.call(svg.querySelectorAll('text')).filter(function(e){return e.textContent.trim().length>0;});
  var r=t.map(box);
- if(!t.some(function(e,k){return /distance/.test(e.textContent)&&r[k].width>r[k].height;})) out.push('plot '+i+': no x-axis label');
- if(!t.some(function(e,k){return /probability|observer/.test(e.textContent)&&r[k].height>r[k].width;})) out.push('plot '+i+': no y-axis label');
+ if(!t.some(function(e,k){return /distance|azimuth/.test(e.textContent)&&r[k].width>r[k].height;})) out.push('plot '+i+': no x-axis label');
+ if(!t.some(function(e,k){return /probability|observer|elevation/.test(e.textContent)&&r[k].height>r[k].width;})) out.push('plot '+i+': no y-axis label');
  for(var a=0;a<r.length;a++)for(var b=a+1;b<r.length;b++){
   var w=Math.min(r[a].right,r[b].right)-Math.max(r[a].left,r[b].left);
   var h=Math.min(r[a].bottom,r[b].bottom)-Math.max(r[a].top,r[b].top);

@@ -239,6 +239,16 @@ pub(super) fn views(selector: &Selector<'_>, sweep: &Sweep<'_>, o: &Options, t: 
             cy + 28.0
         );
     }
+    let _ = write!(
+        s,
+        "<text x=\"{:.0}\" y=\"{:.0}\" {TEXT} text-anchor=\"middle\">azimuth (−180° to 180°) →\
+         </text><text x=\"12\" y=\"{:.0}\" {TEXT} text-anchor=\"middle\" transform=\"rotate(-90 \
+         12 {:.0})\">elevation (−90° to 90°) →</text>",
+        w / 2.0,
+        hgt - 6.0,
+        hgt / 2.0,
+        hgt / 2.0
+    );
     s += "</svg>\n<table id=\"hardest\"><tr><th>view</th><th>direction</th><th>highest probability</th></tr>\n";
     let mut sorted = rows.clone();
     sorted.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
