@@ -1,11 +1,13 @@
 //! `facetlod report TABLE -o report.html`: one self-contained HTML page that a person opens after
 //! a bake — the summary (LODs, settings in words, switch distances per threshold in bounding
-//! radii and in pixels, triangles saved), probability against camera distance (the chosen viewing
-//! condition large, then small multiples over every light level and observer distance), the LOD
-//! the runtime picks over (camera distance × observer distance) per light level, and the per-view
-//! spread where the table keeps the 24 views. Plots are inline SVG; nothing outside the file is
-//! referenced and no script runs. Every number is the library's: `facetlod::tune` and the
-//! runtime's `Selector`.
+//! radii, on screen in pixels and % of the screen's height, in metres given a radius, triangles
+//! saved), probability against camera distance (the chosen viewing condition large, then small
+//! multiples over every light level and observer distance), the LOD the runtime picks over
+//! (camera distance × observer distance) per light level, the per-view spread where the table
+//! keeps the 24 views, and the `export` commands for these settings. Plots are inline SVG;
+//! nothing outside the file is referenced and no script runs. Every number is the library's:
+//! `facetlod::tune` and the runtime's `Selector`. This file holds the arguments and options;
+//! `page.rs` the sections, `plots.rs` the pictures.
 
 use std::path::{Path, PathBuf};
 

@@ -188,7 +188,10 @@ fn switches(sweep: &Sweep<'_>, cam: &Camera, o: &Options) -> String {
         cam.fov_y_deg,
         cam.viewport_px,
         match o.radius {
-            Some(r) => format!("In metres: for a bounding radius of {r} m."),
+            Some(r) => format!(
+                "In metres: for a bounding radius of {r} m (<code>--radius</code>, else the \
+                 model's bounding sphere in its units, taken as metres)."
+            ),
             None => "Give <code>--radius R</code> (the object's bounding radius in metres) or \
                      <code>--model FILE</code> for the distances in metres."
                 .into(),
