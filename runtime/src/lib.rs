@@ -49,6 +49,7 @@ mod ln;
 mod projection;
 mod selector;
 mod switch;
+pub mod viewing;
 
 pub use display::Display;
 /// The error of [`Selector::open`]: why bytes are not a valid table (`Copy`, `Display`,

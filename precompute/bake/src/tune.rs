@@ -16,7 +16,7 @@
 //! # }
 //! ```
 
-use facetlod_runtime::{Query, Selector};
+use facetlod_runtime::{viewing, Projection, Query, Selector};
 
 /// One LOD's switch-in/out interval `[from, to)` in camera distance.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -45,6 +45,135 @@ pub struct ThresholdReport {
     /// `+∞`, JSON `null`, when never). Equal to the intervals' ends when the choice never
     /// decreases with distance.
     pub switch_distances: Vec<f32>,
+}
+
+/// The camera whose distances a tool prints: a vertical FOV and viewport height (a renderer's,
+/// or a display preset's panel full screen), and optionally the object's world bounding radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// The conversion from the table's axis; `None` when the camera is the table's reference
+    /// projection (then distances pass through bit for bit).
+    pub projection: Option<Projection>,
+    /// Vertical field of view in degrees.
+    pub fov_y_deg: f32,
+    /// Viewport height in pixels.
+    pub viewport_px: f32,
+    /// The object's world bounding radius (metres in glTF), for distances in world units.
+    pub radius: Option<f32>,
+}
+
+impl Camera {
+    /// The table's own reference projection.
+    pub fn table(selector: &Selector<'_>, radius: Option<f32>) -> Self {
+        let m = selector.table().metadata();
+        Self {
+            projection: None,
+            fov_y_deg: m.fov_y_deg,
+            viewport_px: m.viewport_height_px as f32,
+            radius,
+        }
+    }
+
+    /// A camera of vertical FOV `fov_y_deg` on a `viewport_px` viewport (the table's, exactly,
+    /// gives [`Camera::table`]).
+    pub fn new(
+        selector: &Selector<'_>,
+        fov_y_deg: f32,
+        viewport_px: f32,
+        radius: Option<f32>,
+    ) -> Self {
+        let m = selector.table().metadata();
+        if fov_y_deg == m.fov_y_deg && viewport_px == m.viewport_height_px as f32 {
+            return Self::table(selector, radius);
+        }
+        Self {
+            projection: Some(selector.projection(fov_y_deg.to_radians(), viewport_px)),
+            fov_y_deg,
+            viewport_px,
+            radius,
+        }
+    }
+
+    /// The camera distance (bounding radii, this camera) of the table's reference distance `d_ref`.
+    pub fn distance(&self, d_ref: f32) -> f32 {
+        self.projection
+            .map_or(d_ref, |p| p.distance_for_reference(d_ref))
+    }
+
+    /// The table's reference distance of a camera distance `d` (bounding radii, this camera).
+    pub fn reference(&self, d: f32) -> f32 {
+        self.projection.map_or(d, |p| p.reference_distance(d))
+    }
+
+    /// Where a switch at the table's reference distance `d_ref` falls for this camera.
+    pub fn switch(&self, lod: usize, d_ref: f32) -> Switch {
+        let distance = self.distance(d_ref);
+        let fraction = viewing::screen_height_fraction(distance, self.fov_y_deg.to_radians());
+        let finite = distance.is_finite();
+        Switch {
+            lod,
+            distance,
+            distance_table: d_ref,
+            screen_px: if finite {
+                fraction * self.viewport_px
+            } else {
+                0.0
+            },
+            screen_percent: if finite { 100.0 * fraction } else { 0.0 },
+            world_distance: self.radius.filter(|_| finite).map(|r| distance * r),
+        }
+    }
+
+    /// `report` with its distances for this camera: the intervals' ends and the switch distances,
+    /// and each switch with its size on screen and its world distance.
+    pub fn report(&self, report: &ThresholdReport) -> CameraReport {
+        let mut r = report.clone();
+        for i in &mut r.intervals {
+            i.from = self.distance(i.from);
+            i.to = self.distance(i.to);
+        }
+        r.switch_distances = report
+            .switch_distances
+            .iter()
+            .map(|&d| self.distance(d))
+            .collect();
+        CameraReport {
+            switches: (report.switch_distances.iter().enumerate())
+                .map(|(j, &d)| self.switch(j + 1, d))
+                .collect(),
+            switch_distances_table: report.switch_distances.clone(),
+            report: r,
+        }
+    }
+}
+
+/// Where LOD `lod` (or a coarser one) begins for one camera.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Switch {
+    /// The LOD.
+    pub lod: usize,
+    /// Camera distance in bounding radii for the camera (`+∞`, JSON `null`, when never).
+    pub distance: f32,
+    /// The same at the table's reference projection.
+    pub distance_table: f32,
+    /// The bounding sphere's height on screen there, pixels (0 when never).
+    pub screen_px: f32,
+    /// That as a percentage of the viewport's height.
+    pub screen_percent: f32,
+    /// Camera-to-centre distance in world units (with the camera's radius; none when never).
+    pub world_distance: Option<f32>,
+}
+
+/// A [`ThresholdReport`] for one camera (its distances converted), with each switch on screen.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CameraReport {
+    /// The analysis, its distances in bounding radii for the camera.
+    #[serde(flatten)]
+    pub report: ThresholdReport,
+    /// The switch distances at the table's reference projection.
+    pub switch_distances_table: Vec<f32>,
+    /// Each switch with its size on screen and world distance.
+    pub switches: Vec<Switch>,
 }
 
 /// A log-spaced sweep of camera distances over a table's camera axis at one light level and

@@ -1,10 +1,15 @@
-//! `--display PRESET` and `--pixel-pitch M` for `select` and `tune`: the viewing condition of a
-//! real display, converted onto the table's observer axis by equal pixels per degree (SPEC §4,
-//! [`facetlod_runtime::Display`]). A preset gives a pitch, a typical viewing distance and a light
-//! level; `--pixel-pitch`, `--observer` and `--light` override its parts (`docs/runtime.md`).
+//! `--display PRESET`, `--pixel-pitch M`, `--fov DEG` and `--viewport PX` for `select`, `tune`,
+//! `export` and `report`: the viewing condition of a real display, converted onto the table's
+//! observer axis by equal pixels per degree (SPEC §4, [`facetlod_runtime::Display`]), and the
+//! camera whose distances a command reads and prints. A preset gives a pitch, a typical viewing
+//! distance, a light level and its panel's height as the viewport; `--pixel-pitch`, `--observer`,
+//! `--light` and `--viewport` override its parts. Without them every command uses the shared
+//! defaults of [`facetlod_runtime::viewing`] on the table's own display and camera
+//! (`docs/cli.md#viewing-defaults`).
 
 use clap::{Args, ValueEnum};
-use facetlod_runtime::{Display, Selector};
+use facetlod::tune::Camera;
+use facetlod_runtime::{viewing, Display, Selector};
 
 use crate::check;
 
@@ -76,19 +81,27 @@ impl DisplayPreset {
     }
 }
 
-/// `--display` and `--pixel-pitch`.
+/// `--display`, `--pixel-pitch`, `--fov` and `--viewport`: the display and the camera.
 #[derive(Clone, Debug, Default, Args)]
 pub struct DisplayArgs {
-    /// A display preset: its pixel pitch, typical viewing distance and light level
-    /// (--pixel-pitch, --observer and --light override each).
+    /// A display preset: its pixel pitch, typical viewing distance and light level, and its
+    /// panel's height as the viewport (--pixel-pitch, --observer, --light and --viewport override
+    /// each).
     #[arg(long, value_enum, value_name = "PRESET")]
     pub display: Option<DisplayPreset>,
     /// The display's pixel pitch in metres (default: the preset's, else the table's own).
     #[arg(long, value_name = "M")]
     pub pixel_pitch: Option<f32>,
+    /// The camera's vertical field of view in degrees (default: the table's).
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f32>,
+    /// The viewport height in pixels (default: the --display preset's panel, else the table's).
+    #[arg(long, value_name = "PX")]
+    pub viewport: Option<f32>,
 }
 
-/// The viewing condition on the table's axes.
+/// The viewing condition in force: the display and observer on the table's axes, and the camera
+/// whose distances the command reads and prints.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Resolved {
     /// Light level L in cd/m².
@@ -99,31 +112,104 @@ pub struct Resolved {
     pub pixel_pitch: f32,
     /// The observer distance on the table's axis (`observer · p_table / pixel_pitch`).
     pub table_observer: f32,
+    /// The table's pixel pitch in metres.
+    pub table_pixel_pitch: f32,
+    /// The camera's vertical field of view in degrees (--fov, else the table's).
+    pub fov_y_deg: f32,
+    /// The viewport height in pixels (--viewport, else the preset's panel, else the table's).
+    pub viewport_px: f32,
+}
+
+impl Resolved {
+    /// The camera in force (and the object's world radius, for world distances).
+    pub fn camera(&self, selector: &Selector<'_>, radius: Option<f32>) -> Camera {
+        Camera::new(selector, self.fov_y_deg, self.viewport_px, radius)
+    }
+
+    /// The table's reference distance `d_ref` as a camera distance for the camera in force
+    /// (unchanged, bit for bit, when it is the table's).
+    pub fn to_camera(&self, selector: &Selector<'_>, d_ref: f32) -> f32 {
+        self.camera(selector, None).distance(d_ref)
+    }
+
+    /// The conversion between the camera in force and the table's axis.
+    pub fn projection(&self, selector: &Selector<'_>) -> facetlod_runtime::Projection {
+        selector.projection(self.fov_y_deg.to_radians(), self.viewport_px)
+    }
+
+    /// The display in a user's words, when it is not the table's: its pixels against the table's,
+    /// and the viewing distance at which the table's display looks the same.
+    pub fn display_words(&self) -> Option<String> {
+        if self.table_observer == self.observer {
+            return None;
+        }
+        let finer = self.pixel_pitch < self.table_pixel_pitch;
+        Some(format!(
+            "pixels {:.3} mm wide, {} than the {:.3} mm the table was baked for: seen from {} m \
+             they look as {} as the table's display's do from {:.2} m, so facets {}",
+            self.pixel_pitch * 1e3,
+            if finer { "finer" } else { "coarser" },
+            self.table_pixel_pitch * 1e3,
+            self.observer,
+            if finer { "small" } else { "large" },
+            self.table_observer,
+            if finer {
+                "hide nearer the camera than on the table's display"
+            } else {
+                "stay visible farther from the camera than on the table's display"
+            }
+        ))
+    }
+
+    /// The camera in words: `60° vertical FOV, 2160 px viewport (the desktop-4k-27 panel)`.
+    pub fn camera_words(&self, args: &DisplayArgs) -> String {
+        let viewport_from = match (args.viewport, args.display) {
+            (Some(_), _) => String::new(),
+            (None, Some(p)) => format!(
+                " (the {} panel full screen)",
+                p.to_possible_value()
+                    .map_or_else(String::new, |v| v.get_name().to_string())
+            ),
+            (None, None) => " (the table's)".into(),
+        };
+        format!(
+            "{}° vertical FOV{}, {} px viewport{viewport_from}",
+            self.fov_y_deg,
+            if args.fov.is_none() {
+                " (the table's)"
+            } else {
+                ""
+            },
+            self.viewport_px
+        )
+    }
 }
 
 impl DisplayArgs {
-    /// `--light` and `--observer` (each None when not given) resolved with the preset, checked by
-    /// name, and converted to the table's pitch. `default_*` apply without a preset.
+    /// The display rule: the viewport height is `--viewport`, else the preset's panel (full
+    /// screen); `None` for the table's.
+    pub fn viewport_px(&self) -> Option<f32> {
+        self.viewport
+            .or(self.display.map(DisplayPreset::panel_height_px))
+    }
+
+    /// `--light` and `--observer` (each None when not given) resolved with the preset and the
+    /// shared defaults ([`facetlod_runtime::viewing`]), checked by name, converted to the
+    /// table's pitch; the camera from `--fov` and `--viewport` (else the preset's panel, else the
+    /// table's).
     pub fn resolve(
         &self,
         selector: &Selector<'_>,
         light: Option<f32>,
         observer: Option<f32>,
-        default_light: Option<f32>,
-        default_observer: Option<f32>,
     ) -> anyhow::Result<Resolved> {
         let preset = self.display.map(DisplayPreset::viewing);
-        let missing = |what: &str| {
-            anyhow::anyhow!("give {what} or --display PRESET (e.g. --display desktop-4k-27)")
-        };
         let light = light
             .or(preset.map(|p| p.light))
-            .or(default_light)
-            .ok_or_else(|| missing("--light L"))?;
+            .unwrap_or(viewing::DEFAULT_LIGHT);
         let observer = observer
             .or(preset.map(|p| p.observer_m))
-            .or(default_observer)
-            .ok_or_else(|| missing("--observer M"))?;
+            .unwrap_or(viewing::DEFAULT_OBSERVER_M);
         let pitch = self
             .pixel_pitch
             .or(preset.map(|p| p.display.pixel_pitch_m))
@@ -131,12 +217,25 @@ impl DisplayArgs {
         check::positive("--light", light.into())?;
         check::positive("--observer", observer.into())?;
         check::positive("--pixel-pitch", pitch.into())?;
+        if let Some(f) = self.fov {
+            if !(f > 0.0 && f < 180.0) {
+                anyhow::bail!("--fov {f} must be in (0, 180) degrees");
+            }
+        }
+        if let Some(h) = self.viewport {
+            check::positive("--viewport", h.into())?;
+        }
+        let m = selector.table().metadata();
+        let viewport = self.viewport_px();
         let display = Display::new(pitch, 0.0);
         Ok(Resolved {
             light,
             observer,
             pixel_pitch: pitch,
             table_observer: selector.table_observer_distance(&display, observer),
+            table_pixel_pitch: selector.pixel_pitch(),
+            fov_y_deg: self.fov.unwrap_or(m.fov_y_deg),
+            viewport_px: viewport.unwrap_or(m.viewport_height_px as f32),
         })
     }
 }
@@ -150,19 +249,22 @@ pub struct DisplayRow {
     pub observer: f32,
     pub light: f32,
     pub table_observer: f32,
+    pub fov_y_deg: f32,
     pub viewport_px: f32,
     pub threshold: f32,
     /// At the table's reference projection.
     pub switch_distances_table: Vec<f32>,
-    /// On the panel full screen with the table's FOV.
+    /// On the panel full screen with the FOV in force (`--fov`, else the table's).
     pub switch_distances: Vec<f32>,
 }
 
-/// `--compare-displays`: the presets named (or all).
+/// `--compare-displays`: the presets named (or all), each resolved as `--display PRESET` with the
+/// command's `--fov` (so its distances are that command's for the preset).
 pub fn compare_displays(
     names: &[String],
     selector: &Selector<'_>,
     thresholds: &[f32],
+    fov: Option<f32>,
 ) -> anyhow::Result<Vec<DisplayRow>> {
     let presets: Vec<DisplayPreset> = if names.iter().any(|n| n == "all") {
         DisplayPreset::value_variants().to_vec()
@@ -184,30 +286,30 @@ pub fn compare_displays(
             })
             .collect::<anyhow::Result<_>>()?
     };
-    let fov = selector.table().metadata().fov_y_deg.to_radians();
     let mut rows = Vec::new();
     for p in presets {
-        let v = p.viewing();
-        let table_observer = selector.table_observer_distance(&v.display, v.observer_m);
-        let h = p.panel_height_px();
-        let projection = selector.projection(fov, h);
+        // The same resolution as `--display p` alone (its panel full screen), with the FOV given.
+        let args = DisplayArgs {
+            display: Some(p),
+            fov,
+            ..DisplayArgs::default()
+        };
+        let v = args.resolve(selector, None, None)?;
         for &t in thresholds {
             let mut d = vec![0f32; selector.lod_count().saturating_sub(1)];
-            selector.switch_distances(v.light, table_observer, t, &mut d);
+            selector.switch_distances(v.light, v.table_observer, t, &mut d);
             rows.push(DisplayRow {
                 display: p
                     .to_possible_value()
                     .map_or_else(String::new, |v| v.get_name().to_string()),
-                pixel_pitch: v.display.pixel_pitch_m,
-                observer: v.observer_m,
+                pixel_pitch: v.pixel_pitch,
+                observer: v.observer,
                 light: v.light,
-                table_observer,
-                viewport_px: h,
+                table_observer: v.table_observer,
+                fov_y_deg: v.fov_y_deg,
+                viewport_px: v.viewport_px,
                 threshold: t,
-                switch_distances: d
-                    .iter()
-                    .map(|&x| projection.distance_for_reference(x))
-                    .collect(),
+                switch_distances: d.iter().map(|&x| v.to_camera(selector, x)).collect(),
                 switch_distances_table: d,
             });
         }

@@ -30,8 +30,8 @@ pub struct ExportArgs {
     /// The engine or file format.
     #[arg(long, short, value_enum)]
     pub format: Format,
-    /// Visibility threshold τ: each LOD is used from where its probability is ≤ τ.
-    #[arg(long, short, value_name = "T")]
+    /// Visibility threshold τ: each LOD is used from where its probability is ≤ τ (default 0.25).
+    #[arg(long, short, value_name = "T", default_value_t = facetlod_runtime::viewing::DEFAULT_THRESHOLD)]
     pub threshold: f32,
     /// Hysteresis margin in probability units (default 0.05): moving away an LOD is taken at
     /// τ − margin (three.js and Bevy get the band between; formats without a hysteresis that
@@ -44,16 +44,9 @@ pub struct ExportArgs {
     /// Observer distance d in metres (default 0.5, or the --display preset's).
     #[arg(long, value_name = "M")]
     pub observer: Option<f32>,
-    /// The display (default: the table's own pitch).
+    /// The display and the game camera (default: the table's own pitch, FOV and viewport).
     #[command(flatten)]
     pub display: crate::display::DisplayArgs,
-    /// The game camera's vertical field of view in degrees (default: the table's).
-    #[arg(long, value_name = "DEG")]
-    pub fov: Option<f32>,
-    /// The game's viewport height in pixels (default: the --display preset's panel, else the
-    /// table's).
-    #[arg(long, value_name = "PX")]
-    pub viewport: Option<f32>,
     /// The object's world bounding radius (default: the model's bounding sphere, unscaled).
     #[arg(long, value_name = "R")]
     pub radius: Option<f32>,
@@ -88,23 +81,13 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
             );
         }
     }
-    if let Some(f) = a.fov {
-        if !(f > 0.0 && f < 180.0) {
-            anyhow::bail!("--fov {f} must be in (0, 180) degrees");
-        }
-    }
-    if let Some(h) = a.viewport {
-        check::positive("--viewport", h.into())?;
-    }
     if let Some(r) = a.radius {
         check::positive("--radius", r.into())?;
     }
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a
-        .display
-        .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
+    let v = a.display.resolve(&selector, a.light, a.observer)?;
     // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
     let chain = if format == Format::Gltf || a.chain.demo {
         let chain = a.chain.load()?.ok_or_else(|| {
@@ -128,9 +111,6 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         }
         (None, None) => None,
     };
-    let viewport = a
-        .viewport
-        .or(a.display.display.map(|p| p.panel_height_px()));
     let settings = ExportSettings {
         light: v.light,
         observer: v.table_observer,
@@ -141,8 +121,9 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         } else {
             0.0
         }),
-        fov_y_deg: a.fov,
-        viewport_height_px: viewport,
+        // As given (the files say when the table's camera is used); the same camera as `v`'s.
+        fov_y_deg: a.display.fov,
+        viewport_height_px: a.display.viewport_px(),
         radius: a.radius.or(bounds.map(|b| b.radius)),
         center: bounds.map_or([0.0; 3], |b| b.center.to_array()),
     };

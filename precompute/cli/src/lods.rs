@@ -47,7 +47,7 @@ pub struct LodsArgs {
     /// Light level L in cd/m² (default 100, or the --display preset's).
     #[arg(long, value_name = "L")]
     pub light: Option<f64>,
-    /// Observer distance d in metres (default 0.6, or the --display preset's).
+    /// Observer distance d in metres (default 0.5, or the --display preset's).
     #[arg(long, value_name = "M")]
     pub observer: Option<f64>,
     /// A display preset: LODs for its pixel pitch, typical viewing distance and light level

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use facetlod::bake::hash::hex;
 use facetlod::tune::Sweep;
-use facetlod_runtime::{Query, Selector, VIEW_DIRECTIONS};
+use facetlod_runtime::{viewing, Query, Selector, VIEW_DIRECTIONS};
 
 use crate::check;
 use crate::figure::{LinePlot, Series, PALETTE};
@@ -32,7 +32,7 @@ pub struct ReportArgs {
     /// The table file.
     pub table: PathBuf,
     /// Thresholds τ to show (comma-separated).
-    #[arg(long, short, value_name = "T,..", value_delimiter = ',', default_values_t = [0.25])]
+    #[arg(long, short, value_name = "T,..", value_delimiter = ',', default_values_t = [viewing::DEFAULT_THRESHOLD])]
     pub threshold: Vec<f32>,
     /// Light level L in cd/m² of the summary and the large plot (default 100, or the preset's).
     #[arg(long, value_name = "L")]
@@ -40,7 +40,8 @@ pub struct ReportArgs {
     /// Observer distance d in metres (default 0.5, or the preset's).
     #[arg(long, value_name = "M")]
     pub observer: Option<f32>,
-    /// The display (default: the table's own pitch).
+    /// The display and the camera of the switch distances (default: the table's own pitch, FOV
+    /// and viewport).
     #[command(flatten)]
     pub display: crate::display::DisplayArgs,
     /// The HTML file (default: the table's name with `.html`).
@@ -67,6 +68,9 @@ pub(crate) struct Options {
     pub observer: f32,
     pub table_observer: f32,
     pub pixel_pitch: f32,
+    /// The camera of the switch distances (`--fov`, `--viewport`, the preset's panel, else the
+    /// table's).
+    pub camera: facetlod::tune::Camera,
 }
 
 pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
@@ -76,9 +80,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a
-        .display
-        .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
+    let v = a.display.resolve(&selector, a.light, a.observer)?;
     let out = a
         .output
         .clone()
@@ -102,7 +104,12 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     let displays = if a.compare_displays.is_empty() {
         Vec::new()
     } else {
-        crate::display::compare_displays(&a.compare_displays, &selector, &a.threshold)?
+        crate::display::compare_displays(
+            &a.compare_displays,
+            &selector,
+            &a.threshold,
+            a.display.fov,
+        )?
     };
     let options = Options {
         displays,
@@ -112,23 +119,25 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         observer: v.observer,
         table_observer: v.table_observer,
         pixel_pitch: v.pixel_pitch,
+        camera: v.camera(&selector, None),
     };
     write(&a.table, &bytes, &options, &out)
 }
 
-/// The report of `bake --report`: beside the table (`NAME.html`), τ = 0.25, L = 100 cd/m²,
-/// d = 0.5 m at the table's own pitch.
+/// The report of `bake --report`: beside the table (`NAME.html`), the shared defaults
+/// ([`facetlod_runtime::viewing`]: τ = 0.25, L = 100 cd/m², d = 0.5 m) on the table's own display.
 pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
     let bytes = super::read_table_file(table)?;
     let selector = Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let options = Options {
         displays: Vec::new(),
         chain: None,
-        thresholds: vec![0.25],
-        light: 100.0,
-        observer: 0.5,
-        table_observer: 0.5,
+        thresholds: vec![viewing::DEFAULT_THRESHOLD],
+        light: viewing::DEFAULT_LIGHT,
+        observer: viewing::DEFAULT_OBSERVER_M,
+        table_observer: viewing::DEFAULT_OBSERVER_M,
         pixel_pitch: selector.pixel_pitch(),
+        camera: facetlod::tune::Camera::table(&selector, None),
     };
     write(table, &bytes, &options, &table.with_extension("html"))
 }
@@ -164,14 +173,6 @@ fn rgb(c: plotters::style::RGBColor) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
 }
 
-/// The projected diameter in pixels of the bounding sphere at camera distance `d` (SPEC §1:
-/// `r_px = (H/2)/tan(φ/2)/sqrt(D² − 1)`) at the table's reference projection.
-fn diameter_px(selector: &Selector<'_>, d: f32) -> f32 {
-    let m = selector.table().metadata();
-    let t = (m.fov_y_deg.to_radians() * 0.5).tan();
-    m.viewport_height_px as f32 / (t * (d * d - 1.0).max(0.0).sqrt())
-}
-
 const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:24px auto;max-width:1200px;color:#222;padding:0 16px}\
 h1{font-size:1.6em}h2{margin-top:2em;border-bottom:1px solid #ccc}table{border-collapse:collapse;margin:8px 0}\
 td,th{border:1px solid #ddd;padding:3px 8px;text-align:right}th{background:#f4f4f4}td.l,th.l{text-align:left}\
@@ -181,7 +182,6 @@ code{background:#f4f4f4;padding:0 3px}";
 
 fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow::Result<String> {
     let table = selector.table();
-    let m = table.metadata();
     let name = path
         .file_stem()
         .map_or_else(|| "table".into(), |s| s.to_string_lossy().into_owned());
@@ -226,8 +226,8 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
     let _ = writeln!(
         h,
         "<p>Viewing condition: light level L = {} cd/m², observer {} m from the display{}. \
-         Switch distances D are camera distances in bounding radii at the table's projection \
-         ({}° vertical FOV, {} px viewport): from D on the runtime selects that LOD or a coarser \
+         Switch distances D are camera distances in bounding radii for a camera with a {}° \
+         vertical FOV on a {} px viewport: from D on the runtime selects that LOD or a coarser \
          one; the diameter is the bounding sphere's on screen there.</p>",
         o.light,
         o.observer,
@@ -240,8 +240,8 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
                 o.table_observer
             )
         },
-        m.fov_y_deg,
-        m.viewport_height_px
+        o.camera.fov_y_deg,
+        o.camera.viewport_px
     );
     for &t in &o.thresholds {
         let r = sweep.analyse(t);
@@ -253,14 +253,16 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
             r.average_triangles,
             100.0 * r.fraction_of_lod0
         );
-        for (j, d) in r.switch_distances.iter().enumerate() {
+        for (j, d_ref) in r.switch_distances.iter().enumerate() {
+            let c = o.camera.switch(j + 1, *d_ref);
+            let d = c.distance;
             if d.is_finite() {
                 let _ = writeln!(
                     h,
                     "<tr><td>{}</td><td data-lod=\"{}\" data-switch=\"{d}\">{d:.3}</td><td>{:.1}</td></tr>",
                     j + 1,
                     j + 1,
-                    diameter_px(selector, *d)
+                    c.screen_px
                 );
             } else {
                 let _ = writeln!(

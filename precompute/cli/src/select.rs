@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use facetlod_runtime::{Query, Selector};
+use facetlod_runtime::{camera_distance_in_radii, viewing, Query, Selector};
 
 use crate::check;
 
@@ -23,16 +23,18 @@ Examples:
 pub struct SelectArgs {
     /// The table file.
     pub table: PathBuf,
-    /// Light level L in cd/m² (display luminance of a white surface lit head-on).
-    #[arg(long, value_name = "L", required_unless_present = "display")]
+    /// Light level L in cd/m², the display luminance of a white surface lit head-on (default
+    /// 100, or the --display preset's).
+    #[arg(long, value_name = "L")]
     pub light: Option<f32>,
-    /// Observer distance d in metres (eye to screen).
-    #[arg(long, value_name = "M", required_unless_present = "display")]
+    /// Observer distance d in metres, eye to screen (default 0.5, or the --display preset's).
+    #[arg(long, value_name = "M")]
     pub observer: Option<f32>,
-    /// The display (default: the table's own pitch).
+    /// The display and the camera (default: the table's own pitch, FOV and viewport).
     #[command(flatten)]
     pub display: crate::display::DisplayArgs,
-    /// Camera distance D in bounding radii (at the table's projection unless --fov/--viewport).
+    /// Camera distance D in bounding radii for the camera in force (--fov, --viewport, the
+    /// --display preset's panel, else the table's projection).
     #[arg(long, value_name = "D", required_unless_present = "world_distance")]
     pub distance: Option<f32>,
     /// Camera-to-centre distance in world units (with --radius) instead of --distance.
@@ -46,14 +48,8 @@ pub struct SelectArgs {
     /// The object's world bounding radius (with --world-distance).
     #[arg(long, value_name = "R", requires = "world_distance")]
     pub radius: Option<f32>,
-    /// The renderer's vertical field of view in degrees (default: the table's).
-    #[arg(long, value_name = "DEG")]
-    pub fov: Option<f32>,
-    /// The renderer's viewport height in pixels (default: the table's).
-    #[arg(long, value_name = "PX")]
-    pub viewport: Option<f32>,
-    /// Visibility threshold τ: the coarsest LOD with probability ≤ τ is chosen.
-    #[arg(long, short, value_name = "T")]
+    /// Visibility threshold τ: the coarsest LOD with probability ≤ τ is chosen (default 0.25).
+    #[arg(long, short, value_name = "T", default_value_t = viewing::DEFAULT_THRESHOLD)]
     pub threshold: f32,
     /// Object-space direction centre → camera (per-view tables select on the nearest view).
     #[arg(
@@ -77,6 +73,8 @@ pub struct SelectOutput {
     pub probability: f32,
     /// Whether the query was clamped to the grid.
     pub outside_grid: bool,
+    /// The camera distance asked about, bounding radii for the camera in force.
+    pub camera_distance: f32,
     /// Camera distance at the table's projection.
     pub reference_camera_distance: f32,
     /// Triangles of the chosen LOD.
@@ -92,24 +90,20 @@ pub struct SelectOutput {
 pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
     let selector =
         Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let m = selector.table().metadata();
-    let fov = a.fov.unwrap_or(m.fov_y_deg).to_radians();
-    let h = a.viewport.unwrap_or(m.viewport_height_px as f32);
-    let projection = selector.projection(fov, h);
-    let d_ref = match (a.distance, a.world_distance, a.radius) {
-        (Some(d), _, _) => projection.reference_distance(d),
-        (None, Some(w), Some(r)) => projection.reference_distance_world(w, r),
+    let viewing = a.display.resolve(&selector, a.light, a.observer)?;
+    let camera = viewing.camera(&selector, a.radius);
+    let d = match (a.distance, a.world_distance, a.radius) {
+        (Some(d), _, _) => d,
+        (None, Some(w), Some(r)) => camera_distance_in_radii(w, r),
         _ => anyhow::bail!("give --distance, or --world-distance with --radius"),
     };
+    let d_ref = camera.reference(d);
     if d_ref.is_nan() {
         anyhow::bail!(
             "the camera distance is not a number for this projection (check --fov in (0, 180), \
              --viewport > 0, --radius > 0)"
         );
     }
-    let viewing = a
-        .display
-        .resolve(&selector, a.light, a.observer, None, None)?;
     let mut q = Query::new(viewing.light, viewing.table_observer, d_ref);
     if let Some(v) = &a.view_dir {
         q = q.with_view_direction(check::direction("--view-dir", v)?);
@@ -126,6 +120,7 @@ pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
         lod: sel.lod,
         probability: sel.probability,
         outside_grid: sel.outside_grid,
+        camera_distance: d,
         reference_camera_distance: d_ref,
         triangles: selector.table().triangle_count(sel.lod).unwrap_or(0),
         probabilities,
@@ -139,8 +134,6 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
         ("--distance", a.distance),
         ("--world-distance", a.world_distance),
         ("--radius", a.radius),
-        ("--fov", a.fov),
-        ("--viewport", a.viewport),
     ] {
         if let Some(v) = v {
             check::positive(name, v.into())?;
@@ -173,20 +166,19 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
         .enumerate()
         .map(|(i, p)| format!("LOD {i}: {p:.4}"))
         .collect();
+    let v = &out.viewing;
     outln!(
-        "  at D = {:.3} bounding radii (table projection): {}",
+        "  at D = {:.3} bounding radii ({}; {:.3} at the table's projection), L = {} cd/m², \
+         d = {} m: {}",
+        out.camera_distance,
+        v.camera_words(&a.display),
         out.reference_camera_distance,
+        v.light,
+        v.observer,
         all.join(", ")
     );
-    let v = &out.viewing;
-    if v.table_observer != v.observer {
-        outln!(
-            "  display pitch {:.3} mm at {} m: the table's observer distance {:.3} m (equal pixels \
-             per degree)",
-            v.pixel_pitch * 1000.0,
-            v.observer,
-            v.table_observer
-        );
+    if let Some(words) = v.display_words() {
+        outln!("  display: {words}");
     }
     Ok(())
 }

@@ -51,11 +51,11 @@ pub struct SignalArgs {
     /// Camera distance D in bounding radii (> 1).
     #[arg(long, value_name = "D", default_value_t = 4.0)]
     pub distance: f64,
-    /// Light level L in cd/m².
-    #[arg(long, value_name = "L", default_value_t = 100.0)]
+    /// Light level L in cd/m² (the shared default, 100).
+    #[arg(long, value_name = "L", default_value_t = facetlod::lods::DEFAULT_LIGHT)]
     pub light: f64,
-    /// Observer distance d in metres.
-    #[arg(long, value_name = "M", default_value_t = 0.5)]
+    /// Observer distance d in metres (the shared default, 0.5).
+    #[arg(long, value_name = "M", default_value_t = facetlod::lods::DEFAULT_OBSERVER)]
     pub observer: f64,
     /// Directory for the pictures (created if missing).
     #[arg(short, long, value_name = "DIR", default_value = "signal")]

@@ -17,6 +17,18 @@
 // The ABI version of this header and library; bumped on any incompatible change.
 #define FACETLOD_ABI_VERSION 1
 
+// Default light level L in cd/m²: a white surface lit head-on on an office monitor (the
+// facetlod tools' default, Rust `facetlod_runtime::viewing::DEFAULT_LIGHT`).
+#define FACETLOD_DEFAULT_LIGHT 100.0
+
+// Default observer distance in metres, eye to screen: a desk monitor (Rust
+// `facetlod_runtime::viewing::DEFAULT_OBSERVER_M`).
+#define FACETLOD_DEFAULT_OBSERVER_M 0.5
+
+// Default visibility threshold τ: the coarsest LOD whose probability of visible faceting is at
+// most a quarter is drawn (Rust `facetlod_runtime::viewing::DEFAULT_THRESHOLD`).
+#define FACETLOD_DEFAULT_THRESHOLD 0.25
+
 // Bytes of a [`FacetlodTable`].
 #define FACETLOD_TABLE_SIZE 8192
 
@@ -110,6 +122,9 @@ uint32_t facetlod_triangle_count(const struct FacetlodTable *table, uint32_t lod
 
 // The coarsest LOD whose probability at (light `light` cd/m², observer `observer` m, camera
 // distance `camera_distance` bounding radii at the table's projection) is ≤ `threshold`.
+// Without other information use [`FACETLOD_DEFAULT_LIGHT`], [`FACETLOD_DEFAULT_OBSERVER_M`]
+// and [`FACETLOD_DEFAULT_THRESHOLD`]; for another display than the table's, convert the observer
+// distance with [`facetlod_table_observer_distance`].
 //
 // # Safety
 // See [`facetlod_table_open`]; `out` null or writable.

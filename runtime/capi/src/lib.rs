@@ -15,8 +15,16 @@
 //! if (facetlod_table_open(bytes, len, &table) != FACETLOD_STATUS_OK) { /* not a table */ }
 //! float d_ref = facetlod_camera_distance(&table, 9.0f, 1.5f, 1.22f, 1440.0f);
 //! FacetlodSelection s;
-//! facetlod_select(&table, 100.0f, 0.5f, d_ref, 0.25f, &s);
+//! facetlod_select(&table, FACETLOD_DEFAULT_LIGHT, FACETLOD_DEFAULT_OBSERVER_M, d_ref,
+//!                 FACETLOD_DEFAULT_THRESHOLD, &s);
 //! ```
+//!
+//! The `FACETLOD_DEFAULT_*` values are the viewing condition every facetlod tool assumes unless
+//! told otherwise (`facetlod tune`, `select`, `export`, `report`, `lods`; Rust
+//! `facetlod_runtime::viewing`): L = 100 cd/m², an observer 0.5 m from the screen, τ = 0.25, on
+//! the display the table was baked for. Camera distances are for the camera in force: pass your
+//! camera's FOV and viewport height to [`facetlod_camera_distance`] (a `facetlod --display`
+//! preset stands for its panel full screen).
 
 #![deny(missing_docs)]
 
@@ -26,6 +34,23 @@ use facetlod_runtime::{Display, Error, Hysteresis, Query, Selector};
 
 /// The ABI version of this header and library; bumped on any incompatible change.
 pub const FACETLOD_ABI_VERSION: u32 = 1;
+
+/// Default light level L in cd/m²: a white surface lit head-on on an office monitor (the
+/// facetlod tools' default, Rust `facetlod_runtime::viewing::DEFAULT_LIGHT`).
+pub const FACETLOD_DEFAULT_LIGHT: f32 = 100.0;
+
+/// Default observer distance in metres, eye to screen: a desk monitor (Rust
+/// `facetlod_runtime::viewing::DEFAULT_OBSERVER_M`).
+pub const FACETLOD_DEFAULT_OBSERVER_M: f32 = 0.5;
+
+/// Default visibility threshold τ: the coarsest LOD whose probability of visible faceting is at
+/// most a quarter is drawn (Rust `facetlod_runtime::viewing::DEFAULT_THRESHOLD`).
+pub const FACETLOD_DEFAULT_THRESHOLD: f32 = 0.25;
+
+// The C constants are the Rust ones.
+const _: () = assert!(FACETLOD_DEFAULT_LIGHT == facetlod_runtime::viewing::DEFAULT_LIGHT);
+const _: () = assert!(FACETLOD_DEFAULT_OBSERVER_M == facetlod_runtime::viewing::DEFAULT_OBSERVER_M);
+const _: () = assert!(FACETLOD_DEFAULT_THRESHOLD == facetlod_runtime::viewing::DEFAULT_THRESHOLD);
 
 /// Bytes of a [`FacetlodTable`].
 pub const FACETLOD_TABLE_SIZE: usize = 8192;
@@ -243,6 +268,9 @@ unsafe fn select_into(
 
 /// The coarsest LOD whose probability at (light `light` cd/m², observer `observer` m, camera
 /// distance `camera_distance` bounding radii at the table's projection) is ≤ `threshold`.
+/// Without other information use [`FACETLOD_DEFAULT_LIGHT`], [`FACETLOD_DEFAULT_OBSERVER_M`]
+/// and [`FACETLOD_DEFAULT_THRESHOLD`]; for another display than the table's, convert the observer
+/// distance with [`facetlod_table_observer_distance`].
 ///
 /// # Safety
 /// See [`facetlod_table_open`]; `out` null or writable.

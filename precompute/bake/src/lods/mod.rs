@@ -37,12 +37,13 @@ use crate::scene::Model;
 /// Default target distances `D_k` (bounding radii at the reference projection): one octave
 /// apart, from where a 1080p view shows the object about 135 px high down to about 8 px.
 pub const DEFAULT_DISTANCES: [f64; 5] = [8.0, 16.0, 32.0, 64.0, 128.0];
-/// Default light level L (cd/m²): a typical office-lit monitor.
-pub const DEFAULT_LIGHT: f64 = 100.0;
-/// Default observer distance d (m): a desk monitor.
-pub const DEFAULT_OBSERVER: f64 = 0.6;
-/// Default threshold τ on the probability of visibility.
-pub const DEFAULT_THRESHOLD: f64 = 0.25;
+/// Default light level L (cd/m²): the shared [`facetlod_runtime::viewing::DEFAULT_LIGHT`].
+pub const DEFAULT_LIGHT: f64 = facetlod_runtime::viewing::DEFAULT_LIGHT as f64;
+/// Default observer distance d (m): the shared [`facetlod_runtime::viewing::DEFAULT_OBSERVER_M`].
+pub const DEFAULT_OBSERVER: f64 = facetlod_runtime::viewing::DEFAULT_OBSERVER_M as f64;
+/// Default threshold τ on the probability of visibility: the shared
+/// [`facetlod_runtime::viewing::DEFAULT_THRESHOLD`].
+pub const DEFAULT_THRESHOLD: f64 = facetlod_runtime::viewing::DEFAULT_THRESHOLD as f64;
 /// Default bound on the metric evaluations per LOD.
 pub const DEFAULT_MAX_EVALUATIONS: usize = 12;
 /// Default end of the search: the bracket of triangle counts is within 10 %.
@@ -102,7 +103,7 @@ pub struct LodsSettings {
 }
 
 impl LodsSettings {
-    /// The defaults ([`DEFAULT_DISTANCES`], L = 100 cd/m², d = 0.6 m, τ = 0.25) over `bake`'s
+    /// The defaults ([`DEFAULT_DISTANCES`], L = 100 cd/m², d = 0.5 m, τ = 0.25) over `bake`'s
     /// rendering and metric.
     pub fn new(bake: BakeSettings) -> Self {
         Self {
