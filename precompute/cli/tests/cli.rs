@@ -317,7 +317,8 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
         assert_eq!(v["outside_grid"].as_bool(), Some(rt.outside_grid));
     }
 
-    // --display: the preset's pitch, distance and light, converted by the runtime's `Display`.
+    // --display: the preset's pitch, distance and light, converted by the runtime's `Display`,
+    // and its panel's height as the viewport of --distance.
     let o = run(
         &dir,
         &[
@@ -335,7 +336,13 @@ fn demo_bake_select_inspect_tune_and_jobs_determinism() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     let monitor = facetlod_runtime::Display::from_panel(27.0, 3840.0, 2160.0, 200.0);
-    let q = selector.display_query(&monitor, 0.6, 100.0, 5.0);
+    let fov = selector.table().metadata().fov_y_deg.to_radians();
+    let d_ref = selector.projection(fov, 2160.0).reference_distance(5.0);
+    assert_eq!(
+        v["reference_camera_distance"].as_f64().map(|d| d as f32),
+        Some(d_ref)
+    );
+    let q = selector.display_query(&monitor, 0.6, 100.0, d_ref);
     let rt = selector.select(&q, 0.3);
     assert_eq!(v["lod"].as_u64(), Some(rt.lod as u64));
     assert_eq!(
@@ -828,8 +835,6 @@ fn bad_option_values_are_refused_by_name() {
         &["tune", t, "--threshold", "0.2", "--steps", "4294967296"],
     ));
     assert!(e.contains("--steps"), "{e}");
-    let e = error_line(&run(&dir, &["tune", t]));
-    assert!(e.contains("--threshold"), "names the missing argument: {e}");
     let e = error_line(&run(&dir, &["inspect", t, "--light", "nan"]));
     assert!(e.contains("--light"), "{e}");
     let e = error_line(&run(&dir, &["bake", "--fov", "-10", "--print-config"]));
@@ -1494,5 +1499,252 @@ fn lods_generates_files_and_a_table_and_bake_without_lods_uses_it() {
     );
     let bytes = std::fs::read(dir.join("auto.facetlod")).unwrap();
     assert!(facetlod_tables::Table::open(&bytes).unwrap().grid().lods >= 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The `--observer` paragraph of `facetlod CMD --help`.
+fn observer_help(dir: &Path, cmd: &str) -> String {
+    let help = stdout(&run(dir, &[cmd, "--help"]));
+    let mut lines = help
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("--observer"));
+    let first = lines.next().unwrap_or_default().to_string();
+    let rest: Vec<&str> = lines
+        .take_while(|l| !l.trim_start().starts_with('-'))
+        .collect();
+    format!("{first} {}", rest.join(" "))
+}
+
+#[test]
+fn every_command_has_the_same_viewing_defaults() {
+    let dir = scratch("defaults");
+    // The library defines them once; the bake's LOD search uses the same (was d = 0.6 m).
+    assert_eq!(
+        facetlod::lods::DEFAULT_OBSERVER,
+        f64::from(facetlod_runtime::viewing::DEFAULT_OBSERVER_M)
+    );
+    assert_eq!(
+        facetlod::lods::DEFAULT_LIGHT,
+        f64::from(facetlod_runtime::viewing::DEFAULT_LIGHT)
+    );
+    assert_eq!(
+        facetlod::lods::DEFAULT_THRESHOLD,
+        f64::from(facetlod_runtime::viewing::DEFAULT_THRESHOLD)
+    );
+    for cmd in ["tune", "select", "export", "report", "lods", "signal"] {
+        let h = observer_help(&dir, cmd);
+        assert!(h.contains("0.5") && !h.contains("0.6"), "{cmd}: {h}");
+    }
+    let table = dir.join("t.facetlod");
+    std::fs::write(
+        &table,
+        include_bytes!("../../../runtime/tests/data/tiny.facetlod"),
+    )
+    .unwrap();
+    let t = table.to_str().unwrap();
+    // No --threshold, --light or --observer: τ = 0.25, L = 100, d = 0.5 in tune, export and
+    // select, as spelled out.
+    let explicit = ["--threshold", "0.25", "--light", "100", "--observer", "0.5"];
+    for args in [
+        vec!["tune", t, "--json"],
+        vec!["export", t, "--format", "json"],
+        vec!["select", t, "--distance", "4", "--json"],
+    ] {
+        let o = run(&dir, &args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let mut with = args.clone();
+        with.extend(explicit);
+        let w = run(&dir, &with);
+        assert!(w.status.success(), "{with:?}: {}", stderr(&w));
+        assert_eq!(stdout(&o), stdout(&w), "{args:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn one_preset_gives_the_same_switch_distances_in_every_command() {
+    let dir = scratch("display-rule");
+    let mut args = vec!["bake"];
+    args.extend_from_slice(TINY);
+    assert!(run(&dir, &args).status.success());
+    let table = "facetlod-demo.facetlod";
+    let json = |args: &[&str]| -> serde_json::Value {
+        let o = run(&dir, args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        serde_json::from_str(&stdout(&o)).unwrap()
+    };
+    let floats = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().map_or(f32::INFINITY, |v| v as f32))
+            .collect()
+    };
+    for preset in ["desktop-4k-27", "phone-6"] {
+        let t = "0.25";
+        let tune = json(&["tune", table, "-t", t, "--display", preset, "--json"]);
+        let d = floats(&tune["thresholds"][0]["switch_distances"]);
+        assert!(d.iter().any(|x| x.is_finite()), "{preset}: {d:?}");
+        // --compare-displays: the same preset, the same distances.
+        let cmp = json(&[
+            "tune",
+            table,
+            "-t",
+            t,
+            "--compare-displays",
+            preset,
+            "--json",
+        ]);
+        assert_eq!(
+            floats(&cmp["displays"][0]["switch_distances"]),
+            d,
+            "{preset}"
+        );
+        // The preset's panel, not the table's viewport (the table's distances differ).
+        let panel = tune["viewport_px"].as_f64().unwrap();
+        assert_eq!(panel, cmp["displays"][0]["viewport_px"].as_f64().unwrap());
+        assert_ne!(panel, 96.0, "{preset}");
+        assert_ne!(floats(&tune["thresholds"][0]["switch_distances_table"]), d);
+        // --viewport says otherwise: the table's viewport gives the table's distances.
+        let own = json(&[
+            "tune",
+            table,
+            "-t",
+            t,
+            "--display",
+            preset,
+            "--viewport",
+            "96",
+            "--json",
+        ]);
+        assert_eq!(
+            floats(&own["thresholds"][0]["switch_distances"]),
+            floats(&tune["thresholds"][0]["switch_distances_table"])
+        );
+        // export: each level begins there.
+        let ex = json(&[
+            "export",
+            table,
+            "-t",
+            t,
+            "--format",
+            "json",
+            "--display",
+            preset,
+        ]);
+        for l in ex["levels"].as_array().unwrap().iter().skip(1) {
+            let lod = l["lod"].as_u64().unwrap() as usize;
+            assert_eq!(
+                l["begin"].as_f64().unwrap() as f32,
+                d[lod - 1],
+                "{preset} {lod}"
+            );
+        }
+        // select: LOD 0 just before D_1, LOD 1 or coarser just after, at the same camera.
+        let d1 = d[0];
+        for (at, coarser) in [(d1 * 0.999, false), (d1 * 1.001, true)] {
+            let at = at.to_string();
+            let s = json(&[
+                "select",
+                table,
+                "-t",
+                t,
+                "--display",
+                preset,
+                "--distance",
+                &at,
+                "--json",
+            ]);
+            assert_eq!(
+                s["lod"].as_u64().unwrap() >= 1,
+                coarser,
+                "{preset} at {at}: {s}"
+            );
+        }
+        // report: its switch table.
+        let o = run(
+            &dir,
+            &[
+                "report",
+                table,
+                "-t",
+                t,
+                "--display",
+                preset,
+                "-o",
+                "r.html",
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let html = std::fs::read_to_string(dir.join("r.html")).unwrap();
+        for (j, dj) in d.iter().enumerate() {
+            let cell = if dj.is_finite() {
+                format!("data-lod=\"{}\" data-switch=\"{dj}\"", j + 1)
+            } else {
+                format!("data-lod=\"{}\" data-switch=\"never\"", j + 1)
+            };
+            assert!(html.contains(&cell), "{preset}: no {cell}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tune_prints_switches_on_screen_and_in_metres() {
+    let dir = scratch("tune-units");
+    let table = dir.join("t.facetlod");
+    std::fs::write(
+        &table,
+        include_bytes!("../../../runtime/tests/data/tiny.facetlod"),
+    )
+    .unwrap();
+    let t = table.to_str().unwrap();
+    write_sphere(&dir.join("ball.gltf"), 8, 16);
+    let args = ["tune", t, "--fov", "70", "--viewport", "1440"];
+    for (extra, radius) in [
+        (&["--radius", "2.5"][..], 2.5f64),
+        (&["--model", "ball.gltf"][..], 1.0),
+    ] {
+        let mut a = args.to_vec();
+        a.extend(extra);
+        let mut j = a.clone();
+        j.push("--json");
+        let o = run(&dir, &j);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        assert!((v["radius"].as_f64().unwrap() - radius).abs() < 1e-2, "{v}");
+        let radius = v["radius"].as_f64().unwrap();
+        let text = stdout(&run(&dir, &a));
+        let switches = v["thresholds"][0]["switches"].as_array().unwrap();
+        assert!(!switches.is_empty());
+        for s in switches {
+            let f = |k: &str| s[k].as_f64().unwrap();
+            if s["distance"].is_null() {
+                continue;
+            }
+            let d = f("distance");
+            // The bounding sphere's height: 1440 / (tan 35° · sqrt(D² − 1)) px.
+            let px = 1440.0 / (35f64.to_radians().tan() * (d * d - 1.0).sqrt());
+            assert!((f("screen_px") - px).abs() < 1e-3 * px, "{s}");
+            assert!(
+                (f("screen_percent") - 100.0 * px / 1440.0).abs() < 1e-3,
+                "{s}"
+            );
+            assert!(
+                (f("world_distance") - d * radius).abs() < 1e-3 * d * radius,
+                "{s}"
+            );
+            // The text says the same, in words.
+            let line = format!(
+                "LOD {} at D {d:.3}: the bounding sphere {:.0} px high = {:.1} % of the screen \
+                 height, camera {:.3} m from its centre",
+                s["lod"],
+                f("screen_px"),
+                f("screen_percent"),
+                f("world_distance")
+            );
+            assert!(text.contains(&line), "{line}\n{text}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
