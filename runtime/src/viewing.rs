@@ -33,6 +33,9 @@ pub const DEFAULT_THRESHOLD: f32 = 0.25;
 /// for pixels. `D ≤ 1` (the camera inside the sphere) gives `+∞`; NaN stays NaN.
 pub fn screen_height_fraction(camera_distance: f32, fov_y_rad: f32) -> f32 {
     let d = camera_distance;
+    if d.is_nan() {
+        return f32::NAN;
+    }
     let s = libm::sqrtf(((d - 1.0) * (d + 1.0)).max(0.0));
     1.0 / (libm::tanf(fov_y_rad * 0.5) * s)
 }

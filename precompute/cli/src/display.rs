@@ -128,61 +128,74 @@ impl Resolved {
 
     /// The table's reference distance `d_ref` as a camera distance for the camera in force
     /// (unchanged, bit for bit, when it is the table's).
-    pub fn to_camera(&self, selector: &Selector<'_>, d_ref: f32) -> f32 {
+    pub fn camera_distance(&self, selector: &Selector<'_>, d_ref: f32) -> f32 {
         self.camera(selector, None).distance(d_ref)
     }
 
-    /// The conversion between the camera in force and the table's axis.
-    pub fn projection(&self, selector: &Selector<'_>) -> facetlod_runtime::Projection {
-        selector.projection(self.fov_y_deg.to_radians(), self.viewport_px)
-    }
-
-    /// The display in a user's words, when it is not the table's: its pixels against the table's,
-    /// and the viewing distance at which the table's display looks the same.
+    /// The display in a user's words, when it is not the table's ([`display_words`]).
     pub fn display_words(&self) -> Option<String> {
-        if self.table_observer == self.observer {
-            return None;
-        }
-        let finer = self.pixel_pitch < self.table_pixel_pitch;
-        Some(format!(
-            "pixels {:.3} mm wide, {} than the {:.3} mm the table was baked for: seen from {} m \
-             they look as {} as the table's display's do from {:.2} m, so facets {}",
-            self.pixel_pitch * 1e3,
-            if finer { "finer" } else { "coarser" },
-            self.table_pixel_pitch * 1e3,
+        display_words(
+            self.pixel_pitch,
+            self.table_pixel_pitch,
             self.observer,
-            if finer { "small" } else { "large" },
             self.table_observer,
-            if finer {
-                "hide nearer the camera than on the table's display"
-            } else {
-                "stay visible farther from the camera than on the table's display"
-            }
-        ))
-    }
-
-    /// The camera in words: `60° vertical FOV, 2160 px viewport (the desktop-4k-27 panel)`.
-    pub fn camera_words(&self, args: &DisplayArgs) -> String {
-        let viewport_from = match (args.viewport, args.display) {
-            (Some(_), _) => String::new(),
-            (None, Some(p)) => format!(
-                " (the {} panel full screen)",
-                p.to_possible_value()
-                    .map_or_else(String::new, |v| v.get_name().to_string())
-            ),
-            (None, None) => " (the table's)".into(),
-        };
-        format!(
-            "{}° vertical FOV{}, {} px viewport{viewport_from}",
-            self.fov_y_deg,
-            if args.fov.is_none() {
-                " (the table's)"
-            } else {
-                ""
-            },
-            self.viewport_px
         )
     }
+
+    /// The camera in words: `60° vertical FOV on a 2160 px viewport (the table's FOV, the
+    /// desktop-4k-27 panel full screen)`.
+    pub fn camera_words(&self, args: &DisplayArgs) -> String {
+        let panel = match (args.viewport, args.display) {
+            (Some(_), _) => None,
+            (None, Some(p)) => Some(format!(
+                "the {} panel full screen",
+                p.to_possible_value()
+                    .map_or_else(String::new, |v| v.get_name().to_string())
+            )),
+            (None, None) => Some("the table's viewport".into()),
+        };
+        let from = match (args.fov.is_none(), panel) {
+            (true, Some(p)) if p == "the table's viewport" => " (the table's)".to_string(),
+            (true, Some(p)) => format!(" (the table's FOV, {p})"),
+            (true, None) => " (the table's FOV)".to_string(),
+            (false, Some(p)) => format!(" ({p})"),
+            (false, None) => String::new(),
+        };
+        format!(
+            "{}° vertical FOV on a {} px viewport{from}",
+            self.fov_y_deg, self.viewport_px
+        )
+    }
+}
+
+/// A display of pitch `pitch` seen from `observer` metres, for a table baked at `table_pitch`, in
+/// a user's words: its pixels against the table's, and the distance `table_observer` from which
+/// the table's display looks the same (equal pixels per degree). `None` when it is the table's.
+pub fn display_words(
+    pitch: f32,
+    table_pitch: f32,
+    observer: f32,
+    table_observer: f32,
+) -> Option<String> {
+    if table_observer == observer {
+        return None;
+    }
+    let finer = pitch < table_pitch;
+    Some(format!(
+        "pixels {:.3} mm wide, {} than the {:.3} mm the table was baked for: seen from {} m they \
+         look as {} as the table's display's do from {:.2} m, so facets {}",
+        pitch * 1e3,
+        if finer { "finer" } else { "coarser" },
+        table_pitch * 1e3,
+        observer,
+        if finer { "small" } else { "large" },
+        table_observer,
+        if finer {
+            "hide nearer the camera than on the table's display"
+        } else {
+            "stay visible farther from the camera than on the table's display"
+        }
+    ))
 }
 
 impl DisplayArgs {
@@ -309,7 +322,7 @@ pub fn compare_displays(
                 fov_y_deg: v.fov_y_deg,
                 viewport_px: v.viewport_px,
                 threshold: t,
-                switch_distances: d.iter().map(|&x| v.to_camera(selector, x)).collect(),
+                switch_distances: d.iter().map(|&x| v.camera_distance(selector, x)).collect(),
                 switch_distances_table: d,
             });
         }

@@ -231,15 +231,13 @@ fn page(path: &Path, len: usize, selector: &Selector<'_>, o: &Options) -> anyhow
          one; the diameter is the bounding sphere's on screen there.</p>",
         o.light,
         o.observer,
-        if o.table_observer == o.observer {
-            String::new()
-        } else {
-            format!(
-                " (pixel pitch {:.3} mm: {:.3} m on the table's axis)",
-                o.pixel_pitch * 1e3,
-                o.table_observer
-            )
-        },
+        crate::display::display_words(
+            o.pixel_pitch,
+            selector.pixel_pitch(),
+            o.observer,
+            o.table_observer
+        )
+        .map_or_else(String::new, |w| format!(" ({w})")),
         o.camera.fov_y_deg,
         o.camera.viewport_px
     );

@@ -167,12 +167,18 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
         .map(|(i, p)| format!("LOD {i}: {p:.4}"))
         .collect();
     let v = &out.viewing;
+    let table_axis = if out.reference_camera_distance == out.camera_distance {
+        String::new()
+    } else {
+        format!(
+            ", D = {:.3} at the table's projection",
+            out.reference_camera_distance
+        )
+    };
     outln!(
-        "  at D = {:.3} bounding radii ({}; {:.3} at the table's projection), L = {} cd/m², \
-         d = {} m: {}",
+        "  at D = {:.3} bounding radii, camera {}{table_axis}; L = {} cd/m², d = {} m: {}",
         out.camera_distance,
         v.camera_words(&a.display),
-        out.reference_camera_distance,
         v.light,
         v.observer,
         all.join(", ")

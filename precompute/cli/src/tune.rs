@@ -167,7 +167,7 @@ fn print_viewing(a: &TuneArgs, v: &Resolved, sweep: (f32, f32), radius: Option<f
         v.light,
         v.observer,
         v.camera_words(&a.display),
-        radius.map_or_else(String::new, |r| format!(" (radius {r} m)"))
+        radius.map_or_else(String::new, |r| format!(" (radius {r:.3} m)"))
     );
     outln!(
         "  swept over the table's camera axis D = {} .. {} at its projection ({} log-spaced steps)",

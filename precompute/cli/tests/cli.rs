@@ -1621,6 +1621,20 @@ fn one_preset_gives_the_same_switch_distances_in_every_command() {
             floats(&own["thresholds"][0]["switch_distances"]),
             floats(&tune["thresholds"][0]["switch_distances_table"])
         );
+        // The display explained in a user's words, in tune and select.
+        for cmd in ["tune", "select"] {
+            let mut args = vec![cmd, table, "-t", t, "--display", preset];
+            if cmd == "select" {
+                args.extend(["--distance", "8"]);
+            }
+            let text = stdout(&run(&dir, &args));
+            assert!(
+                text.contains("finer than the 0.277 mm the table was baked for")
+                    && text.contains("so facets hide nearer the camera")
+                    && !text.contains("equal pixels per degree"),
+                "{cmd} {preset}: {text}"
+            );
+        }
         // export: each level begins there.
         let ex = json(&[
             "export",

@@ -63,6 +63,11 @@ static void check_errors(const unsigned char *bytes, size_t len) {
     copy[0] = 'X';
     CHECK(facetlod_table_open(copy, len, &scratch) == FACETLOD_STATUS_BAD_MAGIC);
     free(copy);
+    /* The shared viewing defaults, as the facetlod tools use them. */
+    CHECK(FACETLOD_DEFAULT_LIGHT == 100.0 && FACETLOD_DEFAULT_OBSERVER_M == 0.5
+          && FACETLOD_DEFAULT_THRESHOLD == 0.25);
+    CHECK(facetlod_select(&table, FACETLOD_DEFAULT_LIGHT, FACETLOD_DEFAULT_OBSERVER_M, 4,
+                          FACETLOD_DEFAULT_THRESHOLD, &s) == FACETLOD_STATUS_OK);
     CHECK(facetlod_select(NULL, 100, 0.5f, 4, 0.25f, &s) == FACETLOD_STATUS_NULL_POINTER);
     CHECK(facetlod_select(&table, 100, 0.5f, 4, 0.25f, NULL) == FACETLOD_STATUS_NULL_POINTER);
     CHECK(facetlod_probability(&table, 99, 100, 0.5f, 4, &p) == FACETLOD_STATUS_NO_SUCH_LOD);
