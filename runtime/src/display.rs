@@ -1,5 +1,6 @@
 //! Another display than the table's (SPEC §4), and the light level from what a renderer knows
-//! (SPEC §2.1).
+//! (SPEC §2.1). Without either, the facetlod tools assume the table's own display and the shared
+//! defaults of [`crate::viewing`].
 //!
 //! A table is baked for one pixel pitch `p_table` (its header's `pixel_pitch_m`; SPEC's default
 //! is a 24-inch 1920×1080 panel, 0.277 mm). The metric sees an image through its pixels per
