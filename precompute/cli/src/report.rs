@@ -12,7 +12,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod_runtime::Selector;
+use facetlod_runtime::{viewing, Selector};
 
 use crate::check;
 
@@ -33,7 +33,7 @@ pub struct ReportArgs {
     /// The table file.
     pub table: PathBuf,
     /// Thresholds τ to show (comma-separated).
-    #[arg(long, short, value_name = "T,..", value_delimiter = ',', default_values_t = [0.25])]
+    #[arg(long, short, value_name = "T,..", value_delimiter = ',', default_values_t = [viewing::DEFAULT_THRESHOLD])]
     pub threshold: Vec<f32>,
     /// Light level L in cd/m² of the summary and the large plot (default 100, or the preset's).
     #[arg(long, value_name = "L")]
@@ -41,7 +41,8 @@ pub struct ReportArgs {
     /// Observer distance d in metres (default 0.5, or the preset's).
     #[arg(long, value_name = "M")]
     pub observer: Option<f32>,
-    /// The display (default: the table's own pitch).
+    /// The display and the camera of the switch distances (default: the table's own pitch, FOV
+    /// and viewport).
     #[command(flatten)]
     pub display: crate::display::DisplayArgs,
     /// The HTML file (default: the table's name with `.html`).
@@ -95,7 +96,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
     let v = a
         .display
-        .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
+        .resolve(&selector, a.light, a.observer)?;
     let out = a
         .output
         .clone()
@@ -119,15 +120,20 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     let displays = if a.compare_displays.is_empty() {
         Vec::new()
     } else {
-        crate::display::compare_displays(&a.compare_displays, &selector, &a.threshold)?
+        crate::display::compare_displays(
+            &a.compare_displays,
+            &selector,
+            &a.threshold,
+            a.display.fov,
+        )?
     };
     let radius = a.radius.or_else(|| {
         let model = chain.as_ref()?.reference()?;
         Some(facetlod::scene::Bounds::of_model(model).radius)
     });
     let options = Options {
-        fov_y_deg: None,
-        viewport_px: None,
+        fov_y_deg: Some(v.fov_y_deg),
+        viewport_px: Some(v.viewport_px),
         radius,
         object_flags: object_flags(&a),
         displays,
@@ -141,18 +147,18 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     write(&a.table, &bytes, &options, &out)
 }
 
-/// The report of `bake --report`: beside the table (`NAME.html`), τ = 0.25, L = 100 cd/m²,
-/// d = 0.5 m at the table's own pitch.
+/// The report of `bake --report`: beside the table (`NAME.html`), the shared defaults
+/// ([`facetlod_runtime::viewing`]: τ = 0.25, L = 100 cd/m², d = 0.5 m) on the table's own display.
 pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
     let bytes = super::read_table_file(table)?;
     let selector = Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{e}"))?;
     let options = Options {
         displays: Vec::new(),
         chain: None,
-        thresholds: vec![0.25],
-        light: 100.0,
-        observer: 0.5,
-        table_observer: 0.5,
+        thresholds: vec![viewing::DEFAULT_THRESHOLD],
+        light: viewing::DEFAULT_LIGHT,
+        observer: viewing::DEFAULT_OBSERVER_M,
+        table_observer: viewing::DEFAULT_OBSERVER_M,
         pixel_pitch: selector.pixel_pitch(),
         fov_y_deg: None,
         viewport_px: None,

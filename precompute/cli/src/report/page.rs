@@ -102,7 +102,7 @@ pub(super) fn page(
     );
     h += "<section id=\"summary\"><h2>Summary</h2>\n";
     h += &summary(path, len, selector);
-    h += &switches(&sweep, &cam, o);
+    h += &switches(selector, &sweep, &cam, o);
     h += &displays(selector, o);
     h += "</section>\n";
     h += "<section id=\"probability\"><h2>Probability of visibility against camera distance</h2>\n";
@@ -162,7 +162,7 @@ fn summary(path: &Path, len: usize, selector: &Selector<'_>) -> String {
 
 /// The viewing condition in words and, per threshold, where each LOD switches in: in bounding
 /// radii, on screen (pixels, % of the screen's height) and, with a radius, in metres.
-fn switches(sweep: &Sweep<'_>, cam: &Camera, o: &Options) -> String {
+fn switches(selector: &Selector<'_>, sweep: &Sweep<'_>, cam: &Camera, o: &Options) -> String {
     let camera = if cam.is_table {
         "the table's camera"
     } else {
@@ -176,15 +176,13 @@ fn switches(sweep: &Sweep<'_>, cam: &Camera, o: &Options) -> String {
          screen's height. {}</p>\n",
         o.light,
         o.observer,
-        if o.table_observer == o.observer {
-            String::new()
-        } else {
-            format!(
-                " (pixel pitch {:.3} mm: {:.3} m on the table's axis)",
-                o.pixel_pitch * 1e3,
-                o.table_observer
-            )
-        },
+        crate::display::display_words(
+            o.pixel_pitch,
+            selector.pixel_pitch(),
+            o.observer,
+            o.table_observer
+        )
+        .map_or_else(String::new, |w| format!(" ({w})")),
         cam.fov_y_deg,
         cam.viewport_px,
         match o.radius {
