@@ -4,11 +4,12 @@
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::BakeArgs;
+use crate::batch::{refuse_summary_over_an_input, Counts, Once, Record};
 use facetlod::bake::batch::{self, BatchRequest, Layers};
 use facetlod::bake::config::RawConfig;
 use facetlod::bake::hash::hex;
@@ -163,6 +164,35 @@ fn secs(d: Duration) -> String {
     format!("{:.2} s", d.as_secs_f64())
 }
 
+/// What a bake that wrote a table prints: the full report, or one line with `--quiet`; with
+/// what it generated, or the note that no LODs were needed.
+fn print_outcome(r: &BakeReport, jobs: usize, quiet: bool) {
+    if let Some(why) = &r.no_lods_needed {
+        outln!(
+            "{}: no LODs needed ({why}): wrote {} with LOD 0 alone (the runtime always draws it)",
+            r.name,
+            r.output.display()
+        );
+        return;
+    }
+    if quiet {
+        outln!("{}: wrote {}", r.name, r.output.display());
+    } else {
+        print_report(r, jobs);
+    }
+    if !r.lod_files.is_empty() {
+        let files: Vec<String> = r
+            .lod_files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect();
+        outln!("  wrote the generated LODs: {}", files.join(", "));
+        if let (Some(how), false) = (&r.generated, quiet) {
+            outln!("  {how} (recorded in each file's asset.extras.facetlod)");
+        }
+    }
+}
+
 fn print_report(r: &BakeReport, jobs: usize) {
     outln!(
         "{}: wrote {} ({} bytes; {} cells × {} LODs, {} views)",
@@ -306,22 +336,37 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         force: a.force,
         load: a.load.options()?,
         max_memory,
+        pack: a.pack,
     };
     let reporter = Reporter::new(a.quiet);
     let total = jobs.len();
+    if let Some(path) = &a.summary_json {
+        refuse_summary_over_an_input(path, &jobs)?;
+    }
+    let batch_start = Instant::now();
+    let mut records: Vec<Record> = Vec::with_capacity(total);
     let mut failures: Vec<(String, String)> = Vec::new();
     for job in jobs {
+        if a.fail_fast && !failures.is_empty() {
+            records.push(Record::not_attempted(&job));
+            continue;
+        }
         let job = match job {
             Ok(j) => j,
             Err((name, e)) => {
                 if total > 1 {
                     eprintln!("facetlod: {name}: {e}");
                 }
+                records.push(Record::failed_to_start(&name, e.to_string()));
                 failures.push((name, e.to_string()));
                 continue;
             }
         };
-        let written = match bake::bake(&job, &opts, &reporter) {
+        let t0 = Instant::now();
+        let progress = Once::new(&reporter);
+        let outcome = bake::bake(&job, &opts, &progress);
+        let mut record = Record::of(&job, &outcome, progress.warnings());
+        let written = match outcome {
             Ok(BakeOutcome::Skipped { output, hash }) => {
                 outln!(
                     "{}: unchanged (content hash {}…), kept {} (--force rebakes)",
@@ -332,11 +377,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
                 Some(output)
             }
             Ok(BakeOutcome::Baked(report)) => {
-                if a.quiet {
-                    outln!("{}: wrote {}", report.name, report.output.display());
-                } else {
-                    print_report(&report, threads);
-                }
+                print_outcome(&report, threads, a.quiet);
                 Some(report.output)
             }
             Err(e) => {
@@ -346,6 +387,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
                 if total > 1 {
                     eprintln!("facetlod: {}: {e}", job.name);
                 }
+                record.message = Some(e.clone());
                 failures.push((job.name.clone(), e));
                 None
             }
@@ -354,9 +396,30 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             if let Err(e) = crate::report::write_default(&table) {
                 let e = format!("report: {e:#}");
                 eprintln!("facetlod: {}: {e}", job.name);
+                record.fail(e.clone());
                 failures.push((job.name.clone(), e));
             }
         }
+        record.seconds = (t0.elapsed().as_secs_f64() * 1000.0).round() / 1000.0;
+        records.push(record);
+    }
+    let counts = Counts::of(&records);
+    if total > 1 {
+        outln!(
+            "summary: {} ({} models, {:.1} s)",
+            counts.words(),
+            total,
+            batch_start.elapsed().as_secs_f64()
+        );
+    }
+    if let Some(path) = &a.summary_json {
+        let json = serde_json::json!({
+            "facetlod": env!("CARGO_PKG_VERSION"),
+            "counts": counts,
+            "assets": records,
+        });
+        let text = serde_json::to_string_pretty(&json)? + "\n";
+        facetlod::bake::write::write_atomic(path, text.as_bytes())?;
     }
     if total == 1 {
         if let Some((_, e)) = failures.pop() {
@@ -372,8 +435,12 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
             }
         }
         let names: Vec<&str> = failures.iter().map(|(n, _)| n.as_str()).collect();
+        let stopped = match counts.not_attempted {
+            0 => String::new(),
+            n => format!(" (--fail-fast: {n} not attempted)"),
+        };
         anyhow::bail!(
-            "{} of {total} model{} failed: {}",
+            "{} of {total} model{} failed: {}{stopped}",
             failures.len(),
             if total == 1 { "" } else { "s" },
             names.join(", ")

@@ -107,12 +107,15 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         .resolve(&selector, a.light, a.observer, Some(100.0), Some(0.5))?;
     // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
     let chain = if format == Format::Gltf || a.chain.demo {
-        let chain = a.chain.load()?.ok_or_else(|| {
-            anyhow::anyhow!(
-                "--format gltf writes the LOD chain: give the models it was baked from \
+        let chain = a
+            .chain
+            .load_for(&a.table, selector.table().lod_count())?
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--format gltf writes the LOD chain: give the models it was baked from \
                  (--model FILE with --lod FILE.. or --generate-lods), or --demo"
-            )
-        })?;
+                )
+            })?;
         Some(chain)
     } else {
         None

@@ -132,17 +132,7 @@ impl bake::Progress for Lines {
 
 /// The files of a generation: `(path, bytes)` per output.
 fn outputs(g: &Generation, stem: &str, dir: &Path, pack_as: Pack) -> Vec<(PathBuf, Vec<u8>)> {
-    let chain = g.chain(stem);
-    match pack_as {
-        Pack::Files => chain.lods[1..]
-            .iter()
-            .map(|m| (dir.join(format!("{}.glb", m.name)), pack::lod_glb(m)))
-            .collect(),
-        Pack::Nodes | Pack::MsftLod => vec![(
-            dir.join(format!("{stem}_lods.glb")),
-            pack::chain_glb(&chain.lods, stem, pack_as),
-        )],
-    }
+    pack::chain_files(&g.chain(stem).lods, stem, dir, pack_as, None)
 }
 
 pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {

@@ -38,6 +38,7 @@ pub fn stdout_result(result: std::io::Result<()>) {
 }
 
 mod bake;
+mod batch;
 mod chain;
 mod check;
 mod display;
@@ -169,6 +170,18 @@ pub struct BakeArgs {
     /// d = 0.5 m; `facetlod report` for other settings).
     #[arg(long)]
     pub report: bool,
+    /// How the LODs a bake generates (--generate-lods, or a model without LODs) are written
+    /// beside the table: NAME_LOD1.glb … (files), or one NAME_lods.glb with NAME_LODn nodes or
+    /// MSFT_lod.
+    #[arg(long, value_enum, value_name = "HOW", default_value_t = facetlod::lods::pack::Pack::Files)]
+    pub pack: facetlod::lods::pack::Pack,
+    /// Stop at the first model that fails (default: bake every model, fail at the end).
+    #[arg(long)]
+    pub fail_fast: bool,
+    /// Also write one JSON record per model (paths, content hash, status, seconds, message)
+    /// to FILE, for build systems.
+    #[arg(long, value_name = "FILE")]
+    pub summary_json: Option<PathBuf>,
     /// Memory limit: a bake renders fewer views at once to stay under it, streams the largest
     /// windows one LOD at a time (same bytes, slower), and refuses to start when its smallest
     /// estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.

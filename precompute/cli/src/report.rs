@@ -83,7 +83,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| a.table.with_extension("html"));
-    let chain = a.chain.load()?;
+    let chain = a.chain.load_for(&a.table, selector.table().lod_count())?;
     if let Some(chain) = &chain {
         let tris: Vec<u32> = selector.table().triangle_counts().collect();
         let have: Vec<u32> = chain

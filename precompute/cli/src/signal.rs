@@ -18,6 +18,7 @@ use facetlod::bake::{self, ChainSource, LodSource};
 use facetlod::camera::{Bounds, Camera};
 use facetlod::image::Image;
 use facetlod::lod::{LodChain, LodError};
+use facetlod::lods::pack::{self, FoundChain};
 use facetlod::metric::{self, MetricPlan, SignalPlan};
 use facetlod::render::{refine, Renderer};
 use facetlod::scene::{Document, LoadOptions, Model};
@@ -134,6 +135,20 @@ fn embedded_chain(
     Ok(Err(format!("*_LODn nodes: {named}; MSFT_lod: {msft}")))
 }
 
+/// The chain `facetlod bake MODEL` generated for a model without LODs, found by the table's
+/// default name (the model's) in the current directory (the bake's default `--output-dir`),
+/// then beside the model.
+fn generated_chain(model: &Path) -> Option<FoundChain> {
+    let stem = facetlod::scene::file_stem(model);
+    let beside = model
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    [Path::new("."), beside]
+        .into_iter()
+        .find_map(|dir| pack::find_chain(dir, &stem))
+}
+
 /// Loads the reference and the LOD `--lod` names (printing the loader's warnings): `lod` read
 /// by [`LodArg::parse`].
 pub(super) fn load_models(
@@ -175,13 +190,37 @@ pub(super) fn load_models(
         }
         LodArg::Embedded(n) => {
             let m = model.display();
-            let (chain, source) = embedded_chain(model, reference, load)?.map_err(|why| {
-                anyhow::anyhow!(
-                    "{m}: --lod {n}: the model has no LOD chain of its own to index ({why}); \
-                         give --lod FILE, or a model with nodes named *_LOD0, *_LOD1, … or \
-                         MSFT_lod"
-                )
-            })?;
+            let (chain, source) = match embedded_chain(model, reference, load)? {
+                Ok(c) => c,
+                Err(why) => match generated_chain(model) {
+                    // The chain `facetlod bake MODEL` generated (the table's name is the
+                    // model's): LOD n's file, or the packed file's own chain.
+                    Some(FoundChain::Files(files)) if n >= 1 && n <= files.len() => {
+                        eprintln!(
+                            "LOD {n} of the chain the bake generated: {}",
+                            files[n - 1].display()
+                        );
+                        return load_models(model, &files[n - 1], reference, load);
+                    }
+                    Some(FoundChain::Packed(file)) => {
+                        eprintln!("the chain the bake generated: {}", file.display());
+                        return load_models(&file, lod, reference, load);
+                    }
+                    found => {
+                        let generated = match found {
+                            Some(FoundChain::Files(f)) => {
+                                format!("; the generated chain beside it has LODs 1..={}", f.len())
+                            }
+                            _ => String::new(),
+                        };
+                        anyhow::bail!(
+                            "{m}: --lod {n}: the model has no LOD chain of its own to index \
+                             ({why}){generated}; give --lod FILE, or a model with nodes named \
+                             *_LOD0, *_LOD1, … or MSFT_lod"
+                        )
+                    }
+                },
+            };
             let len = chain.len();
             if n >= len {
                 anyhow::bail!(

@@ -1135,7 +1135,10 @@ fn select_takes_negative_view_directions_and_passes_the_observer_through() {
         assert!(o.status.success(), "{}", stderr(&o));
         let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
         let given: f32 = observer.parse().unwrap();
-        let seen: f32 = doc["viewing"]["table_observer"].to_string().parse().unwrap();
+        let seen: f32 = doc["viewing"]["table_observer"]
+            .to_string()
+            .parse()
+            .unwrap();
         assert_eq!(seen.to_bits(), given.to_bits(), "{observer}: {doc}");
         let (light, distance) = ("36.4995766".parse().unwrap(), "3.24649286".parse().unwrap());
         let want = selector.select(&Query::new(light, given, distance), 0.5);

@@ -20,6 +20,7 @@ pub mod batch;
 pub mod chain;
 pub mod config;
 pub mod cost;
+pub mod generated;
 mod grid;
 pub mod hash;
 pub mod memory;
@@ -106,6 +107,8 @@ pub struct BakeOptions {
     pub load: LoadOptions,
     /// Memory limit in bytes ([`memory::plan`]); None: none.
     pub max_memory: Option<u64>,
+    /// How the LODs the bake generates are written beside the table ([`generated`]).
+    pub pack: crate::lods::pack::Pack,
 }
 
 /// Progress reporting (the CLI draws a bar or prints lines; tests pass [`NoProgress`]).
@@ -154,20 +157,15 @@ pub enum BakeError {
         /// LOD 0's file.
         model: PathBuf,
     },
-    /// A model given without LODs whose perceptual generation found none: no simplification
-    /// is invisible at any of the default distances.
+    /// A generated LOD's file would replace a file facetlod did not write.
     #[error(
-        "{}: no LODs given, and no simplification is invisible at D = {distances:?} (τ = \
-         {threshold}); give --lod FILE…, --generate-lods RATIOS, or see `facetlod lods --at`",
-        model.display()
+        "{}: exists and was not written by facetlod; the bake would write a generated LOD \
+         there: move it, or choose another output",
+        path.display()
     )]
-    NoInvisibleLod {
-        /// LOD 0's file.
-        model: PathBuf,
-        /// The distances searched.
-        distances: Vec<f64>,
-        /// The threshold.
-        threshold: f64,
+    LodFileExists {
+        /// The file.
+        path: PathBuf,
     },
     /// A chain without models (only a [`Chain`] built by hand can be empty).
     #[error("{name}: the LOD chain is empty")]
@@ -355,6 +353,12 @@ pub struct BakeReport {
     pub streamed: Vec<(f64, memory::Streamed)>,
     /// The grid loop's wall time, estimated before it started ([`cost`]).
     pub time_estimate: Duration,
+    /// The LOD files the bake generated and wrote beside the table ([`generated`]).
+    pub lod_files: Vec<PathBuf>,
+    /// How those LODs were made, in words (they record it in their `asset.extras.facetlod`).
+    pub generated: Option<String>,
+    /// Set when no simplification is invisible: the table has LOD 0 alone; why, in words.
+    pub no_lods_needed: Option<String>,
 }
 
 /// The result of one job.
@@ -439,7 +443,7 @@ pub fn bake(
             hash,
         });
     }
-    let chain = match load_chain(&job.source, &opts.load) {
+    let (chain, made) = match load_chain(&job.source, &opts.load) {
         Err(BakeError::NoLods { model })
             if matches!(
                 job.source,
@@ -450,9 +454,9 @@ pub fn bake(
                 }
             ) =>
         {
-            perceptual_chain(&model, job, opts, progress)?
+            generated::perceptual_chain(&model, job, opts, progress)?
         }
-        other => other?,
+        other => (other?, generated::Made::of_source(&job.source)),
     };
     for w in &chain.warnings {
         progress.note(w);
@@ -460,6 +464,12 @@ pub fn bake(
     for n in &chain.notes {
         progress.info(n);
     }
+    let provenance = made.provenance(job, &chain, &hash);
+    // Checked before the grid loop: a file in the way fails the job before the work.
+    let lod_files = match made.generated() {
+        true => generated::planned_files(job, &chain, opts.pack, provenance.as_ref())?,
+        false => Vec::new(),
+    };
     let load = start.elapsed();
     let mut baked = bake_chain_within(
         &job.name,
@@ -471,6 +481,10 @@ pub fn bake(
         progress,
     )?;
     let t_write = Instant::now();
+    if made.generated() || matches!(made, generated::Made::NoneNeeded(_)) {
+        // The LODs first: a table is never left without the chain it describes.
+        generated::write_files(job, &lod_files, chain.lods.len())?;
+    }
     write::write_atomic(&job.output, &baked.bytes)?;
     baked.timings.write += t_write.elapsed();
     baked.timings.load = load;
@@ -486,75 +500,17 @@ pub fn bake(
         rays: baked.rays,
         refinement: baked.refinement,
         timings: baked.timings,
-        warnings: chain.warnings,
+        warnings: chain.warnings.clone(),
         memory_estimate: baked.memory_estimate,
         streamed: baked.streamed,
         time_estimate: baked.time_estimate,
+        lod_files: lod_files.into_iter().map(|(p, _)| p).collect(),
+        generated: made.describe(&chain),
+        no_lods_needed: match made {
+            generated::Made::NoneNeeded(why) => Some(why),
+            _ => None,
+        },
     })))
-}
-
-/// The chain of a model given without LODs: generated perceptually ([`crate::lods`], its
-/// defaults over the job's rendering and metric), with a notice saying so.
-fn perceptual_chain(
-    model: &Path,
-    job: &BakeJob,
-    opts: &BakeOptions,
-    progress: &dyn Progress,
-) -> Result<Chain, BakeError> {
-    let loaded = crate::scene::load_with(model, &opts.load).map_err(LodError::from)?;
-    for w in &loaded.warnings {
-        progress.note(w);
-    }
-    let settings = crate::lods::LodsSettings::new(job.settings.clone());
-    progress.info(&format!(
-        "{}: no LODs given; generating them perceptually (as `facetlod lods` does: D = {:?}, \
-         L = {} cd/m², d = {} m, τ = {}); --generate-lods RATIOS for fixed ratios",
-        model.display(),
-        settings.distances,
-        settings.light,
-        settings.observer,
-        settings.threshold
-    ));
-    let recompute = loaded.stats.file_normals == 0;
-    let g = crate::lods::generate(
-        &loaded.model,
-        recompute,
-        &settings,
-        opts.jobs,
-        &NotesOnly(progress),
-    )
-    .map_err(|e| match e {
-        crate::lods::LodsError::Bake(b) => b,
-        other => BakeError::Lod(LodError::Invalid {
-            source_name: model.display().to_string(),
-            reason: other.to_string(),
-        }),
-    })?;
-    let mut chain = g.chain(&crate::scene::file_stem(model));
-    chain.warnings.splice(0..0, loaded.warnings);
-    if chain.lods.len() < 2 {
-        return Err(BakeError::NoInvisibleLod {
-            model: model.to_path_buf(),
-            distances: settings.distances,
-            threshold: settings.threshold,
-        });
-    }
-    for line in g.report_lines().iter().skip(1) {
-        progress.info(&format!("generated {line}"));
-    }
-    Ok(chain)
-}
-
-/// Forwards only the notes (a generation inside a bake has no bar of its own).
-struct NotesOnly<'a>(&'a dyn Progress);
-
-impl Progress for NotesOnly<'_> {
-    fn begin(&self, _: &str, _: u64) {}
-    fn advance(&self, _: u64, _: &str) {}
-    fn note(&self, message: &str) {
-        self.0.note(message);
-    }
-    fn end(&self) {}
 }
 
 /// Loads a chain (models, LODs, reference); `load`: what the loads may read.
@@ -608,6 +564,31 @@ pub fn bake_chain_within(
     max_memory: Option<u64>,
     progress: &dyn Progress,
 ) -> Result<Baked, BakeError> {
+    if chain.reference.is_none() && chain.lods.len() == 1 {
+        // LOD 0 alone, the reference: its values are exactly 0 (SPEC §3), nothing to render.
+        checked_reference(name, chain)?;
+        let t = Instant::now();
+        let block = s.cell_count();
+        let aggregate = vec![0.0; block];
+        let per_view = s
+            .per_view
+            .then(|| vec![0.0; facetlod_tables::VIEW_COUNT * block]);
+        let lods = lod_reports(chain, &aggregate);
+        let bytes = encode(name, s, hash, &lods, aggregate, per_view)?;
+        return Ok(Baked {
+            bytes,
+            lods,
+            rays: 0,
+            refinement: refine::Refinement::default(),
+            timings: Timings {
+                write: t.elapsed(),
+                ..Timings::default()
+            },
+            memory_estimate: 0,
+            streamed: Vec::new(),
+            time_estimate: Duration::ZERO,
+        });
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .thread_name(|i| format!("facetlod-bake-{i}"))
@@ -743,19 +724,7 @@ fn finish_table(
         clamp_probabilities(pv);
     }
     let lods = lod_reports(chain, &aggregate);
-    let input = facetlod_tables::TableInput {
-        light: s.lights.clone(),
-        observer: s.observer_distances.clone(),
-        camera: s.camera_distances.clone(),
-        triangle_counts: lods.iter().map(|l| l.triangles).collect(),
-        metadata: s.metadata(hash),
-        probabilities: aggregate,
-        per_view,
-    };
-    let bytes = facetlod_tables::write_table(&input).map_err(|source| BakeError::Table {
-        path: PathBuf::from(name),
-        source,
-    })?;
+    let bytes = encode(name, s, hash, &lods, aggregate, per_view)?;
     let timings = Timings {
         bvh: stats.bvh,
         render: stats.render,
@@ -774,6 +743,30 @@ fn finish_table(
         memory_estimate: 0,
         streamed: Vec::new(),
         time_estimate: estimate.wall(),
+    })
+}
+
+/// The table's bytes: `s`'s axes and metadata, the LODs' triangle counts, the values.
+fn encode(
+    name: &str,
+    s: &BakeSettings,
+    hash: [u8; 32],
+    lods: &[LodReport],
+    probabilities: Vec<f64>,
+    per_view: Option<Vec<f64>>,
+) -> Result<Vec<u8>, BakeError> {
+    let input = facetlod_tables::TableInput {
+        light: s.lights.clone(),
+        observer: s.observer_distances.clone(),
+        camera: s.camera_distances.clone(),
+        triangle_counts: lods.iter().map(|l| l.triangles).collect(),
+        metadata: s.metadata(hash),
+        probabilities,
+        per_view,
+    };
+    facetlod_tables::write_table(&input).map_err(|source| BakeError::Table {
+        path: PathBuf::from(name),
+        source,
     })
 }
 

@@ -30,7 +30,9 @@ use serde::{Deserialize, Serialize};
 use crate::scene::{self, LoadOptions, LoadedModel, Model, SceneError};
 
 pub use nodes::lod_suffix;
-pub use simplify::{simplify, simplify_to, Method, Simplified, SimplifyOptions, TARGET_MISS};
+pub use simplify::{
+    simplify, simplify_to, Method, Simplified, SimplifyOptions, SIMPLIFIER, TARGET_MISS,
+};
 
 /// Largest accepted bounding-sphere deviation of an LOD from the reference, as a fraction of the
 /// reference radius: `(|c_lod − c_ref| + |r_lod − r_ref|) / r_ref`. Measured on the shared

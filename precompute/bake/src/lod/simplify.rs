@@ -21,6 +21,10 @@ use super::{invalid, LodChain, LodError, LodOrigin};
 use crate::scene::normals::angle_weighted_normals;
 use crate::scene::{self, LoadOptions, Model};
 
+/// The simplifier of generated LODs, as a table's provenance records it: the `meshopt` crate
+/// (Rust bindings of meshoptimizer) at the version `Cargo.lock` pins (a test keeps them equal).
+pub const SIMPLIFIER: &str = "meshoptimizer (meshopt crate 0.7.0)";
+
 /// A simplification "reaches" its target when it has at most this many times the target's
 /// triangles. Past it the next rung of the ladder is tried, and a chain warns about it.
 pub const TARGET_MISS: f64 = 1.1;

@@ -471,3 +471,22 @@ fn a_generated_lod_no_coarser_than_the_last_is_left_out_with_a_warning() {
         chain.warnings
     );
 }
+
+#[test]
+fn the_recorded_simplifier_version_is_the_locked_one() {
+    // Generated LODs record `SIMPLIFIER`; it must name the meshopt version Cargo.lock pins.
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.lock"))
+        .expect("the workspace's Cargo.lock");
+    let at = lock
+        .find("name = \"meshopt\"\nversion = \"")
+        .expect("meshopt in Cargo.lock");
+    let version = lock[at..].lines().nth(1).unwrap();
+    let version = version
+        .trim_start_matches("version = \"")
+        .trim_end_matches('"');
+    assert!(
+        super::SIMPLIFIER.contains(&format!("meshopt crate {version})")),
+        "{} vs Cargo.lock's meshopt {version}",
+        super::SIMPLIFIER
+    );
+}

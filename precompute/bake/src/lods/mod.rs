@@ -390,25 +390,7 @@ impl Generation {
                 kept += 1;
                 continue;
             }
-            let finest = s
-                .evaluations
-                .iter()
-                .max_by_key(|e| e.triangles)
-                .map(|e| {
-                    format!(
-                        " (the finest candidate tried, {} triangles, has P {} {:.3})",
-                        e.triangles,
-                        if e.lower_bound { ">" } else { "=" },
-                        e.probability
-                    )
-                })
-                .unwrap_or_default();
-            out.push(format!(
-                "D = {}: no simplification with fewer triangles than LOD {kept} ({}) has a \
-                 probability of visibility ≤ {}{finest}; LOD {kept} stays in use there (no LOD \
-                 was made for this distance)",
-                s.distance, s.finer_triangles, self.threshold
-            ));
+            out.push(unmet_warning(s, kept, self.threshold));
         }
         out
     }
@@ -416,6 +398,13 @@ impl Generation {
     /// The report: one line per LOD (triangles, ratio, probability at its distance,
     /// evaluations, time) and the warnings.
     pub fn report_lines(&self) -> Vec<String> {
+        let mut out = self.lod_lines();
+        out.extend(self.warnings());
+        out
+    }
+
+    /// [`Self::report_lines`] without the warnings: LOD 0's line, then one per generated LOD.
+    pub fn lod_lines(&self) -> Vec<String> {
         let n0 = self.lod0.triangle_count().max(1);
         let mut out = vec![format!(
             "LOD 0: {} triangles (the model), reference",
@@ -443,9 +432,32 @@ impl Generation {
                 s.seconds
             ));
         }
-        out.extend(self.warnings());
         out
     }
+}
+
+/// The warning of a step that found no LOD; `kept`: the LODs found before it (the one that
+/// stays in use there).
+fn unmet_warning(s: &Step, kept: usize, threshold: f64) -> String {
+    let finest = s
+        .evaluations
+        .iter()
+        .max_by_key(|e| e.triangles)
+        .map(|e| {
+            format!(
+                " (the finest candidate tried, {} triangles, has P {} {:.3})",
+                e.triangles,
+                if e.lower_bound { ">" } else { "=" },
+                e.probability
+            )
+        })
+        .unwrap_or_default();
+    format!(
+        "D = {}: no simplification with fewer triangles than LOD {kept} ({}) has a probability \
+         of visibility ≤ {threshold}{finest}; LOD {kept} stays in use there (no LOD was made for \
+         this distance)",
+        s.distance, s.finer_triangles
+    )
 }
 
 /// Generates the LODs of `lod0` for `settings` with `jobs` threads (0 = one per core).
@@ -533,6 +545,7 @@ fn search_all(
     let mut steps = Vec::with_capacity(settings.distances.len());
     let mut finer = lod0.triangle_count();
     let mut finer_probability = 0.0;
+    let mut kept = 0;
     for (k, &distance) in settings.distances.iter().enumerate() {
         let at = At {
             distance,
@@ -553,7 +566,8 @@ fn search_all(
         );
         match (&step.lod, &step.chosen) {
             (Some(m), Some(e)) => {
-                progress.note(&format!(
+                // A success is progress, not a warning.
+                progress.info(&format!(
                     "D = {distance}: {} triangles, P = {:.3} ({} evaluations)",
                     m.triangle_count(),
                     e.probability,
@@ -562,11 +576,10 @@ fn search_all(
                 finer = m.triangle_count();
                 finer_probability = e.probability;
             }
-            _ => progress.note(&format!(
-                "D = {distance}: nothing coarser than {finer} triangles meets τ = {}",
-                settings.threshold
-            )),
+            // The warning [`Generation::warnings`] gives again, in the same words.
+            _ => progress.note(&unmet_warning(&step, kept, settings.threshold)),
         }
+        kept += usize::from(step.lod.is_some());
         steps.push(step);
     }
     progress.end();

@@ -10,8 +10,9 @@
 //! takes the LOD meshes.
 
 use std::io::Cursor;
+use std::path::{Path, PathBuf};
 
-use serde_json::json;
+use serde_json::{json, Value};
 
 use crate::scene::gltf_writer::GltfWriter;
 use crate::scene::{Material, Model, Texture, Wrap};
@@ -31,8 +32,14 @@ pub enum Pack {
 
 /// One model as a `.glb` with one root node named after it.
 pub fn lod_glb(model: &Model) -> Vec<u8> {
+    lod_glb_with(model, None)
+}
+
+/// [`lod_glb`] with `extras` recorded as the file's `asset.extras.facetlod` (how the LOD was
+/// made).
+pub fn lod_glb_with(model: &Model, extras: Option<&Value>) -> Vec<u8> {
     let mut w = GltfWriter::new();
-    generator(&mut w);
+    generator(&mut w, extras);
     let materials = write_materials(&mut w, &model.materials);
     let mesh = write_mesh(&mut w, model, &materials);
     let node = w.node(json!({"name": model.name, "mesh": mesh}));
@@ -44,14 +51,19 @@ pub fn lod_glb(model: &Model) -> Vec<u8> {
 /// node in the scene listing the others with `MSFT_lod` (`Pack::MsftLod`). Every LOD shares
 /// LOD 0's materials. `Pack::Files` gives LOD 0's file alone.
 pub fn chain_glb(lods: &[Model], stem: &str, pack: Pack) -> Vec<u8> {
+    chain_glb_with(lods, stem, pack, None)
+}
+
+/// [`chain_glb`] with `extras` as the file's `asset.extras.facetlod`.
+pub fn chain_glb_with(lods: &[Model], stem: &str, pack: Pack, extras: Option<&Value>) -> Vec<u8> {
     let Some(first) = lods.first() else {
         return GltfWriter::new().to_glb();
     };
     if pack == Pack::Files {
-        return lod_glb(first);
+        return lod_glb_with(first, extras);
     }
     let mut w = GltfWriter::new();
-    generator(&mut w);
+    generator(&mut w, extras);
     let materials = write_materials(&mut w, &first.materials);
     let nodes: Vec<usize> = lods
         .iter()
@@ -73,9 +85,106 @@ pub fn chain_glb(lods: &[Model], stem: &str, pack: Pack) -> Vec<u8> {
     w.to_glb()
 }
 
-fn generator(w: &mut GltfWriter) {
-    w.json_mut()["asset"]["generator"] =
-        json!(concat!("facetlod lods ", env!("CARGO_PKG_VERSION")));
+/// The `asset.generator` of every file written here (and how [`made_by_facetlod`] knows one).
+pub const GENERATOR: &str = concat!("facetlod lods ", env!("CARGO_PKG_VERSION"));
+
+fn generator(w: &mut GltfWriter, extras: Option<&Value>) {
+    w.json_mut()["asset"]["generator"] = json!(GENERATOR);
+    if let Some(e) = extras {
+        w.json_mut()["asset"]["extras"] = json!({ "facetlod": e });
+    }
+}
+
+/// The files of a generated chain (LOD 0 first, as `lods`) written as `pack` into `dir`, as
+/// `(path, bytes)`: `{stem}_LOD1.glb` … (`Pack::Files`, LOD 0 is the model itself and is not
+/// written), or one `{stem}_lods.glb` holding every LOD. Each file records `extras`
+/// ([`lod_glb_with`]). The LODs are named `{stem}_LOD{k}`.
+pub fn chain_files(
+    lods: &[Model],
+    stem: &str,
+    dir: &Path,
+    pack: Pack,
+    extras: Option<&Value>,
+) -> Vec<(PathBuf, Vec<u8>)> {
+    let named: Vec<Model> = lods
+        .iter()
+        .enumerate()
+        .map(|(k, m)| Model {
+            name: format!("{stem}_LOD{k}"),
+            ..m.clone()
+        })
+        .collect();
+    match pack {
+        Pack::Files => named
+            .iter()
+            .skip(1)
+            .map(|m| (dir.join(format!("{}.glb", m.name)), lod_glb_with(m, extras)))
+            .collect(),
+        Pack::Nodes | Pack::MsftLod => vec![(
+            packed_path(dir, stem),
+            chain_glb_with(&named, stem, pack, extras),
+        )],
+    }
+}
+
+/// `{dir}/{stem}_LOD{k}.glb`, the file of generated LOD `k` (`Pack::Files`).
+pub fn lod_path(dir: &Path, stem: &str, k: usize) -> PathBuf {
+    dir.join(format!("{stem}_LOD{k}.glb"))
+}
+
+/// `{dir}/{stem}_lods.glb`, the one file of a packed chain (`Pack::Nodes`, `Pack::MsftLod`).
+pub fn packed_path(dir: &Path, stem: &str) -> PathBuf {
+    dir.join(format!("{stem}_lods.glb"))
+}
+
+/// A generated chain found on disk by its name ([`find_chain`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FoundChain {
+    /// `{stem}_LOD1.glb`, `{stem}_LOD2.glb`, …: LODs 1.. of the model (consecutive from 1).
+    Files(Vec<PathBuf>),
+    /// `{stem}_lods.glb`: the whole chain, LOD 0 included, as nodes or `MSFT_lod`.
+    Packed(PathBuf),
+}
+
+/// The generated chain named `stem` in `dir`, as [`chain_files`] writes it: the LOD files when
+/// `{stem}_LOD1.glb` exists, else the packed file when it exists.
+pub fn find_chain(dir: &Path, stem: &str) -> Option<FoundChain> {
+    let files: Vec<PathBuf> = (1..facetlod_tables::MAX_LODS)
+        .map(|k| lod_path(dir, stem, k))
+        .take_while(|p| p.is_file())
+        .collect();
+    if !files.is_empty() {
+        return Some(FoundChain::Files(files));
+    }
+    let packed = packed_path(dir, stem);
+    packed.is_file().then_some(FoundChain::Packed(packed))
+}
+
+/// Whether `path` is a `.glb` this module wrote (its `asset.generator` starts with
+/// `facetlod`): a bake replaces such a file, never another one.
+pub fn made_by_facetlod(path: &Path) -> bool {
+    use std::io::Read;
+    let Ok(mut f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let mut head = [0u8; 20];
+    if f.read_exact(&mut head).is_err() || &head[0..4] != b"glTF" || &head[16..20] != b"JSON" {
+        return false;
+    }
+    let len = u32::from_le_bytes([head[12], head[13], head[14], head[15]]) as usize;
+    // The JSON of a file written here is a few kB; a larger chunk is someone else's.
+    if len > 1 << 20 {
+        return false;
+    }
+    let mut json = vec![0u8; len];
+    if f.read_exact(&mut json).is_err() {
+        return false;
+    }
+    serde_json::from_slice::<Value>(&json).is_ok_and(|v| {
+        v["asset"]["generator"]
+            .as_str()
+            .is_some_and(|g| g.starts_with("facetlod"))
+    })
 }
 
 /// The materials (one default one when the model has none); returns their indices.
