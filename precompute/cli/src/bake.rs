@@ -403,6 +403,18 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         record.seconds = (t0.elapsed().as_secs_f64() * 1000.0).round() / 1000.0;
         records.push(record);
     }
+    finish(&a, records, failures, batch_start)
+}
+
+/// The end of a run: the closing summary, `--summary-json`, and the exit status (one model's
+/// own error, or the list of failures).
+fn finish(
+    a: &BakeArgs,
+    records: Vec<Record>,
+    mut failures: Vec<(String, String)>,
+    batch_start: Instant,
+) -> anyhow::Result<()> {
+    let total = records.len();
     let counts = Counts::of(&records);
     if total > 1 {
         outln!(
