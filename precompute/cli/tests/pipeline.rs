@@ -257,6 +257,26 @@ fn bake_keeps_the_lods_it_generates_and_the_other_commands_find_them() {
     let rec = &glb_json(&dir.join("fixed_LOD2.glb"))["asset"]["extras"]["facetlod"];
     assert_eq!(rec["method"], "ratios");
     assert_eq!(rec["lods"][1]["ratio"], 0.25);
+    // Removed LOD files are written again (the table is not "unchanged" without them).
+    let lod2 = std::fs::read(dir.join("fixed_LOD2.glb")).unwrap();
+    for k in [1, 2] {
+        std::fs::remove_file(dir.join(format!("fixed_LOD{k}.glb"))).unwrap();
+    }
+    let again = [
+        "bake",
+        "ball.glb",
+        "--generate-lods",
+        "0.5,0.25",
+        "-o",
+        "fixed.facetlod",
+    ];
+    let o = run_fast(&dir, &again);
+    assert!(!stdout(ok(&o)).contains("unchanged"), "{}", stdout(&o));
+    assert_eq!(
+        std::fs::read(dir.join("fixed_LOD2.glb")).unwrap(),
+        lod2,
+        "deterministic"
+    );
     ok(&run(
         &dir,
         &[

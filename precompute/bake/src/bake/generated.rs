@@ -220,6 +220,21 @@ pub(super) fn write_files(
     Ok(())
 }
 
+/// Whether the LOD files of a `--generate-lods` job's table are beside it (an unchanged table
+/// whose generated LODs were removed is rebaked, which writes them again). Other jobs: true.
+pub(super) fn files_present(job: &BakeJob) -> bool {
+    match &job.source {
+        ChainSource::Files {
+            lods: LodSource::Generate(_),
+            ..
+        } => {
+            let (dir, stem) = beside(&job.output);
+            pack::find_chain(&dir, &stem).is_some()
+        }
+        _ => true,
+    }
+}
+
 /// The folder and the name the generated chain of table `output` has: the table's own.
 pub fn beside(output: &Path) -> (PathBuf, String) {
     let dir = output

@@ -437,7 +437,7 @@ pub fn bake(
         });
     }
     let hash = content_hash(job, &opts.load)?;
-    if !opts.force && existing_hash(&job.output) == Some(hash) {
+    if !opts.force && existing_hash(&job.output) == Some(hash) && generated::files_present(job) {
         return Ok(BakeOutcome::Skipped {
             output: job.output.clone(),
             hash,
