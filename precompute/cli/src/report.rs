@@ -94,9 +94,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a
-        .display
-        .resolve(&selector, a.light, a.observer)?;
+    let v = a.display.resolve(&selector, a.light, a.observer)?;
     let out = a
         .output
         .clone()

@@ -1967,12 +1967,13 @@ fn one_preset_gives_the_same_switch_distances_in_every_command() {
         assert!(o.status.success(), "{}", stderr(&o));
         let html = std::fs::read_to_string(dir.join("r.html")).unwrap();
         for (j, dj) in d.iter().enumerate() {
+            // `data-switch` is the table's axis, `data-camera` the camera in force.
             let cell = if dj.is_finite() {
-                format!("data-lod=\"{}\" data-switch=\"{dj}\"", j + 1)
+                format!("data-camera=\"{dj}\"")
             } else {
                 format!("data-lod=\"{}\" data-switch=\"never\"", j + 1)
             };
-            assert!(html.contains(&cell), "{preset}: no {cell}");
+            assert!(html.contains(&cell), "{preset}: LOD {}: no {cell}", j + 1);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
