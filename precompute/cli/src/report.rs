@@ -130,8 +130,9 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         Some(facetlod::scene::Bounds::of_model(model).radius)
     });
     let options = Options {
-        fov_y_deg: Some(v.fov_y_deg),
-        viewport_px: Some(v.viewport_px),
+        // The display rule: --fov, --viewport, else the preset's panel, else the table's.
+        fov_y_deg: a.display.fov,
+        viewport_px: a.display.viewport_px(),
         radius,
         object_flags: object_flags(&a),
         displays,

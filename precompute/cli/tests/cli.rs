@@ -1950,7 +1950,7 @@ fn one_preset_gives_the_same_switch_distances_in_every_command() {
                 "{preset} at {at}: {s}"
             );
         }
-        // report: its switch table.
+        // report: its switch table (data-camera: the camera's distance; data-switch: the table's).
         let o = run(
             &dir,
             &[
