@@ -4,13 +4,15 @@
 //! identical bytes whatever `--jobs`, and a bake killed or interrupted midway leaving the old
 //! table intact.
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
 use facetlod_runtime::{Query, Selector};
 
-const BIN: &str = env!("CARGO_BIN_EXE_facetlod");
+use common::{error_line, run, stderr, stdout, BIN};
 
 /// Settings that bake the demo in well under a second even in the dev profile.
 const TINY: &[&str] = &[
@@ -30,39 +32,7 @@ const TINY: &[&str] = &[
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("facetlod-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run facetlod")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// The error line: the last line of stderr, which must be the only `error:` line.
-fn error_line(o: &Output) -> String {
-    assert!(
-        !o.status.success(),
-        "expected a failure, got success: {}",
-        stdout(o)
-    );
-    let err = stderr(o);
-    let errors: Vec<&str> = err.lines().filter(|l| l.contains("error:")).collect();
-    assert_eq!(errors.len(), 1, "exactly one error line: {err}");
-    errors[0].to_string()
+    common::scratch_in("cli", name)
 }
 
 fn base64(bytes: &[u8]) -> String {

@@ -5,13 +5,15 @@
 //! only with `--fail-fast`; each warning is printed once; the README's "Baking your models"
 //! block runs as written.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use facetlod::scene::gltf_writer::GltfWriter;
 use serde_json::{json, Value};
 
-const BIN: &str = env!("CARGO_BIN_EXE_facetlod");
+use common::{run, stderr, stdout};
 
 /// Settings that make a bake (and the perceptual search inside it) take about a second.
 const FAST: &[&str] = &[
@@ -24,18 +26,7 @@ const FAST: &[&str] = &[
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("facetlod-pipe-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run facetlod")
+    common::scratch_in("pipe", name)
 }
 
 /// `args` followed by [`FAST`].
@@ -43,14 +34,6 @@ fn run_fast(dir: &Path, args: &[&str]) -> Output {
     let mut all = args.to_vec();
     all.extend_from_slice(FAST);
     run(dir, &all)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 fn ok(o: &Output) -> &Output {

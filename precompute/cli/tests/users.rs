@@ -4,13 +4,14 @@
 //! names shortened, a list option given apart, and the preview's time claims agreeing. (The
 //! unnamed temporary of table writes is tested in `facetlod::bake::write`.)
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use facetlod::scene::gltf_writer::GltfWriter;
 use serde_json::json;
 
-const BIN: &str = env!("CARGO_BIN_EXE_facetlod");
+use common::{error_line, run, stderr, stdout};
 
 /// Settings that bake the demo in well under a second even in the dev profile.
 const TINY: &[&str] = &[
@@ -31,35 +32,7 @@ const TINY: &[&str] = &[
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("facetlod-users-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run facetlod")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// The error line: the only `error:` line of a failed run.
-fn error_line(o: &Output) -> String {
-    assert!(!o.status.success(), "expected a failure: {}", stdout(o));
-    let err = stderr(o);
-    let errors: Vec<&str> = err.lines().filter(|l| l.contains("error:")).collect();
-    assert_eq!(errors.len(), 1, "exactly one error line: {err}");
-    errors[0].to_string()
+    common::scratch_in("users", name)
 }
 
 /// A UV sphere of radius `scale` at the origin as a `.glb`.
