@@ -508,26 +508,7 @@ impl LinePlot {
                 path: path.to_path_buf(),
                 message: e.to_string(),
             };
-            let ((x0, x1), (y0, y1)) = self.ranges();
-            let n = if self.compact() { 5 } else { 10 };
-            let (xt, yt) = (log_ticks(x0, x1, n), log_ticks(y0, y1, n));
-            match (self.x_log, self.y_log) {
-                (false, false) => self.draw(&root, x0..x1, y0..y1, text),
-                (true, false) => {
-                    let x = (x0..x1).log_scale().with_key_points(xt);
-                    self.draw(&root, x, y0..y1, text)
-                }
-                (false, true) => {
-                    let y = (y0..y1).log_scale().with_key_points(yt);
-                    self.draw(&root, x0..x1, y, text)
-                }
-                (true, true) => {
-                    let x = (x0..x1).log_scale().with_key_points(xt);
-                    let y = (y0..y1).log_scale().with_key_points(yt);
-                    self.draw(&root, x, y, text)
-                }
-            }
-            .map_err(|e| plot_err(&e))?;
+            self.draw_scaled(&root, text).map_err(|e| plot_err(&e))?;
             root.present().map_err(|e| plot_err(&e))?;
         }
         write_rgb(path, w as usize, h as usize, rgb)
@@ -547,26 +528,7 @@ impl LinePlot {
                 message: e.to_string(),
             };
             root.fill(&WHITE).map_err(|e| plot_err(&e))?;
-            let ((x0, x1), (y0, y1)) = self.ranges();
-            let n = if self.compact() { 5 } else { 10 };
-            let (xt, yt) = (log_ticks(x0, x1, n), log_ticks(y0, y1, n));
-            match (self.x_log, self.y_log) {
-                (false, false) => self.draw(&root, x0..x1, y0..y1, text),
-                (true, false) => {
-                    let x = (x0..x1).log_scale().with_key_points(xt);
-                    self.draw(&root, x, y0..y1, text)
-                }
-                (false, true) => {
-                    let y = (y0..y1).log_scale().with_key_points(yt);
-                    self.draw(&root, x0..x1, y, text)
-                }
-                (true, true) => {
-                    let x = (x0..x1).log_scale().with_key_points(xt);
-                    let y = (y0..y1).log_scale().with_key_points(yt);
-                    self.draw(&root, x, y, text)
-                }
-            }
-            .map_err(|e| plot_err(&e))?;
+            self.draw_scaled(&root, text).map_err(|e| plot_err(&e))?;
             root.present().map_err(|e| plot_err(&e))?;
         }
         Ok(svg)
@@ -599,6 +561,33 @@ impl LinePlot {
             named(true).map(|(k, s)| (s.name.as_str(), Sample::Marker(s.mark, colour(k, s)))),
         );
         out
+    }
+
+    /// [`Self::draw`] on linear or log axes as the plot asks (log axes with 1–2–5 key points).
+    fn draw_scaled<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+        text: bool,
+    ) -> Result<(), String> {
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        let n = if self.compact() { 5 } else { 10 };
+        let (xt, yt) = (log_ticks(x0, x1, n), log_ticks(y0, y1, n));
+        match (self.x_log, self.y_log) {
+            (false, false) => self.draw(root, x0..x1, y0..y1, text),
+            (true, false) => {
+                let x = (x0..x1).log_scale().with_key_points(xt);
+                self.draw(root, x, y0..y1, text)
+            }
+            (false, true) => {
+                let y = (y0..y1).log_scale().with_key_points(yt);
+                self.draw(root, x0..x1, y, text)
+            }
+            (true, true) => {
+                let x = (x0..x1).log_scale().with_key_points(xt);
+                let y = (y0..y1).log_scale().with_key_points(yt);
+                self.draw(root, x, y, text)
+            }
+        }
     }
 
     /// Draws the plot on `root`: the chart on the left, the legend (if any entry is named) in a

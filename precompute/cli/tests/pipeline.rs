@@ -51,7 +51,11 @@ fn writer(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> GltfWriter {
 
 /// A UV sphere as a `.glb` (no normals: the loader computes them).
 fn write_sphere(path: &Path, stacks: u32, slices: u32) {
-    let m = facetlod::procedural::uv_sphere(stacks, slices);
+    write_model(path, &facetlod::procedural::uv_sphere(stacks, slices));
+}
+
+/// A procedural model's positions and triangles as a `.glb`.
+fn write_model(path: &Path, m: &facetlod::scene::Model) {
     let p: Vec<[f32; 3]> = m.positions.iter().map(|v| v.to_array()).collect();
     std::fs::write(path, writer(&p, &m.triangles).to_glb()).unwrap();
 }
@@ -59,44 +63,7 @@ fn write_sphere(path: &Path, stacks: u32, slices: u32) {
 /// An icosahedron, 20 triangles: at every default target distance each simplification of it
 /// is visible (the small tile of issue 33).
 fn write_tile(path: &Path) {
-    let t = (1.0 + 5f32.sqrt()) / 2.0;
-    let v = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let f = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    std::fs::write(path, writer(&v, &f).to_glb()).unwrap();
+    write_model(path, &facetlod::procedural::icosphere(0));
 }
 
 /// A bumpy 5 × 2 grid of quads (20 triangles): invisible simplifications exist only far away,

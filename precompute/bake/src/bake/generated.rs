@@ -314,9 +314,10 @@ pub(super) fn perceptual_chain(
     }
     let lods = g
         .lods()
-        .map(|(_, s)| {
-            let e = s.chosen.expect("a step with an LOD has its evaluation");
-            (s.distance, e.target, e.method.as_str(), e.probability)
+        // A step that yields an LOD always has its evaluation (`Generation::lods`).
+        .filter_map(|(_, s)| {
+            let e = s.chosen.as_ref()?;
+            Some((s.distance, e.target, e.method.as_str(), e.probability))
         })
         .collect();
     let made = Made::Search {
