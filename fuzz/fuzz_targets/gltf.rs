@@ -1,4 +1,4 @@
-//! Fuzzes the glTF/GLB loader (`facetlod::scene`) on arbitrary bytes, as a `.glb`/`.gltf` given
+//! Fuzzes the glTF/GLB loader (`facetlod_bake::scene`) on arbitrary bytes, as a `.glb`/`.gltf` given
 //! without a folder (external URIs are refused, so nothing outside the input is read): every
 //! input must load or give a `SceneError`, never panic, hang or allocate what it only claims
 //! (libFuzzer's `-rss_limit_mb` catches that).
@@ -55,8 +55,8 @@ fn wrapped(data: &[u8]) -> Vec<u8> {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let _ = facetlod::scene::load_bytes(data, "fuzz.glb", None);
+    let _ = facetlod_bake::scene::load_bytes(data, "fuzz.glb", None);
     if data.first().is_some_and(|b| b & 1 == 1) {
-        let _ = facetlod::scene::load_bytes(&wrapped(data), "fuzz.gltf", None);
+        let _ = facetlod_bake::scene::load_bytes(&wrapped(data), "fuzz.gltf", None);
     }
 });

@@ -14,7 +14,7 @@ pub fn repo_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
-pub use facetlod::test_util::{in_ci, shared_dir, shared_model};
+pub use facetlod_bake::test_util::{in_ci, shared_dir, shared_model};
 
 /// A fresh, empty scratch directory for one test (under the system temp dir, unique per
 /// process and name). Tests remove it when they pass; a failing test leaves it for inspection.

@@ -5,8 +5,8 @@
 //! the observer moves away from the screen; it rises with the light level. LOD 0 against itself
 //! is exactly 0.
 
-use facetlod::bake::config::{BakeSettings, Preset};
-use facetlod::bake::{bake_chain, Chain, NoProgress};
+use facetlod_bake::bake::config::{BakeSettings, Preset};
+use facetlod_bake::bake::{bake_chain, Chain, NoProgress};
 use facetlod_tables::Table;
 
 /// A grid small enough for CI in the dev profile: 3 lights × 3 observer distances × 4 camera
@@ -25,7 +25,7 @@ fn settings() -> BakeSettings {
 #[test]
 fn cylinder_chain_shows_the_paper_trends() {
     let s = settings();
-    let lods = facetlod::procedural::cylinder_chain(&[256, 64, 32, 16, 8]);
+    let lods = facetlod_bake::procedural::cylinder_chain(&[256, 64, 32, 16, 8]);
     let chain = Chain {
         names: lods.iter().map(|m| m.name.clone()).collect(),
         lods,

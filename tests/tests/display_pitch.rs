@@ -4,9 +4,9 @@
 //! the CSF's accommodation term `r_a = 0.856·d^0.14` sees the other distance, so the converted
 //! query must be close, and much closer than ignoring the pitch (`docs/runtime.md`).
 
-use facetlod::bake::config::{BakeSettings, Preset};
-use facetlod::bake::NoProgress;
-use facetlod::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource};
+use facetlod_bake::bake::config::{BakeSettings, Preset};
+use facetlod_bake::bake::NoProgress;
+use facetlod_bake::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource};
 use facetlod_runtime::{Display, Query, Selector};
 
 const FINE_PITCH: f64 = 0.000_155;
@@ -84,7 +84,7 @@ fn errors(chain: &Chain, name: &str) -> (f32, f32) {
 
 #[test]
 fn another_pitch_converts_by_equal_pixels_per_degree() {
-    let lods = facetlod::procedural::cylinder_chain(&facetlod::bake::DEMO_SEGMENTS);
+    let lods = facetlod_bake::procedural::cylinder_chain(&facetlod_bake::bake::DEMO_SEGMENTS);
     let chain = Chain {
         names: lods.iter().map(|m| m.name.clone()).collect(),
         lods,
@@ -106,10 +106,10 @@ fn another_pitch_converts_by_equal_pixels_per_degree() {
 
 #[test]
 fn another_pitch_converts_on_a_scanned_model() {
-    let Some(model) = facetlod::test_util::shared_model("stanford-bunny.glb") else {
+    let Some(model) = facetlod_bake::test_util::shared_model("stanford-bunny.glb") else {
         return;
     };
-    let Some(lod) = facetlod::test_util::shared_model("stanford-bunny-0.1.glb") else {
+    let Some(lod) = facetlod_bake::test_util::shared_model("stanford-bunny-0.1.glb") else {
         return;
     };
     let chain = load_chain(

@@ -1,12 +1,12 @@
-//! Perceptual LOD generation end to end (`facetlod::lods`, issue 12) on the shared spot (5,856
+//! Perceptual LOD generation end to end (`facetlod_bake::generate`, issue 12) on the shared spot (5,856
 //! triangles, a texture and UV seams): generate LODs for three target distances, bake the
 //! generated chain's own table over the search's cells, and check with the runtime crate that
 //! it picks LOD k at `D_k` — the chain switches where it was asked to.
 
-use facetlod::bake::config::{BakeSettings, Preset};
-use facetlod::bake::{bake_chain, NoProgress};
-use facetlod::lods::{generate, LodsSettings};
-use facetlod::scene;
+use facetlod_bake::bake::config::{BakeSettings, Preset};
+use facetlod_bake::bake::{bake_chain, NoProgress};
+use facetlod_bake::generate::{generate, LodsSettings};
+use facetlod_bake::scene;
 use facetlod_e2e::shared_model;
 use facetlod_runtime::{Query, Selector};
 

@@ -7,12 +7,12 @@
 //! silhouette band (the simplifier removes real surface detail everywhere); see
 //! `docs/rendering.md`.
 
-use facetlod::camera::{view_directions, Bounds, Camera, Projection};
-use facetlod::image::Image;
-use facetlod::metric::{evaluate, MetricSettings, Viewing};
-use facetlod::procedural::icosphere;
-use facetlod::render::{RenderSettings, Renderer};
-use facetlod::scene::Model;
+use facetlod_bake::camera::{view_directions, Bounds, Camera, Projection};
+use facetlod_bake::image::Image;
+use facetlod_bake::metric::{evaluate, MetricSettings, Viewing};
+use facetlod_bake::procedural::icosphere;
+use facetlod_bake::render::{RenderSettings, Renderer};
+use facetlod_bake::scene::Model;
 
 /// Whether pixel (i, j) lies within `r` pixels (Chebyshev) of a silhouette of either render:
 /// a partly covered pixel, or a change between covered and uncovered.

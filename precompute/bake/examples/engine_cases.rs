@@ -8,9 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
-use facetlod::export::{self, paths, ExportSettings, Format, SwitchPlan};
-use facetlod::procedural::cylinder_chain;
-use facetlod::scene::{Bounds, Model};
+use facetlod_bake::export::{self, paths, ExportSettings, Format, SwitchPlan};
+use facetlod_bake::procedural::cylinder_chain;
+use facetlod_bake::scene::{Bounds, Model};
 use facetlod_runtime::Selector;
 use facetlod_tables::{write_table, Metadata, TableInput};
 use serde_json::json;

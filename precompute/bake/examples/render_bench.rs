@@ -9,8 +9,8 @@
 
 use std::time::Instant;
 
-use facetlod::camera::{view_directions, window_size, Bounds, Camera, Projection};
-use facetlod::render::{RenderSettings, Renderer};
+use facetlod_bake::camera::{view_directions, window_size, Bounds, Camera, Projection};
+use facetlod_bake::render::{RenderSettings, Renderer};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let window: usize = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(1024);
     let s: u32 = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(1);
-    let model = facetlod::scene::load(&path)?.model;
+    let model = facetlod_bake::scene::load(&path)?.model;
     let proj = Projection::default();
     // The camera distance whose window is `window` px: invert N = ceil(2.2·r_px) + 16.
     let r_px = (window as f64 - 16.0) / 2.2;

@@ -7,7 +7,7 @@
 //! [`export`] on the baked table. The `facetlod` binary (package `facetlod`) is a thin command line over them.
 //!
 //! ```no_run
-//! use facetlod::bake::{self, config::Preset, ChainSource, NoProgress};
+//! use facetlod_bake::bake::{self, config::Preset, ChainSource, NoProgress};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let chain = bake::load_chain(&ChainSource::Demo, &Default::default())?;
@@ -19,10 +19,10 @@
 
 pub mod bake;
 pub mod camera;
+pub mod chain;
 pub mod export;
-pub mod lod;
-pub mod lods;
-pub mod mask;
+pub mod generate;
+pub mod hiding;
 pub mod procedural;
 pub mod render;
 pub mod scene;

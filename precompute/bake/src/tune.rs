@@ -7,7 +7,7 @@
 //! # fn main() -> Result<(), facetlod_runtime::Error> {
 //! let bytes = std::fs::read("bunny.facetlod").unwrap_or_default();
 //! let selector = facetlod_runtime::Selector::open(&bytes)?;
-//! let sweep = facetlod::tune::Sweep::new(selector, 100.0, 0.5, 512);
+//! let sweep = facetlod_bake::tune::Sweep::new(selector, 100.0, 0.5, 512);
 //! let report = sweep.analyse(0.25);
 //! for i in &report.intervals {
 //!     println!("LOD {} from D = {} to {}", i.lod, i.from, i.to);

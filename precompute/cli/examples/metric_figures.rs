@@ -14,8 +14,8 @@ mod figure;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use facetlod::image::Image;
-use facetlod::metric::{
+use facetlod_bake::image::Image;
+use facetlod_bake::metric::{
     self, csf, CsfFilter, CsfParams, Footprint, MetricSettings, SignalPlan, Viewing,
 };
 use figure::{LinePlot, Series};

@@ -17,11 +17,11 @@
 #[path = "../src/figure.rs"]
 mod figure;
 
-use facetlod::camera::{view_directions, Bounds, Camera, Projection};
-use facetlod::image::Image;
-use facetlod::procedural;
-use facetlod::render::analytic::{self, Cylinder};
-use facetlod::render::{RenderSettings, Renderer, Shading};
+use facetlod_bake::camera::{view_directions, Bounds, Camera, Projection};
+use facetlod_bake::image::Image;
+use facetlod_bake::procedural;
+use facetlod_bake::render::analytic::{self, Cylinder};
+use facetlod_bake::render::{RenderSettings, Renderer, Shading};
 use figure::{LinePlot, Series};
 
 fn main() -> anyhow::Result<()> {
@@ -129,8 +129,8 @@ fn main() -> anyhow::Result<()> {
         println!("{bref} missing: Figure 4 skipped");
         return Ok(());
     }
-    let mref = facetlod::scene::load(&bref)?.model;
-    let mlod = facetlod::scene::load(&blod)?.model;
+    let mref = facetlod_bake::scene::load(&bref)?.model;
+    let mlod = facetlod_bake::scene::load(&blod)?.model;
     let cam = Camera::new(
         &Bounds::of_model(&mref),
         view_directions()[0],
@@ -140,7 +140,7 @@ fn main() -> anyhow::Result<()> {
     let s = RenderSettings::default();
     let a = Renderer::new(&mref)?.render(&cam, &s)?;
     let b = Renderer::new(&mlod)?.render(&cam, &s)?;
-    let c = facetlod::metric::faceting_contrast(
+    let c = facetlod_bake::metric::faceting_contrast(
         &a.value,
         &a.coverage,
         &b.value,
@@ -149,14 +149,14 @@ fn main() -> anyhow::Result<()> {
         100.0,
     )?;
     figure::save_signed(&out.join("render-bunny-signal.png"), &c, None)?;
-    let viewing = facetlod::metric::Viewing::new(1.0, 100.0);
-    let ev = facetlod::metric::evaluate(
+    let viewing = facetlod_bake::metric::Viewing::new(1.0, 100.0);
+    let ev = facetlod_bake::metric::evaluate(
         &a.value,
         &a.coverage,
         &b.value,
         &b.coverage,
         &viewing,
-        &facetlod::metric::MetricSettings::default(),
+        &facetlod_bake::metric::MetricSettings::default(),
     )?;
     figure::save_heat(&out.join("render-bunny-visibility.png"), &ev.visibility)?;
     println!(

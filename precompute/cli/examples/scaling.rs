@@ -19,10 +19,10 @@ mod figure;
 use std::path::Path;
 use std::time::Instant;
 
-use facetlod::bake::config::{BakeSettings, Preset};
-use facetlod::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource, NoProgress};
-use facetlod::camera;
-use facetlod::procedural;
+use facetlod_bake::bake::config::{BakeSettings, Preset};
+use facetlod_bake::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource, NoProgress};
+use facetlod_bake::camera;
+use facetlod_bake::procedural;
 use figure::{LinePlot, Series};
 
 /// One bake's wall time and its split (seconds): total, rendering (with the BVH builds),
@@ -87,7 +87,7 @@ fn main() {
     let mut by_triangles = Vec::new();
     let coarse = procedural::icosphere(2);
     // Icospheres up to the generator's limit (327,680 triangles), then a 1M-triangle UV sphere.
-    let fine_models: Vec<(String, facetlod::scene::Model)> = (3..=7u32)
+    let fine_models: Vec<(String, facetlod_bake::scene::Model)> = (3..=7u32)
         .map(|k| (format!("icosphere({k})"), procedural::icosphere(k)))
         .chain(std::iter::once((
             "UV sphere 720 × 720".to_string(),

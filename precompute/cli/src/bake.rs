@@ -10,10 +10,10 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::BakeArgs;
 use crate::batch::{refuse_summary_over_an_input, Counts, Once, Record};
-use facetlod::bake::batch::{self, BatchRequest, Layers};
-use facetlod::bake::config::RawConfig;
-use facetlod::bake::hash::hex;
-use facetlod::bake::{self, cost, memory, BakeOptions, BakeOutcome, BakeReport, Progress};
+use facetlod_bake::bake::batch::{self, BatchRequest, Layers};
+use facetlod_bake::bake::config::RawConfig;
+use facetlod_bake::bake::hash::hex;
+use facetlod_bake::bake::{self, cost, memory, BakeOptions, BakeOutcome, BakeReport, Progress};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -432,7 +432,7 @@ fn finish(
             "assets": records,
         });
         let text = serde_json::to_string_pretty(&json)? + "\n";
-        facetlod::bake::write::write_atomic(path, text.as_bytes())?;
+        facetlod_bake::bake::write::write_atomic(path, text.as_bytes())?;
     }
     if total == 1 {
         if let Some((_, e)) = failures.pop() {

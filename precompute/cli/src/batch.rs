@@ -7,9 +7,11 @@ use std::sync::Mutex;
 
 use serde::Serialize;
 
-use facetlod::bake::batch::JobResult;
-use facetlod::bake::hash::hex;
-use facetlod::bake::{cost, BakeError, BakeJob, BakeOutcome, ChainSource, LodSource, Progress};
+use facetlod_bake::bake::batch::JobResult;
+use facetlod_bake::bake::hash::hex;
+use facetlod_bake::bake::{
+    cost, BakeError, BakeJob, BakeOutcome, ChainSource, LodSource, Progress,
+};
 
 use crate::bake::Reporter;
 
@@ -172,7 +174,7 @@ pub(crate) fn refuse_summary_over_an_input(path: &Path, jobs: &[JobResult]) -> a
         if let Some(input) = job
             .inputs()
             .into_iter()
-            .find(|i| facetlod::bake::write::same_file(i, path))
+            .find(|i| facetlod_bake::bake::write::same_file(i, path))
         {
             anyhow::bail!(
                 "--summary-json {}: that is the input {}; choose another file",

@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod::bake::{self, Chain, ChainSource, LodSource};
-use facetlod::lods::pack::{self, FoundChain};
-use facetlod::scene::{file_stem, LoadOptions};
+use facetlod_bake::bake::{self, Chain, ChainSource, LodSource};
+use facetlod_bake::generate::pack::{self, FoundChain};
+use facetlod_bake::scene::{file_stem, LoadOptions};
 
 /// The chain options.
 #[derive(Clone, Debug, Args)]
@@ -86,7 +86,7 @@ fn generated_chain(
     load: &LoadOptions,
 ) -> anyhow::Result<Chain> {
     if lods == 1 {
-        let loaded = facetlod::scene::load_with(model, load)?;
+        let loaded = facetlod_bake::scene::load_with(model, load)?;
         return Ok(Chain {
             names: vec![file_stem(model)],
             lods: vec![loaded.model],

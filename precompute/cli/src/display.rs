@@ -8,7 +8,7 @@
 //! (`docs/cli.md#viewing-defaults`).
 
 use clap::{Args, ValueEnum};
-use facetlod::tune::Camera;
+use facetlod_bake::tune::Camera;
 use facetlod_runtime::{viewing, Display, Selector};
 
 use crate::check;
@@ -292,7 +292,7 @@ pub fn compare_displays(
                         .collect();
                     anyhow::anyhow!(
                         "--compare-displays {}: not a display preset ({}, or all)",
-                        facetlod::scene::uri::shortened(n),
+                        facetlod_bake::scene::uri::shortened(n),
                         all.join(", ")
                     )
                 })

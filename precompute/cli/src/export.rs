@@ -1,13 +1,13 @@
 //! `facetlod export TABLE --format F --threshold T`: a table's switch distances for one viewing
 //! condition, in the units and files of Unity, Unreal, Godot, Bevy, three.js and glTF, or as
-//! JSON/CSV ([`facetlod::export`]; formulas in `docs/export.md`).
+//! JSON/CSV ([`facetlod_bake::export`]; formulas in `docs/export.md`).
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod::bake;
-use facetlod::export::{self, ExportSettings, Format, Output, SwitchPlan};
-use facetlod::scene::Bounds;
+use facetlod_bake::bake;
+use facetlod_bake::export::{self, ExportSettings, Format, Output, SwitchPlan};
+use facetlod_bake::scene::Bounds;
 use facetlod_runtime::Selector;
 
 use crate::check;
@@ -106,7 +106,7 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
     let bounds = match (&chain, &a.chain.model) {
         (Some(c), _) => c.reference().map(Bounds::of_model),
         (None, Some(model)) => {
-            let loaded = facetlod::scene::load_with(model, &a.chain.load.options()?)?;
+            let loaded = facetlod_bake::scene::load_with(model, &a.chain.load.options()?)?;
             for w in &loaded.warnings {
                 eprintln!("warning: {w}");
             }

@@ -18,7 +18,7 @@ use std::sync::OnceLock;
 
 use plotters::prelude::*;
 
-use facetlod::image::Image;
+use facetlod_bake::image::Image;
 
 /// Why a picture could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -121,7 +121,7 @@ pub fn png_data_uri(img: &Image, colour: impl Fn(f32) -> [u8; 3]) -> Result<Stri
         })?;
     Ok(format!(
         "data:image/png;base64,{}",
-        facetlod::scene::gltf_writer::base64_encode(png.get_ref())
+        facetlod_bake::scene::gltf_writer::base64_encode(png.get_ref())
     ))
 }
 

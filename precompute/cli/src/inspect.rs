@@ -7,7 +7,7 @@ use clap::Args;
 use facetlod_tables::{Aggregator, LightDirection, Metadata, Shading, Table, ViewAggregation};
 use serde_json::json;
 
-use facetlod::bake::hash::hex;
+use facetlod_bake::bake::hash::hex;
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -121,7 +121,7 @@ fn sampling_words(m: &Metadata) -> String {
         let stop = if m.edge_tolerance > 0.0 {
             format!(
                 ", doubled from {} until the standard error of the difference is under {}",
-                facetlod::render::refine::first_stage_samples(m.edge_samples),
+                facetlod_bake::render::refine::first_stage_samples(m.edge_samples),
                 m.edge_tolerance
             )
         } else {

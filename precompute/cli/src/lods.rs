@@ -1,15 +1,15 @@
-//! `facetlod lods MODEL`: perceptual LOD generation ([`facetlod::lods`]): for each target camera
+//! `facetlod lods MODEL`: perceptual LOD generation ([`facetlod_bake::generate`]): for each target camera
 //! distance, the coarsest simplification of the model that is invisible there, written as LOD
 //! files, with an optional table of the generated chain baked in the same run.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod::bake::config::RawConfig;
-use facetlod::bake::{self, hash::ContentHasher, write};
-use facetlod::lods::pack::{self, Pack};
-use facetlod::lods::{self, Generation, LodsSettings};
-use facetlod::scene::{self, file_stem};
+use facetlod_bake::bake::config::RawConfig;
+use facetlod_bake::bake::{self, hash::ContentHasher, write};
+use facetlod_bake::generate::pack::{self, Pack};
+use facetlod_bake::generate::{self, Generation, LodsSettings};
+use facetlod_bake::scene::{self, file_stem};
 
 use crate::check;
 
@@ -55,16 +55,16 @@ pub struct LodsArgs {
     #[arg(long, value_enum, value_name = "PRESET")]
     pub display: Option<crate::display::DisplayPreset>,
     /// Visibility threshold τ: each LOD's probability at its distance stays ≤ τ.
-    #[arg(long, short, value_name = "T", default_value_t = lods::DEFAULT_THRESHOLD)]
+    #[arg(long, short, value_name = "T", default_value_t = generate::DEFAULT_THRESHOLD)]
     pub threshold: f64,
     /// The search ends when its bracket of triangle counts is within this fraction.
-    #[arg(long, value_name = "F", default_value_t = lods::DEFAULT_TOLERANCE)]
+    #[arg(long, value_name = "F", default_value_t = generate::DEFAULT_TOLERANCE)]
     pub tolerance: f64,
     /// … or when a candidate meets τ within this probability (0: never).
-    #[arg(long, value_name = "P", default_value_t = lods::PROBABILITY_TOLERANCE)]
+    #[arg(long, value_name = "P", default_value_t = generate::PROBABILITY_TOLERANCE)]
     pub probability_tolerance: f64,
     /// Metric evaluations per LOD at most.
-    #[arg(long, value_name = "N", default_value_t = lods::DEFAULT_MAX_EVALUATIONS)]
+    #[arg(long, value_name = "N", default_value_t = generate::DEFAULT_MAX_EVALUATIONS)]
     pub max_evaluations: usize,
     /// Where the LOD files go (default: the current directory).
     #[arg(long, value_name = "DIR")]
@@ -89,7 +89,7 @@ pub struct LodsArgs {
     pub settings: RawConfig,
 }
 
-/// The distances of `--at` / `--count` (default: [`lods::DEFAULT_DISTANCES`]).
+/// The distances of `--at` / `--count` (default: [`generate::DEFAULT_DISTANCES`]).
 fn distances(a: &LodsArgs) -> anyhow::Result<Vec<f64>> {
     match (&a.at, a.count) {
         (Some(at), _) => Ok(at.clone()),
@@ -102,7 +102,7 @@ fn distances(a: &LodsArgs) -> anyhow::Result<Vec<f64>> {
             }
             Ok((0..n).map(|k| 8.0 * 2f64.powi(k as i32)).collect())
         }
-        (None, None) => Ok(lods::DEFAULT_DISTANCES.to_vec()),
+        (None, None) => Ok(generate::DEFAULT_DISTANCES.to_vec()),
     }
 }
 
@@ -155,11 +155,11 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     let light = a
         .light
         .or(preset.map(|v| f64::from(v.light)))
-        .unwrap_or(lods::DEFAULT_LIGHT);
+        .unwrap_or(generate::DEFAULT_LIGHT);
     let observer = a
         .observer
         .or(preset.map(|v| f64::from(v.observer_m)))
-        .unwrap_or(lods::DEFAULT_OBSERVER);
+        .unwrap_or(generate::DEFAULT_OBSERVER);
     let (near, far) = (
         bake_settings
             .camera_distances
@@ -179,7 +179,7 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     }
     let mut settings = LodsSettings {
         distances: match a.budget {
-            Some(_) => lods::budget_distances(far),
+            Some(_) => generate::budget_distances(far),
             None => distances(&a)?,
         },
         light,
@@ -219,7 +219,7 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     }
     let jobs = a.jobs.unwrap_or(0);
     let progress = Lines { quiet: a.quiet };
-    let mut g = lods::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
+    let mut g = generate::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
     if let Some(budget) = a.budget {
         let Some((keep, average)) = g.cheapest_within(budget, near, far) else {
             let all: Vec<usize> = (0..g.lods().count()).collect();

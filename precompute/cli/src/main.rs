@@ -60,7 +60,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use facetlod::bake::config::RawConfig;
+use facetlod_bake::bake::config::RawConfig;
 
 const ABOUT: &str = "Perceptual LOD tables: bake how visible each LOD's faceting is (Qu & Meyer's \
                      metric) and choose LODs from them";
@@ -173,8 +173,8 @@ pub struct BakeArgs {
     /// How the LODs a bake generates (--generate-lods, or a model without LODs) are written
     /// beside the table: NAME_LOD1.glb … (files), or one NAME_lods.glb with NAME_LODn nodes or
     /// MSFT_lod.
-    #[arg(long, value_enum, value_name = "HOW", default_value_t = facetlod::lods::pack::Pack::Files)]
-    pub pack: facetlod::lods::pack::Pack,
+    #[arg(long, value_enum, value_name = "HOW", default_value_t = facetlod_bake::generate::pack::Pack::Files)]
+    pub pack: facetlod_bake::generate::pack::Pack,
     /// Stop at the first model that fails (default: bake every model, fail at the end).
     #[arg(long)]
     pub fail_fast: bool,
@@ -204,17 +204,17 @@ pub struct LoadArgs {
     #[arg(long)]
     pub allow_external_uris: bool,
     /// Largest texture width and height in texels, checked before decoding.
-    #[arg(long, value_name = "PX", default_value_t = facetlod::scene::options::DEFAULT_MAX_IMAGE_SIDE)]
+    #[arg(long, value_name = "PX", default_value_t = facetlod_bake::scene::options::DEFAULT_MAX_IMAGE_SIDE)]
     pub max_image_size: u32,
 }
 
 impl LoadArgs {
     /// The validated options.
-    pub fn options(&self) -> anyhow::Result<facetlod::scene::LoadOptions> {
+    pub fn options(&self) -> anyhow::Result<facetlod_bake::scene::LoadOptions> {
         if self.max_image_size == 0 {
             anyhow::bail!("--max-image-size 0 must be at least 1");
         }
-        Ok(facetlod::scene::LoadOptions {
+        Ok(facetlod_bake::scene::LoadOptions {
             allow_external_uris: self.allow_external_uris,
             max_image_side: self.max_image_size,
             ..Default::default()
@@ -254,7 +254,7 @@ where
             let message = message
                 .join(" ")
                 .split(' ')
-                .map(facetlod::scene::uri::shortened)
+                .map(facetlod_bake::scene::uri::shortened)
                 .collect::<Vec<_>>()
                 .join(" ");
             let message = message.trim_start_matches("error: ");
@@ -366,7 +366,7 @@ pub(crate) fn shorten_long_words(line: &str) -> String {
 /// Reads a table file; errors name the file, and a model given instead of a table (a `.glb`, an
 /// `.obj`, …) is named as one, with the command that bakes it.
 pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
-    use facetlod::scene::format::{self, FileKind};
+    use facetlod_bake::scene::format::{self, FileKind};
     let not_a_table = || -> Option<anyhow::Error> {
         if !path.is_file() {
             return None;
@@ -380,11 +380,11 @@ pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>>
                 );
             }
             // `bake` writes into the current directory unless told otherwise.
-            let table = format!("{}.facetlod", facetlod::scene::file_stem(path));
+            let table = format!("{}.facetlod", facetlod_bake::scene::file_stem(path));
             anyhow::anyhow!(
                 "{name}: {what}, not a facetlod table: bake it first (`facetlod bake {name}` \
                  writes {}), then give that table",
-                facetlod::scene::uri::shortened(&table)
+                facetlod_bake::scene::uri::shortened(&table)
             )
         };
         match format::sniff(&format::read_head(path), &name)? {
@@ -412,7 +412,7 @@ pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>>
 /// the shell's code for an interrupted command. Tables already renamed into place stay.
 fn handle_interrupts() {
     let installed = ctrlc::set_handler(|| {
-        let removed = facetlod::bake::write::remove_live_temporaries();
+        let removed = facetlod_bake::bake::write::remove_live_temporaries();
         let detail = match removed.as_slice() {
             [] => String::new(),
             files => format!(
@@ -471,7 +471,7 @@ mod tests {
 
     #[test]
     fn an_error_line_names_each_cause_once() {
-        let e = facetlod::scene::load_bytes(b"garbage", "x.gltf", None).unwrap_err();
+        let e = facetlod_bake::scene::load_bytes(b"garbage", "x.gltf", None).unwrap_err();
         let line = one_line(&anyhow::Error::from(e).context("loading"));
         assert_eq!(line.matches("expected value").count(), 1, "{line}");
         assert!(

@@ -1,15 +1,15 @@
 //! `facetlod mask MODEL --lod FILE --distance D`: Qu & Meyer §4's second application
-//! ([`facetlod::mask`]): the lowest contrast of a solid Perlin noise texture, matched to the
+//! ([`facetlod_bake::hiding`]): the lowest contrast of a solid Perlin noise texture, matched to the
 //! faceting signal's frequency, that hides an LOD's faceting at one camera distance, with the
 //! pictures before and after.
 
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use facetlod::bake::config::RawConfig;
-use facetlod::bake::{self, Chain};
-use facetlod::mask::{self, MaskModel, MaskSettings};
-use facetlod::scene::file_stem;
+use facetlod_bake::bake::config::RawConfig;
+use facetlod_bake::bake::{self, Chain};
+use facetlod_bake::hiding::{self, HidingSettings, MaskingModel};
+use facetlod_bake::scene::file_stem;
 
 use crate::signal::save;
 use crate::{check, figure};
@@ -115,7 +115,7 @@ impl bake::Progress for Lines {
     fn end(&self) {}
 }
 
-fn settings(a: &MaskArgs) -> anyhow::Result<MaskSettings> {
+fn settings(a: &MaskArgs) -> anyhow::Result<HidingSettings> {
     check::positive("--light", a.light)?;
     check::positive("--observer", a.observer)?;
     check::probability("--threshold", a.threshold)?;
@@ -132,7 +132,7 @@ fn settings(a: &MaskArgs) -> anyhow::Result<MaskSettings> {
         }
         None => [0.0; 3],
     };
-    let s = MaskSettings {
+    let s = HidingSettings {
         light: a.light,
         observer: a.observer,
         threshold: a.threshold,
@@ -141,10 +141,10 @@ fn settings(a: &MaskArgs) -> anyhow::Result<MaskSettings> {
         stretch,
         tolerance: a.tolerance,
         model: match a.masking_model {
-            ModelArg::Channels => MaskModel::Channels,
-            ModelArg::Pointwise => MaskModel::Pointwise,
+            ModelArg::Channels => MaskingModel::Channels,
+            ModelArg::Pointwise => MaskingModel::Pointwise,
         },
-        ..MaskSettings::new(a.distance, a.settings.resolve()?)
+        ..HidingSettings::new(a.distance, a.settings.resolve()?)
     };
     s.validate().map_err(|e| anyhow::anyhow!("--{e}"))?;
     Ok(s)
@@ -175,7 +175,7 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     };
     let models_label = chain.names[1].clone();
     let progress = Lines { quiet: a.quiet };
-    let r = mask::lower_bound(&chain, &s, a.jobs.unwrap_or(0), &progress)?;
+    let r = hiding::lower_bound(&chain, &s, a.jobs.unwrap_or(0), &progress)?;
     let o = &r.overall;
     outln!(
         "{} vs {} at D = {}, L = {} cd/m², d = {} m, τ = {} ({} masking, {} views)",
@@ -186,8 +186,8 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         s.observer,
         s.threshold,
         match s.model {
-            MaskModel::Channels => "per-channel",
-            MaskModel::Pointwise => "SPEC §2.7 pointwise",
+            MaskingModel::Channels => "per-channel",
+            MaskingModel::Pointwise => "SPEC §2.7 pointwise",
         },
         s.bake.views.len()
     );
@@ -254,11 +254,11 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     // The pictures: the view with the most signal energy unless given.
     let view = a
         .view
-        .or_else(|| mask::strongest_view(&r.per_view))
+        .or_else(|| hiding::strongest_view(&r.per_view))
         .or(s.bake.views.first().copied())
         .unwrap_or(0);
-    let plain = mask::pictures(&chain, &s, view, r.noise_frequency, None)?;
-    let masked = mask::pictures(&chain, &s, view, r.noise_frequency, Some(shown))?;
+    let plain = hiding::pictures(&chain, &s, view, r.noise_frequency, None)?;
+    let masked = hiding::pictures(&chain, &s, view, r.noise_frequency, Some(shown))?;
     std::fs::create_dir_all(&a.out_dir).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display())
     })?;
@@ -312,7 +312,7 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     // Side by side, enlarged to at least 256 px: the renders (reference, textured reference,
     // textured LOD) and the visibility maps (without, with the texture).
     let factor = (256 / plain.reference.width().max(1)).max(1);
-    let up = |i: &facetlod::image::Image| figure::upscale(i, factor);
+    let up = |i: &facetlod_bake::image::Image| figure::upscale(i, factor);
     let renders = figure::hstack(
         &[
             &up(&plain.reference),

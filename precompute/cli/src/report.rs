@@ -6,7 +6,7 @@
 //! (camera distance × observer distance) per light level, the per-view spread where the table
 //! keeps the 24 views, and the `export` commands for these settings. Plots are inline SVG;
 //! nothing outside the file is referenced and no script runs. Every number is the library's:
-//! `facetlod::tune` and the runtime's `Selector`. This file holds the arguments and options;
+//! `facetlod_bake::tune` and the runtime's `Selector`. This file holds the arguments and options;
 //! `page.rs` the sections, `plots.rs` the pictures.
 
 use std::path::{Path, PathBuf};
@@ -65,7 +65,7 @@ pub struct ReportArgs {
 /// What the page is made for.
 pub(crate) struct Options {
     /// The chain the table was baked from, for the "why" pictures.
-    pub chain: Option<facetlod::bake::Chain>,
+    pub chain: Option<facetlod_bake::bake::Chain>,
     /// Display presets to compare (`--compare-displays`).
     pub displays: Vec<crate::display::DisplayRow>,
     pub thresholds: Vec<f32>,
@@ -127,7 +127,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     };
     let radius = a.radius.or_else(|| {
         let model = chain.as_ref()?.reference()?;
-        Some(facetlod::scene::Bounds::of_model(model).radius)
+        Some(facetlod_bake::scene::Bounds::of_model(model).radius)
     });
     let options = Options {
         // The display rule: --fov, --viewport, else the preset's panel, else the table's.
@@ -169,7 +169,7 @@ pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
 
 /// Builds the page for the table at `path` (its `bytes`) and writes it to `out` atomically.
 pub(crate) fn write(path: &Path, bytes: &[u8], o: &Options, out: &Path) -> anyhow::Result<()> {
-    if facetlod::bake::write::same_file(path, out) {
+    if facetlod_bake::bake::write::same_file(path, out) {
         anyhow::bail!(
             "{}: the report would replace the table; choose another -o",
             out.display()
@@ -177,7 +177,7 @@ pub(crate) fn write(path: &Path, bytes: &[u8], o: &Options, out: &Path) -> anyho
     }
     let selector = Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let html = page::page(path, bytes.len(), &selector, o)?;
-    facetlod::bake::write::write_atomic(out, html.as_bytes())?;
+    facetlod_bake::bake::write::write_atomic(out, html.as_bytes())?;
     eprintln!(
         "report written to {} ({} kB)",
         out.display(),

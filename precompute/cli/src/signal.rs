@@ -13,15 +13,15 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::figure;
-use facetlod::bake::config::{RawConfig, RawMetric, RawRender};
-use facetlod::bake::{self, ChainSource, LodSource};
-use facetlod::camera::{Bounds, Camera};
-use facetlod::image::Image;
-use facetlod::lod::{LodChain, LodError};
-use facetlod::lods::pack::{self, FoundChain};
-use facetlod::metric::{self, MetricPlan, SignalPlan};
-use facetlod::render::{refine, Renderer};
-use facetlod::scene::{Document, LoadOptions, Model};
+use facetlod_bake::bake::config::{RawConfig, RawMetric, RawRender};
+use facetlod_bake::bake::{self, ChainSource, LodSource};
+use facetlod_bake::camera::{Bounds, Camera};
+use facetlod_bake::chain::{LodChain, LodError};
+use facetlod_bake::generate::pack::{self, FoundChain};
+use facetlod_bake::image::Image;
+use facetlod_bake::metric::{self, MetricPlan, SignalPlan};
+use facetlod_bake::render::{refine, Renderer};
+use facetlod_bake::scene::{Document, LoadOptions, Model};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -53,10 +53,10 @@ pub struct SignalArgs {
     #[arg(long, value_name = "D", default_value_t = 4.0)]
     pub distance: f64,
     /// Light level L in cd/m² (the shared default, 100).
-    #[arg(long, value_name = "L", default_value_t = facetlod::lods::DEFAULT_LIGHT)]
+    #[arg(long, value_name = "L", default_value_t = facetlod_bake::generate::DEFAULT_LIGHT)]
     pub light: f64,
     /// Observer distance d in metres (the shared default, 0.5).
-    #[arg(long, value_name = "M", default_value_t = facetlod::lods::DEFAULT_OBSERVER)]
+    #[arg(long, value_name = "M", default_value_t = facetlod_bake::generate::DEFAULT_OBSERVER)]
     pub observer: f64,
     /// Directory for the pictures (created if missing).
     #[arg(short, long, value_name = "DIR", default_value = "signal")]
@@ -139,7 +139,7 @@ fn embedded_chain(
 /// default name (the model's) in the current directory (the bake's default `--output-dir`),
 /// then beside the model.
 fn generated_chain(model: &Path) -> Option<FoundChain> {
-    let stem = facetlod::scene::file_stem(model);
+    let stem = facetlod_bake::scene::file_stem(model);
     let beside = model
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -280,7 +280,7 @@ pub(super) fn spectrum_image(c: &Image, viewing: &metric::Viewing) -> anyhow::Re
 }
 
 pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
-    if a.view >= facetlod::camera::view_directions().len() {
+    if a.view >= facetlod_bake::camera::view_directions().len() {
         anyhow::bail!("--view {} is outside 0..=23", a.view);
     }
     if !(a.distance.is_finite() && a.distance > 1.0) {
@@ -304,7 +304,7 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     let rs = s.render_settings();
     let cam = Camera::new(
         &Bounds::of_model(reference),
-        facetlod::camera::view_directions()[a.view],
+        facetlod_bake::camera::view_directions()[a.view],
         a.distance,
         &proj,
     )?;

@@ -14,7 +14,7 @@ use crate::check;
 
 use crate::display::Resolved;
 use crate::figure::{LinePlot, Series};
-use facetlod::tune::{CameraReport, Sweep};
+use facetlod_bake::tune::{CameraReport, Sweep};
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -104,7 +104,7 @@ fn print_displays(rows: &[crate::display::DisplayRow]) {
 }
 
 /// A camera distance with its size on screen and, with a radius, its world distance.
-fn switch_words(s: &facetlod::tune::Switch) -> String {
+fn switch_words(s: &facetlod_bake::tune::Switch) -> String {
     if !s.distance.is_finite() {
         return format!("LOD {} never", s.lod);
     }
@@ -150,12 +150,12 @@ fn radius(a: &TuneArgs) -> anyhow::Result<Option<f32>> {
     let Some(model) = &a.model else {
         return Ok(None);
     };
-    let loaded = facetlod::scene::load_with(model, &a.load.options()?)?;
+    let loaded = facetlod_bake::scene::load_with(model, &a.load.options()?)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
     Ok(Some(
-        facetlod::scene::Bounds::of_model(&loaded.model).radius,
+        facetlod_bake::scene::Bounds::of_model(&loaded.model).radius,
     ))
 }
 

@@ -55,7 +55,7 @@ fn base64(bytes: &[u8]) -> String {
 /// A UV sphere as a self-contained `.gltf` (positions + u32 indices in a data: URI; no
 /// normals, so the loader computes them).
 fn write_sphere(path: &Path, stacks: u32, slices: u32) {
-    let m = facetlod::procedural::uv_sphere(stacks, slices);
+    let m = facetlod_bake::procedural::uv_sphere(stacks, slices);
     let mut buf = Vec::new();
     for p in &m.positions {
         for c in p.to_array() {
@@ -597,11 +597,11 @@ fn mask_reports_the_lower_bound_and_writes_the_pictures() {
 /// One `.gltf` whose default scene holds UV spheres as nodes `ball_LOD0`, `ball_LOD1`, … (one
 /// per `(stacks, slices)`, finest first); returns their triangle counts.
 fn write_lod_nodes(path: &Path, levels: &[(u32, u32)]) -> Vec<usize> {
-    use facetlod::scene::gltf_writer::GltfWriter;
+    use facetlod_bake::scene::gltf_writer::GltfWriter;
     let mut w = GltfWriter::new();
     let mut counts = Vec::new();
     for (k, &(stacks, slices)) in levels.iter().enumerate() {
-        let m = facetlod::procedural::uv_sphere(stacks, slices);
+        let m = facetlod_bake::procedural::uv_sphere(stacks, slices);
         let pos: Vec<[f32; 3]> = m.positions.iter().map(|p| p.to_array()).collect();
         let idx: Vec<u32> = m.triangles.iter().flatten().copied().collect();
         w.add_triangle_mesh(
@@ -653,7 +653,7 @@ fn signal_lod_index_picks_the_models_own_lod() {
 
     // A file named `1` wins over the index.
     write_sphere(&dir.join("1"), 8, 16);
-    let file_tris = facetlod::procedural::uv_sphere(8, 16).triangle_count();
+    let file_tris = facetlod_bake::procedural::uv_sphere(8, 16).triangle_count();
     assert!(!counts.contains(&file_tris));
     let o = signal("1", "ball.gltf");
     assert!(o.status.success(), "{}", stderr(&o));
@@ -1765,15 +1765,15 @@ fn every_command_has_the_same_viewing_defaults() {
     let dir = scratch("defaults");
     // The library defines them once; the bake's LOD search uses the same (was d = 0.6 m).
     assert_eq!(
-        facetlod::lods::DEFAULT_OBSERVER,
+        facetlod_bake::generate::DEFAULT_OBSERVER,
         f64::from(facetlod_runtime::viewing::DEFAULT_OBSERVER_M)
     );
     assert_eq!(
-        facetlod::lods::DEFAULT_LIGHT,
+        facetlod_bake::generate::DEFAULT_LIGHT,
         f64::from(facetlod_runtime::viewing::DEFAULT_LIGHT)
     );
     assert_eq!(
-        facetlod::lods::DEFAULT_THRESHOLD,
+        facetlod_bake::generate::DEFAULT_THRESHOLD,
         f64::from(facetlod_runtime::viewing::DEFAULT_THRESHOLD)
     );
     for cmd in ["tune", "select", "export", "report", "lods", "signal"] {

@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use facetlod::scene::gltf_writer::{unit_cube, GltfWriter};
+use facetlod_bake::scene::gltf_writer::{unit_cube, GltfWriter};
 use serde_json::{json, Value};
 
 const BIN: &str = env!("CARGO_BIN_EXE_facetlod");
@@ -155,7 +155,7 @@ fn png(w: u32, h: u32) -> Vec<u8> {
 
 /// A 1 × 1 PNG whose header claims `side × side` texels (with a valid header CRC).
 fn png_claiming(side: u32) -> Vec<u8> {
-    facetlod::test_util::png_claiming(png(1, 1), side, side)
+    facetlod_bake::test_util::png_claiming(png(1, 1), side, side)
 }
 
 /// A GLB container from raw parts: header (magic, version, declared length) and chunks.
@@ -1031,7 +1031,7 @@ fn every_hostile_input_gets_a_clear_answer_within_bounded_memory() {
 
 /// A procedural cylinder as a GLB.
 fn cylinder_glb(radius: f32, half_height: f32, segments: u32) -> Vec<u8> {
-    let m = facetlod::procedural::cylinder_with(radius, half_height, segments, true);
+    let m = facetlod_bake::procedural::cylinder_with(radius, half_height, segments, true);
     let p: Vec<[f32; 3]> = m.positions.iter().map(|v| v.to_array()).collect();
     let n: Vec<[f32; 3]> = m.normals.iter().map(|v| v.to_array()).collect();
     let idx: Vec<u32> = m.triangles.iter().flatten().copied().collect();

@@ -10,7 +10,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use facetlod::scene::gltf_writer::GltfWriter;
+use facetlod_bake::scene::gltf_writer::GltfWriter;
 use serde_json::{json, Value};
 
 use common::{run, stderr, stdout};
@@ -51,11 +51,11 @@ fn writer(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> GltfWriter {
 
 /// A UV sphere as a `.glb` (no normals: the loader computes them).
 fn write_sphere(path: &Path, stacks: u32, slices: u32) {
-    write_model(path, &facetlod::procedural::uv_sphere(stacks, slices));
+    write_model(path, &facetlod_bake::procedural::uv_sphere(stacks, slices));
 }
 
 /// A procedural model's positions and triangles as a `.glb`.
-fn write_model(path: &Path, m: &facetlod::scene::Model) {
+fn write_model(path: &Path, m: &facetlod_bake::scene::Model) {
     let p: Vec<[f32; 3]> = m.positions.iter().map(|v| v.to_array()).collect();
     std::fs::write(path, writer(&p, &m.triangles).to_glb()).unwrap();
 }
@@ -63,7 +63,7 @@ fn write_model(path: &Path, m: &facetlod::scene::Model) {
 /// An icosahedron, 20 triangles: at every default target distance each simplification of it
 /// is visible (the small tile of issue 33).
 fn write_tile(path: &Path) {
-    write_model(path, &facetlod::procedural::icosphere(0));
+    write_model(path, &facetlod_bake::procedural::icosphere(0));
 }
 
 /// A bumpy 5 × 2 grid of quads (20 triangles): invisible simplifications exist only far away,
@@ -89,7 +89,7 @@ fn write_bumpy_tile(path: &Path) {
 
 /// A sphere whose file requires `EXT_meshopt_compression` (which facetlod does not decode).
 fn write_meshopt_compressed(path: &Path) {
-    let m = facetlod::procedural::uv_sphere(6, 12);
+    let m = facetlod_bake::procedural::uv_sphere(6, 12);
     let p: Vec<[f32; 3]> = m.positions.iter().map(|v| v.to_array()).collect();
     let mut w = writer(&p, &m.triangles);
     w.json_mut()["extensionsUsed"] = json!(["EXT_meshopt_compression"]);

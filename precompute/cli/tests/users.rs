@@ -2,13 +2,13 @@
 //! format named with how to convert it, a misaligned LOD warned naming both bounds, `inspect`
 //! on a model and its summary, values echoed as typed, the `lods` log's legend and count, long
 //! names shortened, a list option given apart, and the preview's time claims agreeing. (The
-//! unnamed temporary of table writes is tested in `facetlod::bake::write`.)
+//! unnamed temporary of table writes is tested in `facetlod_bake::bake::write`.)
 
 mod common;
 
 use std::path::{Path, PathBuf};
 
-use facetlod::scene::gltf_writer::GltfWriter;
+use facetlod_bake::scene::gltf_writer::GltfWriter;
 use serde_json::json;
 
 use common::{error_line, run, stderr, stdout};
@@ -37,7 +37,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// A UV sphere of radius `scale` at the origin as a `.glb`.
 fn write_sphere(path: &Path, stacks: u32, slices: u32, scale: f32) {
-    let m = facetlod::procedural::uv_sphere(stacks, slices);
+    let m = facetlod_bake::procedural::uv_sphere(stacks, slices);
     let p: Vec<[f32; 3]> = m
         .positions
         .iter()
@@ -292,7 +292,7 @@ fn lods_explains_lower_bounds_and_counts_every_evaluation() {
 
 /// A `.gltf` whose `edit` makes one name 100,000 characters long.
 fn long_name_gltf(path: &Path, edit: impl FnOnce(&mut serde_json::Value, &str)) {
-    let (p, n, idx) = facetlod::scene::gltf_writer::unit_cube();
+    let (p, n, idx) = facetlod_bake::scene::gltf_writer::unit_cube();
     let mut w = GltfWriter::new();
     w.add_triangle_mesh(&p, Some(&n), &idx, json!({"name": "cube"}));
     let mut v: serde_json::Value = serde_json::from_slice(&w.to_gltf_embedded()).unwrap();

@@ -1,10 +1,10 @@
 //! Loading the LOD chain a bake compares: LOD 0, LODs 1.. (files, generated or embedded) and
-//! the optional reference, through [`crate::scene`], [`crate::lod`] and [`crate::procedural`].
+//! the optional reference, through [`crate::scene`], [`crate::chain`] and [`crate::procedural`].
 
 use std::path::Path;
 
 use super::{BakeError, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
-use crate::lod::{LodChain, LodError, LodOrigin, SimplifyOptions};
+use crate::chain::{LodChain, LodError, LodOrigin, SimplifyOptions};
 use crate::scene::{file_stem, LoadOptions};
 
 fn origin_name(origin: &LodOrigin, fallback: &str, lod0_stem: &str) -> String {
@@ -52,7 +52,7 @@ fn from_lod_chain(c: LodChain, model: &Path) -> Chain {
 }
 
 /// Loads a chain: LOD 0, LODs 1.. (files, generated or embedded) and the optional reference,
-/// through [`crate::lod::LodChain`] (which also warns about misaligned LOD bounds); `load`:
+/// through [`crate::chain::LodChain`] (which also warns about misaligned LOD bounds); `load`:
 /// what the loads may read.
 pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, BakeError> {
     match source {

@@ -1,5 +1,5 @@
 //! LODs a bake makes itself: meshoptimizer at the `--generate-lods` ratios, or, for a model
-//! given without any LODs, the perceptual search of [`crate::lods`]. The bake keeps them: they
+//! given without any LODs, the perceptual search of [`crate::generate`]. The bake keeps them: they
 //! are written beside the table (`NAME_LOD1.glb` … or one `NAME_lods.glb`, [`pack`]), each file
 //! recording how it was made (`asset.extras.facetlod`: the method, its ratios or target
 //! triangle counts and search settings, the simplifier's version, the table's content hash),
@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 use super::{BakeError, BakeJob, BakeOptions, Chain, ChainSource, LodSource, Progress};
-use crate::lod::{LodError, SIMPLIFIER};
-use crate::lods::pack::{self, Pack};
-use crate::lods::{LodsSettings, MIN_TRIANGLES};
+use crate::chain::{LodError, SIMPLIFIER};
+use crate::generate::pack::{self, Pack};
+use crate::generate::{LodsSettings, MIN_TRIANGLES};
 use crate::scene::file_stem;
 
 /// How a bake's chain came to be.
@@ -244,7 +244,7 @@ pub fn beside(output: &Path) -> (PathBuf, String) {
     (dir, file_stem(output))
 }
 
-/// The chain of a model given without LODs: generated perceptually ([`crate::lods`], its
+/// The chain of a model given without LODs: generated perceptually ([`crate::generate`], its
 /// defaults over the job's rendering and metric), with a notice saying so; LOD 0 alone when no
 /// simplification is invisible (or the model is too small to simplify).
 pub(super) fn perceptual_chain(
@@ -285,7 +285,7 @@ pub(super) fn perceptual_chain(
         settings.threshold
     ));
     let recompute = loaded.stats.file_normals == 0;
-    let g = crate::lods::generate(
+    let g = crate::generate::generate(
         &loaded.model,
         recompute,
         &settings,
@@ -293,7 +293,7 @@ pub(super) fn perceptual_chain(
         &StepsOnly(progress),
     )
     .map_err(|e| match e {
-        crate::lods::LodsError::Bake(b) => b,
+        crate::generate::LodsError::Bake(b) => b,
         other => BakeError::Lod(LodError::Invalid {
             source_name: model.display().to_string(),
             reason: other.to_string(),
@@ -328,7 +328,7 @@ pub(super) fn perceptual_chain(
 }
 
 /// Forwards the search's progress lines (a generation inside a bake has no bar of its own);
-/// its warnings come back in the chain ([`crate::lods::Generation::warnings`]), printed once.
+/// its warnings come back in the chain ([`crate::generate::Generation::warnings`]), printed once.
 struct StepsOnly<'a>(&'a dyn Progress);
 
 impl Progress for StepsOnly<'_> {

@@ -29,7 +29,7 @@ pub mod write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::lod::LodError;
+use crate::chain::LodError;
 use crate::render::refine;
 use crate::scene::{LoadOptions, Model};
 pub use config::{BakeSettings, Preset};
@@ -108,7 +108,7 @@ pub struct BakeOptions {
     /// Memory limit in bytes ([`memory::plan`]); None: none.
     pub max_memory: Option<u64>,
     /// How the LODs the bake generates are written beside the table ([`generated`]).
-    pub pack: crate::lods::pack::Pack,
+    pub pack: crate::generate::pack::Pack,
 }
 
 /// Progress reporting (the CLI draws a bar or prints lines; tests pass [`NoProgress`]).
@@ -608,7 +608,7 @@ pub fn bake_chain_within(
 
 /// The view-aggregated probabilities of `chain` over `s`'s grid, in the table's order
 /// ([`facetlod_tables::Grid::index`]) and clamped as the table stores them, without encoding a
-/// table: what [`crate::lods`] evaluates per candidate LOD. Runs on the current rayon pool
+/// table: what [`crate::generate`] evaluates per candidate LOD. Runs on the current rayon pool
 /// (`ThreadPool::install` picks the threads); no memory limit.
 pub fn probabilities(
     name: &str,

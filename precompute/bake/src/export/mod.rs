@@ -16,12 +16,12 @@
 //! #     triangle_counts: vec![5000, 500], metadata: Metadata::default(),
 //! #     probabilities: vec![0.0, 0.9, 0.0, 0.1], per_view: None,
 //! # }).unwrap();
-//! use facetlod::export::{ExportSettings, Format, SwitchPlan};
+//! use facetlod_bake::export::{ExportSettings, Format, SwitchPlan};
 //! let selector = facetlod_runtime::Selector::open(&bytes)?;
 //! let settings = ExportSettings { radius: Some(1.5), ..ExportSettings::new(100.0, 0.5, 0.25) };
 //! let plan = SwitchPlan::new(&selector, &settings)?;
 //! assert_eq!(plan.levels.len(), 2);
-//! let godot = facetlod::export::render(Format::Godot, &plan, "bunny")?;
+//! let godot = facetlod_bake::export::render(Format::Godot, &plan, "bunny")?;
 //! assert!(godot[0].text().contains("visibility_range_end"));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

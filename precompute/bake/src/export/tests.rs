@@ -281,7 +281,7 @@ fn the_gltf_reads_back_as_an_msft_lod_chain() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("fixed.glb");
     std::fs::write(&path, &glb).unwrap();
-    let read = crate::lod::LodChain::from_msft_lod(&path, None, &Default::default()).unwrap();
+    let read = crate::chain::LodChain::from_msft_lod(&path, None, &Default::default()).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     let tris: Vec<usize> = read.lods.iter().map(|m| m.triangle_count()).collect();
     let want: Vec<usize> = plan

@@ -1,6 +1,6 @@
 //! The bounding sphere of SPEC §1 "Views" (centre = the middle of the axis-aligned bounding box,
 //! radius = the largest distance from it to a vertex): computed from a [`Model`]'s vertices, used
-//! by [`crate::camera`] to place the 24 cameras and by [`crate::lod`] to check LOD alignment.
+//! by [`crate::camera`] to place the 24 cameras and by [`crate::chain`] to check LOD alignment.
 
 use glam::Vec3;
 

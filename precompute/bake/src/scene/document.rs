@@ -31,7 +31,7 @@ enum Source<'u> {
 }
 
 /// Required extensions this loader implements. `MSFT_lod`: the node itself is LOD 0, which is
-/// what a plain load draws; [`crate::lod`] reads the coarser levels. `KHR_texture_transform`:
+/// what a plain load draws; [`crate::chain`] reads the coarser levels. `KHR_texture_transform`:
 /// applied to the base colour texture's coordinates ([`super::UvTransform`]).
 const SUPPORTED_REQUIRED: &[&str] = &["KHR_mesh_quantization", "MSFT_lod", "KHR_texture_transform"];
 

@@ -4,8 +4,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use facetlod::export::Format;
-use facetlod::tune::Sweep;
+use facetlod_bake::export::Format;
+use facetlod_bake::tune::Sweep;
 use facetlod_runtime::{Projection, Selector};
 
 use super::plots;

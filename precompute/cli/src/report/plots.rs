@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use facetlod::tune::Sweep;
+use facetlod_bake::tune::Sweep;
 use facetlod_runtime::{Query, Selector, VIEW_DIRECTIONS};
 
 use super::page::Camera;
@@ -269,13 +269,13 @@ pub(super) fn why(
     selector: &Selector<'_>,
     sweep: &Sweep<'_>,
     o: &Options,
-    chain: &facetlod::bake::Chain,
+    chain: &facetlod_bake::bake::Chain,
     t: f32,
 ) -> anyhow::Result<String> {
-    use facetlod::bake::config::BakeSettings;
-    use facetlod::camera::{Bounds, Camera};
-    use facetlod::metric::MetricPlan;
-    use facetlod::render::{refine, Renderer};
+    use facetlod_bake::bake::config::BakeSettings;
+    use facetlod_bake::camera::{Bounds, Camera};
+    use facetlod_bake::metric::MetricPlan;
+    use facetlod_bake::render::{refine, Renderer};
 
     let table = selector.table();
     let s = BakeSettings::from_metadata(&table.metadata(), table.has_per_view());
@@ -286,7 +286,7 @@ pub(super) fn why(
     let bounds = Bounds::of_model(reference);
     let ref_renderer = Renderer::new(reference)?;
     let viewing = s.viewing(f64::from(o.light), f64::from(o.table_observer));
-    let dirs = facetlod::camera::view_directions();
+    let dirs = facetlod_bake::camera::view_directions();
     let mut h = format!(
         "<p>For τ = {t}, each LOD at the distance where it switches in, from the view where its \
          faceting is most visible, rendered and scored as the bake did (L = {} cd/m², d = {} m \
@@ -336,7 +336,7 @@ pub(super) fn why(
                 facetlod_runtime::Aggregator::Psum => ev.probabilities.psum,
             } as f32;
             let factor = (240 / w.max(1)).max(1);
-            let up = |img: &facetlod::image::Image| crate::figure::upscale(img, factor);
+            let up = |img: &facetlod_bake::image::Image| crate::figure::upscale(img, factor);
             let vmax = r_ref
                 .value
                 .data()

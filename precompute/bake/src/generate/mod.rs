@@ -5,17 +5,17 @@
 //!
 //! The search is a bisection on the logarithm of the target triangle count between a few
 //! triangles and the previous LOD's count, each candidate simplified from LOD 0 by
-//! [`crate::lod::simplify_to`] and scored by [`crate::bake::probabilities`] on a one-cell grid.
+//! [`crate::chain::simplify_to`] and scored by [`crate::bake::probabilities`] on a one-cell grid.
 //! Visibility is not exactly monotone in the triangle count, so the coarsest candidate that met
 //! `τ` is kept (not the last one), and the number of evaluations per LOD is bounded. A distance
 //! at which nothing coarser than the previous LOD meets `τ` keeps the previous LOD there (and
 //! says so): the chain never gets a coarse LOD that is visible where it was asked to switch in.
 //!
 //! ```no_run
-//! use facetlod::bake::{NoProgress, Preset};
-//! use facetlod::lods::{generate, LodsSettings};
+//! use facetlod_bake::bake::{NoProgress, Preset};
+//! use facetlod_bake::generate::{generate, LodsSettings};
 //!
-//! let model = facetlod::procedural::cylinder(256, true);
+//! let model = facetlod_bake::procedural::cylinder(256, true);
 //! let settings = LodsSettings::new(Preset::Preview.settings());
 //! let generation = generate(&model, false, &settings, 0, &NoProgress).unwrap();
 //! for line in generation.report_lines() {
@@ -31,7 +31,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use crate::bake::{self, BakeError, BakeSettings, Chain, NoProgress, Progress};
-use crate::lod::{simplify_to, Method, Simplified, SimplifyOptions};
+use crate::chain::{simplify_to, Method, Simplified, SimplifyOptions};
 use crate::scene::Model;
 
 /// Default target distances `D_k` (bounding radii at the reference projection): one octave

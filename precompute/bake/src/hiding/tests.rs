@@ -7,7 +7,7 @@ use crate::procedural::cylinder_with;
 /// term of 0.5. With a Lambertian light alone the faceting is strongest towards the terminator,
 /// where the surface is dark and a multiplicative texture has little contrast to mask with; the
 /// ambient term keeps the texture visible there, as on a real lit scene.
-fn settings(distance: f64) -> MaskSettings {
+fn settings(distance: f64) -> HidingSettings {
     let bake = BakeSettings {
         viewport_height: 240,
         edge_samples: 16,
@@ -16,7 +16,7 @@ fn settings(distance: f64) -> MaskSettings {
         ambient: 0.5,
         ..Preset::Preview.settings()
     };
-    MaskSettings::new(distance, bake)
+    HidingSettings::new(distance, bake)
 }
 
 /// Segments of the fixtures' geometry: the sector boundaries' one-segment blend is under a
@@ -124,7 +124,7 @@ fn masking_falls_with_contrast_the_bisection_crosses_tau_and_is_frequency_select
     // 40 facets at D = 8: P ≈ 0.7 without a texture (checked below), near enough to the
     // threshold for a texture to matter.
     let c = chain(40);
-    let s = MaskSettings {
+    let s = HidingSettings {
         tolerance: 0.02,
         ..settings(8.0)
     };
@@ -154,7 +154,7 @@ fn masking_falls_with_contrast_the_bisection_crosses_tau_and_is_frequency_select
     // A noise 4 octaves below the signal's frequency masks less (the paper's premise): at the
     // matched a* it leaves the facets visible, and its own lower bound is higher (or none).
     assert!(p(a, f / 16.0) > s.threshold);
-    let far = MaskSettings {
+    let far = HidingSettings {
         frequency: Some(f / 16.0),
         ..s.clone()
     };
@@ -181,8 +181,8 @@ fn spec_pointwise_masking_does_not_hide_the_facets() {
     // faceting adds energy, so the texture does not lower P (recorded in docs/metric.md as the
     // reason for the channel model).
     let c = chain(40);
-    let s = MaskSettings {
-        model: MaskModel::Pointwise,
+    let s = HidingSettings {
+        model: MaskingModel::Pointwise,
         ..settings(8.0)
     };
     let (_, overall) = measure(&c, &s).unwrap();

@@ -1,6 +1,6 @@
 //! Writing generated LODs as glTF 2.0 binaries: one file per LOD (`NAME_LOD1.glb`, …), or one
 //! file holding the chain as `NAME_LODn` nodes (the Unity/Unreal convention) or as one node with
-//! the `MSFT_lod` extension. The loaders of [`crate::lod`] read each back as the same chain.
+//! the `MSFT_lod` extension. The loaders of [`crate::chain`] read each back as the same chain.
 //!
 //! Each material becomes one primitive with `POSITION`, `NORMAL` and (where the model has them)
 //! `TEXCOORD_0`. A material is what the renderer sees of it (SPEC §1: linear luminance): the

@@ -13,20 +13,20 @@
 //! 3. bisects on the noise contrast `a` for the lowest value whose probability, with masking on,
 //!    is ≤ τ, and puts the closed-form prediction of the masking rule beside it ([`predict`]).
 //!
-//! Masking is per channel by default ([`MaskModel::Channels`], the metric's `channels` stage:
+//! Masking is per channel by default ([`MaskingModel::Channels`], the metric's `channels` stage:
 //! a log-Gabor bank, masking by the masker's envelope within each channel, probability
 //! summation across them), because the paper's premise is that masking is selective in
-//! frequency and orientation. SPEC §2.7's single channel ([`MaskModel::Pointwise`]) does not
+//! frequency and orientation. SPEC §2.7's single channel ([`MaskingModel::Pointwise`]) does not
 //! mask a noise texture's faceting at all: it divides by the masker's filtered contrast at the
 //! same pixel, whose zero crossings leave the facets fully visible. `docs/metric.md` ("Masking
 //! by texture") shows both.
 //!
 //! ```no_run
-//! use facetlod::bake::{BakeSettings, Chain, NoProgress};
-//! use facetlod::mask::{lower_bound, MaskSettings};
+//! use facetlod_bake::bake::{BakeSettings, Chain, NoProgress};
+//! use facetlod_bake::hiding::{lower_bound, HidingSettings};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! # let chain: Chain = unimplemented!();
-//! let settings = MaskSettings::new(6.0, BakeSettings::default()); // at D = 6 radii
+//! let settings = HidingSettings::new(6.0, BakeSettings::default()); // at D = 6 radii
 //! let r = lower_bound(&chain, &settings, 0, &NoProgress)?;
 //! println!("a* = {:?} at {:.2} cycles per radius", r.a_star, r.noise_frequency);
 //! # Ok(()) }
@@ -46,7 +46,7 @@ use crate::scene::{Bounds, Model};
 
 /// Why [`lower_bound`] cannot answer.
 #[derive(Debug, thiserror::Error)]
-pub enum MaskError {
+pub enum HidingError {
     /// Rendering, the metric or the chain.
     #[error(transparent)]
     Bake(#[from] BakeError),
@@ -193,7 +193,7 @@ fn half_angle(s2: f64, c2: f64) -> f64 {
 
 /// Which masking model [`lower_bound`] scores with.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum MaskModel {
+pub enum MaskingModel {
     /// The metric's channel decomposition (`metric::channels`; the default here).
     #[default]
     Channels,
@@ -203,7 +203,7 @@ pub enum MaskModel {
 
 /// What [`lower_bound`] searches.
 #[derive(Clone, Debug)]
-pub struct MaskSettings {
+pub struct HidingSettings {
     /// Camera distance D (bounding radii).
     pub distance: f64,
     /// Light level L (cd/m²).
@@ -221,13 +221,13 @@ pub struct MaskSettings {
     /// The search ends when the bracket on `a` is this narrow.
     pub tolerance: f64,
     /// The masking model.
-    pub model: MaskModel,
+    pub model: MaskingModel,
     /// Rendering and metric settings (views, projection, sampling, metric); masking is turned
     /// on and the grid replaced by the one cell.
     pub bake: BakeSettings,
 }
 
-impl MaskSettings {
+impl HidingSettings {
     /// Defaults at distance `distance`: L = 100 cd/m², d = 0.6 m, τ = 0.25, matched frequency,
     /// isotropic noise, `a` to within 0.01, per-channel masking.
     pub fn new(distance: f64, bake: BakeSettings) -> Self {
@@ -240,18 +240,18 @@ impl MaskSettings {
             seed: 0,
             stretch: [0.0; 3],
             tolerance: 0.01,
-            model: MaskModel::Channels,
+            model: MaskingModel::Channels,
             bake,
         }
     }
 
     /// Checks the numbers (the bake settings are checked where they come from).
-    pub fn validate(&self) -> Result<(), MaskError> {
+    pub fn validate(&self) -> Result<(), HidingError> {
         let check = |name, value: f64, ok: bool, rule| {
             if ok && value.is_finite() {
                 Ok(())
             } else {
-                Err(MaskError::Invalid { name, value, rule })
+                Err(HidingError::Invalid { name, value, rule })
             }
         };
         check(
@@ -288,7 +288,7 @@ impl MaskSettings {
             observer_distances: vec![self.observer],
             camera_distances: vec![self.distance],
             masking: true,
-            masking_channels: self.model == MaskModel::Channels,
+            masking_channels: self.model == MaskingModel::Channels,
             per_view: false,
             texture: contrast.map(|a| PerlinTexture {
                 frequency: frequency as f32,
@@ -303,7 +303,7 @@ impl MaskSettings {
 
 /// The result of [`lower_bound`].
 #[derive(Clone, Debug)]
-pub struct MaskResult {
+pub struct HidingResult {
     /// The faceting signal's spectrum per rendered view (`None` where it has no energy).
     pub per_view: Vec<(usize, Option<SignalSpectrum>)>,
     /// Energy-weighted over the views (frequency: geometric mean; orientation: doubled-angle
@@ -349,7 +349,7 @@ pub fn to_object(cycles_per_degree: f64, radius_px: f64, ppd: f64) -> f64 {
 /// probability without the texture, the psychometric function `P = 1 − exp(−(R/α)^β)` gives
 /// the response `R_0`; a masker of threshold-unit contrast `a · c1` divides it by
 /// `max(1, a·c1)^e`, so `P ≤ τ` needs `a ≥ (R_0 / R_τ)^(1/e) / c1`. `c1`: the noise's contrast
-/// in threshold units at a = 1 where the signal is (see [`MaskResult::predicted`]).
+/// in threshold units at a = 1 where the signal is (see [`HidingResult::predicted`]).
 pub fn predict(p0: f64, threshold: f64, alpha: f64, beta: f64, c1: f64, exponent: f64) -> f64 {
     let response = |p: f64| alpha * (-(1.0 - p.clamp(0.0, 1.0 - 1e-12)).ln()).powf(1.0 / beta);
     let (r0, rt) = (response(p0), response(threshold));
@@ -363,10 +363,10 @@ pub fn predict(p0: f64, threshold: f64, alpha: f64, beta: f64, c1: f64, exponent
 /// (LOD 0) at `settings`' cell, with `jobs` threads (0 = one per core).
 pub fn lower_bound(
     chain: &Chain,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     jobs: usize,
     progress: &dyn Progress,
-) -> Result<MaskResult, MaskError> {
+) -> Result<HidingResult, HidingError> {
     settings.validate()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -377,15 +377,15 @@ pub fn lower_bound(
 
 fn lower_bound_in_pool(
     chain: &Chain,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     progress: &dyn Progress,
-) -> Result<MaskResult, MaskError> {
+) -> Result<HidingResult, HidingError> {
     let s = &settings.bake;
     let ppd = s
         .viewing(settings.light, settings.observer)
         .pixels_per_degree();
     let (per_view, overall) = measure(chain, settings)?;
-    let overall = overall.ok_or(MaskError::NoSignal {
+    let overall = overall.ok_or(HidingError::NoSignal {
         distance: settings.distance,
     })?;
     let radius_px = s.projection().projected_radius_px(settings.distance);
@@ -441,7 +441,7 @@ fn lower_bound_in_pool(
                 )
             },
         );
-    Ok(MaskResult {
+    Ok(HidingResult {
         per_view,
         overall,
         noise_frequency,
@@ -464,7 +464,7 @@ fn render_error(model: &str) -> impl FnOnce(crate::render::RenderError) -> BakeE
 fn camera(
     reference: &Model,
     view: usize,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     bake: &BakeSettings,
 ) -> Result<Camera, BakeError> {
     let directions = view_directions();
@@ -486,7 +486,7 @@ fn camera(
 /// render `r` prepared (its masking maps made); errors name `model`.
 fn prepared_reference(
     cam: &Camera,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     s: &BakeSettings,
     r: &crate::render::Render,
     model: &str,
@@ -536,7 +536,7 @@ fn pair(chain: &Chain) -> Result<(&Model, &Model), BakeError> {
 #[allow(clippy::type_complexity)]
 pub fn measure(
     chain: &Chain,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
 ) -> Result<(Vec<(usize, Option<SignalSpectrum>)>, Option<SignalSpectrum>), BakeError> {
     let (reference, lod) = pair(chain)?;
     let s = &settings.bake;
@@ -612,7 +612,7 @@ pub fn nearest_channel(cycles_per_degree: f64, orientation_deg: f64) -> usize {
 /// channel, in the channel nearest the signal's dominant frequency and orientation.
 fn noise_contrast_at_signal(
     chain: &Chain,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     frequency: f64,
     per_view: &[(usize, Option<SignalSpectrum>)],
     signal: &SignalSpectrum,
@@ -672,7 +672,7 @@ fn noise_contrast_at_signal(
 /// One view's pictures at one contrast, as the bake measures it (converged sampling, the
 /// metric with masking in the settings' model).
 #[derive(Clone, Debug)]
-pub struct MaskPictures {
+pub struct HidingPictures {
     /// The reference's value `v` (with the texture).
     pub reference: Image,
     /// The LOD's value `v`.
@@ -691,11 +691,11 @@ pub struct MaskPictures {
 /// frequency `frequency` (cycles per bounding radius).
 pub fn pictures(
     chain: &Chain,
-    settings: &MaskSettings,
+    settings: &HidingSettings,
     view: usize,
     frequency: f64,
     contrast: Option<f64>,
-) -> Result<MaskPictures, BakeError> {
+) -> Result<HidingPictures, BakeError> {
     let (reference, lod) = pair(chain)?;
     let s = settings.probe(frequency, contrast);
     let cam = camera(reference, view, settings, &s)?;
@@ -726,7 +726,7 @@ pub fn pictures(
             distance: settings.distance,
             source,
         })?;
-    Ok(MaskPictures {
+    Ok(HidingPictures {
         signal: scratch.faceting_signal().clone(),
         probability: ev.probabilities.get(s.aggregator),
         reference: r.value,
