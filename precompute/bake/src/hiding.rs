@@ -35,14 +35,17 @@
 use rustfft::num_complex::Complex;
 use rustfft::FftPlanner;
 
-use crate::bake::{self, BakeError, BakeSettings, Chain, NoProgress, Progress};
-use crate::camera::{view_directions, Camera};
+use crate::bake::BakeSettings;
+use crate::chain::Chain;
+use crate::engine;
+use crate::error::BakeError;
 use crate::image::Image;
 use crate::metric::channels::{BAND_CENTRES_CPD, ORIENTATIONS};
-use crate::metric::{Csf, CsfParams, MetricPlan};
+use crate::metric::{Csf, CsfParams};
+use crate::progress::{NoProgress, Progress};
 use crate::render::noise::PerlinTexture;
-use crate::render::{refine, Renderer};
-use crate::scene::{Bounds, Model};
+use crate::scene::Model;
+use crate::score::Scorer;
 
 /// Why [`lower_bound`] cannot answer.
 #[derive(Debug, thiserror::Error)]
@@ -368,11 +371,7 @@ pub fn lower_bound(
     progress: &dyn Progress,
 ) -> Result<HidingResult, HidingError> {
     settings.validate()?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|_| BakeError::Threads(jobs))?;
-    pool.install(|| lower_bound_in_pool(chain, settings, progress))
+    engine::in_pool(jobs, || lower_bound_in_pool(chain, settings, progress))?
 }
 
 fn lower_bound_in_pool(
@@ -394,7 +393,7 @@ fn lower_bound_in_pool(
     let mut evaluations = Vec::new();
     let mut score = |a: Option<f64>| -> Result<f64, BakeError> {
         let probe = settings.probe(noise_frequency, a);
-        let v = bake::probabilities("mask", chain, &probe, &NoProgress)?;
+        let v = engine::probabilities("mask", chain, &probe, &NoProgress)?;
         let p = v.get(1).copied().unwrap_or(1.0);
         let a = a.unwrap_or(0.0);
         evaluations.push((a, p));
@@ -456,61 +455,6 @@ fn lower_bound_in_pool(
     })
 }
 
-fn render_error(model: &str) -> impl FnOnce(crate::render::RenderError) -> BakeError {
-    let model = model.to_owned();
-    move |source| BakeError::Render { model, source }
-}
-
-fn camera(
-    reference: &Model,
-    view: usize,
-    settings: &HidingSettings,
-    bake: &BakeSettings,
-) -> Result<Camera, BakeError> {
-    let directions = view_directions();
-    let direction = directions.get(view).copied().unwrap_or(directions[0]);
-    Camera::new(
-        &Bounds::of_model(reference),
-        direction,
-        settings.distance,
-        &bake.projection(),
-    )
-    .map_err(|source| BakeError::Camera {
-        model: "mask".into(),
-        distance: settings.distance,
-        source,
-    })
-}
-
-/// The metric planned for one camera's window at the settings' one cell, with the reference
-/// render `r` prepared (its masking maps made); errors name `model`.
-fn prepared_reference(
-    cam: &Camera,
-    settings: &HidingSettings,
-    s: &BakeSettings,
-    r: &crate::render::Render,
-    model: &str,
-) -> Result<(MetricPlan, crate::metric::Scratch, crate::metric::Reference), BakeError> {
-    let metric_error = |source| BakeError::Metric {
-        model: model.into(),
-        distance: settings.distance,
-        source,
-    };
-    let viewing = s.viewing(settings.light, settings.observer);
-    let plan = MetricPlan::new(
-        cam.window,
-        cam.window,
-        std::slice::from_ref(&viewing),
-        s.metric_settings(),
-    )
-    .map_err(metric_error)?;
-    let mut scratch = plan.scratch();
-    let prepared = plan
-        .prepare_reference(&r.value, &r.coverage, &mut scratch)
-        .map_err(metric_error)?;
-    Ok((plan, scratch, prepared))
-}
-
 /// The view whose faceting signal has the most energy (`None` when none has any).
 pub fn strongest_view(per_view: &[(usize, Option<SignalSpectrum>)]) -> Option<usize> {
     per_view
@@ -550,16 +494,12 @@ pub fn measure(
         distance_m: settings.observer,
         eccentricity_deg: s.eccentricity,
     });
-    let (r_ref, r_lod) = (
-        Renderer::new(reference).map_err(render_error("reference"))?,
-        Renderer::new(lod).map_err(render_error("LOD"))?,
-    );
-    let rs = s.render_settings();
+    let scorer = Scorer::pair("mask", reference, "LOD", lod, s)?;
     let mut per_view = Vec::with_capacity(s.views.len());
     for &k in &s.views {
-        let cam = camera(reference, k, settings, s)?;
-        let a = r_ref.render(&cam, &rs).map_err(render_error("reference"))?;
-        let b = r_lod.render(&cam, &rs).map_err(render_error("LOD"))?;
+        let cam = scorer.camera(k, settings.distance)?;
+        let a = scorer.render(0, &cam)?;
+        let b = scorer.render(1, &cam)?;
         let diff: Vec<f32> = a
             .value
             .data()
@@ -622,15 +562,15 @@ fn noise_contrast_at_signal(
     let Some(k) = strongest_view(per_view) else {
         return Ok(None);
     };
-    let cam = camera(reference, k, settings, &s)?;
-    let rs = s.render_settings();
-    let r = Renderer::new(reference)
-        .and_then(|r| r.render(&cam, &rs))
-        .map_err(render_error("reference"))?;
-    let l = Renderer::new(lod)
-        .and_then(|r| r.render(&cam, &rs))
-        .map_err(render_error("LOD"))?;
-    let (_, _, prepared) = prepared_reference(&cam, settings, &s, &r, "reference")?;
+    let scorer = Scorer::pair("mask", reference, "LOD", lod, &s)?;
+    let cam = scorer.camera(k, settings.distance)?;
+    let (r, l) = (scorer.render(0, &cam)?, scorer.render(1, &cam)?);
+    let viewing = s.viewing(settings.light, settings.observer);
+    let plan = scorer.plan(settings.distance, &[viewing], usize::MAX)?;
+    let mut scratch = plan.scratch();
+    let prepared = plan
+        .prepare_reference(&r.value, &r.coverage, &mut scratch)
+        .map_err(crate::score::metric_error("reference", settings.distance))?;
     let Some(map) = prepared.masking_map(0) else {
         return Ok(None);
     };
@@ -698,39 +638,21 @@ pub fn pictures(
 ) -> Result<HidingPictures, BakeError> {
     let (reference, lod) = pair(chain)?;
     let s = settings.probe(frequency, contrast);
-    let cam = camera(reference, view, settings, &s)?;
-    let rs = s.render_settings();
-    let (a, b) = (
-        Renderer::new(reference).map_err(render_error("reference"))?,
-        Renderer::new(lod).map_err(render_error("LOD"))?,
-    );
-    let mut renders = [
-        a.render(&cam, &rs).map_err(render_error("reference"))?,
-        b.render(&cam, &rs).map_err(render_error("LOD"))?,
-    ];
-    refine::refine_chain(
-        &[&a, &b],
-        &mut renders,
-        &cam,
-        &rs,
-        refine::PixelKey::new(view, settings.distance),
-        s.edge_sampling(),
-    )
-    .map_err(render_error("LOD"))?;
-    let [r, l] = renders;
-    let (plan, mut scratch, prepared) = prepared_reference(&cam, settings, &s, &r, "reference")?;
-    let ev = plan
-        .compare_maps(&prepared, &l.value, &l.coverage, 0, &mut scratch)
-        .map_err(|source| BakeError::Metric {
-            model: "LOD".into(),
-            distance: settings.distance,
-            source,
-        })?;
+    let viewing = s.viewing(settings.light, settings.observer);
+    let scored = Scorer::pair("mask", reference, "LOD", lod, &s)?.score(
+        view,
+        settings.distance,
+        &[viewing],
+        true,
+    )?;
+    let maps = scored.maps.expect("scored with maps");
+    let lod = maps.lods.into_iter().next().expect("one LOD");
+    let ev = lod.cells.into_iter().next().expect("one cell");
     Ok(HidingPictures {
-        signal: scratch.faceting_signal().clone(),
+        signal: lod.signal,
         probability: ev.probabilities.get(s.aggregator),
-        reference: r.value,
-        lod: l.value,
+        reference: maps.reference.value,
+        lod: lod.render.value,
         visibility: ev.visibility,
         pooled_visibility: ev.pooled_visibility,
     })

@@ -20,12 +20,16 @@
 pub mod bake;
 pub mod camera;
 pub mod chain;
+pub mod engine;
+pub mod error;
 pub mod export;
 pub mod generate;
 pub mod hiding;
 pub mod procedural;
+pub mod progress;
 pub mod render;
 pub mod scene;
+pub mod score;
 pub mod tune;
 
 #[cfg(any(test, feature = "test-util"))]

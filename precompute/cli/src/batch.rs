@@ -9,9 +9,8 @@ use serde::Serialize;
 
 use facetlod_bake::bake::batch::JobResult;
 use facetlod_bake::bake::hash::hex;
-use facetlod_bake::bake::{
-    cost, BakeError, BakeJob, BakeOutcome, ChainSource, LodSource, Progress,
-};
+use facetlod_bake::bake::{BakeError, BakeJob, BakeOutcome, ChainSource, LodSource, Progress};
+use facetlod_bake::engine::cost;
 
 use crate::bake::Reporter;
 

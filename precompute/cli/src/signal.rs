@@ -15,13 +15,12 @@ use clap::Args;
 use crate::figure;
 use facetlod_bake::bake::config::{RawConfig, RawMetric, RawRender};
 use facetlod_bake::bake::{self, ChainSource, LodSource};
-use facetlod_bake::camera::{Bounds, Camera};
 use facetlod_bake::chain::{LodChain, LodError};
 use facetlod_bake::generate::pack::{self, FoundChain};
 use facetlod_bake::image::Image;
-use facetlod_bake::metric::{self, MetricPlan, SignalPlan};
-use facetlod_bake::render::{refine, Renderer};
+use facetlod_bake::metric::{self, SignalPlan};
 use facetlod_bake::scene::{Document, LoadOptions, Model};
+use facetlod_bake::score::Scorer;
 
 pub(super) const EXAMPLES: &str = "\
 Examples:
@@ -300,45 +299,26 @@ pub(super) fn run(a: SignalArgs) -> anyhow::Result<()> {
     let s = file.overlay(&flags)?.resolve()?;
     let models = load_models(&a.model, &a.lod, a.reference.as_deref(), &a.load.options()?)?;
     let (reference, lod) = (&models.reference, &models.lod);
-    let proj = s.projection();
-    let rs = s.render_settings();
-    let cam = Camera::new(
-        &Bounds::of_model(reference),
-        facetlod_bake::camera::view_directions()[a.view],
-        a.distance,
-        &proj,
-    )?;
-    let ref_renderer = Renderer::new(reference)
-        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", a.model.display()))?;
-    let lod_renderer =
-        Renderer::new(lod).map_err(|e| anyhow::anyhow!("{}: rendering: {e}", models.lod_label))?;
-    let r_ref = ref_renderer
-        .render(&cam, &rs)
-        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", a.model.display()))?;
-    let r_lod = lod_renderer
-        .render(&cam, &rs)
-        .map_err(|e| anyhow::anyhow!("{}: rendering: {e}", models.lod_label))?;
-    // The bake's converged sampling, with the bake's points for this view and distance, so the
-    // pictures show what the table measured.
-    let mut pair = [r_ref, r_lod];
-    refine::refine_chain(
-        &[&ref_renderer, &lod_renderer],
-        &mut pair,
-        &cam,
-        &rs,
-        refine::PixelKey::new(a.view, a.distance),
-        s.edge_sampling(),
-    )
-    .map_err(|e| anyhow::anyhow!("rendering the edge pixels: {e}"))?;
-    let [r_ref, r_lod] = pair;
-    // The bake's metric, planned for this one viewing condition.
+    // Rendered, refined (the bake's points for this view and distance) and scored as the bake
+    // does, for this one viewing condition, so the pictures show what the table measured.
     let viewing = s.viewing(a.light, a.observer);
-    let (w, h) = (r_ref.value.width(), r_ref.value.height());
-    let plan = MetricPlan::new(w, h, std::slice::from_ref(&viewing), s.metric_settings())?;
-    let mut scratch = plan.scratch();
-    let prepared = plan.prepare_reference(&r_ref.value, &r_ref.coverage, &mut scratch)?;
-    let ev = plan.compare_maps(&prepared, &r_lod.value, &r_lod.coverage, 0, &mut scratch)?;
-    let c = scratch.faceting_signal().clone();
+    let name = a.model.display().to_string();
+    let scored = Scorer::pair(&name, reference, &models.lod_label, lod, &s)?.score(
+        a.view,
+        a.distance,
+        std::slice::from_ref(&viewing),
+        true,
+    )?;
+    let cam = scored.camera;
+    let maps = scored.maps.expect("scored with maps");
+    let r_ref = maps.reference;
+    let lod_maps = maps.lods.into_iter().next().expect("one LOD");
+    let (r_lod, c) = (lod_maps.render, lod_maps.signal);
+    let ev = lod_maps
+        .cells
+        .into_iter()
+        .next()
+        .expect("one viewing condition");
     std::fs::create_dir_all(&a.out_dir).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display())
     })?;

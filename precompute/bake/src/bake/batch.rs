@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::config::{ConfigError, RawConfig};
-use super::{BakeJob, ChainSource, LodSource};
+use super::BakeJob;
+use crate::chain::{ChainSource, LodSource};
 use crate::scene::file_stem;
 
 /// Extension of table files.

@@ -10,10 +10,13 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
-use super::{BakeError, BakeJob, BakeOptions, Chain, ChainSource, LodSource, Progress};
+use super::{BakeJob, BakeOptions};
+use crate::chain::{Chain, ChainSource, LodSource};
 use crate::chain::{LodError, SIMPLIFIER};
+use crate::error::BakeError;
 use crate::generate::pack::{self, Pack};
 use crate::generate::{LodsSettings, MIN_TRIANGLES};
+use crate::progress::Progress;
 use crate::scene::file_stem;
 
 /// How a bake's chain came to be.

@@ -19,6 +19,7 @@
 mod msft_lod;
 mod nodes;
 mod simplify;
+mod source;
 #[cfg(test)]
 mod tests;
 
@@ -33,6 +34,7 @@ pub use nodes::lod_suffix;
 pub use simplify::{
     simplify, simplify_to, Method, Simplified, SimplifyOptions, SIMPLIFIER, TARGET_MISS,
 };
+pub use source::{load_chain, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
 
 /// Largest accepted bounding-sphere deviation of an LOD from the reference, as a fraction of the
 /// reference radius: `(|c_lod − c_ref| + |r_lod − r_ref|) / r_ref`. Measured on the shared

@@ -5,7 +5,7 @@
 //!
 //! The search is a bisection on the logarithm of the target triangle count between a few
 //! triangles and the previous LOD's count, each candidate simplified from LOD 0 by
-//! [`crate::chain::simplify_to`] and scored by [`crate::bake::probabilities`] on a one-cell grid.
+//! [`crate::chain::simplify_to`] and scored by [`crate::engine::probabilities_until`] on a one-cell grid.
 //! Visibility is not exactly monotone in the triangle count, so the coarsest candidate that met
 //! `τ` is kept (not the last one), and the number of evaluations per LOD is bounded. A distance
 //! at which nothing coarser than the previous LOD meets `τ` keeps the previous LOD there (and
@@ -30,8 +30,12 @@ mod tests;
 use std::collections::HashMap;
 use std::time::Instant;
 
-use crate::bake::{self, BakeError, BakeSettings, Chain, NoProgress, Progress};
+use crate::bake::BakeSettings;
+use crate::chain::Chain;
 use crate::chain::{simplify_to, Method, Simplified, SimplifyOptions};
+use crate::engine;
+use crate::error::BakeError;
+use crate::progress::{NoProgress, Progress};
 use crate::scene::Model;
 
 /// Default target distances `D_k` (bounding radii at the reference projection): one octave
@@ -287,7 +291,7 @@ impl Generation {
             .filter_map(|s| s.lod.as_ref().map(|m| (m, s)))
     }
 
-    /// The chain LOD 0, LOD 1, … named `{stem}_LOD{k}`, ready for [`bake::bake_chain`].
+    /// The chain LOD 0, LOD 1, … named `{stem}_LOD{k}`, ready for [`engine::bake_chain`].
     pub fn chain(&self, stem: &str) -> Chain {
         let mut lods = vec![self.lod0.clone()];
         lods.extend(self.lods().map(|(m, _)| m.clone()));
@@ -498,12 +502,7 @@ pub fn generate(
             lod0.triangle_count()
         )));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .thread_name(|i| format!("facetlod-lods-{i}"))
-        .build()
-        .map_err(|_| BakeError::Threads(jobs))?;
-    pool.install(|| {
+    engine::in_pool(jobs, || {
         let mut score = |candidate: &Model, distance: f64| -> Result<Scored, LodsError> {
             let chain = Chain {
                 names: vec![
@@ -516,7 +515,7 @@ pub fn generate(
                 notes: Vec::new(),
             };
             // A candidate certainly over τ stops after the views that prove it.
-            let (values, lower_bound) = bake::probabilities_until(
+            let (values, lower_bound) = engine::probabilities_until(
                 &lod0.name,
                 &chain,
                 &settings.probe(distance),
@@ -530,7 +529,7 @@ pub fn generate(
             })
         };
         search_all(lod0, recompute_normals, settings, progress, &mut score)
-    })
+    })?
 }
 
 /// A candidate's score.

@@ -33,7 +33,7 @@ fn real_probability(lod0: &Model, candidate: &Model, settings: &LodsSettings, d:
         warnings: Vec::new(),
         notes: Vec::new(),
     };
-    bake::probabilities("test", &chain, &settings.probe(d), &NoProgress).unwrap()[1]
+    crate::engine::probabilities("test", &chain, &settings.probe(d), &NoProgress).unwrap()[1]
 }
 
 #[test]

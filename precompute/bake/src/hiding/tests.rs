@@ -1,6 +1,8 @@
 use super::*;
 use crate::bake::config::{LightSetting, Preset};
+use crate::camera::{view_directions, Camera};
 use crate::procedural::cylinder_with;
+use crate::scene::Bounds;
 
 /// Side views of the cylinder (views whose largest component is x or z, 21° above or below the
 /// equator), H = 240, 16 edge samples, a light from the camera's right and front and an ambient
@@ -132,7 +134,7 @@ fn masking_falls_with_contrast_the_bisection_crosses_tau_and_is_frequency_select
     assert!(r.p0 > 0.5, "{r:?}");
     let f = r.noise_frequency;
     let p = |a: f64, f: f64| {
-        bake::probabilities("t", &c, &s.probe(f, Some(a)), &NoProgress).unwrap()[1]
+        crate::engine::probabilities("t", &c, &s.probe(f, Some(a)), &NoProgress).unwrap()[1]
     };
     // P falls as the contrast grows (masking).
     let mut last = r.p0;
@@ -190,7 +192,9 @@ fn spec_pointwise_masking_does_not_hide_the_facets() {
     let radius_px = s.bake.projection().projected_radius_px(s.distance);
     let ppd = s.bake.viewing(s.light, s.observer).pixels_per_degree();
     let f = to_object(o.cycles_per_degree, radius_px, ppd);
-    let p = |a: Option<f64>| bake::probabilities("t", &c, &s.probe(f, a), &NoProgress).unwrap()[1];
+    let p = |a: Option<f64>| {
+        crate::engine::probabilities("t", &c, &s.probe(f, a), &NoProgress).unwrap()[1]
+    };
     let (p0, p1) = (p(None), p(Some(1.0)));
     assert!(p1 > p0, "pointwise: {p0} → {p1}");
 }

@@ -2,7 +2,7 @@
 //! file, and `data:` URIs with base64 payloads): the one place that decides which file a URI
 //! names, used by the loader to read it and by the bake's content hash to cover it.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Why a URI cannot be read.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -168,6 +168,52 @@ fn percent_decode(s: &str) -> Option<String> {
         }
     }
     String::from_utf8(out).ok()
+}
+
+/// `path` with symbolic links resolved as far as it exists: `..` and `.` are first removed
+/// lexically from the absolute path (so `missing/../x` is `x`, as a later write would create it),
+/// then the longest existing prefix is canonicalised.
+fn resolved(path: &Path) -> Option<PathBuf> {
+    use std::path::Component;
+    let absolute = std::path::absolute(path).ok()?;
+    let mut lexical = PathBuf::new();
+    for c in absolute.components() {
+        match c {
+            Component::ParentDir => {
+                lexical.pop();
+            }
+            Component::CurDir => {}
+            other => lexical.push(other),
+        }
+    }
+    let mut rest = Vec::new();
+    let mut prefix = lexical.as_path();
+    loop {
+        if let Ok(canonical) = prefix.canonicalize() {
+            return Some(rest.iter().rev().fold(canonical, |p, c| p.join(c)));
+        }
+        rest.push(prefix.file_name()?.to_os_string());
+        prefix = prefix.parent()?;
+    }
+}
+
+/// Whether `a` and `b` name the same file: the same resolved path, or on Unix the same device
+/// and inode (a hard link).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    let (Some(ra), Some(rb)) = (resolved(a), resolved(b)) else {
+        return false;
+    };
+    if ra == rb {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(ma), Ok(mb)) = (std::fs::metadata(&ra), std::fs::metadata(&rb)) {
+            return (ma.dev(), ma.ino()) == (mb.dev(), mb.ino());
+        }
+    }
+    false
 }
 
 #[cfg(test)]

@@ -273,18 +273,13 @@ pub(super) fn why(
     t: f32,
 ) -> anyhow::Result<String> {
     use facetlod_bake::bake::config::BakeSettings;
-    use facetlod_bake::camera::{Bounds, Camera};
-    use facetlod_bake::metric::MetricPlan;
-    use facetlod_bake::render::{refine, Renderer};
+    use facetlod_bake::score::Scorer;
 
     let table = selector.table();
     let s = BakeSettings::from_metadata(&table.metadata(), table.has_per_view());
-    let (proj, rs) = (s.projection(), s.render_settings());
     let reference = chain
         .reference()
         .ok_or_else(|| anyhow::anyhow!("the chain has no model"))?;
-    let bounds = Bounds::of_model(reference);
-    let ref_renderer = Renderer::new(reference)?;
     let viewing = s.viewing(f64::from(o.light), f64::from(o.table_observer));
     let dirs = facetlod_bake::camera::view_directions();
     let mut h = format!(
@@ -303,38 +298,24 @@ pub(super) fn why(
         let Some(model) = chain.lods.get(lod) else {
             continue;
         };
-        let lod_renderer = Renderer::new(model)?;
+        let scorer = Scorer::pair("report", reference, &chain.names[lod], model, &s)?;
         let views: Vec<usize> = (0..dirs.len())
             .filter(|&v| table.metadata().renders_view(v))
             .collect();
         // The hardest view: from the table's per-view values when it keeps them, else rendered.
         let score = |k: usize| -> anyhow::Result<(f32, Vec<String>)> {
-            let cam = Camera::new(&bounds, dirs[k], f64::from(d), &proj)?;
-            let mut pair = [
-                ref_renderer.render(&cam, &rs)?,
-                lod_renderer.render(&cam, &rs)?,
-            ];
-            refine::refine_chain(
-                &[&ref_renderer, &lod_renderer],
-                &mut pair,
-                &cam,
-                &rs,
-                refine::PixelKey::new(k, f64::from(d)),
-                s.edge_sampling(),
-            )?;
-            let [r_ref, r_lod] = pair;
-            let (w, hh) = (r_ref.value.width(), r_ref.value.height());
-            let plan = MetricPlan::new(w, hh, std::slice::from_ref(&viewing), s.metric_settings())?;
-            let mut scratch = plan.scratch();
-            let prepared = plan.prepare_reference(&r_ref.value, &r_ref.coverage, &mut scratch)?;
-            let ev =
-                plan.compare_maps(&prepared, &r_lod.value, &r_lod.coverage, 0, &mut scratch)?;
-            let p = match s.aggregator {
-                facetlod_runtime::Aggregator::Detect => ev.probabilities.detect,
-                facetlod_runtime::Aggregator::Mean => ev.probabilities.mean,
-                facetlod_runtime::Aggregator::Max => ev.probabilities.max,
-                facetlod_runtime::Aggregator::Psum => ev.probabilities.psum,
-            } as f32;
+            let scored = scorer.score(k, f64::from(d), std::slice::from_ref(&viewing), true)?;
+            let maps = scored.maps.expect("scored with maps");
+            let r_ref = maps.reference;
+            let lod_maps = maps.lods.into_iter().next().expect("one LOD");
+            let (r_lod, signal) = (lod_maps.render, lod_maps.signal);
+            let ev = lod_maps
+                .cells
+                .into_iter()
+                .next()
+                .expect("one viewing condition");
+            let p = ev.probabilities.get(s.aggregator) as f32;
+            let w = r_ref.value.width();
             let factor = (240 / w.max(1)).max(1);
             let up = |img: &facetlod_bake::image::Image| crate::figure::upscale(img, factor);
             let vmax = r_ref
@@ -344,7 +325,6 @@ pub(super) fn why(
                 .chain(r_lod.value.data())
                 .fold(0f32, |m, &v| m.max(v))
                 .max(1e-6);
-            let signal = scratch.faceting_signal().clone();
             let smax = crate::figure::max_abs(&signal).max(f32::MIN_POSITIVE);
             let pics = vec![
                 crate::figure::png_data_uri(&up(&r_ref.value), crate::figure::gray(0.0, vmax))?,

@@ -1,117 +1,22 @@
-//! The grid loop of a bake: the chain's renderers ([`Renderers`]), then for each camera
-//! distance D the metric plan and the views in chunks (render, refine, compare), reduced in
-//! view order ([`GridBake::run`]).
+//! The grid loop of a bake: for each camera distance D the metric plan and the views in chunks,
+//! each chunk in the [`Scorer`]'s phases (render, refine, compare), reduced in view order
+//! ([`GridBake::run`]).
 
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::config::{BakeSettings, ViewAggregation};
 use super::cost::{self, TimeEstimate};
 use super::memory::MemoryPlan;
-use super::{scatter, BakeError, Chain, Progress};
-use crate::camera::{self, Camera, Projection};
-use crate::metric::{MetricError, MetricPlan, MetricSettings, StageTimes, Viewing};
-use crate::render::{refine, Render, RenderError, RenderSettings, Renderer};
-use crate::scene::{Bounds, Model};
-
-/// The error of rendering `model` (a LOD name, "reference" or the job's name).
-fn render_error(model: &str, source: RenderError) -> BakeError {
-    BakeError::Render {
-        model: model.to_string(),
-        source,
-    }
-}
-
-/// The error of the metric of `model` at camera distance `distance`.
-fn metric_error(model: &str, distance: f64) -> impl FnOnce(MetricError) -> BakeError {
-    let model = model.to_string();
-    move |source| BakeError::Metric {
-        model,
-        distance,
-        source,
-    }
-}
-
-/// One BVH per model of a chain, built once for every view and distance, and which of them are
-/// rendered per view.
-pub(super) struct Renderers<'a> {
-    /// The separate reference's; `None` where LOD 0 is the reference.
-    reference: Option<Renderer>,
-    /// Every LOD's, finest first.
-    lods: Vec<Renderer>,
-    /// The LODs' names.
-    names: &'a [String],
-    /// The LODs rendered per view besides the reference: every LOD, except LOD 0 when it is
-    /// the reference (SPEC §3: LOD 0 against itself is 0; it is not rendered twice).
-    rendered: Vec<usize>,
-    /// Wall time of the builds.
-    build_time: Duration,
-}
-
-impl<'a> Renderers<'a> {
-    /// Builds the BVHs of the reference (if separate) and of every LOD.
-    pub(super) fn new(chain: &'a Chain) -> Result<Self, BakeError> {
-        let t0 = Instant::now();
-        let reference = match &chain.reference {
-            Some(r) => Some(Renderer::new(r).map_err(|e| render_error("reference", e))?),
-            None => None,
-        };
-        let lods: Vec<Renderer> = chain
-            .lods
-            .iter()
-            .zip(&chain.names)
-            .map(|(m, n)| Renderer::new(m).map_err(|e| render_error(n, e)))
-            .collect::<Result<_, _>>()?;
-        let build_time = t0.elapsed();
-        let lod0_is_reference = chain.reference.is_none();
-        let rendered = (0..chain.lods.len())
-            .filter(|&li| !(li == 0 && lod0_is_reference))
-            .collect();
-        Ok(Self {
-            reference,
-            lods,
-            names: &chain.names,
-            rendered,
-            build_time,
-        })
-    }
-
-    /// The reference's renderer (LOD 0's without a separate reference).
-    fn reference(&self) -> &Renderer {
-        self.reference.as_ref().unwrap_or(&self.lods[0])
-    }
-
-    /// Models rendered per view: the reference, then the [`Renderers::rendered`] LODs.
-    fn per_view(&self) -> usize {
-        1 + self.rendered.len()
-    }
-
-    /// The models rendered per view, in [`Renderers::per_view`] order.
-    fn models(&self) -> Vec<&Renderer> {
-        std::iter::once(self.reference())
-            .chain(self.rendered.iter().map(|&li| &self.lods[li]))
-            .collect()
-    }
-
-    /// Renders model `m` (0 the reference, `1 + j` LOD `rendered[j]`) for `camera`.
-    fn render(
-        &self,
-        m: usize,
-        camera: &Camera,
-        settings: &RenderSettings,
-    ) -> Result<Render, BakeError> {
-        match m.checked_sub(1).map(|j| self.rendered[j]) {
-            None => self
-                .reference()
-                .render(camera, settings)
-                .map_err(|e| render_error("reference", e)),
-            Some(li) => self.lods[li]
-                .render(camera, settings)
-                .map_err(|e| render_error(&self.names[li], e)),
-        }
-    }
-}
+use super::scatter;
+use crate::bake::config::{BakeSettings, ViewAggregation};
+use crate::camera::{self, Camera};
+use crate::chain::Chain;
+use crate::error::BakeError;
+use crate::metric::{MetricPlan, StageTimes, Viewing};
+use crate::progress::Progress;
+use crate::render::{refine, Render};
+use crate::score::{PhaseStats, Scorer};
 
 /// What the grid loop produces: the view-aggregated and per-view probabilities (unclamped)
 /// and the loop's statistics.
@@ -133,20 +38,12 @@ pub(super) struct GridValues {
 pub(super) struct LoopStats {
     /// BVH builds.
     pub bvh: Duration,
-    /// Cameras and base ray tracing.
-    pub render: Duration,
-    /// Edge detection and refinement rendering.
-    pub refine: Duration,
-    /// Filter planning and the metric.
-    pub metric: Duration,
+    /// Rendering, refinement and the metric, their wall times and counts.
+    pub phases: PhaseStats,
     /// The metric's stages, thread time summed over the workers (filter planning not included).
     pub metric_stages: StageTimes,
     /// Reducing the views' values per distance.
     pub reduce: Duration,
-    /// Base rays (refinement rays are in `refinement`).
-    pub rays: u64,
-    /// Edge pixels refined and the rays that took.
-    pub refinement: refine::Refinement,
 }
 
 /// Per-view results of one distance, in view order (errors kept per view).
@@ -156,7 +53,7 @@ type ViewResults = Vec<Result<Vec<f64>, BakeError>>;
 type ViewValues = Result<(Vec<f64>, StageTimes), BakeError>;
 
 /// The renders of a chunk of views: `renders[v * per_view + m]` is model `m`
-/// ([`Renderers::render`]) of view `chunk[v]`, seen by `cams[v]`.
+/// ([`Scorer::render`]) of view `chunk[v]`, seen by `cams[v]`.
 #[derive(Clone)]
 struct ChunkRenders {
     cams: Vec<Camera>,
@@ -166,16 +63,10 @@ struct ChunkRenders {
 /// The grid loop of one chain's bake.
 pub(super) struct GridBake<'a> {
     name: &'a str,
-    names: &'a [String],
     s: &'a BakeSettings,
-    renderers: &'a Renderers<'a>,
+    scorer: &'a Scorer,
     progress: &'a dyn Progress,
-    bounds: Bounds,
-    proj: Projection,
-    rs: RenderSettings,
     cells: Vec<Viewing>,
-    metric_settings: MetricSettings,
-    directions: [glam::Vec3; 24],
     grid: facetlod_tables::Grid,
     memory: Option<&'a MemoryPlan>,
     stop_above: Option<f64>,
@@ -183,27 +74,20 @@ pub(super) struct GridBake<'a> {
 }
 
 impl<'a> GridBake<'a> {
-    /// The loop of job `name` over `s`'s grid, `reference` placing the cameras.
+    /// The loop of job `name` over `s`'s grid, scoring `chain`'s views with `scorer`.
     pub(super) fn new(
         name: &'a str,
-        chain: &'a Chain,
-        reference: &Model,
+        chain: &Chain,
         s: &'a BakeSettings,
-        renderers: &'a Renderers<'a>,
+        scorer: &'a Scorer,
         progress: &'a dyn Progress,
     ) -> Self {
         Self {
             name,
-            names: &chain.names,
             s,
-            renderers,
+            scorer,
             progress,
-            bounds: Bounds::of_model(reference),
-            proj: s.projection(),
-            rs: s.render_settings(),
             cells: s.cells(),
-            metric_settings: s.metric_settings(),
-            directions: camera::view_directions(),
             grid: facetlod_tables::Grid {
                 lights: s.lights.len(),
                 observers: s.observer_distances.len(),
@@ -252,13 +136,13 @@ impl<'a> GridBake<'a> {
         let with = |rate: cost::RefineRate| {
             let e = cost::estimate(
                 self.s,
-                self.renderers.per_view(),
-                self.renderers.rendered.len(),
+                self.scorer.per_view(),
+                self.scorer.rendered().len(),
                 rayon::current_num_threads(),
                 rate,
             );
             match self.memory {
-                Some(plan) => e.with_streaming(self.s, self.renderers.rendered.len(), plan),
+                Some(plan) => e.with_streaming(self.s, self.scorer.rendered().len(), plan),
                 None => e,
             }
         };
@@ -277,8 +161,9 @@ impl<'a> GridBake<'a> {
         if self.s.edge_samples == 0 || self.s.views.is_empty() {
             return Ok(cost::RefineRate::ZERO);
         }
-        let dist = (self.proj.focal_px() / PROBE_RADIUS_PX).hypot(1.0);
-        let r_px = self.proj.projected_radius_px(dist);
+        let proj = self.scorer.projection();
+        let dist = (proj.focal_px() / PROBE_RADIUS_PX).hypot(1.0);
+        let r_px = proj.projected_radius_px(dist);
         let k = PROBE_VIEWS.min(self.s.views.len());
         let views: Vec<usize> = (0..k)
             .map(|i| self.s.views[i * self.s.views.len() / k])
@@ -331,7 +216,7 @@ impl<'a> GridBake<'a> {
                 .per_view
                 .then(|| vec![0.0f64; facetlod_tables::VIEW_COUNT * block]),
             stats: LoopStats {
-                bvh: self.renderers.build_time,
+                bvh: self.scorer.build_time(),
                 ..LoopStats::default()
             },
             lower_bounds: false,
@@ -359,21 +244,14 @@ impl<'a> GridBake<'a> {
         units_per_view: u64,
         stats: &mut LoopStats,
     ) -> Result<(ViewResults, bool), BakeError> {
-        let window = camera::window_size(&self.proj, dist);
+        let window = camera::window_size(self.scorer.projection(), dist);
         let streamed = self.memory.and_then(|m| m.distances.get(ci)?.streamed);
         // Filters planned once per (window, L, d) and shared by every view and LOD (streamed:
         // only those the memory plan has room for are stored).
         let t_plan = Instant::now();
         let stored = streamed.map_or(usize::MAX, |s| s.stored_filters);
-        let plan = MetricPlan::with_stored_filters(
-            window,
-            window,
-            &self.cells,
-            self.metric_settings,
-            stored,
-        )
-        .map_err(metric_error(self.name, dist))?;
-        stats.metric += t_plan.elapsed();
+        let plan = self.scorer.plan(dist, &self.cells, stored)?;
+        stats.phases.metric += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
         // The views in flight: memory, not results, depends on it (results are per view; a
         // streamed distance has one at a time).
@@ -387,7 +265,7 @@ impl<'a> GridBake<'a> {
             let chunk_results = if streamed.is_some() {
                 let mut out = Vec::with_capacity(chunk.len());
                 for &k in chunk {
-                    out.push(self.stream_view(&plan, k, dist, stats));
+                    out.push(self.scorer.stream(&plan, k, dist, &mut stats.phases));
                 }
                 out
             } else {
@@ -418,12 +296,13 @@ impl<'a> GridBake<'a> {
         dist: f64,
         stats: &mut LoopStats,
     ) -> Result<Vec<ViewValues>, BakeError> {
+        let stats = &mut stats.phases;
         let t = Instant::now();
         let mut renders = self.render_chunk(chunk, dist)?;
         stats.render += t.elapsed();
         stats.rays += renders.renders.iter().map(|r| r.rays).sum::<u64>();
         let t = Instant::now();
-        let sampling = self.s.edge_sampling();
+        let sampling = self.scorer.edge_sampling();
         let patches =
             self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
         stats.refine += t.elapsed();
@@ -431,17 +310,6 @@ impl<'a> GridBake<'a> {
         let chunk_results = self.compare_chunk(plan, dist, &renders, &patches);
         stats.metric += t.elapsed();
         Ok(chunk_results)
-    }
-
-    /// The camera of view `k` at distance `dist`.
-    fn camera(&self, k: usize, dist: f64) -> Result<Camera, BakeError> {
-        Camera::new(&self.bounds, self.directions[k], dist, &self.proj).map_err(|source| {
-            BakeError::Camera {
-                model: self.name.to_owned(),
-                distance: dist,
-                source,
-            }
-        })
     }
 
     /// With [`Self::stop_above`]: the first view count whose values put every rendered LOD's
@@ -469,7 +337,7 @@ impl<'a> GridBake<'a> {
                 ViewAggregation::Mean => v / n,
                 ViewAggregation::Max => v,
             };
-            let over = self.renderers.rendered.iter().all(|&li| {
+            let over = self.scorer.rendered().iter().all(|&li| {
                 acc[li * per_cell..(li + 1) * per_cell]
                     .iter()
                     .all(|&v| bound(v) > threshold)
@@ -485,15 +353,15 @@ impl<'a> GridBake<'a> {
     fn render_chunk(&self, chunk: &[usize], dist: f64) -> Result<ChunkRenders, BakeError> {
         let cams = chunk
             .iter()
-            .map(|&k| self.camera(k, dist))
+            .map(|&k| self.scorer.camera(k, dist))
             .collect::<Result<Vec<_>, _>>()?;
-        let per_view = self.renderers.per_view();
+        let per_view = self.scorer.per_view();
         let pairs: Vec<(usize, usize)> = (0..chunk.len())
             .flat_map(|v| (0..per_view).map(move |m| (v, m)))
             .collect();
         let renders = pairs
             .par_iter()
-            .map(|&(v, m)| self.renderers.render(m, &cams[v], &self.rs))
+            .map(|&(v, m)| self.scorer.render(m, &cams[v]))
             .collect::<Vec<_>>()
             .into_iter()
             .collect::<Result<Vec<_>, _>>()?;
@@ -511,22 +379,14 @@ impl<'a> GridBake<'a> {
         renders: &mut ChunkRenders,
         stats: &mut refine::Refinement,
     ) -> Result<Vec<refine::ChainRefinement>, BakeError> {
-        let models = self.renderers.models();
         let cams = &renders.cams;
         let refined: Vec<Result<refine::ChainRefinement, BakeError>> = renders
             .renders
-            .par_chunks_mut(self.renderers.per_view())
+            .par_chunks_mut(self.scorer.per_view())
             .enumerate()
             .map(|(v, view_renders)| {
-                refine::refine_chain(
-                    &models,
-                    view_renders,
-                    &cams[v],
-                    &self.rs,
-                    refine::PixelKey::new(chunk[v], dist),
-                    sampling,
-                )
-                .map_err(|e| render_error(self.name, e))
+                self.scorer
+                    .refine(chunk[v], dist, &cams[v], view_renders, sampling)
             })
             .collect::<Vec<_>>();
         let mut patches = Vec::with_capacity(refined.len());
@@ -546,159 +406,14 @@ impl<'a> GridBake<'a> {
         renders: &ChunkRenders,
         patches: &[refine::ChainRefinement],
     ) -> Vec<ViewValues> {
-        let per_view = self.renderers.per_view();
+        let per_view = self.scorer.per_view();
         (0..renders.cams.len())
             .into_par_iter()
             .map(|v| {
                 let view = &renders.renders[v * per_view..(v + 1) * per_view];
-                self.compare_view(plan, dist, view, &patches[v])
+                self.scorer.compare(plan, dist, view, &patches[v])
             })
             .collect()
-    }
-
-    /// One view's `values[lod][light][obs]`: the reference (`view[0]`) compared with each
-    /// rendered LOD (`view[1 + j]`); LOD 0 stays 0 when it is the reference. With the time
-    /// its stages took.
-    fn compare_view(
-        &self,
-        plan: &MetricPlan,
-        dist: f64,
-        view: &[Render],
-        patches: &refine::ChainRefinement,
-    ) -> ViewValues {
-        let per_cell = self.per_cell();
-        let ref_render = &view[0];
-        let mut scratch = plan.scratch();
-        let mut reference = plan
-            .prepare_reference(&ref_render.value, &ref_render.coverage, &mut scratch)
-            .map_err(metric_error("reference", dist))?;
-        let mut values = vec![0.0f64; self.grid.lods * per_cell];
-        for (j, &li) in self.renderers.rendered.iter().enumerate() {
-            // The reference as this LOD sees it (same points on both sides), patched in place
-            // and set back after.
-            let patch = patches.reference_patches(1 + j).iter();
-            let saved =
-                reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
-            let lod = &view[1 + j];
-            let result = plan.compare(
-                &reference,
-                &lod.value,
-                &lod.coverage,
-                &mut scratch,
-                &mut values[li * per_cell..(li + 1) * per_cell],
-            );
-            reference.set_pixels(saved);
-            result.map_err(metric_error(&self.names[li], dist))?;
-        }
-        Ok((values, scratch.times()))
-    }
-
-    /// One view with one LOD's images alive at a time, for windows too large for
-    /// [`Self::compare_view`]'s way (the memory plan's streamed mode, masking off): every
-    /// model rendered once for the chain's edge pixels ([`refine::seed_edges`]), then each LOD
-    /// rendered again, refined against the reference at those pixels ([`refine::refine_pair`])
-    /// and compared, its images dropped before the metric's cells. The values are bit for bit
-    /// those of the chunked way; the LODs' base renders and the reference's refinement rays
-    /// are paid once more per LOD.
-    fn stream_view(
-        &self,
-        plan: &MetricPlan,
-        k: usize,
-        dist: f64,
-        stats: &mut LoopStats,
-    ) -> ViewValues {
-        let cam = self.camera(k, dist)?;
-        let n = cam.window;
-        let models = self.renderers.models();
-        let refining = self.s.edge_sampling().samples > 0;
-        // The chain's edge pixels, one render at a time; the reference's values kept.
-        let t = Instant::now();
-        let mut seed = vec![false; if refining { n * n } else { 0 }];
-        let reference = self.renderers.render(0, &cam, &self.rs)?;
-        stats.rays += reference.rays;
-        refine::seed_edges(&reference, &mut seed);
-        let Render {
-            value: ref_value,
-            coverage: ref_coverage,
-            span,
-            ..
-        } = reference;
-        drop(span);
-        if refining {
-            for m in 1..models.len() {
-                let r = self.renderers.render(m, &cam, &self.rs)?;
-                stats.rays += r.rays;
-                refine::seed_edges(&r, &mut seed);
-            }
-        }
-        let pixels = refine::dilate_edges(&seed, n, n);
-        drop(seed);
-        stats.render += t.elapsed();
-        let t = Instant::now();
-        let mut times = StageTimes::default();
-        let mut reference = {
-            let mut scratch = plan.scratch();
-            let r = plan
-                .prepare_reference(&ref_value, &ref_coverage, &mut scratch)
-                .map_err(metric_error("reference", dist))?;
-            times += scratch.times();
-            r
-        };
-        drop((ref_value, ref_coverage));
-        stats.metric += t.elapsed();
-        let per_cell = self.per_cell();
-        let mut values = vec![0.0f64; self.grid.lods * per_cell];
-        let key = refine::PixelKey::new(k, dist);
-        for (j, &li) in self.renderers.rendered.iter().enumerate() {
-            let t = Instant::now();
-            let Render {
-                mut value,
-                mut coverage,
-                rays,
-                ..
-            } = self.renderers.render(1 + j, &cam, &self.rs)?;
-            stats.rays += rays;
-            stats.render += t.elapsed();
-            let t = Instant::now();
-            let pair = refine::refine_pair(
-                [models[0], models[1 + j]],
-                &cam,
-                &self.rs,
-                key,
-                self.s.edge_sampling(),
-                &pixels,
-            )
-            .map_err(|e| render_error(self.name, e))?;
-            stats.refinement.add(pair.stats);
-            for p in &pair.lod {
-                value.data_mut()[p.pixel as usize] = p.value;
-                coverage.data_mut()[p.pixel as usize] = p.coverage;
-            }
-            stats.refine += t.elapsed();
-            let t = Instant::now();
-            // The reference as this LOD sees it, patched in place and set back after.
-            let patch = pair.reference.iter();
-            let saved =
-                reference.set_pixels(patch.map(|p| (p.pixel as usize, p.value, p.coverage)));
-            let mut scratch = plan.scratch();
-            let result = plan
-                .transform(&reference, &value, &coverage, &mut scratch)
-                .and_then(|footprint| {
-                    drop((value, coverage));
-                    plan.evaluate_cells(
-                        &reference,
-                        &footprint,
-                        &mut scratch,
-                        &mut values[li * per_cell..(li + 1) * per_cell],
-                    )
-                });
-            reference.set_pixels(saved);
-            times += scratch.times();
-            drop(scratch);
-            stats.metric += t.elapsed();
-            result.map_err(metric_error(&self.names[li], dist))?;
-        }
-        Ok((values, times))
     }
 
     /// Reduces the per-view results of camera distance `ci` in view order (the bytes do not
@@ -769,13 +484,12 @@ mod tests {
         s.views = (0..24).step_by(4).collect();
         s.lights = vec![100.0];
         s.observer_distances = vec![0.5];
-        let renderers = Renderers::new(&chain).unwrap();
-        let reference = chain.reference().unwrap();
-        let grid = GridBake::new("demo", &chain, reference, &s, &renderers, &NoProgress);
+        let scorer = Scorer::new("demo", &chain, &s).unwrap();
+        let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
         let rate = grid.probe_refinement().unwrap();
-        let e = cost::estimate(&s, renderers.per_view(), renderers.rendered.len(), 1, rate);
+        let e = cost::estimate(&s, scorer.per_view(), scorer.rendered().len(), 1, rate);
         let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
-        let measured = grid.run().unwrap().stats.refinement.rays as f64;
+        let measured = grid.run().unwrap().stats.phases.refinement.rays as f64;
         // The estimate scales the probe's rays per pixel of radius by the projected radius; on
         // the shared models' preview bakes it came within 25 % of the rays traced (demo +6 %,
         // fandisk −23 %). 35 % leaves room for this smaller grid's six views.

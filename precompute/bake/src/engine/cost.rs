@@ -20,7 +20,7 @@
 //! The wall time is the CPU time over the threads: every phase of the grid loop keeps all of
 //! them busy (views and models in parallel, then pixels).
 
-use super::config::BakeSettings;
+use crate::bake::config::BakeSettings;
 use crate::camera;
 use facetlod_metric::SignalPlan;
 

@@ -30,9 +30,9 @@
 //!   mask during its transform, or the footprint, the exponents and the pooling during its
 //!   cells (`9·N²`), beside the spectrum and the rows (`8·S + 8·(P_w/2 + 1)·N`).
 
-use super::config::BakeSettings;
-use super::Chain;
+use crate::bake::config::BakeSettings;
 use crate::camera;
+use crate::chain::Chain;
 use facetlod_metric::SignalPlan;
 
 /// Memory of a loaded model with its BVH and shading data, per triangle (measured on the
@@ -328,7 +328,7 @@ mod tests {
     use crate::bake::config::Preset;
 
     fn demo() -> Chain {
-        super::super::load_chain(&super::super::ChainSource::Demo, &Default::default()).unwrap()
+        crate::chain::load_chain(&crate::chain::ChainSource::Demo, &Default::default()).unwrap()
     }
 
     #[test]

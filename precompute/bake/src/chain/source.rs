@@ -1,11 +1,62 @@
 //! Loading the LOD chain a bake compares: LOD 0, LODs 1.. (files, generated or embedded) and
 //! the optional reference, through [`crate::scene`], [`crate::chain`] and [`crate::procedural`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use super::{BakeError, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
-use crate::chain::{LodChain, LodError, LodOrigin, SimplifyOptions};
-use crate::scene::{file_stem, LoadOptions};
+use super::{LodChain, LodError, LodOrigin, SimplifyOptions};
+use crate::error::BakeError;
+use crate::scene::{file_stem, LoadOptions, Model};
+
+/// What a bake reads: the built-in demo or model files.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ChainSource {
+    /// The built-in procedural demo: the paper's cylinder at several tessellations.
+    Demo,
+    /// A glTF model (LOD 0) and where its coarser LODs come from.
+    Files {
+        /// LOD 0.
+        model: PathBuf,
+        /// LODs 1..
+        lods: LodSource,
+        /// A separate reference ("gold standard"); LOD 0 is the reference without one.
+        reference: Option<PathBuf>,
+    },
+}
+
+/// Where LODs 1.. come from (SPEC §1).
+#[derive(Clone, Debug, PartialEq)]
+pub enum LodSource {
+    /// Separate files, finest first.
+    Files(Vec<PathBuf>),
+    /// meshoptimizer simplification of LOD 0 at these triangle ratios.
+    Generate(Vec<f64>),
+    /// Inside the model file: `*_LODn` nodes or `MSFT_lod`.
+    Embedded,
+}
+
+/// A loaded LOD chain: the models to compare and the reference they are compared against.
+pub struct Chain {
+    /// LOD names (file stems, node names or generator descriptions), finest first.
+    pub names: Vec<String>,
+    /// The LODs, finest first.
+    pub lods: Vec<Model>,
+    /// A separate reference; `None` means LOD 0 is the reference.
+    pub reference: Option<Model>,
+    /// Loader and LOD-builder warnings.
+    pub warnings: Vec<String>,
+    /// Informational messages: the generated LODs' statistics.
+    pub notes: Vec<String>,
+}
+
+impl Chain {
+    /// The reference model.
+    pub fn reference(&self) -> Option<&Model> {
+        self.reference.as_ref().or(self.lods.first())
+    }
+}
+
+/// The built-in demo's segment counts: the reference (LOD 0) and four coarser tessellations.
+pub const DEMO_SEGMENTS: [u32; 5] = [256, 64, 48, 40, 32];
 
 fn origin_name(origin: &LodOrigin, fallback: &str, lod0_stem: &str) -> String {
     match origin {
@@ -89,7 +140,7 @@ pub fn load_chain(source: &ChainSource, load: &LoadOptions) -> Result<Chain, Bak
             let chain = match lods {
                 LodSource::Files(files) => {
                     for (i, f) in files.iter().enumerate() {
-                        if super::write::same_file(f, model) {
+                        if crate::scene::uri::same_file(f, model) {
                             same.push(format!(
                                 "LOD {} ({}) is the same file as LOD 0 ({}): its faceting is 0 \
                                  everywhere",
