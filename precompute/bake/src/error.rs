@@ -118,6 +118,9 @@ pub enum BakeError {
         /// The input it names.
         input: PathBuf,
     },
+    /// A part of a split bake (`--part K/N`).
+    #[error(transparent)]
+    Part(#[from] crate::parts::PartError),
     /// The thread pool.
     #[error("cannot start {0} worker threads")]
     Threads(usize),

@@ -25,6 +25,7 @@ pub mod error;
 pub mod export;
 pub mod generate;
 pub mod hiding;
+pub mod parts;
 pub mod procedural;
 pub mod progress;
 pub mod render;

@@ -18,6 +18,7 @@ pub use crate::chain::{load_chain, Chain, ChainSource, LodSource, DEMO_SEGMENTS}
 use crate::engine::memory;
 pub use crate::engine::{bake_chain, bake_chain_within, Baked, LodReport, Timings};
 pub use crate::error::BakeError;
+use crate::parts::{self, Part, PartFile};
 pub use crate::progress::{NoProgress, Progress};
 use crate::render::refine;
 use crate::scene::LoadOptions;
@@ -70,6 +71,9 @@ pub struct BakeOptions {
     pub max_memory: Option<u64>,
     /// How the LODs the bake generates are written beside the table ([`generated`]).
     pub pack: crate::generate::pack::Pack,
+    /// Bake only this part of the camera distances into a part file beside the output
+    /// ([`parts`]); `facetlod merge` joins the parts into the table.
+    pub part: Option<Part>,
 }
 
 /// What a finished bake reports.
@@ -167,6 +171,14 @@ pub fn existing_hash(path: &Path) -> Option<[u8; 32]> {
     Some(*table.content_hash())
 }
 
+/// The content hash of an existing part file of `part` at `path`, if it reads.
+pub fn existing_part_hash(path: &Path, part: Part) -> Option<[u8; 32]> {
+    let bytes = std::fs::read(path).ok()?;
+    let file = PartFile::from_bytes(&bytes, path).ok()?;
+    let table = facetlod_tables::Table::open(&file.table).ok()?;
+    (file.part == part).then(|| *table.content_hash())
+}
+
 /// Runs one job: skip when unchanged, else load, bake and write atomically.
 pub fn bake(
     job: &BakeJob,
@@ -185,12 +197,25 @@ pub fn bake(
         });
     }
     let hash = content_hash(job, &opts.load)?;
-    if !opts.force && existing_hash(&job.output) == Some(hash) && generated::files_present(job) {
+    let target = match opts.part {
+        Some(part) => parts::part_output(&job.output, part),
+        None => job.output.clone(),
+    };
+    let existing = match opts.part {
+        Some(part) => existing_part_hash(&target, part),
+        None => existing_hash(&target),
+    };
+    if !opts.force && existing == Some(hash) && generated::files_present(job) {
         return Ok(BakeOutcome::Skipped {
-            output: job.output.clone(),
+            output: target,
             hash,
         });
     }
+    // A part's settings are checked before any work (more parts than distances).
+    let part = opts
+        .part
+        .map(|p| parts::part_settings(&job.settings, p).map(|(s, i)| (p, s, i)))
+        .transpose()?;
     let (chain, made) = match load_chain(&job.source, &opts.load) {
         Err(BakeError::NoLods { model })
             if matches!(
@@ -222,7 +247,7 @@ pub fn bake(
     let mut baked = bake_chain_within(
         &job.name,
         &chain,
-        &job.settings,
+        part.as_ref().map_or(&job.settings, |(_, s, _)| s),
         hash,
         opts.jobs,
         opts.max_memory,
@@ -233,15 +258,27 @@ pub fn bake(
         // The LODs first: a table is never left without the chain it describes.
         generated::write_files(job, &lod_files, chain.lods.len())?;
     }
-    write::write_atomic(&job.output, &baked.bytes)?;
+    let bytes = match part {
+        Some((part, _, indices)) => PartFile {
+            part,
+            cameras: job.settings.camera_distances.clone(),
+            indices,
+            table: std::mem::take(&mut baked.bytes),
+            probabilities: std::mem::take(&mut baked.probabilities),
+            per_view: baked.per_view.take(),
+        }
+        .to_bytes(),
+        None => std::mem::take(&mut baked.bytes),
+    };
+    write::write_atomic(&target, &bytes)?;
     baked.timings.write += t_write.elapsed();
     baked.timings.load = load;
     baked.timings.total = start.elapsed();
     Ok(BakeOutcome::Baked(Box::new(BakeReport {
         name: job.name.clone(),
-        output: job.output.clone(),
+        output: target,
         hash,
-        bytes: baked.bytes.len(),
+        bytes: bytes.len(),
         lods: baked.lods,
         cells: job.settings.cell_count(),
         views: job.settings.views.len(),

@@ -84,6 +84,10 @@ pub struct LodReport {
 pub struct Baked {
     /// The table file's bytes.
     pub bytes: Vec<u8>,
+    /// The view-aggregate values the table quantises, clamped, in its order.
+    pub probabilities: Vec<f64>,
+    /// The per-view values, with `--per-view`.
+    pub per_view: Option<Vec<f64>>,
     /// Per LOD.
     pub lods: Vec<LodReport>,
     /// Rays traced (base and refinement).
@@ -136,9 +140,11 @@ pub fn bake_chain_within(
             .per_view
             .then(|| vec![0.0; facetlod_tables::VIEW_COUNT * block]);
         let lods = lod_reports(chain, &aggregate);
-        let bytes = encode(name, s, hash, &lods, aggregate, per_view)?;
+        let bytes = encode(name, s, hash, &lods, aggregate.clone(), per_view.clone())?;
         return Ok(Baked {
             bytes,
+            probabilities: aggregate,
+            per_view,
             lods,
             rays: 0,
             refinement: refine::Refinement::default(),
@@ -280,7 +286,7 @@ fn finish_table(
         clamp_probabilities(pv);
     }
     let lods = lod_reports(chain, &aggregate);
-    let bytes = encode(name, s, hash, &lods, aggregate, per_view)?;
+    let bytes = encode(name, s, hash, &lods, aggregate.clone(), per_view.clone())?;
     let timings = Timings {
         bvh: stats.bvh,
         render: stats.phases.render,
@@ -292,6 +298,8 @@ fn finish_table(
     };
     Ok(Baked {
         bytes,
+        probabilities: aggregate,
+        per_view,
         lods,
         rays: stats.phases.rays + stats.phases.refinement.rays,
         refinement: stats.phases.refinement,
