@@ -1,6 +1,8 @@
 //! Groups of packet lanes for the traversal kernels (module `packet`): four lanes as a glam
 //! `Vec4` (SSE2 on x86-64, NEON on aarch64, scalar elsewhere), or eight as an AVX `__m256`
-//! where the CPU has AVX2, chosen at run time (`packet::trace`). Both do the same IEEE
+//! where the CPU has AVX2, chosen at run time (`packet::trace`). A group is only made with its
+//! [`Lanes::Token`]: none for `Vec4`, an [`Avx2`] for `F8`, which only [`Avx2::detect`] gives
+//! out, so safe code cannot run an AVX instruction on a CPU without AVX2. Both do the same IEEE
 //! operations in the same order on every lane (Rust never contracts a multiply and an add
 //! into an FMA, and AVX2 alone has none), and the AVX comparison predicates are those of the
 //! SSE ones (ordered, or unordered for `≠`), so a lane's result is the same bits either way
@@ -18,9 +20,11 @@ pub(crate) trait Lanes:
     const W: usize;
     /// A per-lane mask.
     type Mask: Copy;
-    fn splat(x: f32) -> Self;
+    /// What proves the CPU runs these lanes' instructions (needed to make a group).
+    type Token: Copy;
+    fn splat(t: Self::Token, x: f32) -> Self;
     /// The first `W` values of `s`.
-    fn load(s: &[f32]) -> Self;
+    fn load(t: Self::Token, s: &[f32]) -> Self;
     /// Into the first `W` values of `s`.
     fn store(self, s: &mut [f32]);
     /// `minps` semantics: `self` where `self < o`, else `o` (glam's `Vec4::min`).
@@ -36,7 +40,7 @@ pub(crate) trait Lanes:
     /// Lane k's flag in bit k.
     fn bits(m: Self::Mask) -> u32;
     /// The mask of bits `b` (lane k set where bit k is).
-    fn mask_of(b: u32) -> Self::Mask;
+    fn mask_of(t: Self::Token, b: u32) -> Self::Mask;
     /// `a` where `m` is set, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// The smallest lane (of values without NaNs).
@@ -46,12 +50,13 @@ pub(crate) trait Lanes:
 impl Lanes for Vec4 {
     const W: usize = 4;
     type Mask = BVec4A;
+    type Token = ();
     #[inline(always)]
-    fn splat(x: f32) -> Self {
+    fn splat((): (), x: f32) -> Self {
         Vec4::splat(x)
     }
     #[inline(always)]
-    fn load(s: &[f32]) -> Self {
+    fn load((): (), s: &[f32]) -> Self {
         Vec4::from_slice(s)
     }
     #[inline(always)]
@@ -95,7 +100,7 @@ impl Lanes for Vec4 {
         m.bitmask()
     }
     #[inline(always)]
-    fn mask_of(b: u32) -> BVec4A {
+    fn mask_of((): (), b: u32) -> BVec4A {
         BVec4A::from_array([b & 1 != 0, b & 2 != 0, b & 4 != 0, b & 8 != 0])
     }
     #[inline(always)]
@@ -109,23 +114,41 @@ impl Lanes for Vec4 {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use avx::F8;
+pub(crate) use avx::{Avx2, F8};
 
 #[cfg(target_arch = "x86_64")]
 mod avx {
-    //! Eight lanes as one `__m256`. Every method calls AVX/AVX2 intrinsics: an `F8` may only
-    //! be used inside a function entered after `is_x86_feature_detected!("avx2")` (the
-    //! kernels' `#[target_feature(enable = "avx2")]` twins), into which these `#[inline(always)]`
-    //! methods are inlined.
+    //! Eight lanes as one `__m256`. Every method calls AVX/AVX2 intrinsics, which are sound
+    //! only on a CPU with AVX2: an [`F8`] (and its mask [`M8`]) can only be made from an
+    //! [`Avx2`] token, and the token only by [`Avx2::detect`], so an `F8` that exists proves the
+    //! feature. These `#[inline(always)]` methods are inlined into the kernels' twins compiled
+    //! with `#[target_feature(enable = "avx2")]`.
 
     use std::arch::x86_64::*;
     use std::ops::{Add, Div, Mul, Sub};
 
     use super::Lanes;
 
-    /// Eight `f32` lanes.
+    /// Proof that the CPU has AVX2 (and so AVX; the kernels use no FMA). The private field
+    /// keeps it from being made but by [`Avx2::detect`].
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Avx2(());
+
+    impl Avx2 {
+        /// The token where the CPU has AVX2 (detected once; cached by `std`), else `None`.
+        #[inline(always)]
+        pub(crate) fn detect() -> Option<Avx2> {
+            std::arch::is_x86_feature_detected!("avx2").then_some(Avx2(()))
+        }
+    }
+
+    /// Eight `f32` lanes (made only with an [`Avx2`], see the module docs).
     #[derive(Clone, Copy)]
     pub(crate) struct F8(__m256);
+
+    /// A mask of eight lanes (made only from [`F8`]s or with an [`Avx2`]).
+    #[derive(Clone, Copy)]
+    pub(crate) struct M8(__m256);
 
     macro_rules! binary {
         ($trait:ident, $f:ident, $op:ident) => {
@@ -133,7 +156,7 @@ mod avx {
                 type Output = F8;
                 #[inline(always)]
                 fn $f(self, o: F8) -> F8 {
-                    // SAFETY: F8 is only used where AVX2 is available (module docs).
+                    // SAFETY: an F8 exists, so the CPU has AVX2 (module docs).
                     F8(unsafe { $op(self.0, o.0) })
                 }
             }
@@ -144,73 +167,86 @@ mod avx {
     binary!(Mul, mul, _mm256_mul_ps);
     binary!(Div, div, _mm256_div_ps);
 
-    // SAFETY (every method): F8 is only used where AVX2 is available (module docs); `load`
-    // and `store` check the slice's length first.
     impl Lanes for F8 {
         const W: usize = 8;
-        type Mask = __m256;
+        type Mask = M8;
+        type Token = Avx2;
         #[inline(always)]
-        fn splat(x: f32) -> Self {
+        fn splat(_: Avx2, x: f32) -> Self {
+            // SAFETY: the token proves the CPU has AVX2.
             F8(unsafe { _mm256_set1_ps(x) })
         }
         #[inline(always)]
-        fn load(s: &[f32]) -> Self {
+        fn load(_: Avx2, s: &[f32]) -> Self {
             assert!(s.len() >= 8);
+            // SAFETY: the token proves AVX2; `s` holds the 8 values read (checked above).
             F8(unsafe { _mm256_loadu_ps(s.as_ptr()) })
         }
         #[inline(always)]
         fn store(self, s: &mut [f32]) {
             assert!(s.len() >= 8);
+            // SAFETY: `self` exists, so AVX2 does; `s` holds the 8 values written (checked).
             unsafe { _mm256_storeu_ps(s.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
         fn min(self, o: Self) -> Self {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
             F8(unsafe { _mm256_min_ps(self.0, o.0) })
         }
         #[inline(always)]
         fn max(self, o: Self) -> Self {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
             F8(unsafe { _mm256_max_ps(self.0, o.0) })
         }
         // SSE's `cmpps` predicates: ge/le/lt ordered (false on NaN), eq ordered, ne unordered.
         #[inline(always)]
-        fn ge(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) }
+        fn ge(self, o: Self) -> M8 {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) })
         }
         #[inline(always)]
-        fn le(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_LE_OS>(self.0, o.0) }
+        fn le(self, o: Self) -> M8 {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_cmp_ps::<_CMP_LE_OS>(self.0, o.0) })
         }
         #[inline(always)]
-        fn lt(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_LT_OS>(self.0, o.0) }
+        fn lt(self, o: Self) -> M8 {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_cmp_ps::<_CMP_LT_OS>(self.0, o.0) })
         }
         #[inline(always)]
-        fn eq(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0) }
+        fn eq(self, o: Self) -> M8 {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0) })
         }
         #[inline(always)]
-        fn ne(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, o.0) }
+        fn ne(self, o: Self) -> M8 {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, o.0) })
         }
         #[inline(always)]
-        fn and(a: __m256, b: __m256) -> __m256 {
-            unsafe { _mm256_and_ps(a, b) }
+        fn and(a: M8, b: M8) -> M8 {
+            // SAFETY: an M8 exists, so the CPU has AVX2.
+            M8(unsafe { _mm256_and_ps(a.0, b.0) })
         }
         #[inline(always)]
-        fn bits(m: __m256) -> u32 {
-            unsafe { _mm256_movemask_ps(m) as u32 }
+        fn bits(m: M8) -> u32 {
+            // SAFETY: an M8 exists, so the CPU has AVX2.
+            unsafe { _mm256_movemask_ps(m.0) as u32 }
         }
         #[inline(always)]
-        fn mask_of(b: u32) -> __m256 {
-            unsafe {
+        fn mask_of(_: Avx2, b: u32) -> M8 {
+            // SAFETY: the token proves the CPU has AVX2.
+            M8(unsafe {
                 let lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
                 let set = _mm256_and_si256(_mm256_set1_epi32(b as i32), lane_bits);
                 _mm256_castsi256_ps(_mm256_cmpeq_epi32(set, lane_bits))
-            }
+            })
         }
         #[inline(always)]
-        fn select(m: __m256, a: Self, b: Self) -> Self {
-            F8(unsafe { _mm256_blendv_ps(b.0, a.0, m) })
+        fn select(m: M8, a: Self, b: Self) -> Self {
+            // SAFETY: an F8 exists, so the CPU has AVX2.
+            F8(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) })
         }
         #[inline(always)]
         fn min_element(self) -> f32 {

@@ -13,6 +13,8 @@
 use glam::{DVec3, Vec3A, Vec4};
 
 use super::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2, F8};
 use super::{Hit, Renderer};
 
 /// Packet width in samples.
@@ -98,12 +100,20 @@ fn safe_inverse(x: f32) -> f32 {
 /// current `tmax`; also the smallest entry distance over those lanes. `V::W` lanes at a time
 /// ([`Lanes`]), whose `min`/`max` are [`fmin`]/[`fmax`] (`minps`/`maxps` on x86-64).
 #[inline(always)]
-fn box_mask<V: Lanes>(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) -> (u32, f32) {
+fn box_mask<V: Lanes>(
+    isa: V::Token,
+    lo: Vec3A,
+    hi: Vec3A,
+    ix: &F,
+    iy: &F,
+    iz: &F,
+    tmax: &F,
+) -> (u32, f32) {
     let mut mask = 0u32;
-    let mut tmin = V::splat(f32::INFINITY);
-    let s = V::splat;
+    let mut tmin = V::splat(isa, f32::INFINITY);
+    let s = |x| V::splat(isa, x);
     for g in (0..LANES).step_by(V::W) {
-        let (ix, iy, iz) = (V::load(&ix[g..]), V::load(&iy[g..]), V::load(&iz[g..]));
+        let (ix, iy, iz) = (V::load(isa, &ix[g..]), V::load(isa, &iy[g..]), V::load(isa, &iz[g..]));
         let (x0, x1) = (ix * s(lo.x), ix * s(hi.x));
         let (y0, y1) = (iy * s(lo.y), iy * s(hi.y));
         let (z0, z1) = (iz * s(lo.z), iz * s(hi.z));
@@ -112,7 +122,7 @@ fn box_mask<V: Lanes>(lo: Vec3A, hi: Vec3A, ix: &F, iy: &F, iz: &F, tmax: &F) ->
             .max(x1)
             .min(y0.max(y1))
             .min(z0.max(z1))
-            .min(V::load(&tmax[g..]));
+            .min(V::load(isa, &tmax[g..]));
         let ok = tn.le(tf);
         mask |= V::bits(ok) << g;
         tmin = tmin.min(V::select(ok, tn, s(f32::INFINITY)));
@@ -150,6 +160,7 @@ fn packet_may_hit(lo: Vec3A, hi: Vec3A, ib: &InvBounds, tfar: f32) -> bool {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn child_mask<V: Lanes>(
+    isa: V::Token,
     c: &obvhs::bvh2::node::Bvh2Node,
     o: Vec3A,
     ib: &InvBounds,
@@ -161,49 +172,36 @@ fn child_mask<V: Lanes>(
 ) -> (u32, f32) {
     let (lo, hi) = (c.aabb.min - o, c.aabb.max - o);
     if packet_may_hit(lo, hi, ib, far) {
-        box_mask::<V>(lo, hi, ix, iy, iz, tmax)
+        box_mask::<V>(isa, lo, hi, ix, iy, iz, tmax)
     } else {
         (0, f32::INFINITY)
-    }
-}
-
-/// Whether the kernels' AVX2 twins may run (detected once; cached by `std`).
-#[inline(always)]
-pub(crate) fn avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
 /// Closest hits of the packet's active rays (inactive lanes get [`Hit::MISS`]): eight lanes at
 /// a time where the CPU has AVX2, else four; the same bits either way (module `lanes`).
 pub(crate) fn trace(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
-    if avx2() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2 is available (checked at run time).
-        unsafe {
-            trace_avx2(r, p, out)
-        }
-    } else {
-        trace_in::<Vec4>(r, p, out)
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = Avx2::detect() {
+        return trace_avx2(avx2, r, p, out);
     }
+    trace_in::<Vec4>((), r, p, out)
 }
 
 /// [`trace`] compiled for AVX2, with eight-lane groups.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn trace_avx2(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
-    trace_in::<super::lanes::F8>(r, p, out)
+fn trace_avx2(avx2: Avx2, r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
+    #[target_feature(enable = "avx2")]
+    fn compiled(avx2: Avx2, r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
+        trace_in::<F8>(avx2, r, p, out)
+    }
+    // SAFETY: the token proves the CPU has AVX2.
+    unsafe { compiled(avx2, r, p, out) }
 }
 
 /// [`trace`] with `V::W`-lane groups.
 #[inline(always)]
-pub(crate) fn trace_in<V: Lanes>(r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
+pub(crate) fn trace_in<V: Lanes>(isa: V::Token, r: &Renderer, p: &Packet, out: &mut [Hit; LANES]) {
     if r.depth + 2 > STACK {
         // Deeper than the fixed stack: obvhs's own traversal, one ray at a time.
         for (lane, o) in out.iter_mut().enumerate() {
@@ -257,6 +255,7 @@ pub(crate) fn trace_in<V: Lanes>(r: &Renderer, p: &Packet, out: &mut [Hit; LANES
         let mut sp = 0usize;
         let root = &nodes[0];
         let (m, t0) = box_mask::<V>(
+            isa,
             root.aabb.min - o,
             root.aabb.max - o,
             &ix,
@@ -281,14 +280,14 @@ pub(crate) fn trace_in<V: Lanes>(r: &Renderer, p: &Packet, out: &mut [Hit; LANES
                 let start = node.first_index as usize;
                 let end = start + node.prim_count as usize;
                 for s in start..end {
-                    intersect::<V>(r, s, p, &mut hits);
+                    intersect::<V>(isa, r, s, p, &mut hits);
                 }
                 continue;
             }
             let li = node.first_index as usize;
             let (a, b) = (&nodes[li], &nodes[li + 1]);
-            let (ma, ta) = child_mask::<V>(a, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
-            let (mb, tb) = child_mask::<V>(b, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
+            let (ma, ta) = child_mask::<V>(isa, a, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
+            let (mb, tb) = child_mask::<V>(isa, b, o, &ib, far, &ix, &iy, &iz, &hits.tmax);
             // Push the farther child first so the nearer one is visited next.
             let mut push = |idx: usize, t: f32, sp: &mut usize| {
                 if *sp < stack.len() {
@@ -376,16 +375,18 @@ impl Closest {
 /// lanes at a time ([`Lanes`]), each operation in the same order as the scalar formula, so
 /// every lane gets the same bits as it.
 #[inline(always)]
-fn intersect<V: Lanes>(r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
-    intersect_beyond::<V>(r, s, p, f32::NEG_INFINITY, hits);
+fn intersect<V: Lanes>(isa: V::Token, r: &Renderer, s: usize, p: &Packet, hits: &mut Closest) {
+    intersect_beyond::<V>(isa, r, s, p, f32::NEG_INFINITY, hits);
 }
 
 /// [`intersect`] for a triangle no lane can hit before `tenter`: a group of lanes whose
 /// hits are all nearer than that is skipped (it could take no hit from it: `t ≥ tenter >
 /// tmax`, not even a tie).
 #[inline(always)]
-fn intersect_beyond<V: Lanes>(r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
-    intersect_rows::<V>(r, s, p, tenter, (0, LANES_Y - 1), hits);
+fn intersect_beyond<V: Lanes>(
+    isa: V::Token,
+    r: &Renderer, s: usize, p: &Packet, tenter: f32, hits: &mut Closest) {
+    intersect_rows::<V>(isa, r, s, p, tenter, (0, LANES_Y - 1), hits);
 }
 
 /// [`intersect_beyond`] on the lane groups that hold some of the packet's sample rows
@@ -393,6 +394,7 @@ fn intersect_beyond<V: Lanes>(r: &Renderer, s: usize, p: &Packet, tenter: f32, h
 /// keep their hits. The same arithmetic on every lane it tests.
 #[inline(always)]
 pub(crate) fn intersect_rows<V: Lanes>(
+    isa: V::Token,
     r: &Renderer,
     s: usize,
     p: &Packet,
@@ -404,25 +406,25 @@ pub(crate) fn intersect_rows<V: Lanes>(
     let tri = &r.rt[s];
     let c = tri.v0 - p.origin;
     let (e1, e2, ng) = (tri.e1, tri.e2, tri.ng);
-    let ngc = V::splat(ng.dot(c));
-    let (cx, cy, cz) = (V::splat(c.x), V::splat(c.y), V::splat(c.z));
-    let (e1x, e1y, e1z) = (V::splat(e1.x), V::splat(e1.y), V::splat(e1.z));
-    let (e2x, e2y, e2z) = (V::splat(e2.x), V::splat(e2.y), V::splat(e2.z));
-    let (ngx, ngy, ngz) = (V::splat(ng.x), V::splat(ng.y), V::splat(ng.z));
+    let ngc = V::splat(isa, ng.dot(c));
+    let (cx, cy, cz) = (V::splat(isa, c.x), V::splat(isa, c.y), V::splat(isa, c.z));
+    let (e1x, e1y, e1z) = (V::splat(isa, e1.x), V::splat(isa, e1.y), V::splat(isa, e1.z));
+    let (e2x, e2y, e2z) = (V::splat(isa, e2.x), V::splat(isa, e2.y), V::splat(isa, e2.z));
+    let (ngx, ngy, ngz) = (V::splat(isa, ng.x), V::splat(isa, ng.y), V::splat(isa, ng.z));
     let s32 = s as u32;
-    let (eps, one, zero) = (V::splat(-EDGE_EPS), V::splat(1.0), V::splat(0.0));
+    let (eps, one, zero) = (V::splat(isa, -EDGE_EPS), V::splat(isa, 1.0), V::splat(isa, 0.0));
     for g in (0..LANES).step_by(V::W) {
         if (g + V::W - 1) / LANES_X < rows.0 || g / LANES_X > rows.1 {
             continue;
         }
-        let tm = V::load(&tmax[g..]);
-        if V::bits(tm.ge(V::splat(tenter))) == 0 {
+        let tm = V::load(isa, &tmax[g..]);
+        if V::bits(tm.ge(V::splat(isa, tenter))) == 0 {
             continue;
         }
         let (dx, dy, dz) = (
-            V::load(&p.dx[g..]),
-            V::load(&p.dy[g..]),
-            V::load(&p.dz[g..]),
+            V::load(isa, &p.dx[g..]),
+            V::load(isa, &p.dy[g..]),
+            V::load(isa, &p.dz[g..]),
         );
         // r = d × c
         let rx = dy * cz - dz * cy;
@@ -452,10 +454,10 @@ pub(crate) fn intersect_rows<V: Lanes>(
         if take == 0 {
             continue;
         }
-        let mask = V::mask_of(take);
+        let mask = V::mask_of(isa, take);
         V::select(mask, t, tm).store(&mut tmax[g..]);
-        V::select(mask, u, V::load(&hu[g..])).store(&mut hu[g..]);
-        V::select(mask, v, V::load(&hv[g..])).store(&mut hv[g..]);
+        V::select(mask, u, V::load(isa, &hu[g..])).store(&mut hu[g..]);
+        V::select(mask, v, V::load(isa, &hv[g..])).store(&mut hv[g..]);
         for k in 0..V::W {
             if take & (1 << k) != 0 {
                 slot[g + k] = s32;
@@ -964,12 +966,9 @@ pub(crate) fn pixel_triangles_in(
     pixel: (f64, f64),
     out: &mut Vec<Candidate>,
 ) -> bool {
-    if avx2() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2 is available (checked at run time).
-        unsafe {
-            return pixel_triangles_in_avx2(f, tile, pixel, out);
-        }
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = Avx2::detect() {
+        return pixel_triangles_in_avx2(avx2, f, tile, pixel, out);
     }
     pixel_triangles_in_for_target(f, tile, pixel, out)
 }
@@ -977,14 +976,24 @@ pub(crate) fn pixel_triangles_in(
 /// [`pixel_triangles_in`] compiled for AVX2 (four `f64` lanes for the barycentric test's
 /// corners; the same operations, so the same list).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pixel_triangles_in_avx2(
+fn pixel_triangles_in_avx2(
+    _: Avx2,
     f: &PixelFrustum,
     tile: (&[Prepared], &[ScreenBounds]),
     pixel: (f64, f64),
     out: &mut Vec<Candidate>,
 ) -> bool {
-    pixel_triangles_in_for_target(f, tile, pixel, out)
+    #[target_feature(enable = "avx2")]
+    fn compiled(
+        f: &PixelFrustum,
+        tile: (&[Prepared], &[ScreenBounds]),
+        pixel: (f64, f64),
+        out: &mut Vec<Candidate>,
+    ) -> bool {
+        pixel_triangles_in_for_target(f, tile, pixel, out)
+    }
+    // SAFETY: the token proves the CPU has AVX2.
+    unsafe { compiled(f, tile, pixel, out) }
 }
 
 /// [`pixel_triangles_in`]'s body, for the build's target (and inlined into its AVX2 twin).
@@ -1098,33 +1107,42 @@ pub(crate) fn trace_candidates(
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
-    if avx2() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2 is available (checked at run time).
-        unsafe {
-            trace_candidates_avx2(r, candidates, within, p, out)
-        }
-    } else {
-        trace_candidates_in::<Vec4>(r, candidates, within, p, out)
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = Avx2::detect() {
+        return trace_candidates_avx2(avx2, r, candidates, within, p, out);
     }
+    trace_candidates_in::<Vec4>((), r, candidates, within, p, out)
 }
 
 /// [`trace_candidates`] compiled for AVX2, with eight-lane groups.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn trace_candidates_avx2(
+fn trace_candidates_avx2(
+    avx2: Avx2,
     r: &Renderer,
     candidates: &[Candidate],
     within: &ScreenBounds,
     p: &Packet,
     out: &mut [Hit; LANES],
 ) {
-    trace_candidates_in::<super::lanes::F8>(r, candidates, within, p, out)
+    #[target_feature(enable = "avx2")]
+    fn compiled(
+        avx2: Avx2,
+        r: &Renderer,
+        candidates: &[Candidate],
+        within: &ScreenBounds,
+        p: &Packet,
+        out: &mut [Hit; LANES],
+    ) {
+        trace_candidates_in::<F8>(avx2, r, candidates, within, p, out)
+    }
+    // SAFETY: the token proves the CPU has AVX2.
+    unsafe { compiled(avx2, r, candidates, within, p, out) }
 }
 
 /// [`trace_candidates`] with `V::W`-lane groups.
 #[inline(always)]
 pub(crate) fn trace_candidates_in<V: Lanes>(
+    isa: V::Token,
     r: &Renderer,
     candidates: &[Candidate],
     within: &ScreenBounds,
@@ -1143,7 +1161,7 @@ pub(crate) fn trace_candidates_in<V: Lanes>(
             if !c.bounds.overlaps(within) {
                 continue;
             }
-            intersect_beyond::<V>(r, c.slot as usize, p, c.tenter, &mut hits);
+            intersect_beyond::<V>(isa, r, c.slot as usize, p, c.tenter, &mut hits);
         }
     }
     hits.write(out);

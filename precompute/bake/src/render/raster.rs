@@ -19,6 +19,8 @@
 //! order of the triangles, so images do not depend on the thread count.
 
 use super::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use super::lanes::{Avx2, F8};
 use super::packet::{self, Closest, Packet, Projector, Screen, LANES_X, LANES_Y};
 use super::Renderer;
 
@@ -320,15 +322,12 @@ pub(crate) fn trace_band(
     packet_of: impl Fn(usize, usize) -> Packet,
 ) -> Vec<Option<(Packet, Closest)>> {
     let mut blocks = reached_blocks(band, (blocks_x, blocks_y), packet_of);
-    if packet::avx2() {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2 is available (checked at run time).
-        unsafe {
-            intersect_entries_avx2(r, band, blocks_x, &mut blocks)
-        }
-    } else {
-        intersect_entries::<glam::Vec4>(r, band, blocks_x, &mut blocks)
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = Avx2::detect() {
+        intersect_entries_avx2(avx2, r, band, blocks_x, &mut blocks);
+        return blocks;
     }
+    intersect_entries::<glam::Vec4>((), r, band, blocks_x, &mut blocks);
     blocks
 }
 
@@ -372,19 +371,31 @@ fn reached_blocks(
 
 /// [`intersect_entries`] compiled for AVX2, with eight-lane groups.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn intersect_entries_avx2(
+fn intersect_entries_avx2(
+    avx2: Avx2,
     r: &Renderer,
     band: Band<'_>,
     blocks_x: usize,
     blocks: &mut [Option<(Packet, Closest)>],
 ) {
-    intersect_entries::<super::lanes::F8>(r, band, blocks_x, blocks)
+    #[target_feature(enable = "avx2")]
+    fn compiled(
+        avx2: Avx2,
+        r: &Renderer,
+        band: Band<'_>,
+        blocks_x: usize,
+        blocks: &mut [Option<(Packet, Closest)>],
+    ) {
+        intersect_entries::<F8>(avx2, r, band, blocks_x, blocks)
+    }
+    // SAFETY: the token proves the CPU has AVX2.
+    unsafe { compiled(avx2, r, band, blocks_x, blocks) }
 }
 
 /// Each entry's triangle against the sample rows it may hit of every packet it reaches.
 #[inline(always)]
 fn intersect_entries<V: Lanes>(
+    isa: V::Token,
     r: &Renderer,
     band: Band<'_>,
     blocks_x: usize,
@@ -393,7 +404,7 @@ fn intersect_entries<V: Lanes>(
     for e in band.entries {
         each_block(&band, e, |bx, by, rows| {
             if let Some((p, hits)) = &mut blocks[by * blocks_x + bx] {
-                packet::intersect_rows::<V>(r, e.slot as usize, p, f32::NEG_INFINITY, rows, hits);
+                packet::intersect_rows::<V>(isa, r, e.slot as usize, p, f32::NEG_INFINITY, rows, hits);
             }
         });
     }
@@ -411,7 +422,7 @@ mod tests {
     #[test]
     fn four_and_eight_lane_groups_give_the_same_hits() {
         #[cfg(target_arch = "x86_64")]
-        if !packet::avx2() {
+        if Avx2::detect().is_none() {
             eprintln!("notice: no AVX2 here; only the four-lane kernel runs");
             return;
         }
@@ -456,9 +467,17 @@ mod tests {
                 };
                 let mut four = reached_blocks(bins.band(b), dims, packet_of);
                 let mut eight = reached_blocks(bins.band(b), dims, packet_of);
-                intersect_entries::<glam::Vec4>(&r, bins.band(b), dims.0, &mut four);
+                intersect_entries::<glam::Vec4>((), &r, bins.band(b), dims.0, &mut four);
+                // Without AVX2 the eight-lane kernel cannot run: four lanes on both sides.
                 #[cfg(target_arch = "x86_64")]
-                intersect_entries::<super::super::lanes::F8>(&r, bins.band(b), dims.0, &mut eight);
+                let eight_lanes = Avx2::detect()
+                    .map(|avx2| intersect_entries::<F8>(avx2, &r, bins.band(b), dims.0, &mut eight))
+                    .is_some();
+                #[cfg(not(target_arch = "x86_64"))]
+                let eight_lanes = false;
+                if !eight_lanes {
+                    intersect_entries::<glam::Vec4>((), &r, bins.band(b), dims.0, &mut eight);
+                }
                 for (a, b) in four.iter().zip(&eight) {
                     let (mut ha, mut hb) = ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                     if let (Some((_, a)), Some((_, b))) = (a, b) {

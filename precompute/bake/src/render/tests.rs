@@ -317,7 +317,7 @@ fn the_avx2_kernels_are_the_portable_ones_bit_for_bit() {
                         let (mut a, mut b) =
                             ([Hit::MISS; packet::LANES], [Hit::MISS; packet::LANES]);
                         packet::trace(&r, &p, &mut a);
-                        packet::trace_in::<glam::Vec4>(&r, &p, &mut b);
+                        packet::trace_in::<glam::Vec4>((), &r, &p, &mut b);
                         traced += same_hits(&a, &b, &what);
                     }
                     let mut candidates = Vec::new();
@@ -333,6 +333,7 @@ fn the_avx2_kernels_are_the_portable_ones_bit_for_bit() {
                             &mut a,
                         );
                         packet::trace_candidates_in::<glam::Vec4>(
+                            (),
                             &r,
                             &candidates,
                             &packet::ScreenBounds::ALL,
