@@ -1,12 +1,12 @@
 //! Groups of packet lanes for the traversal kernels (module `packet`): four lanes as a glam
 //! `Vec4` (SSE2 on x86-64, NEON on aarch64, scalar elsewhere), or eight as an AVX `__m256`
 //! where the CPU has AVX2, chosen at run time (`packet::trace`). A group is only made with its
-//! [`Lanes::Token`]: none for `Vec4`, an [`Avx2`] for `F8`, which only [`Avx2::detect`] gives
+//! [`Lanes::Token`]: `()` for `Vec4`, an [`Avx2`] for `F8`, which only [`Avx2::detect`] gives
 //! out, so safe code cannot run an AVX instruction on a CPU without AVX2. Both do the same IEEE
 //! operations in the same order on every lane (Rust never contracts a multiply and an add
 //! into an FMA, and AVX2 alone has none), and the AVX comparison predicates are those of the
 //! SSE ones (ordered, or unordered for `≠`), so a lane's result is the same bits either way
-//! (`packet::tests`' `the_avx2_kernels_are_the_portable_ones_bit_for_bit`).
+//! (`render::tests`' `the_avx2_kernels_are_the_portable_ones_bit_for_bit`).
 
 use std::ops::{Add, Div, Mul, Sub};
 

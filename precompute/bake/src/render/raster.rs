@@ -2,10 +2,10 @@
 //! triangle count: each triangle is sorted into the bands of rows its image-plane bounds meet
 //! (the binning of a sort-middle rasteriser; Molnar et al. 1994, "A sorting classification of
 //! parallel rendering") and tested, with the traversal's own ray–triangle test
-//! ([`packet::intersect_rows`]), against just the 4 × 4 sample packets inside those bounds. A
-//! BVH traversal per packet visits some 20 to 40 nodes; here a packet meets only the few
-//! triangles whose bounds hold one of its samples, and a packet no triangle reaches is not
-//! built at all.
+//! ([`packet::intersect_rows`]), against just the 4 × 4 sample packets inside those bounds:
+//! a packet meets only the few triangles whose bounds hold one of its samples instead of a
+//! traversal's nodes, and a packet no triangle reaches is not built at all (the costs:
+//! docs/rendering.md, "Performance").
 //!
 //! Each sample gets the closest hit (ties to the lower slot) among the triangles whose
 //! [`ScreenBounds`] hold its image point: the same bounds that let the refinement skip a
@@ -324,7 +324,8 @@ pub(crate) fn trace_band(
     let mut blocks = reached_blocks(band, (blocks_x, blocks_y), packet_of);
     #[cfg(target_arch = "x86_64")]
     if let Some(avx2) = Avx2::detect() {
-        intersect_entries_avx2(avx2, r, band, blocks_x, &mut blocks);
+        // SAFETY: the token proves the CPU has AVX2, all the twin enables.
+        unsafe { intersect_entries_avx2(avx2, r, band, blocks_x, &mut blocks) };
         return blocks;
     }
     intersect_entries::<glam::Vec4>((), r, band, blocks_x, &mut blocks);
@@ -371,6 +372,7 @@ fn reached_blocks(
 
 /// [`intersect_entries`] compiled for AVX2, with eight-lane groups.
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
 fn intersect_entries_avx2(
     avx2: Avx2,
     r: &Renderer,
@@ -378,18 +380,7 @@ fn intersect_entries_avx2(
     blocks_x: usize,
     blocks: &mut [Option<(Packet, Closest)>],
 ) {
-    #[target_feature(enable = "avx2")]
-    fn compiled(
-        avx2: Avx2,
-        r: &Renderer,
-        band: Band<'_>,
-        blocks_x: usize,
-        blocks: &mut [Option<(Packet, Closest)>],
-    ) {
-        intersect_entries::<F8>(avx2, r, band, blocks_x, blocks)
-    }
-    // SAFETY: the token proves the CPU has AVX2.
-    unsafe { compiled(avx2, r, band, blocks_x, blocks) }
+    intersect_entries::<F8>(avx2, r, band, blocks_x, blocks)
 }
 
 /// Each entry's triangle against the sample rows it may hit of every packet it reaches.
@@ -404,7 +395,15 @@ fn intersect_entries<V: Lanes>(
     for e in band.entries {
         each_block(&band, e, |bx, by, rows| {
             if let Some((p, hits)) = &mut blocks[by * blocks_x + bx] {
-                packet::intersect_rows::<V>(isa, r, e.slot as usize, p, f32::NEG_INFINITY, rows, hits);
+                packet::intersect_rows::<V>(
+                    isa,
+                    r,
+                    e.slot as usize,
+                    p,
+                    f32::NEG_INFINITY,
+                    rows,
+                    hits,
+                );
             }
         });
     }
