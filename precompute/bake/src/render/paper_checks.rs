@@ -12,7 +12,7 @@ use super::analytic::{self, Cylinder};
 use super::*;
 use crate::camera::{Camera, Projection};
 use crate::procedural;
-use crate::scene::Bounds;
+use crate::scene::{Bounds, Model};
 
 const PROJ: Projection = Projection {
     fov_y_deg: 20.0,

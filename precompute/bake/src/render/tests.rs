@@ -8,7 +8,7 @@ use super::analytic::{self, Sphere};
 use super::*;
 use crate::camera::{view_directions, Camera, Projection};
 use crate::procedural;
-use crate::scene::{Attribute, Bounds, ModelError, Texture};
+use crate::scene::{Attribute, Bounds, Model, ModelError, Texture};
 
 use crate::test_util::Rng;
 
