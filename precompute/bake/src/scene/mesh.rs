@@ -11,7 +11,17 @@ use super::graph::Builder;
 use super::material::{UvTransform, KHR_TEXTURE_TRANSFORM};
 use super::SceneError;
 
-impl Builder<'_> {
+/// Where a primitive's texture coordinates come from: its material, the material's base colour
+/// texture, the `TEXCOORD_n` set read and its `KHR_texture_transform` (after the fallback).
+struct UvSource<'a> {
+    material_index: Option<usize>,
+    tex_info: Option<&'a json::texture::Info>,
+    uv_set: u32,
+    info_set: u32,
+    transform: Option<UvTransform>,
+}
+
+impl<'a> Builder<'a> {
     pub(super) fn primitive(
         &mut self,
         prim: &json::mesh::Primitive,
@@ -21,24 +31,9 @@ impl Builder<'_> {
         flip: bool,
     ) -> Result<(), SceneError> {
         let doc = self.doc;
-        let mode = match prim.mode {
-            Checked::Valid(m) => m,
-            Checked::Invalid => {
-                self.stats.skipped_primitives += 1;
-                self.warn(format!("{part}: invalid mode; skipped"));
-                return Ok(());
-            }
-        };
-        if matches!(
-            mode,
-            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
-        ) {
-            self.stats.skipped_primitives += 1;
-            self.warn(format!(
-                "{part}: {mode:?} skipped (triangles only, SPEC §1)"
-            ));
+        let Some(mode) = self.triangle_mode(prim, part) else {
             return Ok(());
-        }
+        };
         let Some(pos_acc) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {
             self.stats.skipped_primitives += 1;
             self.warn(format!("{part}: no POSITION attribute; skipped"));
@@ -50,7 +45,65 @@ impl Builder<'_> {
         let positions =
             doc.read_vec::<3>(pos_acc.value(), &format!("{part} attribute POSITION"))?;
         let nv = positions.len();
-        let indices: Vec<u32> = match prim.indices {
+        let indices = self.indices(prim, part, nv)?;
+        let tris = self.triangles(mode, &indices, part);
+        if tris.is_empty() {
+            self.stats.skipped_primitives += 1;
+            self.warn(format!("{part}: no triangles (empty primitive)"));
+            return Ok(());
+        }
+        self.check_positions(&tris, &positions, part)?;
+        let source = self.uv_source(prim, part)?;
+        let uvs = self.uvs(prim, part, nv, &source)?;
+        let normals = self.normals(prim, part, nv)?;
+        let mat = self.material(source.material_index, uvs.is_some());
+        let base = self.model.positions.len() as u32;
+        self.append_vertices(
+            &positions,
+            normals.as_deref(),
+            uvs.as_deref(),
+            part,
+            (world, normal_matrix),
+        );
+        self.any_uv |= uvs.is_some();
+        self.append_triangles(tris, base, mat, flip);
+        self.stats.primitives += 1;
+        Ok(())
+    }
+
+    /// The primitive's mode where it draws triangles; `None` (counted, with a warning) for an
+    /// invalid mode or points and lines.
+    fn triangle_mode(&mut self, prim: &json::mesh::Primitive, part: &str) -> Option<Mode> {
+        let mode = match prim.mode {
+            Checked::Valid(m) => m,
+            Checked::Invalid => {
+                self.stats.skipped_primitives += 1;
+                self.warn(format!("{part}: invalid mode; skipped"));
+                return None;
+            }
+        };
+        if matches!(
+            mode,
+            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+        ) {
+            self.stats.skipped_primitives += 1;
+            self.warn(format!(
+                "{part}: {mode:?} skipped (triangles only, SPEC §1)"
+            ));
+            return None;
+        }
+        Some(mode)
+    }
+
+    /// The primitive's indices (checked against its `nv` vertices), or `0 .. nv` without.
+    fn indices(
+        &self,
+        prim: &json::mesh::Primitive,
+        part: &str,
+        nv: usize,
+    ) -> Result<Vec<u32>, SceneError> {
+        let doc = self.doc;
+        Ok(match prim.indices {
             Some(i) => {
                 let idx = doc.read_indices(i.value(), &format!("{part} indices"))?;
                 if let Some((k, &bad)) = idx.iter().enumerate().find(|(_, v)| **v as usize >= nv) {
@@ -62,7 +115,11 @@ impl Builder<'_> {
                 idx
             }
             None => (0..nv as u32).collect(),
-        };
+        })
+    }
+
+    /// The triangles of a triangle `mode` over `indices`.
+    fn triangles(&mut self, mode: Mode, indices: &[u32], part: &str) -> Vec<[u32; 3]> {
         let mut tris: Vec<[u32; 3]> = Vec::new();
         match mode {
             Mode::Triangles => {
@@ -90,23 +147,36 @@ impl Builder<'_> {
             }
             _ => unreachable!("non-triangle modes returned above"),
         }
-        if tris.is_empty() {
-            self.stats.skipped_primitives += 1;
-            self.warn(format!("{part}: no triangles (empty primitive)"));
-            return Ok(());
-        }
-        // NaN or infinite positions used by a triangle make the file unusable for the metric.
-        for t in &tris {
+        tris
+    }
+
+    /// NaN or infinite positions used by a triangle make the file unusable for the metric.
+    fn check_positions(
+        &self,
+        tris: &[[u32; 3]],
+        positions: &[[f32; 3]],
+        part: &str,
+    ) -> Result<(), SceneError> {
+        for t in tris {
             for &v in t {
                 if positions[v as usize].iter().any(|c| !c.is_finite()) {
-                    return Err(doc.invalid(
+                    return Err(self.doc.invalid(
                         format!("{part} attribute POSITION"),
                         format!("vertex {v} is not finite: {:?}", positions[v as usize]),
                     ));
                 }
             }
         }
-        // Material and the texture-coordinate set its base colour texture reads.
+        Ok(())
+    }
+
+    /// The primitive's material and the texture-coordinate set its base colour texture reads.
+    fn uv_source(
+        &mut self,
+        prim: &json::mesh::Primitive,
+        part: &str,
+    ) -> Result<UvSource<'a>, SceneError> {
+        let doc = self.doc;
         let material_index = prim.material.map(|m| m.value());
         let gm = match material_index {
             Some(m) => Some(doc.root.materials.get(m).ok_or_else(|| {
@@ -148,6 +218,31 @@ impl Builder<'_> {
             uv_set = info_set;
             transform = None;
         }
+        Ok(UvSource {
+            material_index,
+            tex_info,
+            uv_set,
+            info_set,
+            transform,
+        })
+    }
+
+    /// The primitive's texture coordinates of `source` (one per vertex), transformed.
+    fn uvs(
+        &mut self,
+        prim: &json::mesh::Primitive,
+        part: &str,
+        nv: usize,
+        source: &UvSource<'_>,
+    ) -> Result<Option<Vec<Vec2>>, SceneError> {
+        let doc = self.doc;
+        let UvSource {
+            material_index,
+            tex_info,
+            uv_set,
+            info_set,
+            transform,
+        } = *source;
         let uvs: Option<Vec<[f32; 2]>> = match prim
             .attributes
             .get(&Checked::Valid(Semantic::TexCoords(uv_set)))
@@ -178,7 +273,7 @@ impl Builder<'_> {
             ));
         }
         // The transformed coordinates (identity without the extension).
-        let uvs: Option<Vec<Vec2>> = match (uvs, transform) {
+        Ok(match (uvs, transform) {
             (Some(u), Some(t)) => {
                 let out: Vec<Vec2> = u.iter().map(|&x| t.apply(x)).collect();
                 if let Some(k) =
@@ -199,8 +294,18 @@ impl Builder<'_> {
             }
             (Some(u), None) => Some(u.into_iter().map(Vec2::from).collect()),
             (None, _) => None,
-        };
-        let normals: Option<Vec<[f32; 3]>> =
+        })
+    }
+
+    /// The primitive's normals (one per vertex), where it has them.
+    fn normals(
+        &self,
+        prim: &json::mesh::Primitive,
+        part: &str,
+        nv: usize,
+    ) -> Result<Option<Vec<[f32; 3]>>, SceneError> {
+        let doc = self.doc;
+        Ok(
             match prim.attributes.get(&Checked::Valid(Semantic::Normals)) {
                 Some(a) => {
                     let n = doc.read_vec::<3>(a.value(), &format!("{part} attribute NORMAL"))?;
@@ -213,17 +318,26 @@ impl Builder<'_> {
                     Some(n)
                 }
                 None => None,
-            };
-        let mat = self.material(material_index, uvs.is_some());
+            },
+        )
+    }
 
-        let base = self.model.positions.len() as u32;
+    /// Appends the vertices under the node's `(world, normal_matrix)`: a zero or non-finite
+    /// normal is left to be recomputed (with a warning).
+    fn append_vertices(
+        &mut self,
+        positions: &[[f32; 3]],
+        normals: Option<&[[f32; 3]]>,
+        uvs: Option<&[Vec2]>,
+        part: &str,
+        (world, normal_matrix): (Mat4, Mat3),
+    ) {
         let mut bad_normals = 0usize;
-        for v in 0..nv {
+        for v in 0..positions.len() {
             self.model
                 .positions
                 .push(world.transform_point3(Vec3::from(positions[v])));
             let n = normals
-                .as_ref()
                 .map(|n| (normal_matrix * Vec3::from(n[v])).normalize_or_zero())
                 .filter(|n| *n != Vec3::ZERO && n.is_finite());
             if normals.is_some() && n.is_none() {
@@ -231,7 +345,7 @@ impl Builder<'_> {
             }
             self.has_normal.push(n.is_some());
             self.model.normals.push(n.unwrap_or(Vec3::ZERO));
-            match &uvs {
+            match uvs {
                 Some(u) => self.model.uvs.push(u[v]),
                 None => self.model.uvs.push(Vec2::ZERO),
             }
@@ -241,7 +355,11 @@ impl Builder<'_> {
                 "{part}: {bad_normals} NORMAL values are zero or not finite; recomputed"
             ));
         }
-        self.any_uv |= uvs.is_some();
+    }
+
+    /// Appends the triangles of vertices from `base` on with material `mat` (`flip`: reversed
+    /// winding), dropping those of zero area.
+    fn append_triangles(&mut self, tris: Vec<[u32; 3]>, base: u32, mat: u32, flip: bool) {
         let mut dropped = 0usize;
         for t in tris {
             let [a, b, c] = t.map(|v| self.model.positions[(base + v) as usize]);
@@ -254,7 +372,5 @@ impl Builder<'_> {
             self.model.triangle_materials.push(mat);
         }
         self.stats.zero_area_dropped += dropped;
-        self.stats.primitives += 1;
-        Ok(())
     }
 }
