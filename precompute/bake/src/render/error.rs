@@ -19,7 +19,7 @@ pub enum RenderError {
         /// Zero-area triangles dropped.
         dropped: usize,
     },
-    /// The model is inconsistent ([`Model::check`]) or has a non-finite normal or UV.
+    /// The model is inconsistent ([`Model::check`](crate::scene::Model::check)) or has a non-finite normal or UV.
     #[error("model '{model}': {source}")]
     Model {
         /// Model name.

@@ -39,7 +39,7 @@ impl PixelSamples {
 
 impl Renderer {
     /// Renders the window pixels `pixels` (indices `j · N + i`) with the first `samples` points
-    /// of the per-pixel scrambled sequence (as [`refine_chain`] does, without its first stage)
+    /// of the per-pixel scrambled sequence (as [`refine_chain`](super::refine_chain) does, without its first stage)
     /// and writes their box-filtered value and coverage into `render` (a base render of the
     /// same camera). Returns the rays traced. `render.span` keeps the base measurement.
     pub fn render_pixels(

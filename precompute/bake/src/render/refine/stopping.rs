@@ -72,7 +72,7 @@ pub(super) fn converged(reference: &[f32], lod: &[f32], tolerance: f64) -> bool 
     var <= tolerance * tolerance
 }
 
-/// How [`refine_chain`] samples edge pixels: `S_edge` and the stopping rule's tolerance.
+/// How [`refine_chain`](super::refine_chain) samples edge pixels: `S_edge` and the stopping rule's tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdgeSampling {
     /// `S_edge`: the most points of an edge pixel (0: no refinement).
