@@ -28,8 +28,9 @@ use std::ops::Range;
 
 use realfft::num_complex::Complex;
 
-use super::filter::{check_dims, CsfFilter, Spectrum, Workspace};
 use super::MetricError;
+use crate::fft::{check_dims, Spectrum, Workspace};
+use crate::filter::CsfFilter;
 
 /// Radial bands, one octave apart.
 pub const BANDS: usize = 6;
@@ -223,7 +224,7 @@ impl ChannelBank {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::filter::SignalPlan;
+    use crate::fft::SignalPlan;
     use crate::image::Image;
     use crate::Viewing;
 

@@ -23,10 +23,11 @@
 //! ```
 
 pub mod aggregate;
-mod c2r;
+pub mod cell;
 pub mod channels;
 pub mod contrast;
 pub mod csf;
+pub mod fft;
 pub mod filter;
 pub mod image;
 pub mod masking;
@@ -41,12 +42,13 @@ use serde::{Deserialize, Serialize};
 use crate::image::Image;
 
 pub use aggregate::{aggregate, aggregate_one, Aggregator, Probabilities};
+pub use cell::{Cell, Evaluation};
 pub use channels::ChannelBank;
 pub use contrast::{faceting_contrast, reference_contrast, Footprint};
 pub use csf::{Csf, CsfParams};
-pub use filter::{
-    fast_size, min_padding, smooth_size, CsfFilter, Evaluation, SignalPlan, Spectrum, Workspace,
-};
+pub use fft::size::{fast_size, min_padding, smooth_size};
+pub use fft::{SignalPlan, Spectrum, Workspace};
+pub use filter::CsfFilter;
 pub use masking::{MaskingMap, DEFAULT_MASKING_EXPONENT};
 pub use plan::{MetricPlan, Reference, Scratch, StageTimes};
 pub use pooling::GaussianPool;

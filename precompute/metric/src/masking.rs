@@ -7,8 +7,9 @@
 use std::sync::Arc;
 
 use super::channels::{ChannelBank, CHANNELS};
-use super::filter::{CsfFilter, Spectrum, Workspace};
 use super::MetricError;
+use crate::fft::{Spectrum, Workspace};
+use crate::filter::CsfFilter;
 
 /// Default masking exponent (SPEC §2.7).
 pub const DEFAULT_MASKING_EXPONENT: f64 = 0.7;

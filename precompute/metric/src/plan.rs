@@ -21,7 +21,8 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::contrast::check_image;
-use crate::filter::{CsfFilter, SignalPlan, Spectrum, Workspace};
+use crate::fft::{SignalPlan, Spectrum, Workspace};
+use crate::filter::CsfFilter;
 use crate::image::Image;
 use crate::nonlinearity::response;
 use crate::{ChannelBank, Evaluation, Footprint, MaskingMap, MetricError, MetricSettings, Viewing};
