@@ -35,6 +35,7 @@ pub mod nonlinearity;
 pub mod plan;
 pub mod pooling;
 pub mod psychometric;
+pub mod spectrum;
 pub mod viewing;
 
 use serde::{Deserialize, Serialize};

@@ -392,5 +392,31 @@ impl SignalPlan {
     }
 }
 
+/// The 2-D DFT of the `n × n` row-major real `signal` in `f64` (unpadded, unnormalised:
+/// `data[ky·n + kx]`): rustfft's `n`-point complex plan over the rows, then over the columns.
+/// The texture-spectrum analysis' transform ([`crate::spectrum`]), apart from the metric's `f32`
+/// padded real transforms.
+pub(crate) fn square_spectrum(signal: &[f32], n: usize) -> Vec<Complex<f64>> {
+    let mut data: Vec<Complex<f64>> = signal
+        .iter()
+        .map(|&v| Complex::new(f64::from(v), 0.0))
+        .collect();
+    let fft = FftPlanner::new().plan_fft_forward(n);
+    for row in data.chunks_exact_mut(n) {
+        fft.process(row);
+    }
+    let mut column = vec![Complex::new(0.0, 0.0); n];
+    for x in 0..n {
+        for (y, c) in column.iter_mut().enumerate() {
+            *c = data[y * n + x];
+        }
+        fft.process(&mut column);
+        for (y, c) in column.iter().enumerate() {
+            data[y * n + x] = *c;
+        }
+    }
+    data
+}
+
 #[cfg(test)]
 mod tests;
