@@ -35,9 +35,8 @@
 use crate::bake::{self, BakeError, BakeSettings, Chain, NoProgress, Progress};
 use crate::camera::{view_directions, Camera};
 use crate::image::Image;
-use crate::metric::channels::{BAND_CENTRES_CPD, ORIENTATIONS};
 use crate::metric::spectrum::half_angle;
-use crate::metric::{Csf, CsfParams, MetricPlan};
+use crate::metric::{Csf, CsfParams, MetricPlan, BAND_CENTRES_CPD, ORIENTATIONS};
 use crate::render::noise::PerlinTexture;
 use crate::render::{refine, Renderer};
 use crate::scene::{Bounds, Model};

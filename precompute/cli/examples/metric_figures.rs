@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use facetlod_bake::image::Image;
 use facetlod_bake::metric::{
-    self, csf, CsfFilter, CsfParams, Footprint, MetricSettings, SignalPlan, Viewing,
+    self, Csf, CsfFilter, CsfParams, Footprint, MetricSettings, SignalPlan, Viewing,
 };
 use figure::{LinePlot, Series};
 
@@ -124,7 +124,7 @@ fn main() -> Result<()> {
         let pts = (0..=200)
             .map(|k| {
                 let rho = 0.1 * 10f64.powf(f64::from(k) / 200.0 * 2.8);
-                (rho, csf::sensitivity(rho, 0.0, &p).max(1e-3))
+                (rho, Csf::new(&p).sensitivity(rho, 0.0).max(1e-3))
             })
             .collect();
         plot.series

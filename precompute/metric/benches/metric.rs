@@ -10,9 +10,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use facetlod_metric::image::Image;
-use facetlod_metric::pooling::{GaussianPool, PoolScratch};
 use facetlod_metric::{
-    Aggregator, ChannelBank, CsfFilter, Footprint, MaskingMap, MetricSettings, SignalPlan, Viewing,
+    Aggregator, ChannelBank, CsfFilter, Footprint, GaussianPool, MaskingMap, MetricSettings,
+    PoolScratch, SignalPlan, Viewing,
 };
 
 /// An 16-segment flat-shaded disc against the smooth one (the faceting signal of a cylinder's

@@ -12,8 +12,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use facetlod_metric::image::Image;
-use facetlod_metric::pooling::{GaussianPool, PoolScratch};
-use facetlod_metric::{CsfFilter, Footprint, MetricSettings, SignalPlan, Viewing};
+use facetlod_metric::{
+    CsfFilter, Footprint, GaussianPool, MetricSettings, PoolScratch, SignalPlan, Viewing,
+};
 
 /// The minimum and the median of `runs` wall times of `f`, in ms.
 fn times(runs: usize, mut f: impl FnMut()) -> (f64, f64) {

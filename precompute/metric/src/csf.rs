@@ -137,7 +137,8 @@ impl Csf {
 }
 
 /// `S(ρ, θ, L_a, i², d, e)` in one call (ρ in cycles/degree, θ in radians).
-pub fn sensitivity(rho: f64, theta: f64, params: &CsfParams) -> f64 {
+#[cfg(test)]
+pub(crate) fn sensitivity(rho: f64, theta: f64, params: &CsfParams) -> f64 {
     Csf::new(params).sensitivity(rho, theta)
 }
 

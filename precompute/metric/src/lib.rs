@@ -1,11 +1,15 @@
 //! The perceptual metric of SPEC §2 (Qu & Meyer, "Faceting Artifact Analysis", §3): from a
 //! reference render and an LOD render to a visibility map and a probability of visibility.
 //!
-//! Stages, one module each: [`nonlinearity`] (cube root with CIE L*'s toe, §2.2) →
-//! [`contrast`] (faceting signal `C`, §2.3) → [`filter`] (FFT, Daly's [`csf`], §2.4–2.6) →
-//! [`masking`] (optional, §2.7) → [`psychometric`] (§2.8) → [`pooling`] + [`aggregate`](mod@aggregate) (§2.9);
-//! [`viewing`] describes display and observer. `docs/metric.md` gives every equation, unit and
-//! default; `docs/architecture.md` ("metric API") shows how the bake drives it:
+//! Stages, one private module each: `nonlinearity` (cube root with CIE L*'s toe, §2.2) →
+//! `contrast` (faceting signal `C`, [`faceting_contrast`], §2.3) → `filter` (Daly's [`Csf`] on
+//! the FFT grid, [`CsfFilter`], §2.4–2.6) → `masking` (optional, [`MaskingMap`], §2.7) →
+//! `psychometric` (§2.8) → `pooling` ([`GaussianPool`]) + `aggregate` ([`Aggregator`]) (§2.9);
+//! `cell` chains them for one cell ([`Cell`]), `plan` drives the cells ([`MetricPlan`]) and
+//! `fft` holds the FFT sizes, plans and transposes ([`SignalPlan`], [`fast_size`]); [`Viewing`]
+//! describes display and observer, [`spectrum`] is the texture-spectrum analysis of Qu & Meyer
+//! §4. `docs/metric.md` gives every equation, unit and default; `docs/architecture.md`
+//! ("metric API") shows how the bake drives it:
 //!
 //! ```no_run
 //! # use facetlod_metric::*;
@@ -22,29 +26,29 @@
 //! # Ok(()) }
 //! ```
 
-pub mod aggregate;
-pub mod cell;
-pub mod channels;
-pub mod contrast;
-pub mod csf;
-pub mod fft;
-pub mod filter;
+mod aggregate;
+mod cell;
+mod channels;
+mod contrast;
+mod csf;
+mod fft;
+mod filter;
 pub mod image;
-pub mod masking;
-pub mod nonlinearity;
-pub mod plan;
-pub mod pooling;
-pub mod psychometric;
+mod masking;
+mod nonlinearity;
+mod plan;
+mod pooling;
+mod psychometric;
 pub mod spectrum;
-pub mod viewing;
+mod viewing;
 
 use serde::{Deserialize, Serialize};
 
 use crate::image::Image;
 
-pub use aggregate::{aggregate, aggregate_one, Aggregator, Probabilities};
+pub use aggregate::{Aggregator, Probabilities};
 pub use cell::{Cell, Evaluation};
-pub use channels::ChannelBank;
+pub use channels::{ChannelBank, BAND_CENTRES_CPD, CHANNELS, ORIENTATIONS};
 pub use contrast::{faceting_contrast, reference_contrast, Footprint};
 pub use csf::{Csf, CsfParams};
 pub use fft::size::{fast_size, min_padding, smooth_size};
@@ -52,7 +56,7 @@ pub use fft::{SignalPlan, Spectrum, Workspace};
 pub use filter::CsfFilter;
 pub use masking::{MaskingMap, DEFAULT_MASKING_EXPONENT};
 pub use plan::{MetricPlan, Reference, Scratch, StageTimes};
-pub use pooling::GaussianPool;
+pub use pooling::{GaussianPool, PoolScratch};
 pub use psychometric::{DEFAULT_ALPHA, DEFAULT_BETA};
 pub use viewing::{pixels_per_degree, Viewing, DEFAULT_PIXEL_PITCH_M};
 
@@ -141,7 +145,7 @@ pub struct MetricSettings {
     /// σ of the `detect` pooling Gaussian in degrees (SPEC §2.9, default 0.3°).
     pub pooling_sigma_deg: f64,
     /// Opt-in, with `masking`: mask within the channels of a log-Gabor bank and sum the
-    /// probabilities across them ([`channels`]) instead of SPEC §2.7's single channel.
+    /// probabilities across them (`channels`) instead of SPEC §2.7's single channel.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub masking_channels: bool,
     /// The per-view aggregator a plan's [`MetricPlan::compare`] reports (SPEC §2.9, default

@@ -11,7 +11,8 @@ pub const DEFAULT_ALPHA: f64 = 1.0;
 pub const DEFAULT_BETA: f64 = 3.5;
 
 /// `P(c) = 1 − exp(−(|c|/α)^β)` in f64 (reference form).
-pub fn probability(c: f64, alpha: f64, beta: f64) -> f64 {
+#[cfg(test)]
+pub(crate) fn probability(c: f64, alpha: f64, beta: f64) -> f64 {
     -(-(c.abs() / alpha).powf(beta)).exp_m1()
 }
 

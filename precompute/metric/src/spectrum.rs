@@ -1,6 +1,6 @@
 //! The texture-spectrum analysis of Qu & Meyer §4 (the bake's `hiding` module): the dominant
 //! frequency and orientation of a faceting signal from its CSF-weighted energy spectrum
-//! `E = |F|²·S(ρ, θ)²` (the transform is [`crate::fft`]'s [`square_spectrum`]).
+//! `E = |F|²·S(ρ, θ)²` (the transform is the `fft` module's `square_spectrum`).
 
 use crate::csf::Csf;
 use crate::fft::square_spectrum;

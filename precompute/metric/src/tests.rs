@@ -1,6 +1,7 @@
 //! End-to-end tests of the metric: threshold grating, paper Figure 3, the paper's §2.2/§2.5
 //! claims, pooling against direct evaluation, formula cases, symmetry and error handling.
 
+use super::aggregate::aggregate;
 use super::pooling::{naive_pool, GaussianPool, PoolScratch};
 use super::*;
 

@@ -164,9 +164,7 @@ pub fn plan(
         let masking = match (s.masking, channels) {
             (false, _) => 0,
             (true, false) => 4 * n2 + cells.len() as u64 * 4 * n2,
-            (true, true) => {
-                4 * n2 + cells.len() as u64 * 4 * n2 * facetlod_metric::channels::CHANNELS as u64
-            }
+            (true, true) => 4 * n2 + cells.len() as u64 * 4 * n2 * facetlod_metric::CHANNELS as u64,
         };
         let worker = 8 * bins + 8 * (pw / 2 + 1) * n as u64 + WORKER_BYTES_PER_PX * n2 + masking;
         let per_view_bytes = with_overhead(per_view * RENDER_BYTES_PER_PX * n2);

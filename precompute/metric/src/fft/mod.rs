@@ -65,7 +65,8 @@ impl std::fmt::Debug for SignalPlan {
 
 impl SignalPlan {
     /// Plans for `width × height` images padded by at least `min_pad` pixels on every side to
-    /// the cheapest 2-3-5-smooth size ([`fast_size`]); the image sits in the middle of the padded frame.
+    /// the cheapest 2-3-5-smooth size ([`fast_size`](crate::fast_size)); the image sits in the
+    /// middle of the padded frame.
     pub fn new(width: usize, height: usize, min_pad: usize) -> Result<Self, MetricError> {
         let (pw, ph) = padded_size(width, height, min_pad);
         Self::padded_to(width, height, pw, ph)
@@ -74,7 +75,8 @@ impl SignalPlan {
     /// Plans for `width × height` images in the middle of an explicit `pw × ph` frame (at least
     /// the image; any size realfft and rustfft can plan): what [`SignalPlan::new`] does after
     /// choosing the size, open to measurements of other sizes (`examples/fft_sizes.rs`). The
-    /// metric needs the frame's half-degree margin: a [`CsfFilter`] refuses a plan padded less.
+    /// metric needs the frame's half-degree margin: a [`CsfFilter`](crate::CsfFilter) refuses a
+    /// plan padded less.
     pub fn padded_to(
         width: usize,
         height: usize,
@@ -146,11 +148,11 @@ impl SignalPlan {
     pub fn height(&self) -> usize {
         self.inner.height
     }
-    /// Padded width `PW` (2-3-5-smooth, [`fast_size`]).
+    /// Padded width `PW` (2-3-5-smooth, [`fast_size`](crate::fast_size)).
     pub fn padded_width(&self) -> usize {
         self.inner.padded_width
     }
-    /// Padded height `PH` (2-3-5-smooth, [`fast_size`]).
+    /// Padded height `PH` (2-3-5-smooth, [`fast_size`](crate::fast_size)).
     pub fn padded_height(&self) -> usize {
         self.inner.padded_height
     }
@@ -316,8 +318,9 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    /// The filtered contrast left by the last [`CsfFilter::filter`] or
-    /// [`CsfFilter::evaluate`] (row-major, image size, masking applied if it was used); empty
+    /// The filtered contrast left by the last [`CsfFilter::filter`](crate::CsfFilter::filter) or
+    /// [`CsfFilter::evaluate`](crate::CsfFilter::evaluate) (row-major, image size, masking
+    /// applied if it was used); empty
     /// before the first. The metric's own comparisons ([`crate::MetricPlan::compare`]) do not
     /// keep it (each row is used as it comes out of the inverse transform).
     pub fn filtered_contrast(&self) -> &[f32] {

@@ -10,11 +10,7 @@
 //! pixel per axis, independent of σ. Columns are filtered row by row (vectorised across the row),
 //! then the image is transposed and filtered again.
 //!
-//! Error bound: the normalised 1-D kernel differs from the sampled normalised Gaussian by at most
-//! 4.6e-4 of its peak and by 5.6e-4 in L1 norm for every σ ≥ 2 px (measured over σ = 2…57);
-//! in 2-D the L1 error of the separable kernel is ≤ 1.2e-3, so
-//! `|G̃∗u − G∗u| ≤ 1.2e-3 · max u` everywhere, and the pooled probability errs by at most
-//! `1.2e-3 · max u · exp(−G∗u)` (≤ 4.4e-4 where `max u ≤ 1`). Below σ = 2 px an exact truncated
+//! Error bound (measured): `docs/metric.md` ("Error bound"). Below σ = 2 px an exact truncated
 //! sampled Gaussian (radius ⌈5σ⌉) is used; σ = 0 disables pooling.
 
 mod iir;
@@ -310,7 +306,7 @@ impl GaussianPool {
     }
 
     /// Whether [`GaussianPool::max_pooled`] of `u` (non-negative exponents, `w × h`) is
-    /// certainly at least [`SATURATED`], from a lower bound at the largest `u`: the exact
+    /// certainly at least `SATURATED`, from a lower bound at the largest `u`: the exact
     /// Gaussian-weighted sum over a window of ±σ, then ±4σ, around it (every term is ≥ 0, so a
     /// truncated sum is below the full one) less the fast kernel's error bound. A cell where it
     /// holds has `detect` probability exactly 1.0 without pooling: the pooled map is skipped,
@@ -517,7 +513,8 @@ fn window_sum(u: &[f32], w: usize, h: usize, (x0, y0): (usize, usize), g: &[f64]
 
 /// Direct Gaussian-weighted sum `Σ_y G_σ(x − y) u(y)` in f64 (normalised over the whole
 /// lattice, zero outside the image): the O(N²·σ²) reference the fast paths are tested against.
-pub fn naive_pool(u: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f64> {
+#[cfg(test)]
+pub(crate) fn naive_pool(u: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f64> {
     let r = (8.0 * sigma).ceil() as i64 + 1;
     let g: Vec<f64> = (-r..=r)
         .map(|n| (-((n * n) as f64) / (2.0 * sigma * sigma)).exp())
