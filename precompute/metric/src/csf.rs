@@ -93,7 +93,7 @@ impl Csf {
     /// `((3.23·(ρ²·i²)^(−0.3))^5 + 1)^(−1/5)`: the same for every CSF with this one's `i²` and `r_a·r_e` (any
     /// luminance), so filters that differ only in luminance can share them.
     #[inline]
-    pub fn powers(&self, rho: f64, cos4theta: f64) -> Powers {
+    pub(crate) fn powers(&self, rho: f64, cos4theta: f64) -> Powers {
         let r_theta = (1.0 - OBLIQUE) / 2.0 * cos4theta + (1.0 + OBLIQUE) / 2.0; // Daly 1993: r_θ
         let rho_a = rho / (self.r_ae * r_theta);
         Powers {
@@ -106,14 +106,14 @@ impl Csf {
 
     /// `S` from [`Csf::powers`] (of this CSF, or one with the same `i²` and `r_a·r_e`).
     #[inline]
-    pub fn sensitivity_of(&self, p: &Powers) -> f64 {
+    pub(crate) fn sensitivity_of(&self, p: &Powers) -> f64 {
         PEAK * self
             .s1_with(p.rho_a, p.low_a)
             .min(self.s1_with(p.rho, p.low)) // Daly 1993: S = P·min(..)
     }
 
     /// Whether [`Csf::powers`] of this CSF and of `other` are the same numbers.
-    pub fn shares_powers_with(&self, other: &Csf) -> bool {
+    pub(crate) fn shares_powers_with(&self, other: &Csf) -> bool {
         self.i2.to_bits() == other.i2.to_bits() && self.r_ae.to_bits() == other.r_ae.to_bits()
     }
 }
@@ -121,7 +121,7 @@ impl Csf {
 /// [`Csf::powers`]: `S1`'s two frequencies (`ρ/(r_a·r_e·r_θ)` and `ρ`) and their
 /// luminance-independent factors.
 #[derive(Clone, Copy, Debug)]
-pub struct Powers {
+pub(crate) struct Powers {
     rho_a: f64,
     low_a: f64,
     rho: f64,

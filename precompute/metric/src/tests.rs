@@ -168,7 +168,8 @@ fn detect_equals_naive_pooling_of_the_map() {
     let nmax = naive.iter().copied().fold(0.0, f64::max);
     let want = 1.0 - (-nmax).exp();
     let umax = u.iter().copied().fold(0.0, f32::max) as f64;
-    // pooling.rs's bound: 1.2e-3·max u on the exponent, ×exp(−x) ≤ 1 on P (+ f32 slack).
+    // The pooling's bound (docs/metric.md): 1.2e-3·max u on the exponent, ×exp(−x) ≤ 1 on P
+    // (+ f32 slack).
     assert!(
         (e.probabilities.detect - want).abs() <= 1.2e-3 * umax + 1e-5,
         "detect {} naive {want}",
@@ -194,7 +195,7 @@ fn single_pixel_and_one_degree_region() {
         .map(|n: i32| (-(f64::from(n * n)) / (2.0 * sigma * sigma)).exp())
         .sum();
     let want = 1.0 - (1.0 - p0).powf(1.0 / (g1 * g1));
-    // Recursive-Gaussian peak error ≤ 4.6e-4 relative per axis (pooling.rs), ×2 axes.
+    // Recursive-Gaussian peak error ≤ 4.6e-4 relative per axis (docs/metric.md), ×2 axes.
     assert!(
         (r.detect / want - 1.0).abs() < 1.5e-3,
         "{} vs {want}",
