@@ -339,6 +339,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         load: a.load.options()?,
         max_memory,
         pack: a.pack,
+        part: None,
     };
     let reporter = Reporter::new(a.quiet);
     let total = jobs.len();
