@@ -293,7 +293,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
     };
     let layers = Layers {
         file,
-        flags: a.settings.clone(),
+        flags: a.run.settings.clone(),
     };
     if a.print_config {
         let s = layers.file.overlay(&layers.flags)?.resolve()?;
@@ -317,11 +317,9 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         output: a.output.clone(),
         output_dir: a.output_dir.clone(),
     };
-    if let Some(n) = a.jobs.filter(|&n| n > MAX_JOBS) {
-        anyhow::bail!("--jobs {n} is more than {MAX_JOBS} threads");
-    }
+    let requested = a.run.jobs()?;
     let jobs = batch::expand(&request, &layers)?;
-    let threads = match a.jobs {
+    let threads = match requested {
         Some(0) | None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         Some(n) => n,
     };
@@ -335,11 +333,11 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
     let opts = BakeOptions {
         jobs: threads,
         force: a.force,
-        load: a.load.options()?,
+        load: a.run.load.options()?,
         max_memory,
         pack: a.pack,
     };
-    let reporter = Reporter::new(a.quiet);
+    let reporter = Reporter::new(a.run.quiet);
     let total = jobs.len();
     if let Some(path) = &a.summary_json {
         refuse_summary_over_an_input(path, &jobs)?;
@@ -378,7 +376,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
                 Some(output)
             }
             Ok(BakeOutcome::Baked(report)) => {
-                print_outcome(&report, threads, a.quiet);
+                print_outcome(&report, threads, a.run.quiet);
                 Some(report.output)
             }
             Err(e) => {

@@ -1,5 +1,5 @@
-//! `--display PRESET`, `--pixel-pitch M`, `--fov DEG` and `--viewport PX` for `select`, `tune`,
-//! `export` and `report`: the viewing condition of a real display, converted onto the table's
+//! `--light L`, `--observer M`, `--display PRESET`, `--pixel-pitch M`, `--fov DEG` and
+//! `--viewport PX` for `select`, `tune`, `export` and `report` ([`ViewingArgs`]): the viewing condition of a real display, converted onto the table's
 //! observer axis by equal pixels per degree (SPEC §4, [`facetlod_runtime::Display`]), and the
 //! camera whose distances a command reads and prints. A preset gives a pitch, a typical viewing
 //! distance, a light level and its panel's height as the viewport; `--pixel-pitch`, `--observer`,
@@ -81,9 +81,19 @@ impl DisplayPreset {
     }
 }
 
-/// `--display`, `--pixel-pitch`, `--fov` and `--viewport`: the display and the camera.
+/// The viewing flags of `select`, `tune`, `export` and `report`, declared once: `--light` and
+/// `--observer` (the viewing condition), then `--display`, `--pixel-pitch`, `--fov` and
+/// `--viewport` (the display and the camera). A command whose help says more about `--light` or
+/// `--observer` rewords their help line with `#[command(mut_arg(..))]`; the flags, their values
+/// and their defaults are the same everywhere.
 #[derive(Clone, Debug, Default, Args)]
-pub struct DisplayArgs {
+pub struct ViewingArgs {
+    /// Light level L in cd/m² (default 100, or the --display preset's).
+    #[arg(long, value_name = "L")]
+    pub light: Option<f32>,
+    /// Observer distance d in metres (default 0.5, or the --display preset's).
+    #[arg(long, value_name = "M")]
+    pub observer: Option<f32>,
     /// A display preset: its pixel pitch, typical viewing distance and light level, and its
     /// panel's height as the viewport (--pixel-pitch, --observer, --light and --viewport override
     /// each).
@@ -144,7 +154,7 @@ impl Resolved {
 
     /// The camera in words: `60° vertical FOV on a 2160 px viewport (the table's FOV, the
     /// desktop-4k-27 panel full screen)`.
-    pub fn camera_words(&self, args: &DisplayArgs) -> String {
+    pub fn camera_words(&self, args: &ViewingArgs) -> String {
         let panel = match (args.viewport, args.display) {
             (Some(_), _) => None,
             (None, Some(p)) => Some(format!(
@@ -198,7 +208,7 @@ pub fn display_words(
     ))
 }
 
-impl DisplayArgs {
+impl ViewingArgs {
     /// The display rule: the viewport height is `--viewport`, else the preset's panel (full
     /// screen); `None` for the table's.
     pub fn viewport_px(&self) -> Option<f32> {
@@ -210,17 +220,14 @@ impl DisplayArgs {
     /// shared defaults ([`facetlod_runtime::viewing`]), checked by name, converted to the
     /// table's pitch; the camera from `--fov` and `--viewport` (else the preset's panel, else the
     /// table's).
-    pub fn resolve(
-        &self,
-        selector: &Selector<'_>,
-        light: Option<f32>,
-        observer: Option<f32>,
-    ) -> anyhow::Result<Resolved> {
+    pub fn resolve(&self, selector: &Selector<'_>) -> anyhow::Result<Resolved> {
         let preset = self.display.map(DisplayPreset::viewing);
-        let light = light
+        let light = self
+            .light
             .or(preset.map(|p| p.light))
             .unwrap_or(viewing::DEFAULT_LIGHT);
-        let observer = observer
+        let observer = self
+            .observer
             .or(preset.map(|p| p.observer_m))
             .unwrap_or(viewing::DEFAULT_OBSERVER_M);
         let pitch = self
@@ -302,12 +309,12 @@ pub fn compare_displays(
     let mut rows = Vec::new();
     for p in presets {
         // The same resolution as `--display p` alone (its panel full screen), with the FOV given.
-        let args = DisplayArgs {
+        let args = ViewingArgs {
             display: Some(p),
             fov,
-            ..DisplayArgs::default()
+            ..ViewingArgs::default()
         };
-        let v = args.resolve(selector, None, None)?;
+        let v = args.resolve(selector)?;
         for &t in thresholds {
             let mut d = vec![0f32; selector.lod_count().saturating_sub(1)];
             selector.switch_distances(v.light, v.table_observer, t, &mut d);

@@ -38,15 +38,10 @@ pub struct ExportArgs {
     /// keeps one LOD drawn, unity/unreal/godot/gltf, refuse an explicit margin > 0).
     #[arg(long, value_name = "M")]
     pub margin: Option<f32>,
-    /// Light level L in cd/m² (default 100, or the --display preset's).
-    #[arg(long, value_name = "L")]
-    pub light: Option<f32>,
-    /// Observer distance d in metres (default 0.5, or the --display preset's).
-    #[arg(long, value_name = "M")]
-    pub observer: Option<f32>,
-    /// The display and the game camera (default: the table's own pitch, FOV and viewport).
+    /// The viewing condition, the display and the game camera (default: the table's own pitch,
+    /// FOV and viewport).
     #[command(flatten)]
-    pub display: crate::display::DisplayArgs,
+    pub viewing: crate::display::ViewingArgs,
     /// The object's world bounding radius (default: the model's bounding sphere, unscaled).
     #[arg(long, value_name = "R")]
     pub radius: Option<f32>,
@@ -87,7 +82,7 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a.display.resolve(&selector, a.light, a.observer)?;
+    let v = a.viewing.resolve(&selector)?;
     // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
     let chain = if format == Format::Gltf || a.chain.demo {
         let chain = a
@@ -125,8 +120,8 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
             0.0
         }),
         // As given (the files say when the table's camera is used); the same camera as `v`'s.
-        fov_y_deg: a.display.fov,
-        viewport_height_px: a.display.viewport_px(),
+        fov_y_deg: a.viewing.fov,
+        viewport_height_px: a.viewing.viewport_px(),
         radius: a.radius.or(bounds.map(|b| b.radius)),
         center: bounds.map_or([0.0; 3], |b| b.center.to_array()),
     };

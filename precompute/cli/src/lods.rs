@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod_bake::bake::config::RawConfig;
 use facetlod_bake::bake::{self, hash::ContentHasher, write};
 use facetlod_bake::generate::pack::{self, Pack};
 use facetlod_bake::generate::{self, Generation, LodsSettings};
@@ -75,18 +74,10 @@ pub struct LodsArgs {
     /// Also bake the generated chain's table (over the settings' grid) to this file.
     #[arg(long, value_name = "FILE")]
     pub table: Option<PathBuf>,
-    /// Worker threads (default: one per core); the output is byte-identical whatever the count.
-    #[arg(short, long, value_name = "N")]
-    pub jobs: Option<usize>,
-    /// Only the final lines.
-    #[arg(short, long)]
-    pub quiet: bool,
-    /// What loading may read.
+    /// Threads, progress, what loading may read, and the rendering and metric settings (and the
+    /// grid of --table).
     #[command(flatten)]
-    pub load: crate::LoadArgs,
-    /// Rendering and metric settings (and the grid of --table).
-    #[command(flatten)]
-    pub settings: RawConfig,
+    pub run: crate::RunArgs,
 }
 
 /// The distances of `--at` / `--count` (default: [`generate::DEFAULT_DISTANCES`]).
@@ -144,12 +135,41 @@ fn outputs(g: &Generation, stem: &str, dir: &Path, pack_as: Pack) -> Vec<(PathBu
 
 pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     check::probability("--threshold", a.threshold)?;
-    if let Some(n) = a.jobs.filter(|&n| n > crate::bake::MAX_JOBS) {
-        anyhow::bail!("--jobs {n} is more than {} threads", crate::bake::MAX_JOBS);
+    let jobs = a.run.jobs()?.unwrap_or(0);
+    let (mut settings, (near, far)) = lods_settings(&a)?;
+    let load = a.run.load.options()?;
+    if !a.model.is_file() {
+        anyhow::bail!("{}: no such file", a.model.display());
     }
-    let mut bake_settings = a.settings.resolve()?;
+    let loaded = scene::load_with(&a.model, &load)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {}", crate::shorten_long_words(w));
+    }
+    let recompute = loaded.stats.file_normals == 0;
+    let stem = file_stem(&a.model);
+    let dir = a.out_dir.clone().unwrap_or_else(|| PathBuf::from("."));
+    refuse_replacing_the_model(&a, &stem, &dir, settings.distances.len())?;
+    let progress = Lines {
+        quiet: a.run.quiet,
+    };
+    let mut g = generate::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
+    if let Some(budget) = a.budget {
+        let lod0_triangles = loaded.model.triangle_count();
+        g = within_budget(g, budget, (near, far), lod0_triangles, &mut settings)?;
+    }
+    write_lods(&g, &stem, &dir, a.pack, jobs, &settings)?;
+    if let Some(table) = &a.table {
+        bake_table(&a, table, &g, &stem, &settings, &load, jobs)?;
+    }
+    Ok(())
+}
+
+/// The search's settings from the flags (the --display preset's pitch, light and distance where
+/// no flag gives them), and the near and far ends of the settings' camera axis.
+fn lods_settings(a: &LodsArgs) -> anyhow::Result<(LodsSettings, (f64, f64))> {
+    let mut bake_settings = a.run.settings.resolve()?;
     let preset = a.display.map(crate::display::DisplayPreset::viewing);
-    if let (Some(v), None) = (preset, a.settings.metric.pixel_pitch) {
+    if let (Some(v), None) = (preset, a.run.settings.metric.pixel_pitch) {
         bake_settings.pixel_pitch = f64::from(v.display.pixel_pitch_m);
     }
     let light = a
@@ -177,10 +197,10 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
             anyhow::bail!("--budget {b} must be a positive number of triangles");
         }
     }
-    let mut settings = LodsSettings {
+    let settings = LodsSettings {
         distances: match a.budget {
             Some(_) => generate::budget_distances(far),
-            None => distances(&a)?,
+            None => distances(a)?,
         },
         light,
         observer,
@@ -188,23 +208,22 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
         max_evaluations: a.max_evaluations,
         tolerance: a.tolerance,
         probability_tolerance: a.probability_tolerance,
-        ..LodsSettings::new(bake_settings.clone())
+        ..LodsSettings::new(bake_settings)
     };
     settings.validate()?;
-    let load = a.load.options()?;
-    if !a.model.is_file() {
-        anyhow::bail!("{}: no such file", a.model.display());
-    }
-    let loaded = scene::load_with(&a.model, &load)?;
-    for w in &loaded.warnings {
-        eprintln!("warning: {}", crate::shorten_long_words(w));
-    }
-    let recompute = loaded.stats.file_normals == 0;
-    let stem = file_stem(&a.model);
-    let dir = a.out_dir.clone().unwrap_or_else(|| PathBuf::from("."));
-    // Nothing written may replace the model (or the table the model).
+    Ok((settings, (near, far)))
+}
+
+/// Refuses a run whose LOD files (`count` of them, or one packed file) or table would replace the
+/// model.
+fn refuse_replacing_the_model(
+    a: &LodsArgs,
+    stem: &str,
+    dir: &Path,
+    count: usize,
+) -> anyhow::Result<()> {
     let planned: Vec<PathBuf> = match a.pack {
-        Pack::Files => (1..=settings.distances.len())
+        Pack::Files => (1..=count)
             .map(|k| dir.join(format!("{stem}_LOD{k}.glb")))
             .collect(),
         _ => vec![dir.join(format!("{stem}_lods.glb"))],
@@ -217,40 +236,61 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let jobs = a.jobs.unwrap_or(0);
-    let progress = Lines { quiet: a.quiet };
-    let mut g = generate::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
-    if let Some(budget) = a.budget {
-        let Some((keep, average)) = g.cheapest_within(budget, near, far) else {
-            let all: Vec<usize> = (0..g.lods().count()).collect();
-            anyhow::bail!(
-                "--budget {budget}: no chain of invisible LODs gets under it; the finest one \
-                 the search found (all {} LODs, from D = 4 on every half octave) averages {:.0} \
-                 triangles over D = {near} … {far} (LOD 0 has {})",
-                all.len(),
-                g.average_triangles(&all, near, far),
-                loaded.model.triangle_count()
-            );
-        };
-        if keep.is_empty() {
-            anyhow::bail!(
-                "--budget {budget} is not below LOD 0's {} triangles: no LOD is needed",
-                loaded.model.triangle_count()
-            );
-        }
-        g = g.keep(&keep);
-        settings.distances = g.lods().map(|(_, s)| s.distance).collect();
-        outln!(
-            "budget {budget} triangles: {} LODs, switching in at D = {:?}, average {average:.0} \
-             triangles drawn over D = {near} … {far}",
-            keep.len(),
-            settings.distances
+    Ok(())
+}
+
+/// `--budget`: the generation cut to the cheapest chain of invisible LODs that averages under
+/// `budget` triangles over the camera axis `near … far` (and `settings.distances` to its
+/// distances), with its line on standard output.
+fn within_budget(
+    g: Generation,
+    budget: f64,
+    (near, far): (f64, f64),
+    lod0_triangles: usize,
+    settings: &mut LodsSettings,
+) -> anyhow::Result<Generation> {
+    let Some((keep, average)) = g.cheapest_within(budget, near, far) else {
+        let all: Vec<usize> = (0..g.lods().count()).collect();
+        anyhow::bail!(
+            "--budget {budget}: no chain of invisible LODs gets under it; the finest one \
+             the search found (all {} LODs, from D = 4 on every half octave) averages {:.0} \
+             triangles over D = {near} … {far} (LOD 0 has {})",
+            all.len(),
+            g.average_triangles(&all, near, far),
+            lod0_triangles
+        );
+    };
+    if keep.is_empty() {
+        anyhow::bail!(
+            "--budget {budget} is not below LOD 0's {} triangles: no LOD is needed",
+            lod0_triangles
         );
     }
-    std::fs::create_dir_all(&dir)
+    let g = g.keep(&keep);
+    settings.distances = g.lods().map(|(_, s)| s.distance).collect();
+    outln!(
+        "budget {budget} triangles: {} LODs, switching in at D = {:?}, average {average:.0} \
+         triangles drawn over D = {near} … {far}",
+        keep.len(),
+        settings.distances
+    );
+    Ok(g)
+}
+
+/// Writes the generated LOD files into `dir` and prints the search's lines; an error when no LOD
+/// could be made invisible.
+fn write_lods(
+    g: &Generation,
+    stem: &str,
+    dir: &Path,
+    pack_as: Pack,
+    jobs: usize,
+    settings: &LodsSettings,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let files = if g.lods().next().is_some() {
-        outputs(&g, &stem, &dir, a.pack)
+        outputs(g, stem, dir, pack_as)
     } else {
         Vec::new()
     };
@@ -282,41 +322,53 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
             settings.threshold
         );
     }
-    if let Some(table) = &a.table {
-        let chain = g.chain(&stem);
-        // The table holds the search's own cells: L, d and every D_k on its axes.
-        let (bake_settings, added) = settings.table_settings()?;
-        if !added.is_empty() && !a.quiet {
-            eprintln!(
-                "the table's grid gets the search's cells: {}",
-                added.join(", ")
-            );
-        }
-        let mut h = ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &bake_settings);
-        h.file("LOD 0", &a.model, &load)?;
-        h.field(
-            b"lods",
-            format!(
-                "{:?} {} {} {} {} {} {}",
-                settings.distances,
-                settings.light,
-                settings.observer,
-                settings.threshold,
-                settings.max_evaluations,
-                settings.tolerance,
-                settings.probability_tolerance
-            )
-            .as_bytes(),
-        );
-        let reporter = crate::bake::Reporter::new(a.quiet);
-        let baked = bake::bake_chain(&stem, &chain, &bake_settings, h.finish(), jobs, &reporter)?;
-        write::write_atomic(table, &baked.bytes)?;
-        outln!(
-            "wrote {} ({} LODs, {} bytes)",
-            table.display(),
-            chain.lods.len(),
-            baked.bytes.len()
+    Ok(())
+}
+
+/// `--table`: bakes the generated chain's table over the settings' grid with the search's own
+/// cells added.
+fn bake_table(
+    a: &LodsArgs,
+    table: &Path,
+    g: &Generation,
+    stem: &str,
+    settings: &LodsSettings,
+    load: &scene::LoadOptions,
+    jobs: usize,
+) -> anyhow::Result<()> {
+    let chain = g.chain(stem);
+    // The table holds the search's own cells: L, d and every D_k on its axes.
+    let (bake_settings, added) = settings.table_settings()?;
+    if !added.is_empty() && !a.run.quiet {
+        eprintln!(
+            "the table's grid gets the search's cells: {}",
+            added.join(", ")
         );
     }
+    let mut h = ContentHasher::new(u32::from(facetlod_tables::FORMAT_VERSION), &bake_settings);
+    h.file("LOD 0", &a.model, load)?;
+    h.field(
+        b"lods",
+        format!(
+            "{:?} {} {} {} {} {} {}",
+            settings.distances,
+            settings.light,
+            settings.observer,
+            settings.threshold,
+            settings.max_evaluations,
+            settings.tolerance,
+            settings.probability_tolerance
+        )
+        .as_bytes(),
+    );
+    let reporter = crate::bake::Reporter::new(a.run.quiet);
+    let baked = bake::bake_chain(stem, &chain, &bake_settings, h.finish(), jobs, &reporter)?;
+    write::write_atomic(table, &baked.bytes)?;
+    outln!(
+        "wrote {} ({} LODs, {} bytes)",
+        table.display(),
+        chain.lods.len(),
+        baked.bytes.len()
+    );
     Ok(())
 }

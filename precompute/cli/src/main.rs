@@ -124,6 +124,12 @@ pub enum Command {
 
 /// `facetlod bake`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("jobs", |a| a.help("Worker threads (default: one per core). The table is \
+        byte-identical whatever the count")),
+    mut_arg("quiet", |a| a.help("No progress output; only errors and the final summary line per \
+        model"))
+)]
 pub struct BakeArgs {
     /// Model files (.glb/.gltf) and directories of models. None: the built-in demo.
     #[arg(value_name = "MODEL|DIR")]
@@ -154,15 +160,9 @@ pub struct BakeArgs {
     /// Where tables go (default: the current directory).
     #[arg(long, value_name = "DIR")]
     pub output_dir: Option<PathBuf>,
-    /// Worker threads (default: one per core). The table is byte-identical whatever the count.
-    #[arg(short, long, value_name = "N")]
-    pub jobs: Option<usize>,
     /// Rebake even when the table's content hash says nothing changed.
     #[arg(short, long)]
     pub force: bool,
-    /// No progress output; only errors and the final summary line per model.
-    #[arg(short, long)]
-    pub quiet: bool,
     /// Print the effective settings as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -187,12 +187,38 @@ pub struct BakeArgs {
     /// estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
     #[arg(long, value_name = "SIZE", help_heading = "Input limits")]
     pub max_memory: Option<String>,
+    /// Threads, progress, what loading may read, and the settings.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// The run flags of `bake`, `lods` and `mask`, declared once: `--jobs` and `--quiet`, what
+/// loading may read ([`LoadArgs`]) and the settings ([`RawConfig`]). A command whose help says
+/// more about `--jobs` or `--quiet` rewords their help line with `#[command(mut_arg(..))]`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Worker threads (default: one per core); the output is byte-identical whatever the count.
+    #[arg(short, long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Only the final lines.
+    #[arg(short, long)]
+    pub quiet: bool,
     /// What loading may read.
     #[command(flatten)]
     pub load: LoadArgs,
     /// Settings.
     #[command(flatten)]
     pub settings: RawConfig,
+}
+
+impl RunArgs {
+    /// `--jobs`, refused over [`bake::MAX_JOBS`] threads; `None` (or 0): one per core.
+    pub fn jobs(&self) -> anyhow::Result<Option<usize>> {
+        if let Some(n) = self.jobs.filter(|&n| n > bake::MAX_JOBS) {
+            anyhow::bail!("--jobs {n} is more than {} threads", bake::MAX_JOBS);
+        }
+        Ok(self.jobs)
+    }
 }
 
 /// What loading a model may read (`docs/reliability.md`); not part of the table's content hash.
@@ -515,7 +541,7 @@ mod tests {
         let Command::Bake(b) = cli.command else {
             panic!("not bake")
         };
-        let s = b.settings.resolve().unwrap();
+        let s = b.run.settings.resolve().unwrap();
         assert_eq!(s.lights, vec![1.0, 10.0]);
         assert_eq!(s.samples, 3);
         assert_eq!(s.views, vec![0, 5]);

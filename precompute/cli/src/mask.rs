@@ -3,12 +3,11 @@
 //! faceting signal's frequency, that hides an LOD's faceting at one camera distance, with the
 //! pictures before and after.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use facetlod_bake::bake::config::RawConfig;
 use facetlod_bake::bake::{self, Chain};
-use facetlod_bake::hiding::{self, HidingSettings, MaskingModel};
+use facetlod_bake::hiding::{self, HidingPictures, HidingResult, HidingSettings, MaskingModel};
 use facetlod_bake::scene::file_stem;
 
 use crate::signal::save;
@@ -35,6 +34,7 @@ pub enum ModelArg {
 
 /// `facetlod mask`.
 #[derive(Debug, Args)]
+#[command(mut_arg("jobs", |a| a.help("Worker threads (default: one per core)")))]
 pub struct MaskArgs {
     /// LOD 0's model file (.glb/.gltf): the reference.
     pub model: PathBuf,
@@ -77,18 +77,10 @@ pub struct MaskArgs {
     /// Directory for the pictures (created if missing).
     #[arg(short, long, value_name = "DIR", default_value = "mask")]
     pub out_dir: PathBuf,
-    /// Worker threads (default: one per core).
-    #[arg(short, long, value_name = "N")]
-    pub jobs: Option<usize>,
-    /// Only the final lines.
-    #[arg(short, long)]
-    pub quiet: bool,
-    /// What loading may read.
+    /// Threads, progress, what loading may read, and the rendering and metric settings (views,
+    /// projection, sampling); masking is always on.
     #[command(flatten)]
-    pub load: crate::LoadArgs,
-    /// Rendering and metric settings (views, projection, sampling); masking is always on.
-    #[command(flatten)]
-    pub settings: RawConfig,
+    pub run: crate::RunArgs,
 }
 
 /// One line per contrast scored, on standard error.
@@ -119,9 +111,7 @@ fn settings(a: &MaskArgs) -> anyhow::Result<HidingSettings> {
     check::positive("--light", a.light)?;
     check::positive("--observer", a.observer)?;
     check::probability("--threshold", a.threshold)?;
-    if let Some(n) = a.jobs.filter(|&n| n > crate::bake::MAX_JOBS) {
-        anyhow::bail!("--jobs {n} is more than {} threads", crate::bake::MAX_JOBS);
-    }
+    a.run.jobs()?;
     let stretch = match &a.stretch {
         Some(v) => {
             let [x, y, z] = match v[..] {
@@ -144,7 +134,7 @@ fn settings(a: &MaskArgs) -> anyhow::Result<HidingSettings> {
             ModelArg::Channels => MaskingModel::Channels,
             ModelArg::Pointwise => MaskingModel::Pointwise,
         },
-        ..HidingSettings::new(a.distance, a.settings.resolve()?)
+        ..HidingSettings::new(a.distance, a.run.settings.resolve()?)
     };
     s.validate().map_err(|e| anyhow::anyhow!("--{e}"))?;
     Ok(s)
@@ -160,27 +150,60 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let load = a.load.options()?;
+    let chain = load_chain(&a)?;
+    let progress = Lines {
+        quiet: a.run.quiet,
+    };
+    let r = hiding::lower_bound(&chain, &s, a.run.jobs.unwrap_or(0), &progress)?;
+    let shown = print_result(&a, &s, &chain.names[1], &r);
+    // The pictures: the view with the most signal energy unless given.
+    let view = a
+        .view
+        .or_else(|| hiding::strongest_view(&r.per_view))
+        .or(s.bake.views.first().copied())
+        .unwrap_or(0);
+    let plain = hiding::pictures(&chain, &s, view, r.noise_frequency, None)?;
+    let masked = hiding::pictures(&chain, &s, view, r.noise_frequency, Some(shown))?;
+    std::fs::create_dir_all(&a.out_dir).map_err(|e| {
+        anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display())
+    })?;
+    let written = write_pictures(&a.out_dir, &s, &plain, &masked)?;
+    outln!(
+        "view {view}: P = {:.3} without the texture, {:.3} at a = {shown:.3}",
+        plain.probability,
+        masked.probability
+    );
+    for p in &written {
+        outln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// The model and the LOD of `--lod` as a two-LOD chain.
+fn load_chain(a: &MaskArgs) -> anyhow::Result<Chain> {
+    let load = a.run.load.options()?;
     if !a.model.is_file() {
         anyhow::bail!("{}: no such file", a.model.display());
     }
     // `--lod FILE`, or `--lod N` for LOD N of the model's own chain, as `signal` reads it.
     let models = crate::signal::load_models(&a.model, &a.lod, None, &load)?;
-    let chain = Chain {
+    Ok(Chain {
         names: vec![file_stem(&a.model), models.lod_label.clone()],
         lods: vec![models.reference, models.lod],
         reference: None,
         warnings: Vec::new(),
         notes: Vec::new(),
-    };
-    let models_label = chain.names[1].clone();
-    let progress = Lines { quiet: a.quiet };
-    let r = hiding::lower_bound(&chain, &s, a.jobs.unwrap_or(0), &progress)?;
+    })
+}
+
+/// Prints the search's result (the LOD named `lod_label`): the faceting signal, the noise, and
+/// the lowest contrast that hides the faceting; returns the contrast of the pictures (a*, else 1).
+fn print_result(a: &MaskArgs, s: &HidingSettings, lod_label: &str, r: &HidingResult) -> f64 {
     let o = &r.overall;
     outln!(
         "{} vs {} at D = {}, L = {} cd/m², d = {} m, τ = {} ({} masking, {} views)",
         a.model.display(),
-        models_label,
+        lod_label,
         s.distance,
         s.light,
         s.observer,
@@ -191,7 +214,7 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         },
         s.bake.views.len()
     );
-    if !a.quiet {
+    if !a.run.quiet {
         for (k, v) in &r.per_view {
             match v {
                 Some(v) => outln!(
@@ -251,18 +274,16 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     if let Some(p) = r.predicted {
         outln!("closed-form prediction (masking rule, median noise contrast): a ≈ {p:.3}");
     }
-    // The pictures: the view with the most signal energy unless given.
-    let view = a
-        .view
-        .or_else(|| hiding::strongest_view(&r.per_view))
-        .or(s.bake.views.first().copied())
-        .unwrap_or(0);
-    let plain = hiding::pictures(&chain, &s, view, r.noise_frequency, None)?;
-    let masked = hiding::pictures(&chain, &s, view, r.noise_frequency, Some(shown))?;
-    std::fs::create_dir_all(&a.out_dir).map_err(|e| {
-        anyhow::anyhow!("{}: cannot create the directory: {e}", a.out_dir.display())
-    })?;
-    let dir = &a.out_dir;
+    shown
+}
+
+/// Writes the pictures without and with the texture into `dir`; returns the files written.
+fn write_pictures(
+    dir: &Path,
+    s: &HidingSettings,
+    plain: &HidingPictures,
+    masked: &HidingPictures,
+) -> anyhow::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     let vmax = [&plain.reference, &masked.reference, &masked.lod]
         .iter()
@@ -327,13 +348,5 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
     let maps = figure::hstack(&[&up(&plain.visibility), &up(&masked.visibility)], 4, 0.0);
     let p = dir.join("comparison-visibility.png");
     save(&p, figure::save_heat(&p, &maps), &mut written)?;
-    outln!(
-        "view {view}: P = {:.3} without the texture, {:.3} at a = {shown:.3}",
-        plain.probability,
-        masked.probability
-    );
-    for p in &written {
-        outln!("wrote {}", p.display());
-    }
-    Ok(())
+    Ok(written)
 }

@@ -29,22 +29,21 @@ Examples:
 
 /// `facetlod report`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("light", |a| a.help("Light level L in cd/m² of the summary and the large plot \
+        (default 100, or the preset's)")),
+    mut_arg("observer", |a| a.help("Observer distance d in metres (default 0.5, or the preset's)"))
+)]
 pub struct ReportArgs {
     /// The table file.
     pub table: PathBuf,
     /// Thresholds τ to show (comma-separated).
     #[arg(long, short, value_name = "T,..", value_delimiter = ',', default_values_t = [viewing::DEFAULT_THRESHOLD])]
     pub threshold: Vec<f32>,
-    /// Light level L in cd/m² of the summary and the large plot (default 100, or the preset's).
-    #[arg(long, value_name = "L")]
-    pub light: Option<f32>,
-    /// Observer distance d in metres (default 0.5, or the preset's).
-    #[arg(long, value_name = "M")]
-    pub observer: Option<f32>,
-    /// The display and the camera of the switch distances (default: the table's own pitch, FOV
-    /// and viewport).
+    /// The viewing condition, the display and the camera of the switch distances (default: the
+    /// table's own pitch, FOV and viewport).
     #[command(flatten)]
-    pub display: crate::display::DisplayArgs,
+    pub viewing: crate::display::ViewingArgs,
     /// The HTML file (default: the table's name with `.html`).
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -94,7 +93,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a.display.resolve(&selector, a.light, a.observer)?;
+    let v = a.viewing.resolve(&selector)?;
     let out = a
         .output
         .clone()
@@ -122,7 +121,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
             &a.compare_displays,
             &selector,
             &a.threshold,
-            a.display.fov,
+            a.viewing.fov,
         )?
     };
     let radius = a.radius.or_else(|| {
@@ -131,8 +130,8 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
     });
     let options = Options {
         // The display rule: --fov, --viewport, else the preset's panel, else the table's.
-        fov_y_deg: a.display.fov,
-        viewport_px: a.display.viewport_px(),
+        fov_y_deg: a.viewing.fov,
+        viewport_px: a.viewing.viewport_px(),
         radius,
         object_flags: object_flags(&a),
         displays,

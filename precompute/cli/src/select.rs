@@ -20,19 +20,19 @@ Examples:
 
 /// `facetlod select`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("light", |a| a.help("Light level L in cd/m², the display luminance of a white surface \
+        lit head-on (default 100, or the --display preset's)")),
+    mut_arg("observer", |a| a.help("Observer distance d in metres, eye to screen (default 0.5, \
+        or the --display preset's)"))
+)]
 pub struct SelectArgs {
     /// The table file.
     pub table: PathBuf,
-    /// Light level L in cd/m², the display luminance of a white surface lit head-on (default
-    /// 100, or the --display preset's).
-    #[arg(long, value_name = "L")]
-    pub light: Option<f32>,
-    /// Observer distance d in metres, eye to screen (default 0.5, or the --display preset's).
-    #[arg(long, value_name = "M")]
-    pub observer: Option<f32>,
-    /// The display and the camera (default: the table's own pitch, FOV and viewport).
+    /// The viewing condition, the display and the camera (default: the table's own pitch, FOV
+    /// and viewport).
     #[command(flatten)]
-    pub display: crate::display::DisplayArgs,
+    pub viewing: crate::display::ViewingArgs,
     /// Camera distance D in bounding radii for the camera in force (--fov, --viewport, the
     /// --display preset's panel, else the table's projection).
     #[arg(long, value_name = "D", required_unless_present = "world_distance")]
@@ -90,7 +90,7 @@ pub struct SelectOutput {
 pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
     let selector =
         Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let viewing = a.display.resolve(&selector, a.light, a.observer)?;
+    let viewing = a.viewing.resolve(&selector)?;
     let camera = viewing.camera(&selector, a.radius);
     let d = match (a.distance, a.world_distance, a.radius) {
         (Some(d), _, _) => d,
@@ -178,7 +178,7 @@ pub(super) fn run(a: SelectArgs) -> anyhow::Result<()> {
     outln!(
         "  at D = {:.3} bounding radii, camera {}{table_axis}; L = {} cd/m², d = {} m: {}",
         out.camera_distance,
-        v.camera_words(&a.display),
+        v.camera_words(&a.viewing),
         v.light,
         v.observer,
         all.join(", ")

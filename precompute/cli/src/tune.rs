@@ -37,15 +37,10 @@ pub struct TuneArgs {
     /// Thresholds τ to tabulate (comma-separated; default 0.25 unless --budget).
     #[arg(long, short, value_name = "T,..", value_delimiter = ',')]
     pub threshold: Vec<f32>,
-    /// Light level L in cd/m² (default 100, or the --display preset's).
-    #[arg(long, value_name = "L")]
-    pub light: Option<f32>,
-    /// Observer distance d in metres (default 0.5, or the --display preset's).
-    #[arg(long, value_name = "M")]
-    pub observer: Option<f32>,
-    /// The display and the camera (default: the table's own pitch, FOV and viewport).
+    /// The viewing condition, the display and the camera (default: the table's own pitch, FOV
+    /// and viewport).
     #[command(flatten)]
-    pub display: crate::display::DisplayArgs,
+    pub viewing: crate::display::ViewingArgs,
     /// The object's world bounding radius: camera distances also in world units (metres).
     #[arg(long, value_name = "R", conflicts_with = "model")]
     pub radius: Option<f32>,
@@ -166,7 +161,7 @@ fn print_viewing(a: &TuneArgs, v: &Resolved, sweep: (f32, f32), radius: Option<f
         a.table.display(),
         v.light,
         v.observer,
-        v.camera_words(&a.display),
+        v.camera_words(&a.viewing),
         radius.map_or_else(String::new, |r| format!(" (radius {r:.3} m)"))
     );
     outln!(
@@ -196,7 +191,7 @@ pub(super) fn run(mut a: TuneArgs) -> anyhow::Result<()> {
     let bytes = super::read_table_file(&a.table)?;
     let selector =
         Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
-    let v = a.display.resolve(&selector, a.light, a.observer)?;
+    let v = a.viewing.resolve(&selector)?;
     let radius = radius(&a)?;
     let camera = v.camera(&selector, radius);
     let sweep = Sweep::new(selector, v.light, v.table_observer, a.steps);
@@ -221,7 +216,7 @@ pub(super) fn run(mut a: TuneArgs) -> anyhow::Result<()> {
         } else {
             a.threshold.clone()
         };
-        crate::display::compare_displays(&a.compare_displays, &selector, &t, a.display.fov)?
+        crate::display::compare_displays(&a.compare_displays, &selector, &t, a.viewing.fov)?
     };
     if a.json {
         let j = serde_json::json!({
