@@ -149,9 +149,7 @@ pub(super) fn run(a: LodsArgs) -> anyhow::Result<()> {
     let stem = file_stem(&a.model);
     let dir = a.out_dir.clone().unwrap_or_else(|| PathBuf::from("."));
     refuse_replacing_the_model(&a, &stem, &dir, settings.distances.len())?;
-    let progress = Lines {
-        quiet: a.run.quiet,
-    };
+    let progress = Lines { quiet: a.run.quiet };
     let mut g = generate::generate(&loaded.model, recompute, &settings, jobs, &progress)?;
     if let Some(budget) = a.budget {
         let lod0_triangles = loaded.model.triangle_count();
@@ -287,8 +285,7 @@ fn write_lods(
     jobs: usize,
     settings: &LodsSettings,
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let files = if g.lods().next().is_some() {
         outputs(g, stem, dir, pack_as)
     } else {

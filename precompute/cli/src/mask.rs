@@ -151,9 +151,7 @@ pub(super) fn run(a: MaskArgs) -> anyhow::Result<()> {
         }
     }
     let chain = load_chain(&a)?;
-    let progress = Lines {
-        quiet: a.run.quiet,
-    };
+    let progress = Lines { quiet: a.run.quiet };
     let r = hiding::lower_bound(&chain, &s, a.run.jobs.unwrap_or(0), &progress)?;
     let shown = print_result(&a, &s, &chain.names[1], &r);
     // The pictures: the view with the most signal energy unless given.

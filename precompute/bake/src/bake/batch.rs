@@ -191,34 +191,7 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
     let out_dir = req.output_dir.clone().unwrap_or_else(|| PathBuf::from("."));
     let single_file = req.manifests.is_empty() && req.inputs.len() == 1 && req.inputs[0].is_file();
     if !single_file {
-        let needs_one = !req.lods.is_empty() || req.reference.is_some();
-        if let ([model], true, true) = (req.inputs.as_slice(), req.manifests.is_empty(), needs_one)
-        {
-            // One model that is not a readable file: name it, not the LOD.
-            let message = match std::fs::metadata(model) {
-                Err(e) => format!("cannot read the model: {e}"),
-                Ok(m) if m.is_dir() => {
-                    "is a folder; --lod and --reference need one model file".into()
-                }
-                Ok(_) => "not a regular file".into(),
-            };
-            return Err(BatchError::Input {
-                path: model.clone(),
-                message,
-            });
-        }
-        if !req.lods.is_empty() {
-            return Err(BatchError::Input {
-                path: req.lods[0].clone(),
-                message: "--lod needs exactly one model file (use a manifest for several)".into(),
-            });
-        }
-        if let Some(r) = &req.reference {
-            return Err(BatchError::Input {
-                path: r.clone(),
-                message: "--reference needs exactly one model file".into(),
-            });
-        }
+        refuse_single_model_flags(req)?;
     }
     if req.inputs.is_empty() && req.manifests.is_empty() {
         let settings = layers.resolve(&[])?;
@@ -234,88 +207,11 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
         })]);
     }
     let mut jobs: Vec<JobResult> = Vec::new();
-    let lod_source = |files: Vec<PathBuf>| -> LodSource {
-        if let Some(r) = &req.generate_lods {
-            LodSource::Generate(r.clone())
-        } else if files.is_empty() {
-            LodSource::Embedded
-        } else {
-            LodSource::Files(files)
-        }
-    };
     for input in &req.inputs {
         if input.is_dir() {
-            let mut files = Vec::new();
-            match std::fs::read_dir(input) {
-                Ok(entries) => {
-                    for e in entries.flatten() {
-                        let p = e.path();
-                        if p.is_file() && is_model_file(&p) {
-                            files.push(p);
-                        }
-                    }
-                }
-                Err(e) => {
-                    jobs.push(Err((
-                        input.display().to_string(),
-                        BatchError::Input {
-                            path: input.clone(),
-                            message: format!("cannot read the directory: {e}"),
-                        },
-                    )));
-                    continue;
-                }
-            }
-            files.sort();
-            if files.is_empty() {
-                jobs.push(Err((
-                    input.display().to_string(),
-                    BatchError::Input {
-                        path: input.clone(),
-                        message: "the directory holds no .glb or .gltf file".into(),
-                    },
-                )));
-            }
-            for (model, lods) in group_directory(&files) {
-                let name = file_stem(&model);
-                let settings = layers.resolve(&[]);
-                jobs.push(match settings {
-                    Ok(settings) => Ok(BakeJob {
-                        output: default_output(&out_dir, &name),
-                        name,
-                        source: ChainSource::Files {
-                            model,
-                            lods: lod_source(lods),
-                            reference: None,
-                        },
-                        settings,
-                    }),
-                    Err(e) => Err((name, e.into())),
-                });
-            }
+            directory_jobs(req, input, &out_dir, layers, &mut jobs);
         } else if input.is_file() {
-            let name = file_stem(input);
-            let settings = match layers.resolve(&[]) {
-                Ok(s) => s,
-                Err(e) => {
-                    jobs.push(Err((name, e.into())));
-                    continue;
-                }
-            };
-            let output = match (&req.output, single_file) {
-                (Some(o), true) => o.clone(),
-                _ => default_output(&out_dir, &name),
-            };
-            jobs.push(Ok(BakeJob {
-                name,
-                source: ChainSource::Files {
-                    model: input.clone(),
-                    lods: lod_source(req.lods.clone()),
-                    reference: req.reference.clone(),
-                },
-                output,
-                settings,
-            }));
+            jobs.push(file_job(req, input, single_file, &out_dir, layers));
         } else {
             jobs.push(Err((
                 input.display().to_string(),
@@ -341,10 +237,143 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
             ),
         });
     }
-    // Two jobs writing one table would overwrite each other: the later one fails.
+    Ok(refuse_shared_outputs(jobs))
+}
+
+/// `--lod` and `--reference` need exactly one model file (the request is not one): the error
+/// names the model when it is a single input that is not a readable file, else the flag.
+fn refuse_single_model_flags(req: &BatchRequest) -> Result<(), BatchError> {
+    let needs_one = !req.lods.is_empty() || req.reference.is_some();
+    if let ([model], true, true) = (req.inputs.as_slice(), req.manifests.is_empty(), needs_one) {
+        // One model that is not a readable file: name it, not the LOD.
+        let message = match std::fs::metadata(model) {
+            Err(e) => format!("cannot read the model: {e}"),
+            Ok(m) if m.is_dir() => "is a folder; --lod and --reference need one model file".into(),
+            Ok(_) => "not a regular file".into(),
+        };
+        return Err(BatchError::Input {
+            path: model.clone(),
+            message,
+        });
+    }
+    if !req.lods.is_empty() {
+        return Err(BatchError::Input {
+            path: req.lods[0].clone(),
+            message: "--lod needs exactly one model file (use a manifest for several)".into(),
+        });
+    }
+    if let Some(r) = &req.reference {
+        return Err(BatchError::Input {
+            path: r.clone(),
+            message: "--reference needs exactly one model file".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Where a model's LODs come from: `--generate-lods`, else `files`, else the model's own chain.
+fn lod_source(req: &BatchRequest, files: Vec<PathBuf>) -> LodSource {
+    if let Some(r) = &req.generate_lods {
+        LodSource::Generate(r.clone())
+    } else if files.is_empty() {
+        LodSource::Embedded
+    } else {
+        LodSource::Files(files)
+    }
+}
+
+/// The jobs of a directory input (one per model file, its LOD files grouped with it), pushed
+/// onto `jobs`; an error job when the directory cannot be read or holds no model.
+fn directory_jobs(
+    req: &BatchRequest,
+    input: &Path,
+    out_dir: &Path,
+    layers: &Layers,
+    jobs: &mut Vec<JobResult>,
+) {
+    let mut files = Vec::new();
+    match std::fs::read_dir(input) {
+        Ok(entries) => {
+            for e in entries.flatten() {
+                let p = e.path();
+                if p.is_file() && is_model_file(&p) {
+                    files.push(p);
+                }
+            }
+        }
+        Err(e) => {
+            jobs.push(Err((
+                input.display().to_string(),
+                BatchError::Input {
+                    path: input.to_path_buf(),
+                    message: format!("cannot read the directory: {e}"),
+                },
+            )));
+            return;
+        }
+    }
+    files.sort();
+    if files.is_empty() {
+        jobs.push(Err((
+            input.display().to_string(),
+            BatchError::Input {
+                path: input.to_path_buf(),
+                message: "the directory holds no .glb or .gltf file".into(),
+            },
+        )));
+    }
+    for (model, lods) in group_directory(&files) {
+        let name = file_stem(&model);
+        let settings = layers.resolve(&[]);
+        jobs.push(match settings {
+            Ok(settings) => Ok(BakeJob {
+                output: default_output(out_dir, &name),
+                name,
+                source: ChainSource::Files {
+                    model,
+                    lods: lod_source(req, lods),
+                    reference: None,
+                },
+                settings,
+            }),
+            Err(e) => Err((name, e.into())),
+        });
+    }
+}
+
+/// The job of a model file input (`-o` is its output when it is the request's only model).
+fn file_job(
+    req: &BatchRequest,
+    input: &Path,
+    single_file: bool,
+    out_dir: &Path,
+    layers: &Layers,
+) -> JobResult {
+    let name = file_stem(input);
+    let settings = match layers.resolve(&[]) {
+        Ok(s) => s,
+        Err(e) => return Err((name, e.into())),
+    };
+    let output = match (&req.output, single_file) {
+        (Some(o), true) => o.clone(),
+        _ => default_output(out_dir, &name),
+    };
+    Ok(BakeJob {
+        name,
+        source: ChainSource::Files {
+            model: input.to_path_buf(),
+            lods: lod_source(req, req.lods.clone()),
+            reference: req.reference.clone(),
+        },
+        output,
+        settings,
+    })
+}
+
+/// Two jobs writing one table would overwrite each other: the later one fails.
+fn refuse_shared_outputs(jobs: Vec<JobResult>) -> Vec<JobResult> {
     let mut seen: BTreeMap<PathBuf, String> = BTreeMap::new();
-    let jobs = jobs
-        .into_iter()
+    jobs.into_iter()
         .map(|job| match job {
             Ok(j) => match seen.get(&j.output) {
                 Some(first) => {
@@ -364,8 +393,7 @@ pub fn expand(req: &BatchRequest, layers: &Layers) -> Result<Vec<JobResult>, Bat
             },
             e => e,
         })
-        .collect();
-    Ok(jobs)
+        .collect()
 }
 
 /// Jobs of one manifest file (paths in it are relative to its directory).
