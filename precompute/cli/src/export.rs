@@ -8,7 +8,6 @@ use clap::Args;
 use facetlod_bake::bake;
 use facetlod_bake::export::{self, ExportSettings, Format, Output, SwitchPlan};
 use facetlod_bake::scene::Bounds;
-use facetlod_runtime::Selector;
 
 use crate::check;
 
@@ -80,8 +79,7 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
         check::positive("--radius", r.into())?;
     }
     let bytes = super::read_table_file(&a.table)?;
-    let selector =
-        Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let selector = super::open_selector(&bytes, &a.table)?;
     let v = a.viewing.resolve(&selector)?;
     // The chain (for glTF) or LOD 0 alone (for its bounding sphere).
     let chain = if format == Format::Gltf || a.chain.demo {

@@ -389,6 +389,14 @@ pub(crate) fn shorten_long_words(line: &str) -> String {
     out
 }
 
+/// The selector of a table file's bytes ([`read_table_file`]); errors name the file.
+pub(crate) fn open_selector<'a>(
+    bytes: &'a [u8],
+    path: &std::path::Path,
+) -> anyhow::Result<facetlod_runtime::Selector<'a>> {
+    facetlod_runtime::Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
 /// Reads a table file; errors name the file, and a model given instead of a table (a `.glb`, an
 /// `.obj`, …) is named as one, with the command that bakes it.
 pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {

@@ -91,8 +91,7 @@ pub(super) fn run(a: ReportArgs) -> anyhow::Result<()> {
         check::positive("--radius", r.into())?;
     }
     let bytes = super::read_table_file(&a.table)?;
-    let selector =
-        Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let selector = super::open_selector(&bytes, &a.table)?;
     let v = a.viewing.resolve(&selector)?;
     let out = a
         .output
@@ -174,7 +173,7 @@ pub(crate) fn write(path: &Path, bytes: &[u8], o: &Options, out: &Path) -> anyho
             out.display()
         );
     }
-    let selector = Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let selector = super::open_selector(bytes, path)?;
     let html = page::page(path, bytes.len(), &selector, o)?;
     facetlod_bake::bake::write::write_atomic(out, html.as_bytes())?;
     eprintln!(

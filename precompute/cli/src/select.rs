@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use facetlod_runtime::{camera_distance_in_radii, viewing, Query, Selector};
+use facetlod_runtime::{camera_distance_in_radii, viewing, Query};
 
 use crate::check;
 
@@ -88,8 +88,7 @@ pub struct SelectOutput {
 
 /// Runs the query through the runtime crate.
 pub fn query(bytes: &[u8], a: &SelectArgs) -> anyhow::Result<SelectOutput> {
-    let selector =
-        Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let selector = super::open_selector(bytes, &a.table)?;
     let viewing = a.viewing.resolve(&selector)?;
     let camera = viewing.camera(&selector, a.radius);
     let d = match (a.distance, a.world_distance, a.radius) {

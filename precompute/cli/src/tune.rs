@@ -8,7 +8,6 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use facetlod_runtime::Selector;
 
 use crate::check;
 
@@ -189,8 +188,7 @@ pub(super) fn run(mut a: TuneArgs) -> anyhow::Result<()> {
         anyhow::bail!("--steps {} must be in 2..={MAX_STEPS}", a.steps);
     }
     let bytes = super::read_table_file(&a.table)?;
-    let selector =
-        Selector::open(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.table.display()))?;
+    let selector = super::open_selector(&bytes, &a.table)?;
     let v = a.viewing.resolve(&selector)?;
     let radius = radius(&a)?;
     let camera = v.camera(&selector, radius);
