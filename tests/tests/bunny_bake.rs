@@ -6,10 +6,10 @@
 
 use std::path::PathBuf;
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{
     bake, BakeJob, BakeOptions, BakeOutcome, ChainSource, LodSource, NoProgress,
 };
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_e2e::{scratch_dir, shared_model};
 use facetlod_runtime::{Query, Selector};
 

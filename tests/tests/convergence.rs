@@ -15,8 +15,8 @@
 //! (2026-12-17, `S_edge` = 512 with the stopping rule against 1024 without): demo 0.039 (the
 //! same as 512 without the rule), bunny on the 6 views 0.017 (the same).
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, load_chain, ChainSource, LodSource, NoProgress};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_e2e::shared_model;
 use facetlod_tables::Table;
 

@@ -5,8 +5,8 @@
 //! the observer moves away from the screen; it rises with the light level. LOD 0 against itself
 //! is exactly 0.
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, Chain, NoProgress};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_tables::Table;
 
 /// A grid small enough for CI in the dev profile: 3 lights × 3 observer distances × 4 camera

@@ -4,9 +4,9 @@
 //! the CSF's accommodation term `r_a = 0.856·d^0.14` sees the other distance, so the converted
 //! query must be close, and much closer than ignoring the pitch (`docs/runtime.md`).
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::NoProgress;
 use facetlod_bake::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_runtime::{Display, Query, Selector};
 
 const FINE_PITCH: f64 = 0.000_155;

@@ -3,8 +3,8 @@
 //! generated chain's own table over the search's cells, and check with the runtime crate that
 //! it picks LOD k at `D_k` — the chain switches where it was asked to.
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, NoProgress};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_bake::generate::{generate, LodsSettings};
 use facetlod_bake::scene;
 use facetlod_e2e::shared_model;

@@ -2,8 +2,8 @@
 //! and texture masking (SPEC §2.7, Qu & Meyer §4), when on, lowers its LODs' visibility: the
 //! texture's own contrast raises the threshold of the faceting signal it hides.
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, load_chain, ChainSource, LodSource, NoProgress};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_e2e::shared_model;
 use facetlod_tables::Table;
 

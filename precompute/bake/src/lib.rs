@@ -20,6 +20,7 @@
 pub mod bake;
 pub mod camera;
 pub mod chain;
+pub mod config;
 pub mod engine;
 pub mod error;
 pub mod export;

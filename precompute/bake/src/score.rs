@@ -12,9 +12,9 @@
 
 use std::time::{Duration, Instant};
 
-use crate::bake::config::BakeSettings;
 use crate::camera::{self, Camera, Projection};
 use crate::chain::Chain;
+use crate::config::BakeSettings;
 use crate::error::BakeError;
 use crate::image::Image;
 use crate::metric::{Evaluation, MetricError, MetricPlan, MetricSettings, StageTimes, Viewing};

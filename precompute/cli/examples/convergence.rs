@@ -18,8 +18,8 @@ mod figure;
 use std::path::Path;
 use std::time::Instant;
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, load_chain, ChainSource, LodSource, NoProgress};
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_tables::Table;
 use figure::{LinePlot, Series};
 

@@ -19,9 +19,9 @@ mod figure;
 use std::path::Path;
 use std::time::Instant;
 
-use facetlod_bake::bake::config::{BakeSettings, Preset};
 use facetlod_bake::bake::{bake_chain, load_chain, Chain, ChainSource, LodSource, NoProgress};
 use facetlod_bake::camera;
+use facetlod_bake::config::{BakeSettings, Preset};
 use facetlod_bake::procedural;
 use figure::{LinePlot, Series};
 

@@ -11,9 +11,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::BakeArgs;
 use crate::batch::{refuse_summary_over_an_input, Counts, Once, Record};
 use facetlod_bake::bake::batch::{self, BatchRequest, Layers};
-use facetlod_bake::bake::config::RawConfig;
 use facetlod_bake::bake::hash::hex;
 use facetlod_bake::bake::{self, BakeOptions, BakeOutcome, BakeReport, Progress};
+use facetlod_bake::config::RawConfig;
 use facetlod_bake::engine::{cost, memory};
 
 pub(super) const EXAMPLES: &str = "\

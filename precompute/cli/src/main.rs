@@ -60,7 +60,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use facetlod_bake::bake::config::RawConfig;
+use facetlod_bake::config::RawConfig;
 
 const ABOUT: &str = "Perceptual LOD tables: bake how visible each LOD's faceting is (Qu & Meyer's \
                      metric) and choose LODs from them";

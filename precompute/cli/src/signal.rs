@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::figure;
-use facetlod_bake::bake::config::{RawConfig, RawMetric, RawRender};
 use facetlod_bake::bake::{self, ChainSource, LodSource};
 use facetlod_bake::chain::{LodChain, LodError};
+use facetlod_bake::config::{RawConfig, RawMetric, RawRender};
 use facetlod_bake::generate::pack::{self, FoundChain};
 use facetlod_bake::image::Image;
 use facetlod_bake::metric::{self, SignalPlan};

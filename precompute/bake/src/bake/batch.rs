@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::config::{ConfigError, RawConfig};
 use super::BakeJob;
 use crate::chain::{ChainSource, LodSource};
+use crate::config::{ConfigError, RawConfig};
 use crate::scene::file_stem;
 
 /// Extension of table files.
@@ -91,7 +91,7 @@ pub struct Layers {
 }
 
 impl Layers {
-    fn resolve(&self, extra: &[&RawConfig]) -> Result<super::config::BakeSettings, ConfigError> {
+    fn resolve(&self, extra: &[&RawConfig]) -> Result<crate::config::BakeSettings, ConfigError> {
         let mut raw = self.file.clone();
         for layer in extra {
             raw = raw.overlay(layer)?;
@@ -409,7 +409,7 @@ pub fn manifest_jobs(
     })?;
     let manifest: Manifest = toml::from_str(&text).map_err(|e| BatchError::Manifest {
         path: path.to_path_buf(),
-        message: super::config::toml_message(&e, &text),
+        message: crate::config::toml_message(&e, &text),
     })?;
     if manifest.model.is_empty() {
         return Err(BatchError::Manifest {

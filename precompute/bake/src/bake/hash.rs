@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::config::BakeSettings;
+use crate::config::BakeSettings;
 use crate::scene;
 use crate::scene::options::{self, LoadOptions};
 use crate::scene::uri::{self, Target};
@@ -123,7 +123,7 @@ pub fn hex(hash: &[u8; 32]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::config::Preset;
+    use crate::config::Preset;
     use crate::scene::LoadOptions;
 
     #[test]

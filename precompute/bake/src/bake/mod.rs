@@ -6,7 +6,6 @@
 //! settings are [`config`]'s.
 
 pub mod batch;
-pub mod config;
 pub mod generated;
 pub mod hash;
 pub mod write;
@@ -15,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 pub use crate::chain::{load_chain, Chain, ChainSource, LodSource, DEMO_SEGMENTS};
+pub use crate::config::{BakeSettings, Preset};
 use crate::engine::memory;
 pub use crate::engine::{bake_chain, bake_chain_within, Baked, LodReport, Timings};
 pub use crate::error::BakeError;
@@ -22,7 +22,6 @@ use crate::parts::{self, Part, PartFile};
 pub use crate::progress::{NoProgress, Progress};
 use crate::render::refine;
 use crate::scene::LoadOptions;
-pub use config::{BakeSettings, Preset};
 
 /// One table to bake.
 #[derive(Clone, Debug)]

@@ -20,8 +20,8 @@
 //! The wall time is the CPU time over the threads: every phase of the grid loop keeps all of
 //! them busy (views and models in parallel, then pixels).
 
-use crate::bake::config::BakeSettings;
 use crate::camera;
+use crate::config::BakeSettings;
 use facetlod_metric::SignalPlan;
 
 /// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included), since the bins
@@ -303,7 +303,7 @@ pub fn human(d: std::time::Duration) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::config::Preset;
+    use crate::config::Preset;
 
     #[test]
     fn the_estimate_counts_the_work_of_the_settings() {

@@ -9,9 +9,9 @@ use rayon::prelude::*;
 use super::cost::{self, TimeEstimate};
 use super::memory::MemoryPlan;
 use super::scatter;
-use crate::bake::config::{BakeSettings, ViewAggregation};
 use crate::camera::{self, Camera};
 use crate::chain::Chain;
+use crate::config::{BakeSettings, ViewAggregation};
 use crate::error::BakeError;
 use crate::metric::{MetricPlan, StageTimes, Viewing};
 use crate::progress::Progress;
@@ -473,8 +473,8 @@ fn accumulate(acc: &mut [f64], values: &[f64], aggregation: ViewAggregation, fir
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::config::Preset;
     use crate::bake::{load_chain, ChainSource, NoProgress};
+    use crate::config::Preset;
 
     #[test]
     fn the_probe_predicts_the_refinement_rays() {

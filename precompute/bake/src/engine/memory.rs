@@ -30,9 +30,9 @@
 //!   mask during its transform, or the footprint, the exponents and the pooling during its
 //!   cells (`9·N²`), beside the spectrum and the rows (`8·S + 8·(P_w/2 + 1)·N`).
 
-use crate::bake::config::BakeSettings;
 use crate::camera;
 use crate::chain::Chain;
+use crate::config::BakeSettings;
 use facetlod_metric::SignalPlan;
 
 /// Memory of a loaded model with its BVH and shading data, per triangle (measured on the
@@ -323,7 +323,7 @@ pub fn default_limit() -> Option<u64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::config::Preset;
+    use crate::config::Preset;
 
     fn demo() -> Chain {
         crate::chain::load_chain(&crate::chain::ChainSource::Demo, &Default::default()).unwrap()

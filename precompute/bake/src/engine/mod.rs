@@ -24,8 +24,8 @@ pub mod memory;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use crate::bake::config::BakeSettings;
 use crate::chain::Chain;
+use crate::config::BakeSettings;
 use crate::error::BakeError;
 use crate::progress::Progress;
 use crate::render::refine;
@@ -396,7 +396,7 @@ mod tests {
             warnings: Vec::new(),
             notes: Vec::new(),
         };
-        let s = crate::bake::config::Preset::Preview.settings();
+        let s = crate::config::Preset::Preview.settings();
         let e = bake_chain("hand", &chain, &s, [0; 32], 1, &crate::progress::NoProgress);
         assert!(matches!(
             e,

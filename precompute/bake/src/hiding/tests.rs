@@ -1,6 +1,6 @@
 use super::*;
-use crate::bake::config::{LightSetting, Preset};
 use crate::camera::{view_directions, Camera};
+use crate::config::{LightSetting, Preset};
 use crate::procedural::cylinder_with;
 use crate::scene::Bounds;
 

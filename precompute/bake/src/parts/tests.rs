@@ -1,6 +1,6 @@
 use super::*;
-use crate::bake::config::Preset;
 use crate::chain::{load_chain, ChainSource};
+use crate::config::Preset;
 use crate::engine::bake_chain;
 use crate::progress::NoProgress;
 

@@ -272,7 +272,7 @@ pub(super) fn why(
     chain: &facetlod_bake::bake::Chain,
     t: f32,
 ) -> anyhow::Result<String> {
-    use facetlod_bake::bake::config::BakeSettings;
+    use facetlod_bake::config::BakeSettings;
     use facetlod_bake::score::Scorer;
 
     let table = selector.table();
