@@ -4,9 +4,10 @@
 
 use std::path::PathBuf;
 
-use crate::bake::{hash, write};
+use crate::bake::hash;
 use crate::chain::LodError;
 use crate::engine::memory;
+use crate::write;
 
 /// Why a bake failed. Messages name the file and the part.
 #[derive(Debug, thiserror::Error)]

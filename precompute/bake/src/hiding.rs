@@ -32,8 +32,8 @@
 //! # Ok(()) }
 //! ```
 
-use crate::bake::BakeSettings;
 use crate::chain::Chain;
+use crate::config::BakeSettings;
 use crate::engine;
 use crate::error::BakeError;
 use crate::image::Image;

@@ -33,6 +33,7 @@ pub mod render;
 pub mod scene;
 pub mod score;
 pub mod tune;
+pub mod write;
 
 #[cfg(any(test, feature = "test-util"))]
 pub mod test_util;

@@ -17,9 +17,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::bake::write;
 use crate::camera;
 use crate::config::BakeSettings;
+use crate::write;
 
 /// The part file's magic bytes.
 const MAGIC: &[u8; 8] = b"FLODPART";

@@ -432,7 +432,7 @@ fn finish(
             "assets": records,
         });
         let text = serde_json::to_string_pretty(&json)? + "\n";
-        facetlod_bake::bake::write::write_atomic(path, text.as_bytes())?;
+        facetlod_bake::write::write_atomic(path, text.as_bytes())?;
     }
     if total == 1 {
         if let Some((_, e)) = failures.pop() {

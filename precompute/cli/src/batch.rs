@@ -173,7 +173,7 @@ pub(crate) fn refuse_summary_over_an_input(path: &Path, jobs: &[JobResult]) -> a
         if let Some(input) = job
             .inputs()
             .into_iter()
-            .find(|i| facetlod_bake::bake::write::same_file(i, path))
+            .find(|i| facetlod_bake::write::same_file(i, path))
         {
             anyhow::bail!(
                 "--summary-json {}: that is the input {}; choose another file",

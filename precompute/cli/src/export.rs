@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod_bake::bake;
 use facetlod_bake::export::{self, ExportSettings, Format, Output, SwitchPlan};
 use facetlod_bake::scene::Bounds;
 
@@ -176,14 +175,17 @@ pub(super) fn run(a: ExportArgs) -> anyhow::Result<()> {
                 } else {
                     beside(path, o.suffix)
                 };
-                if let Some(i) = inputs.iter().find(|i| bake::write::same_file(i, &target)) {
+                if let Some(i) = inputs
+                    .iter()
+                    .find(|i| facetlod_bake::write::same_file(i, &target))
+                {
                     anyhow::bail!(
                         "{}: the output would replace the input {}; choose another -o",
                         target.display(),
                         i.display()
                     );
                 }
-                bake::write::write_atomic(&target, &o.bytes)?;
+                facetlod_bake::write::write_atomic(&target, &o.bytes)?;
                 eprintln!("wrote {}", target.display());
             }
         }

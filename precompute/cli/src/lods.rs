@@ -5,10 +5,11 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use facetlod_bake::bake::{self, hash::ContentHasher, write};
+use facetlod_bake::bake::{self, hash::ContentHasher};
 use facetlod_bake::generate::pack::{self, Pack};
 use facetlod_bake::generate::{self, Generation, LodsSettings};
 use facetlod_bake::scene::{self, file_stem};
+use facetlod_bake::write;
 
 use crate::check;
 

@@ -446,7 +446,7 @@ pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>>
 /// the shell's code for an interrupted command. Tables already renamed into place stay.
 fn handle_interrupts() {
     let installed = ctrlc::set_handler(|| {
-        let removed = facetlod_bake::bake::write::remove_live_temporaries();
+        let removed = facetlod_bake::write::remove_live_temporaries();
         let detail = match removed.as_slice() {
             [] => String::new(),
             files => format!(

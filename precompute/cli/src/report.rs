@@ -167,7 +167,7 @@ pub(crate) fn write_default(table: &Path) -> anyhow::Result<()> {
 
 /// Builds the page for the table at `path` (its `bytes`) and writes it to `out` atomically.
 pub(crate) fn write(path: &Path, bytes: &[u8], o: &Options, out: &Path) -> anyhow::Result<()> {
-    if facetlod_bake::bake::write::same_file(path, out) {
+    if facetlod_bake::write::same_file(path, out) {
         anyhow::bail!(
             "{}: the report would replace the table; choose another -o",
             out.display()
@@ -175,7 +175,7 @@ pub(crate) fn write(path: &Path, bytes: &[u8], o: &Options, out: &Path) -> anyho
     }
     let selector = super::open_selector(bytes, path)?;
     let html = page::page(path, bytes.len(), &selector, o)?;
-    facetlod_bake::bake::write::write_atomic(out, html.as_bytes())?;
+    facetlod_bake::write::write_atomic(out, html.as_bytes())?;
     eprintln!(
         "report written to {} ({} kB)",
         out.display(),

@@ -2,7 +2,7 @@
 //! format named with how to convert it, a misaligned LOD warned naming both bounds, `inspect`
 //! on a model and its summary, values echoed as typed, the `lods` log's legend and count, long
 //! names shortened, a list option given apart, and the preview's time claims agreeing. (The
-//! unnamed temporary of table writes is tested in `facetlod_bake::bake::write`.)
+//! unnamed temporary of table writes is tested in `facetlod_bake::write`.)
 
 mod common;
 

@@ -176,7 +176,7 @@ pub(super) fn planned_files(
         if let Some(input) = job
             .inputs()
             .into_iter()
-            .find(|i| super::write::same_file(i, path))
+            .find(|i| crate::write::same_file(i, path))
         {
             return Err(BakeError::OutputIsInput {
                 output: path.clone(),
@@ -199,7 +199,7 @@ pub(super) fn write_files(
     lods: usize,
 ) -> Result<(), BakeError> {
     for (path, bytes) in files {
-        super::write::write_atomic(path, bytes)?;
+        crate::write::write_atomic(path, bytes)?;
     }
     let (dir, stem) = beside(&job.output);
     let first_file = pack::lod_path(&dir, &stem, 1);

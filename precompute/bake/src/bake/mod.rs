@@ -8,7 +8,6 @@
 pub mod batch;
 pub mod generated;
 pub mod hash;
-pub mod write;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -22,6 +21,7 @@ use crate::parts::{self, Part, PartFile};
 pub use crate::progress::{NoProgress, Progress};
 use crate::render::refine;
 use crate::scene::LoadOptions;
+use crate::write;
 
 /// One table to bake.
 #[derive(Clone, Debug)]

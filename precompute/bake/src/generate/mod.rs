@@ -30,9 +30,9 @@ mod tests;
 use std::collections::HashMap;
 use std::time::Instant;
 
-use crate::bake::BakeSettings;
 use crate::chain::Chain;
 use crate::chain::{simplify_to, Method, Simplified, SimplifyOptions};
+use crate::config::BakeSettings;
 use crate::engine;
 use crate::error::BakeError;
 use crate::progress::{NoProgress, Progress};

@@ -4,8 +4,8 @@
 
 use super::pack::{chain_glb, lod_glb, Pack};
 use super::*;
-use crate::bake::Preset;
 use crate::chain::LodChain;
+use crate::config::Preset;
 use crate::scene::{LoadOptions, Material, Texture};
 
 /// Small, fast settings: H = 160, 6 of the 24 views, 32 samples per edge pixel. The search

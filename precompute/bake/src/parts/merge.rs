@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use facetlod_tables::{Grid, Table, TableInput, VIEW_COUNT};
 
 use super::{PartError, PartFile};
-use crate::bake::write;
+use crate::write;
 
 /// What [`merge_files`] wrote.
 #[derive(Clone, Debug)]
