@@ -337,7 +337,7 @@ pub(super) fn run(a: BakeArgs) -> anyhow::Result<()> {
         load: a.run.load.options()?,
         max_memory,
         pack: a.pack,
-        part: None,
+        part: a.part,
     };
     let reporter = Reporter::new(a.run.quiet);
     let total = jobs.len();

@@ -49,6 +49,7 @@ mod figure;
 mod inspect;
 mod lods;
 mod mask;
+mod merge;
 mod report;
 mod select;
 mod signal;
@@ -79,7 +80,8 @@ Examples:
   facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
   facetlod lods bunny.glb --at 8,16,32,64 --threshold 0.25 --out-dir lods/
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/
-  facetlod mask bunny.glb --lod bunny-0.1.glb --distance 8 --out-dir mask/";
+  facetlod mask bunny.glb --lod bunny-0.1.glb --distance 8 --out-dir mask/
+  facetlod bake bunny.glb -l bunny-0.1.glb --part 2/3 && facetlod merge bunny.part-*-of-3.facetlod-part -o bunny.facetlod";
 
 /// The `facetlod` command line.
 #[derive(Debug, Parser)]
@@ -117,9 +119,17 @@ pub enum Command {
     /// The lowest noise-texture contrast that hides an LOD's faceting at a distance (Qu & Meyer §4).
     #[command(after_help = mask::EXAMPLES, allow_negative_numbers = true)]
     Mask(mask::MaskArgs),
+    /// Join the part files of `bake --part K/N` into the whole bake's table.
+    #[command(after_help = merge::EXAMPLES)]
+    Merge(merge::MergeArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
+}
+
+/// `--part K/N`.
+fn parse_part(text: &str) -> Result<facetlod_bake::parts::Part, String> {
+    facetlod_bake::parts::Part::parse(text).map_err(|e| e.to_string())
 }
 
 /// `facetlod bake`.
@@ -175,6 +185,11 @@ pub struct BakeArgs {
     /// MSFT_lod.
     #[arg(long, value_enum, value_name = "HOW", default_value_t = facetlod_bake::generate::pack::Pack::Files)]
     pub pack: facetlod_bake::generate::pack::Pack,
+    /// Bake only part K of N of the camera distances (e.g. 2/3) into
+    /// `<table>.part-K-of-N.facetlod-part`; `facetlod merge` joins all N into the table, byte for
+    /// byte the whole bake's (for farms: a Slurm array, a Kubernetes Indexed Job, Ray).
+    #[arg(long, value_name = "K/N", value_parser = parse_part, conflicts_with = "report")]
+    pub part: Option<facetlod_bake::parts::Part>,
     /// Stop at the first model that fails (default: bake every model, fail at the end).
     #[arg(long)]
     pub fail_fast: bool,
@@ -302,6 +317,7 @@ where
         Command::Mask(a) => mask::run(a),
         Command::Report(a) => report::run(a),
         Command::Signal(a) => signal::run(a),
+        Command::Merge(a) => merge::run(a),
     }
 }
 
