@@ -1,5 +1,5 @@
-//! Tracing and shading the points of edge pixels, one model at a time
-//! ([`Renderer::render_pixels`]).
+//! Tracing and shading the points of edge pixels for one model ([`Renderer::render_pixels`]),
+//! and the packet step every model of a chain's stages shares (`shade_packet`).
 
 use rayon::prelude::*;
 

@@ -1,3 +1,6 @@
+//! Tests of the converged sampler: the sequence and its scrambles, the edge and stopping rules,
+//! convergence, and bit-identity across cell orders and thread counts.
+
 use super::points::{cells_of_packets, PixelPoints};
 use super::stopping::converged;
 use super::*;
