@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The metric's per-view cost in numpy/scipy, for docs/benchmarks/metric.md (issue 3).
+"""The metric's per-view cost in numpy/scipy, for docs/benchmarks/history.md#metric-benchmarks-issue-3 (issue 3).
 
 Same computation as `cargo bench -p facetlod-metric --bench metric`: a 16-segment flat-shaded disc's
 faceting signal at 512² and 1024², padded for observers up to 3 m (720², 1215²); the forward

@@ -1,7 +1,7 @@
 //! How a bake's time scales (issue 10): against the reference's triangle count at a fixed grid,
 //! and against the window pixels at a fixed model. The claim to check: the cost grows with
 //! pixels × views, not with triangles. Writes `docs/figures/bake-scaling-*.png` and prints the
-//! tables for `docs/benchmarks/bake.md`.
+//! tables for `docs/benchmarks/history.md#bake-benchmark`.
 //!
 //! `cargo run --release -p facetlod --example scaling [-- out_dir]`
 //!

@@ -6,7 +6,7 @@
 //! disc, weak enough that no cell saturates (so no cell stops early).
 //!
 //! `cargo run --release -p facetlod-metric --example cell_times -- [runs] [size…]`
-//! (default `60 512 1024`; the figures: docs/benchmarks/metric.md).
+//! (default `60 512 1024`; the figures: docs/benchmarks/history.md#metric-benchmarks-issue-3).
 
 use std::hint::black_box;
 use std::time::Instant;

@@ -4,7 +4,7 @@
 //! one `mean` cell at the smallest padded size against the chosen one, for the given window sizes.
 //!
 //! `cargo run --release -p facetlod-metric --example fft_sizes -- [lo hi] [window…]`
-//! (default `150 2600 1024 1080 744 548`; the figures: docs/benchmarks/metric.md).
+//! (default `150 2600 1024 1080 744 548`; the figures: docs/benchmarks/history.md#metric-benchmarks-issue-3).
 
 use std::time::Instant;
 

@@ -36,17 +36,8 @@ impl MaskingMap {
     ) -> Result<Self, MetricError> {
         check_exponent(exponent)?;
         let cm = filter.filter(reference_spectrum, ws)?;
-        let e = exponent as f32;
-        let factor = cm
-            .iter()
-            .map(|&c| c.abs().max(1.0).powf(-e)) // SPEC §2.7: 1 / max(1, |c_m|)^0.7
-            .collect();
-        Ok(Self {
-            width: filter.plan().width(),
-            height: filter.plan().height(),
-            factor,
-            bank: None,
-        })
+        let masker = cm.iter().map(|c| c.abs()).collect();
+        Ok(Self::elevation(filter, masker, exponent, None))
     }
 
     /// Per-channel factors `max(1, m_k)^(−exponent)` from the masker's envelope `m_k` in each
@@ -59,17 +50,28 @@ impl MaskingMap {
         ws: &mut Workspace,
     ) -> Result<Self, MetricError> {
         check_exponent(exponent)?;
+        let envelopes = bank.envelopes(filter, reference_spectrum, ws)?;
+        Ok(Self::elevation(filter, envelopes, exponent, Some(bank)))
+    }
+
+    /// SPEC §2.7's elevation `1 / max(1, m)^exponent` of the masker `m` (`|c_m|`, or a
+    /// channel's envelope), in place.
+    fn elevation(
+        filter: &CsfFilter,
+        mut factor: Vec<f32>,
+        exponent: f64,
+        bank: Option<Arc<ChannelBank>>,
+    ) -> Self {
         let e = exponent as f32;
-        let mut factor = bank.envelopes(filter, reference_spectrum, ws)?;
         for f in &mut factor {
-            *f = f.max(1.0).powf(-e); // SPEC §2.7's elevation, on the channel's envelope
+            *f = f.max(1.0).powf(-e);
         }
-        Ok(Self {
+        Self {
             width: filter.plan().width(),
             height: filter.plan().height(),
             factor,
-            bank: Some(bank),
-        })
+            bank,
+        }
     }
 
     /// The channel bank of a per-channel map (`None`: SPEC §2.7's single channel).

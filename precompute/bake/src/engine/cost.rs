@@ -37,7 +37,7 @@ pub const BASE_RAY_NS: f64 = 25.0;
 pub const REFINE_RAY_NS: f64 = 55.0;
 
 /// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal: 0.23 when first
-/// measured (1024² window padded to 1215²: 6.98 ms, `docs/benchmarks/metric.md`); the metric's
+/// measured (1024² window padded to 1215²: 6.98 ms, `docs/benchmarks/history.md#metric-benchmarks-issue-3`); the metric's
 /// three rates were all scaled by 0.4 on 2026-12-18, when the bakes' metric took 0.24–0.40 of
 /// the time they predicted (cells that stop at saturation, the rows' vectorised c2r), and the
 /// two FFT rates by 0.75 later that day, when the bunny's default bake still spent about 23 s of
@@ -57,11 +57,11 @@ pub const CELL_FFT_NS: f64 = 0.093;
 /// vectorised and run only on the rows that may hold the maximum, 2026-12-18).
 pub const CELL_PIXEL_NS: f64 = 0.9;
 
-/// Masking's factor on a cell (`docs/benchmarks/metric.md#masking`, pointwise).
+/// Masking's factor on a cell (`docs/benchmarks/history.md#masking`, pointwise).
 const MASKED_CELL_FACTOR: f64 = 1.2;
 
 /// Per-channel masking: CPU nanoseconds per `P·log₂P` of a masked cell (36 channels;
-/// `docs/benchmarks/metric.md#masking`: a masked cell 92 ms, its masking map 300 ms, the bank
+/// `docs/benchmarks/history.md#masking`: a masked cell 92 ms, its masking map 300 ms, the bank
 /// 123 ms at 512² padded to 720²).
 pub const CHANNEL_CELL_NS: f64 = 9.4;
 

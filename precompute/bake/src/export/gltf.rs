@@ -9,7 +9,7 @@
 
 use serde_json::json;
 
-use super::{jnum, provenance, unity, ExportError, Format, SwitchPlan};
+use super::{add_condition, jnum, provenance, unity, ExportError, Format, SwitchPlan};
 use crate::scene::gltf_writer::GltfWriter;
 use crate::scene::Model;
 
@@ -47,34 +47,27 @@ pub fn write(plan: &SwitchPlan, name: &str, chain: &[Model]) -> Result<Vec<u8>, 
     }
     let root = nodes[0];
     let coverages = screen_coverages(plan);
-    let s = &plan.settings;
     let node = &mut w.json_mut()["nodes"][root];
     if nodes.len() > 1 {
         node["extensions"] = json!({ "MSFT_lod": { "ids": nodes[1..] } });
     }
-    node["extras"] = json!({
-        "MSFT_screencoverage": coverages.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
-        "facetlod": {
-            "about": provenance(plan, name, Format::Gltf),
-            "light": jnum(s.light),
-            "observer": jnum(s.observer),
-            "threshold": jnum(s.threshold),
-            "margin": jnum(s.margin),
+    let mut facetlod = json!({
+        "about": provenance(plan, name, Format::Gltf),
+        "projection": {
             "fov_y_deg": jnum(plan.fov_y_deg),
             "viewport_height_px": jnum(plan.viewport_height_px),
-            "radius": s.radius.map_or(serde_json::Value::Null, jnum),
-            "center": s.center.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
-            "projection": {
-                "fov_y_deg": jnum(plan.fov_y_deg),
-                "viewport_height_px": jnum(plan.viewport_height_px),
-                "radius_and_center": "facetlod's bounding sphere of LOD 0 (SPEC §1), in the GLB's coordinates",
-            },
-            "lods": plan.levels.iter().map(|l| l.lod).collect::<Vec<_>>(),
-            "switch_distances_hysteresis": plan.levels[1..].iter().map(|l| jnum(l.begin_hysteresis)).collect::<Vec<_>>(),
-            "switch_distances": plan.levels[1..].iter().map(|l| jnum(l.begin)).collect::<Vec<_>>(),
-            "switch_distances_table": plan.levels[1..].iter().map(|l| jnum(l.begin_table)).collect::<Vec<_>>(),
-            "distances": "camera distance to the bounding-sphere centre in bounding radii (world distance = radius × value): where each level after the first begins at the target camera (switch_distances, the runtime's select at the threshold), the same moving away with hysteresis (switch_distances_hysteresis) and at the table's reference projection (switch_distances_table); docs/export.md converts them for importers whose bounding sphere or coverage measure differ",
+            "radius_and_center": "facetlod's bounding sphere of LOD 0 (SPEC §1), in the GLB's coordinates",
         },
+        "lods": plan.levels.iter().map(|l| l.lod).collect::<Vec<_>>(),
+        "switch_distances_hysteresis": plan.levels[1..].iter().map(|l| jnum(l.begin_hysteresis)).collect::<Vec<_>>(),
+        "switch_distances": plan.levels[1..].iter().map(|l| jnum(l.begin)).collect::<Vec<_>>(),
+        "switch_distances_table": plan.levels[1..].iter().map(|l| jnum(l.begin_table)).collect::<Vec<_>>(),
+        "distances": "camera distance to the bounding-sphere centre in bounding radii (world distance = radius × value): where each level after the first begins at the target camera (switch_distances, the runtime's select at the threshold), the same moving away with hysteresis (switch_distances_hysteresis) and at the table's reference projection (switch_distances_table); docs/export.md converts them for importers whose bounding sphere or coverage measure differ",
+    });
+    add_condition(&mut facetlod, plan);
+    node["extras"] = json!({
+        "MSFT_screencoverage": coverages.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
+        "facetlod": facetlod,
     });
     w.add_root(root);
     let j = w.json_mut();

@@ -493,6 +493,26 @@ pub(crate) fn num(x: f32) -> String {
     }
 }
 
+/// Adds the viewing condition and the camera a plan was made for (`light`, `observer`,
+/// `threshold`, `margin`, `fov_y_deg`, `viewport_height_px`, `radius`, `center`) to the JSON
+/// object `doc`: the keys the JSON export and the glTF's `extras.facetlod` share.
+pub(crate) fn add_condition(doc: &mut serde_json::Value, plan: &SwitchPlan) {
+    let s = &plan.settings;
+    let fields = [
+        ("light", jnum(s.light)),
+        ("observer", jnum(s.observer)),
+        ("threshold", jnum(s.threshold)),
+        ("margin", jnum(s.margin)),
+        ("fov_y_deg", jnum(plan.fov_y_deg)),
+        ("viewport_height_px", jnum(plan.viewport_height_px)),
+        ("radius", s.radius.map_or(serde_json::Value::Null, jnum)),
+        ("center", s.center.iter().map(|&c| jnum(c)).collect()),
+    ];
+    if let Some(map) = doc.as_object_mut() {
+        map.extend(fields.map(|(k, v)| (k.to_string(), v)));
+    }
+}
+
 /// A number for JSON: the shortest decimal of the `f32` (not its f64 expansion), `null` when not
 /// finite.
 pub(crate) fn jnum(x: f32) -> serde_json::Value {

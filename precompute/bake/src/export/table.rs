@@ -37,17 +37,9 @@ pub fn json(plan: &SwitchPlan, name: &str) -> String {
         .iter()
         .map(|row| row.iter().map(|&p| jnum(p)).collect())
         .collect();
-    let doc = serde_json::json!({
+    let mut doc = serde_json::json!({
         "object": name,
         "about": provenance(plan, name, Format::Json),
-        "light": jnum(s.light),
-        "observer": jnum(s.observer),
-        "threshold": jnum(s.threshold),
-        "margin": jnum(s.margin),
-        "fov_y_deg": jnum(plan.fov_y_deg),
-        "viewport_height_px": jnum(plan.viewport_height_px),
-        "radius": s.radius.map_or(serde_json::Value::Null, jnum),
-        "center": s.center.iter().map(|&c| jnum(c)).collect::<Vec<_>>(),
         "distances": "camera distance to the bounding-sphere centre in bounding radii: *_table on the table's axis (its reference projection), the others at the target camera; *_world times the radius",
         "monotone": plan.monotone,
         "levels": levels,
@@ -59,6 +51,7 @@ pub fn json(plan: &SwitchPlan, name: &str) -> String {
             "probability": probabilities,
         },
     });
+    super::add_condition(&mut doc, plan);
     serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
 }
 

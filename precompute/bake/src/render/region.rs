@@ -128,7 +128,7 @@ pub(super) const BIN_BAND_ROWS: usize = 8;
 
 /// Samples per triangle from which a region's closest hits are found by bins ([`raster`]):
 /// each triangle then costs about as much as a few of the region's packets. Measured on the
-/// bunny (docs/benchmarks/bake.md).
+/// bunny (docs/benchmarks/history.md#bake-benchmark).
 pub(super) const BIN_SAMPLES_PER_TRIANGLE: u64 = 4;
 
 /// How a region's closest hits are found.

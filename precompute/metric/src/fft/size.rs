@@ -32,7 +32,7 @@ pub(crate) fn padded_size(width: usize, height: usize, min_pad: usize) -> (usize
 
 /// Cost of one factor 3 in an FFT's length, in units of a factor 2 (fitted to realfft/rustfft's
 /// measured times over every 2-3-5-smooth length from 150 to 2600: `examples/fft_sizes.rs`,
-/// docs/benchmarks/metric.md).
+/// docs/benchmarks/history.md#metric-benchmarks-issue-3).
 const FACTOR_3_COST: f64 = 2.0;
 /// Cost of one factor 5, in units of a factor 2 (the same fit).
 const FACTOR_5_COST: f64 = 4.5;

@@ -33,7 +33,7 @@ const IIR_BOUND: f64 = 2e-3;
 /// The relative loss `g²/(2σ²)` allowed between the rows that [`GaussianPool::max_pooled`]
 /// filters first (15 %: a gap of 0.55 σ, 5 rows at σ = 9.4 px, 31 at 57 px); only the rows
 /// next to those within this loss of the largest are filtered after them. Measured on the
-/// benchmark's cells (docs/benchmarks/metric.md): 5 % filters more rows first, 30 % more rows
+/// benchmark's cells (docs/benchmarks/history.md#metric-benchmarks-issue-3): 5 % filters more rows first, 30 % more rows
 /// after, both slower.
 const SAMPLED_LOSS: f64 = 0.15;
 
