@@ -37,8 +37,8 @@ pub const BASE_RAY_NS: f64 = 25.0;
 pub const REFINE_RAY_NS: f64 = 55.0;
 
 /// CPU nanoseconds per `P·log₂P` of a forward transform of the faceting signal: 0.23 when first
-/// measured (1024² window padded to 1215²: 6.98 ms, `docs/benchmarks/history.md#metric-benchmarks-issue-3`); the metric's
-/// three rates were all scaled by 0.4 on 2026-12-18, when the bakes' metric took 0.24–0.40 of
+/// measured (1024² window padded to 1215²: 6.98 ms,
+/// `docs/benchmarks/history.md#metric-benchmarks-issue-3`); the metric's three rates were all scaled by 0.4 on 2026-12-18, when the bakes' metric took 0.24–0.40 of
 /// the time they predicted (cells that stop at saturation, the rows' vectorised c2r), and the
 /// two FFT rates by 0.75 later that day, when the bunny's default bake still spent about 23 s of
 /// CPU on a metric estimated at about 60 (`docs/reliability.md#time`).
