@@ -125,13 +125,19 @@ fn bench(c: &mut Criterion) {
             let bank = std::sync::Arc::new(ChannelBank::new(&filter));
             c.bench_function(&format!("metric/masking map pointwise {label}"), |b| {
                 b.iter(|| {
-                    MaskingMap::new(&filter, black_box(&spectrum), 0.7, &mut ws).expect("map")
+                    MaskingMap::new(&filter, black_box(&spectrum), 0.7, None, &mut ws).expect("map")
                 })
             });
             c.bench_function(&format!("metric/masking map channels {label}"), |b| {
                 b.iter(|| {
-                    MaskingMap::channels(bank.clone(), &filter, black_box(&spectrum), 0.7, &mut ws)
-                        .expect("map")
+                    MaskingMap::new(
+                        &filter,
+                        black_box(&spectrum),
+                        0.7,
+                        Some(bank.clone()),
+                        &mut ws,
+                    )
+                    .expect("map")
                 })
             });
             c.bench_function(&format!("metric/channel bank planning {label}"), |b| {
@@ -144,11 +150,11 @@ fn bench(c: &mut Criterion) {
             for (name, map) in [
                 (
                     "pointwise",
-                    MaskingMap::new(&filter, &spectrum, 0.7, &mut ws),
+                    MaskingMap::new(&filter, &spectrum, 0.7, None, &mut ws),
                 ),
                 (
                     "channels",
-                    MaskingMap::channels(bank.clone(), &filter, &spectrum, 0.7, &mut ws),
+                    MaskingMap::new(&filter, &spectrum, 0.7, Some(bank.clone()), &mut ws),
                 ),
             ] {
                 let map = map.expect("map");

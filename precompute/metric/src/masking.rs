@@ -17,7 +17,7 @@ pub const DEFAULT_MASKING_EXPONENT: f64 = 0.7;
 /// Per-pixel factors `max(1, |c_m|)^(−exponent)` for one reference and one filter.
 #[derive(Clone, Debug, PartialEq)]
 ///
-/// With a channel bank ([`MaskingMap::channels`]) the factors are per channel, from the masker's
+/// With a channel bank ([`MaskingMap::new`]'s `bank`) the factors are per channel, from the masker's
 /// envelope in each (`channels` module): `CHANNELS` maps, channel-major.
 pub struct MaskingMap {
     width: usize,
@@ -27,31 +27,27 @@ pub struct MaskingMap {
 }
 
 impl MaskingMap {
-    /// Filters the reference's own contrast spectrum with `filter` and derives the factors.
+    /// Filters the reference's own contrast spectrum with `filter` and derives the factors:
+    /// per pixel from `|c_m|` (SPEC §2.7), or with `bank` (built for `filter`; see the
+    /// `channels` module) per channel, `max(1, m_k)^(−exponent)` from the masker's envelope
+    /// `m_k` in each channel.
     pub fn new(
         filter: &CsfFilter,
         reference_spectrum: &Spectrum,
         exponent: f64,
+        bank: Option<Arc<ChannelBank>>,
         ws: &mut Workspace,
     ) -> Result<Self, MetricError> {
         check_exponent(exponent)?;
-        let cm = filter.filter(reference_spectrum, ws)?;
-        let masker = cm.iter().map(|c| c.abs()).collect();
-        Ok(Self::elevation(filter, masker, exponent, None))
-    }
-
-    /// Per-channel factors `max(1, m_k)^(−exponent)` from the masker's envelope `m_k` in each
-    /// channel of `bank` (built for `filter`; see the `channels` module).
-    pub fn channels(
-        bank: Arc<ChannelBank>,
-        filter: &CsfFilter,
-        reference_spectrum: &Spectrum,
-        exponent: f64,
-        ws: &mut Workspace,
-    ) -> Result<Self, MetricError> {
-        check_exponent(exponent)?;
-        let envelopes = bank.envelopes(filter, reference_spectrum, ws)?;
-        Ok(Self::elevation(filter, envelopes, exponent, Some(bank)))
+        let masker = match &bank {
+            Some(b) => b.envelopes(filter, reference_spectrum, ws)?,
+            None => filter
+                .filter(reference_spectrum, ws)?
+                .iter()
+                .map(|c| c.abs())
+                .collect(),
+        };
+        Ok(Self::elevation(filter, masker, exponent, bank))
     }
 
     /// SPEC §2.7's elevation `1 / max(1, m)^exponent` of the masker `m` (`|c_m|`, or a

@@ -310,10 +310,7 @@ impl MetricPlan {
                 .enumerate()
                 .map(|(i, f)| {
                     let e = self.settings.masking_exponent;
-                    match self.banks.get(i) {
-                        Some(b) => MaskingMap::channels(b.clone(), f, spectrum, e, ws),
-                        None => MaskingMap::new(f, spectrum, e, ws),
-                    }
+                    MaskingMap::new(f, spectrum, e, self.banks.get(i).cloned(), ws)
                 })
                 .collect::<Result<Vec<_>, _>>()?
         } else {

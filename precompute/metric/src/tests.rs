@@ -359,7 +359,7 @@ fn single_aggregator_evaluation_equals_the_full_one() {
                     &mut ws,
                 )
                 .unwrap();
-            MaskingMap::new(&f, &rs, settings.masking_exponent, &mut ws).unwrap()
+            MaskingMap::new(&f, &rs, settings.masking_exponent, None, &mut ws).unwrap()
         });
         let spec = plan.forward(&c, &mut ws).unwrap();
         let all = f
@@ -540,7 +540,7 @@ fn the_plan_equals_contrast_then_filter_bit_for_bit() {
             .forward(&reference_contrast(&reference, 1.0, 1.0).unwrap(), &mut ws)
             .unwrap();
         for (k, f) in plan.filters().iter().enumerate() {
-            let m = masking.then(|| MaskingMap::new(f, &rs, 0.7, &mut ws).unwrap());
+            let m = masking.then(|| MaskingMap::new(f, &rs, 0.7, None, &mut ws).unwrap());
             let want = f
                 .evaluate(&spec, &fp, m.as_ref(), &settings, &mut ws)
                 .map(|cell| cell.probability())
