@@ -4,9 +4,11 @@
 //! and content hash included. A distance's values depend only on that distance (its window, its
 //! views), so the parts are the whole bake's values, cut apart.
 //!
-//! The share ([`share`]) is deterministic: distances sorted by their window's pixel count (the
-//! largest, the closest, first) are dealt to the part with the least pixels so far (longest
-//! processing time first; ties to the lower part, then the lower distance).
+//! The share ([`share`]) is deterministic: distances sorted by their estimated CPU time
+//! ([`cost::estimate`] at its default refinement rate: the base rendering, the edge refinement
+//! and the metric, so neither the near windows nor the far silhouettes are forgotten) are dealt
+//! to the part with the least time so far (longest processing time first; ties to the lower
+//! part, then the lower distance).
 //!
 //! A part file (`NAME.part-K-of-N.facetlod-part`) holds, little-endian: the magic `FLODPART`,
 //! the format version (u32), K and N (u32), the whole camera axis (u32 count, f64 values), the
@@ -17,8 +19,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::camera;
 use crate::config::BakeSettings;
+use crate::engine::cost;
 use crate::write;
 
 /// The part file's magic bytes.
@@ -136,6 +138,11 @@ pub fn part_output(output: &Path, part: Part) -> PathBuf {
     ))
 }
 
+/// The chain the share plans for: the reference and four LODs rendered, four compared (the
+/// demo's and the shared models' chains). The share is a function of the settings alone, so
+/// that every machine, and a planner that has not loaded the models, deals the same parts.
+const PLANNED_MODELS: usize = 5;
+
 /// The indices (increasing) of `s`'s camera distances that part `part` bakes.
 pub fn share(s: &BakeSettings, part: Part) -> Result<Vec<usize>, PartError> {
     let m = s.camera_distances.len();
@@ -145,22 +152,26 @@ pub fn share(s: &BakeSettings, part: Part) -> Result<Vec<usize>, PartError> {
             distances: m,
         });
     }
-    let proj = s.projection();
-    let pixels = |i: usize| {
-        let w = camera::window_size(&proj, s.camera_distances[i]) as u64;
-        w * w
-    };
+    let cost = cost::estimate(
+        s,
+        PLANNED_MODELS,
+        PLANNED_MODELS - 1,
+        1,
+        cost::DEFAULT_REFINE_RATE,
+    );
+    let seconds: Vec<f64> = cost.distances.iter().map(|d| d.cpu_seconds()).collect();
     let mut order: Vec<usize> = (0..m).collect();
-    order.sort_by_key(|&i| (std::cmp::Reverse(pixels(i)), i));
-    let mut load = vec![0u64; part.n as usize];
+    order.sort_by(|&a, &b| seconds[b].total_cmp(&seconds[a]).then(a.cmp(&b)));
+    let mut load = vec![0.0f64; part.n as usize];
     let mut mine = Vec::new();
     for i in order {
-        let (p, _) = load
-            .iter()
-            .enumerate()
-            .min_by_key(|&(p, &l)| (l, p))
-            .expect("at least one part");
-        load[p] += pixels(i);
+        let mut p = 0;
+        for (q, l) in load.iter().enumerate() {
+            if *l < load[p] {
+                p = q;
+            }
+        }
+        load[p] += seconds[i];
         if p + 1 == part.k as usize {
             mine.push(i);
         }

@@ -41,18 +41,37 @@ fn part_numbers_are_read_as_k_of_n() {
 }
 
 #[test]
-fn the_shares_cover_every_distance_once_and_balance_the_pixels() {
+fn the_shares_cover_every_distance_once_and_balance_the_estimated_time() {
+    for s in [Preset::Default.settings(), Preset::Preview.settings()] {
+        let m = s.camera_distances.len();
+        let seconds: Vec<f64> = cost::estimate(&s, 5, 4, 1, cost::DEFAULT_REFINE_RATE)
+            .distances
+            .iter()
+            .map(|d| d.cpu_seconds())
+            .collect();
+        let total: f64 = seconds.iter().sum();
+        let largest = seconds.iter().copied().fold(0.0, f64::max);
+        for n in 1..=m as u32 {
+            let shares: Vec<Vec<usize>> =
+                (1..=n).map(|k| share(&s, Part { k, n }).unwrap()).collect();
+            let mut all: Vec<usize> = shares.iter().flatten().copied().collect();
+            all.sort_unstable();
+            assert_eq!(all, (0..m).collect::<Vec<_>>(), "n = {n}");
+            // Longest-processing-time first is within 4/3 of the best split, which is at least
+            // the mean part and the largest distance (Graham's bound; 1e-9 for the sums).
+            let longest = shares
+                .iter()
+                .map(|sh| sh.iter().map(|&i| seconds[i]).sum::<f64>())
+                .fold(0.0, f64::max);
+            let bound = 4.0 / 3.0 * (total / f64::from(n)).max(largest);
+            assert!(
+                longest <= bound + 1e-9,
+                "n = {n}: longest part {longest} s > {bound} s"
+            );
+        }
+    }
     let s = Preset::Default.settings();
     let m = s.camera_distances.len();
-    for n in 1..=m as u32 {
-        let mut all: Vec<usize> = (1..=n)
-            .flat_map(|k| share(&s, Part { k, n }).unwrap())
-            .collect();
-        all.sort_unstable();
-        assert_eq!(all, (0..m).collect::<Vec<_>>(), "n = {n}");
-    }
-    // The closest distance's window is the largest: it alone is part 1 of 2, the rest part 2.
-    assert_eq!(share(&s, Part { k: 1, n: 2 }).unwrap(), vec![0]);
     assert!(matches!(
         share(
             &s,
