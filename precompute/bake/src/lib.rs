@@ -2,12 +2,15 @@
 //! 24 views, measure its visibility with Qu & Meyer's perceptual metric ([`facetlod_metric`],
 //! re-exported as [`metric`]), and write a table that the `facetlod-runtime` crate reads in place.
 //!
-//! One module per pipeline stage (see `docs/architecture.md`):
-//! [`scene`] → [`lod`] → [`camera`] → [`render`] → [`metric`] → [`bake`], and [`tune`] and
-//! [`export`] on the baked table. The `facetlod` binary (package `facetlod`) is a thin command line over them.
+//! One module per pipeline stage, each using only the layers below it (`docs/architecture.md`,
+//! checked by `tests/layers.rs`): [`scene`] → [`chain`] and [`render`]/[`camera`] → [`score`]
+//! (one view scored) → [`engine`] (the grid) → [`generate`] and [`hiding`] → the job layer
+//! [`bake`] and [`parts`]; [`config`], [`mod@write`], [`error`] and [`progress`] below them all;
+//! [`tune`] and [`export`] on the baked table. The `facetlod` binary is a thin command line over
+//! them.
 //!
 //! ```no_run
-//! use facetlod_bake::bake::{self, config::Preset, ChainSource, NoProgress};
+//! use facetlod_bake::bake::{self, ChainSource, NoProgress, Preset};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let chain = bake::load_chain(&ChainSource::Demo, &Default::default())?;
