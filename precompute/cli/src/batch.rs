@@ -25,6 +25,9 @@ pub(crate) struct Record {
     lods: Vec<String>,
     /// The table (none when the job could not be described).
     table: Option<String>,
+    /// With `--part K/N`: the part file written or kept instead of the table (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    part_file: Option<String>,
     /// The LOD files the bake generated and wrote beside the table.
     generated_lods: Vec<String>,
     /// The table's content hash (hex), when it was written or kept.
@@ -56,6 +59,7 @@ impl Record {
             model,
             lods,
             table: Some(job.output.display().to_string()),
+            part_file: None,
             generated_lods: Vec::new(),
             content_hash: None,
             status,
@@ -73,6 +77,14 @@ impl Record {
     ) -> Record {
         let mut r = Record::of_job(job, "failed");
         r.warnings = warnings;
+        let written = match outcome {
+            Ok(BakeOutcome::Skipped { output, .. }) => Some(output),
+            Ok(BakeOutcome::Baked(report)) => Some(&report.output),
+            Err(_) => None,
+        };
+        r.part_file = written
+            .filter(|&w| *w != job.output)
+            .map(|w| w.display().to_string());
         match outcome {
             Ok(BakeOutcome::Skipped { hash, .. }) => {
                 r.status = "unchanged";
@@ -102,6 +114,7 @@ impl Record {
             model: None,
             lods: Vec::new(),
             table: None,
+            part_file: None,
             generated_lods: Vec::new(),
             content_hash: None,
             status: "failed",

@@ -89,6 +89,23 @@ fn parts_merge_into_the_whole_bakes_table_for_1_2_3_and_5_parts() {
         .concat(),
     );
     assert!(stdout(&o).contains("unchanged"), "{}", stdout(&o));
+    // The build system's record names the part file beside the table it belongs to.
+    bake(
+        &dir,
+        &[
+            "-o",
+            "demo.facetlod",
+            "--part",
+            "1/3",
+            "--summary-json",
+            "s.json",
+        ],
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("s.json")).unwrap()).unwrap();
+    let asset = &summary["assets"][0];
+    assert_eq!(asset["part_file"], part_name(1, 3).as_str(), "{summary}");
+    assert_eq!(asset["table"], "demo.facetlod", "{summary}");
 }
 
 #[test]
