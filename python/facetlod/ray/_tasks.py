@@ -1,0 +1,126 @@
+"""The Ray side of ``bake_all``: the tasks (one asset, one part, a merge), the tracker actor
+that counts attempts, and the per-asset record of ``facetlod bake --summary-json``."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Optional
+
+import ray
+
+import facetlod
+
+
+def record_of_job(
+    job: facetlod.Job,
+    status: str,
+    *,
+    content_hash: Optional[str] = None,
+    message: Optional[str] = None,
+    seconds: float = 0.0,
+    warnings: Optional[list] = None,
+    generated_lods: Optional[list] = None,
+) -> dict:
+    """One asset's record, with the keys and order of ``--summary-json``'s ``assets``. A job
+    that could not be described has no model, LODs or table (as the CLI's)."""
+    described = job.output is not None
+    return {
+        "name": job.name,
+        "model": job.model if described else None,
+        "lods": job.lods if described else [],
+        "table": job.output,
+        "generated_lods": generated_lods or [],
+        "content_hash": content_hash,
+        "status": status,
+        "seconds": round(seconds, 3),
+        "message": message,
+        "warnings": warnings or [],
+    }
+
+
+def record_of_report(job: facetlod.Job, report: facetlod.Report, seconds: float) -> dict:
+    """The record of a bake that wrote or kept the table."""
+    return record_of_job(
+        job,
+        report.status,
+        content_hash=report.content_hash,
+        message=report.message,
+        seconds=seconds,
+        warnings=report.warnings,
+        generated_lods=report.lod_files,
+    )
+
+
+@ray.remote(num_cpus=0)
+class _Tracker:
+    """Each task attempt reports here when it starts, so the driver sees retries."""
+
+    def __init__(self) -> None:
+        self._events: list = []
+        self._attempts: dict = {}
+
+    def started(self, asset: str, node: str) -> int:
+        n = self._attempts.get(asset, 0) + 1
+        self._attempts[asset] = n
+        self._events.append({"kind": "started", "asset": asset, "node": node, "attempt": n})
+        return n
+
+    def drain(self) -> list:
+        events, self._events = self._events, []
+        return events
+
+    def attempts(self) -> dict:
+        return dict(self._attempts)
+
+
+def tracker_actor(ray_module: Any):
+    """A tracker on the driver's node (so it outlives any worker node)."""
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    here = ray_module.get_runtime_context().get_node_id()
+    return _Tracker.options(
+        scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=here, soft=True)
+    ).remote()
+
+
+def _started(tracker, asset: str) -> None:
+    node = ray.get_runtime_context().get_node_id()
+    ray.get(tracker.started.remote(asset, node))
+
+
+@ray.remote
+def bake_task(spec: str, tracker, threads: int, force: bool) -> dict:
+    """Bakes one asset; a bad asset gives a failed record (not retried), a write that failed
+    raises (retried by Ray)."""
+    job = facetlod.Job.from_json(spec)
+    _started(tracker, job.name)
+    t0 = time.monotonic()
+    try:
+        report = job.bake(force=force, jobs=threads)
+    except facetlod.WriteError:
+        raise
+    except facetlod.Error as e:
+        return record_of_job(job, "failed", message=str(e), seconds=time.monotonic() - t0)
+    return record_of_report(job, report, time.monotonic() - t0)
+
+
+@ray.remote
+def part_task(spec: str, tracker, threads: int, k: int, n: int) -> str:
+    """Bakes part ``k`` of ``n`` of one asset into its part file; returns the file's path."""
+    job = facetlod.Job.from_json(spec)
+    _started(tracker, f"{job.name} part {k}/{n}")
+    return job.bake_part(k, n, jobs=threads)
+
+
+@ray.remote
+def merge_task(spec: str, tracker, *parts: str) -> dict:
+    """Joins the parts into the table (byte-identical to the whole bake)."""
+    job = facetlod.Job.from_json(spec)
+    t0 = time.monotonic()
+    try:
+        report = job.merge_parts(list(parts))
+    except facetlod.WriteError:
+        raise
+    except facetlod.Error as e:
+        return record_of_job(job, "failed", message=str(e), seconds=time.monotonic() - t0)
+    return record_of_report(job, report, time.monotonic() - t0)

@@ -1,0 +1,175 @@
+"""`facetlod.ray` on a real cluster: 3 nodes × 1 CPU on loopback (Ray's own
+`ray.cluster_utils.Cluster`), tables byte-identical to `facetlod bake`, skips, edits, a corrupt
+asset, and a node removed mid-run."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+
+import pytest
+
+ray = pytest.importorskip("ray")
+from ray.cluster_utils import Cluster  # noqa: E402
+
+import facetlod  # noqa: E402
+from facetlod.ray import bake_all  # noqa: E402
+from conftest import TINY, generated_library, run_cli, tables_of, write_config  # noqa: E402
+
+LOOPBACK = "127.0.0.1"
+#: Heavier than TINY, so that a task is still running when its node goes.
+SLOWER = {"preset": "preview", "render": {"views": [0, 3, 6, 9, 12, 15, 18, 21]}}
+SLOWER_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 3, 6, 9, 12, 15, 18, 21]\n'
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    node = dict(num_cpus=1, node_ip_address=LOOPBACK, object_store_memory=80 * 2**20)
+    c = Cluster(
+        initialize_head=True,
+        head_node_args=dict(
+            node,
+            include_dashboard=False,
+            _system_config={"health_check_period_ms": 1000, "health_check_failure_threshold": 3},
+        ),
+    )
+    for _ in range(2):
+        c.add_node(**node)
+    ray.init(address=c.address, _node_ip_address=LOOPBACK, log_to_driver=False)
+    yield c
+    ray.shutdown()
+    c.shutdown()
+
+
+def cli_bake(binary, out: pathlib.Path, *source, config: pathlib.Path) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    summary = out / "summary.json"
+    p = run_cli(binary, "bake", *source, "--output-dir", out, "--config", config, "--quiet",
+                "--summary-json", summary)
+    assert p.returncode in (0, 1), p.stderr
+    doc = json.loads(summary.read_text())
+    summary.unlink()
+    return doc
+
+
+def comparable(records):
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+
+
+def test_twelve_assets_are_byte_identical_to_the_cli(cluster, tmp_path, facetlod_bin, shared_models):
+    lib = tmp_path / "lib"
+    generated_library(lib, count=9)
+    m = shared_models
+    entries = [
+        ("stanford-bunny.glb", ["stanford-bunny-0.5.glb", "stanford-bunny-0.25.glb", "stanford-bunny-0.1.glb"]),
+        ("fandisk.glb", ["fandisk-0.25.glb", "fandisk-0.1.glb"]),
+        ("spot.glb", ["spot-0.25.glb", "spot-0.1.glb"]),
+    ]
+    manifest = lib / "assets.toml"
+    text = ""
+    for model in sorted(p.name for p in lib.glob("*.glb")):
+        stem = model[:-4]
+        if "_LOD" in stem or "-0." in stem:
+            continue
+        lods = sorted(str(lib / p.name) for p in lib.glob(f"{stem}_LOD*.glb")) + [
+            str(lib / p.name) for p in lib.glob(f"{stem}-0.*.glb")
+        ]
+        text += f'[[model]]\npath = "{model}"\nlods = {json.dumps(lods)}\n\n'
+    for model, lods in entries:
+        text += f'[[model]]\npath = "{m / model}"\nlods = {json.dumps([str(m / l) for l in lods])}\n\n'
+    manifest.write_text(text)
+    cfg = write_config(tmp_path / "tiny.toml")
+
+    ours = tmp_path / "ray-out"
+    summary = bake_all(manifest, ours, TINY, progress=False)
+    assert summary.ok, summary.failed
+    assert summary.tasks == 12 and len(summary.records) == 12
+
+    theirs = tmp_path / "cli-out"
+    doc = cli_bake(facetlod_bin, theirs, "--manifest", manifest, config=cfg)
+    a, b = tables_of(ours), tables_of(theirs)
+    assert len(a) == 12 and sorted(a) == sorted(b)
+    assert a == b, [k for k in a if a[k] != b.get(k)]
+    # The same records as `--summary-json`, but for the tables' folder and the timings.
+    ours_records = comparable(summary.records)
+    for r in ours_records:
+        r["table"] = r["table"].replace(str(ours), str(theirs))
+    assert ours_records == comparable(doc["assets"])
+    assert summary.to_json()["counts"] == doc["counts"]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    root = tmp_path_factory.mktemp("folder")
+    generated_library(root / "lib", count=5)
+    return root
+
+
+def test_folder_rerun_edit_and_corrupt_asset(cluster, folder, facetlod_bin):
+    lib, out = folder / "lib", folder / "out"
+    first = bake_all(lib, out, TINY, progress=False)
+    assert first.ok and first.tasks == 5
+    cfg = write_config(folder / "tiny.toml")
+    cli_bake(facetlod_bin, folder / "cli", lib, config=cfg)
+    assert tables_of(out) == tables_of(folder / "cli")
+
+    again = bake_all(lib, out, TINY, progress=False)
+    assert again.tasks == 0 and again.counts["unchanged"] == 5
+
+    facetlod.procedural.uv_sphere(lib / "sphere1.glb", 14, 30)
+    edited = bake_all(lib, out, TINY, progress=False)
+    assert edited.tasks == 1
+    assert {r["name"]: r["status"] for r in edited.records}["sphere1"] == "baked"
+    assert edited.counts == {"baked": 1, "unchanged": 4, "no_lods_needed": 0, "failed": 0, "not_attempted": 0}
+
+    (lib / "broken.glb").write_bytes(b"glTF\x02\x00\x00\x00\x40\x00\x00\x00" + b"\xff" * 52)
+    broken = bake_all(lib, out, TINY, progress=False, summary_json=folder / "summary.json")
+    assert [r["name"] for r in broken.failed] == ["broken"]
+    assert "broken.glb" in broken.failed[0]["message"]
+    assert broken.counts["unchanged"] == 5 and not broken.ok
+    cli = cli_bake(facetlod_bin, folder / "cli", lib, config=cfg)
+    assert comparable(cli["assets"])[0]["message"] == comparable(broken.records)[0]["message"]
+    written = json.loads((folder / "summary.json").read_text())
+    assert written["counts"]["failed"] == 1
+    (lib / "broken.glb").unlink()
+
+
+def test_a_node_removed_mid_run(cluster, tmp_path, facetlod_bin):
+    lib = tmp_path / "lib"
+    generated_library(lib, count=6)
+    head = ray.get_runtime_context().get_node_id()
+    nodes = {n.node_id: n for n in cluster.worker_nodes}
+    removed = []
+
+    def on_event(event):
+        if event["kind"] == "started" and not removed and event["node"] in nodes:
+            removed.append(event["node"])
+            cluster.remove_node(nodes[event["node"]])
+
+    out = tmp_path / "out"
+    summary = bake_all(lib, out, SLOWER, progress=False, on_event=on_event, max_retries=3)
+    assert removed and removed[0] != head
+    assert summary.ok, summary.failed
+    assert summary.retried, summary.attempts
+    cfg = write_config(tmp_path / "slower.toml", SLOWER_TOML)
+    cli_bake(facetlod_bin, tmp_path / "cli", lib, config=cfg)
+    ours, theirs = tables_of(out), tables_of(tmp_path / "cli")
+    assert len(ours) == 6 and ours == theirs
+    for name in ours:
+        facetlod.Table.open(out / name)  # none partial
+    assert not list(out.glob("*.tmp*"))
+    cluster.add_node(num_cpus=1, node_ip_address=LOOPBACK, object_store_memory=80 * 2**20)
+
+
+def test_a_two_part_bake(cluster, tmp_path, facetlod_bin):
+    if not facetlod.HAS_PARTS:
+        pytest.skip("this build has no parts API (facetlod_bake::parts)")
+    lib = tmp_path / "lib"
+    generated_library(lib, count=1)
+    job = facetlod.plan(lib, TINY, tmp_path / "out")[0]
+    summary = bake_all(lib, tmp_path / "out", TINY, progress=False, part_seconds=job.estimated_seconds / 2)
+    assert summary.ok and summary.attempts.get("cyl0 part 2/2") == 1
+    cli_bake(facetlod_bin, tmp_path / "cli", lib, config=write_config(tmp_path / "t.toml"))
+    assert tables_of(tmp_path / "out") == tables_of(tmp_path / "cli")
