@@ -170,17 +170,24 @@ pub fn export_error(e: &LibExportError) -> PyErr {
     with_kind::<ExportError>(kind, one_line(e))
 }
 
-/// Registers the exception classes on the module.
+/// Registers the exception classes on the module, named `facetlod.X` (the package re-exports
+/// them), so that they pickle by reference (a Ray task's error reaches the driver as itself).
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
-    m.add("Error", py.get_type::<Error>())?;
-    m.add("ConfigError", py.get_type::<ConfigError>())?;
-    m.add("InputError", py.get_type::<InputError>())?;
-    m.add("BakeError", py.get_type::<BakeError>())?;
-    m.add("LoadError", py.get_type::<LoadError>())?;
-    m.add("WriteError", py.get_type::<WriteError>())?;
-    m.add("TableError", py.get_type::<TableError>())?;
-    m.add("ExportError", py.get_type::<ExportError>())?;
-    m.add("PartError", py.get_type::<PartError>())?;
+    let types = [
+        ("Error", py.get_type::<Error>()),
+        ("ConfigError", py.get_type::<ConfigError>()),
+        ("InputError", py.get_type::<InputError>()),
+        ("BakeError", py.get_type::<BakeError>()),
+        ("LoadError", py.get_type::<LoadError>()),
+        ("WriteError", py.get_type::<WriteError>()),
+        ("TableError", py.get_type::<TableError>()),
+        ("ExportError", py.get_type::<ExportError>()),
+        ("PartError", py.get_type::<PartError>()),
+    ];
+    for (name, t) in types {
+        t.setattr("__module__", "facetlod")?;
+        m.add(name, t)?;
+    }
     Ok(())
 }

@@ -167,7 +167,8 @@ def test_export_formats(tmp_path):
 
 
 def test_parts_need_the_parts_api(tmp_path):
-    job = facetlod.plan(generated_library(tmp_path / "lib", 1) and tmp_path / "lib", TINY, tmp_path)[0]
+    generated_library(tmp_path / "lib", 1)
+    job = facetlod.plan(tmp_path / "lib", TINY, tmp_path)[0]
     if facetlod.HAS_PARTS:
         pytest.skip("parts available: tested in test_ray")
     with pytest.raises(facetlod.PartError, match="parts"):
