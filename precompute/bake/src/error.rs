@@ -4,9 +4,10 @@
 
 use std::path::PathBuf;
 
-use crate::bake::{hash, write};
+use crate::bake::hash;
 use crate::chain::LodError;
 use crate::engine::memory;
+use crate::write;
 
 /// Why a bake failed. Messages name the file and the part.
 #[derive(Debug, thiserror::Error)]
@@ -118,6 +119,9 @@ pub enum BakeError {
         /// The input it names.
         input: PathBuf,
     },
+    /// A part of a split bake (`--part K/N`).
+    #[error(transparent)]
+    Part(#[from] crate::parts::PartError),
     /// The thread pool.
     #[error("cannot start {0} worker threads")]
     Threads(usize),

@@ -20,17 +20,20 @@
 pub mod bake;
 pub mod camera;
 pub mod chain;
+pub mod config;
 pub mod engine;
 pub mod error;
 pub mod export;
 pub mod generate;
 pub mod hiding;
+pub mod parts;
 pub mod procedural;
 pub mod progress;
 pub mod render;
 pub mod scene;
 pub mod score;
 pub mod tune;
+pub mod write;
 
 #[cfg(any(test, feature = "test-util"))]
 pub mod test_util;

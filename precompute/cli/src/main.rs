@@ -49,6 +49,7 @@ mod figure;
 mod inspect;
 mod lods;
 mod mask;
+mod merge;
 mod report;
 mod select;
 mod signal;
@@ -60,7 +61,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use facetlod_bake::bake::config::RawConfig;
+use facetlod_bake::config::RawConfig;
 
 const ABOUT: &str = "Perceptual LOD tables: bake how visible each LOD's faceting is (Qu & Meyer's \
                      metric) and choose LODs from them";
@@ -79,7 +80,8 @@ Examples:
   facetlod export bunny.facetlod --format unity --threshold 0.25 -o bunny-lods.yaml
   facetlod lods bunny.glb --at 8,16,32,64 --threshold 0.25 --out-dir lods/
   facetlod signal bunny.glb --lod bunny-0.1.glb --view 3 --distance 4 --out-dir signal/
-  facetlod mask bunny.glb --lod bunny-0.1.glb --distance 8 --out-dir mask/";
+  facetlod mask bunny.glb --lod bunny-0.1.glb --distance 8 --out-dir mask/
+  facetlod bake bunny.glb -l bunny-0.1.glb --part 2/3 && facetlod merge bunny.part-*-of-3.facetlod-part -o bunny.facetlod";
 
 /// The `facetlod` command line.
 #[derive(Debug, Parser)]
@@ -117,13 +119,27 @@ pub enum Command {
     /// The lowest noise-texture contrast that hides an LOD's faceting at a distance (Qu & Meyer §4).
     #[command(after_help = mask::EXAMPLES, allow_negative_numbers = true)]
     Mask(mask::MaskArgs),
+    /// Join the part files of `bake --part K/N` into the whole bake's table.
+    #[command(after_help = merge::EXAMPLES)]
+    Merge(merge::MergeArgs),
     /// Render one view of a model and an LOD and write the faceting signal's pictures.
     #[command(after_help = signal::EXAMPLES, allow_negative_numbers = true)]
     Signal(signal::SignalArgs),
 }
 
+/// `--part K/N`.
+fn parse_part(text: &str) -> Result<facetlod_bake::parts::Part, String> {
+    facetlod_bake::parts::Part::parse(text).map_err(|e| e.to_string())
+}
+
 /// `facetlod bake`.
 #[derive(Debug, Args)]
+#[command(
+    mut_arg("jobs", |a| a.help("Worker threads (default: one per core). The table is \
+        byte-identical whatever the count")),
+    mut_arg("quiet", |a| a.help("No progress output; only errors and the final summary line per \
+        model"))
+)]
 pub struct BakeArgs {
     /// Model files (.glb/.gltf) and directories of models. None: the built-in demo.
     #[arg(value_name = "MODEL|DIR")]
@@ -154,15 +170,9 @@ pub struct BakeArgs {
     /// Where tables go (default: the current directory).
     #[arg(long, value_name = "DIR")]
     pub output_dir: Option<PathBuf>,
-    /// Worker threads (default: one per core). The table is byte-identical whatever the count.
-    #[arg(short, long, value_name = "N")]
-    pub jobs: Option<usize>,
     /// Rebake even when the table's content hash says nothing changed.
     #[arg(short, long)]
     pub force: bool,
-    /// No progress output; only errors and the final summary line per model.
-    #[arg(short, long)]
-    pub quiet: bool,
     /// Print the effective settings as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -175,6 +185,11 @@ pub struct BakeArgs {
     /// MSFT_lod.
     #[arg(long, value_enum, value_name = "HOW", default_value_t = facetlod_bake::generate::pack::Pack::Files)]
     pub pack: facetlod_bake::generate::pack::Pack,
+    /// Bake only part K of N of the camera distances (e.g. 2/3) into
+    /// `<table>.part-K-of-N.facetlod-part`; `facetlod merge` joins all N into the table, byte for
+    /// byte the whole bake's (for farms: a Slurm array, a Kubernetes Indexed Job, Ray).
+    #[arg(long, value_name = "K/N", value_parser = parse_part, conflicts_with = "report")]
+    pub part: Option<facetlod_bake::parts::Part>,
     /// Stop at the first model that fails (default: bake every model, fail at the end).
     #[arg(long)]
     pub fail_fast: bool,
@@ -187,12 +202,38 @@ pub struct BakeArgs {
     /// estimate is over it (e.g. 2G, 512M; `none`: no limit). Default: 3/4 of the RAM.
     #[arg(long, value_name = "SIZE", help_heading = "Input limits")]
     pub max_memory: Option<String>,
+    /// Threads, progress, what loading may read, and the settings.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// The run flags of `bake`, `lods` and `mask`, declared once: `--jobs` and `--quiet`, what
+/// loading may read ([`LoadArgs`]) and the settings ([`RawConfig`]). A command whose help says
+/// more about `--jobs` or `--quiet` rewords their help line with `#[command(mut_arg(..))]`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Worker threads (default: one per core); the output is byte-identical whatever the count.
+    #[arg(short, long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Only the final lines.
+    #[arg(short, long)]
+    pub quiet: bool,
     /// What loading may read.
     #[command(flatten)]
     pub load: LoadArgs,
     /// Settings.
     #[command(flatten)]
     pub settings: RawConfig,
+}
+
+impl RunArgs {
+    /// `--jobs`, refused over [`bake::MAX_JOBS`] threads; `None` (or 0): one per core.
+    pub fn jobs(&self) -> anyhow::Result<Option<usize>> {
+        if let Some(n) = self.jobs.filter(|&n| n > bake::MAX_JOBS) {
+            anyhow::bail!("--jobs {n} is more than {} threads", bake::MAX_JOBS);
+        }
+        Ok(self.jobs)
+    }
 }
 
 /// What loading a model may read (`docs/reliability.md`); not part of the table's content hash.
@@ -276,6 +317,7 @@ where
         Command::Mask(a) => mask::run(a),
         Command::Report(a) => report::run(a),
         Command::Signal(a) => signal::run(a),
+        Command::Merge(a) => merge::run(a),
     }
 }
 
@@ -363,6 +405,14 @@ pub(crate) fn shorten_long_words(line: &str) -> String {
     out
 }
 
+/// The selector of a table file's bytes ([`read_table_file`]); errors name the file.
+pub(crate) fn open_selector<'a>(
+    bytes: &'a [u8],
+    path: &std::path::Path,
+) -> anyhow::Result<facetlod_runtime::Selector<'a>> {
+    facetlod_runtime::Selector::open(bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
 /// Reads a table file; errors name the file, and a model given instead of a table (a `.glb`, an
 /// `.obj`, …) is named as one, with the command that bakes it.
 pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>> {
@@ -412,7 +462,7 @@ pub(crate) fn read_table_file(path: &std::path::Path) -> anyhow::Result<Vec<u8>>
 /// the shell's code for an interrupted command. Tables already renamed into place stay.
 fn handle_interrupts() {
     let installed = ctrlc::set_handler(|| {
-        let removed = facetlod_bake::bake::write::remove_live_temporaries();
+        let removed = facetlod_bake::write::remove_live_temporaries();
         let detail = match removed.as_slice() {
             [] => String::new(),
             files => format!(
@@ -515,7 +565,7 @@ mod tests {
         let Command::Bake(b) = cli.command else {
             panic!("not bake")
         };
-        let s = b.settings.resolve().unwrap();
+        let s = b.run.settings.resolve().unwrap();
         assert_eq!(s.lights, vec![1.0, 10.0]);
         assert_eq!(s.samples, 3);
         assert_eq!(s.views, vec![0, 5]);
