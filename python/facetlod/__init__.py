@@ -17,7 +17,6 @@ from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 from . import _facetlod, procedural
 from ._facetlod import (
-    HAS_PARTS,
     BakeError,
     ConfigError,
     Error,
@@ -35,7 +34,6 @@ from ._facetlod import (
 )
 
 __all__ = [
-    "HAS_PARTS",
     "BakeError",
     "ConfigError",
     "Error",
@@ -51,6 +49,8 @@ __all__ = [
     "WriteError",
     "bake",
     "export",
+    "merge",
+    "part_path",
     "plan",
     "print_config",
     "procedural",
@@ -85,6 +85,7 @@ def bake(
     progress: Optional[Callable[[dict], Any]] = None,
     max_memory: Optional[str] = None,
     pack: Optional[str] = None,
+    part: Union[None, tuple[int, int], str] = None,
     allow_external_uris: bool = False,
     max_image_size: Optional[int] = None,
 ) -> Report:
@@ -98,7 +99,12 @@ def bake(
     released during the bake; ``progress(event)`` gets dicts with ``kind`` (begin, advance,
     estimated, warning, info, end), ``done``, ``total`` and ``message``.
 
-    Raises ``ConfigError``, ``InputError``, ``LoadError``, ``WriteError`` or ``BakeError``.
+    ``part=(k, n)`` (or ``"K/N"``) bakes only part k of n of the grid (a deterministic share
+    of the camera distances) into ``NAME.part-K-of-N.facetlod-part`` beside ``output``, as
+    ``facetlod bake --part K/N``; :func:`merge` joins the n parts into the table.
+
+    Raises ``ConfigError``, ``InputError``, ``LoadError``, ``WriteError``, ``BakeError`` or
+    ``PartError``.
     """
     return _facetlod.bake_model(
         model,
@@ -113,6 +119,7 @@ def bake(
         progress=progress,
         max_memory=max_memory,
         pack=pack,
+        part=part,
         allow_external_uris=allow_external_uris,
         max_image_size=max_image_size,
     )
@@ -179,6 +186,21 @@ def export(
         name=name,
         output=output,
     )
+
+
+def merge(parts: Sequence[PathLike], output: PathLike) -> Report:
+    """Joins the part files of one bake (all n of them, any order) into the table ``output``,
+    written atomically, as ``facetlod merge PART... -o TABLE``: byte-identical to the whole
+    bake's table, content hash included. The report's ``status`` is ``merged``. Raises
+    ``PartError`` (missing, repeated, foreign or damaged parts) or ``WriteError``.
+    """
+    return _facetlod.merge([os.fspath(p) for p in parts], os.fspath(output))
+
+
+def part_path(table: PathLike, k: int, n: int) -> str:
+    """The part file of part ``k`` of ``n`` beside ``table``: ``bunny.facetlod`` ->
+    ``bunny.part-2-of-3.facetlod-part``."""
+    return _facetlod.part_path(os.fspath(table), k, n)
 
 
 def print_config(settings: Settings = None) -> str:

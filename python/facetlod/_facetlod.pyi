@@ -6,9 +6,9 @@ from typing import Any, Callable, Optional, Sequence, Union
 _Path = Union[str, PathLike[str]]
 _Settings = Union[None, dict[str, Any], _Path]
 _Progress = Optional[Callable[[dict[str, Any]], Any]]
+_Part = Union[None, tuple[int, int], str]
 
 __version__: str
-HAS_PARTS: bool
 
 class Error(Exception):
     kind: str
@@ -74,17 +74,8 @@ class Job:
         progress: _Progress = None,
         max_memory: Optional[str] = None,
         pack: Optional[str] = None,
+        part: _Part = None,
     ) -> Report: ...
-    def bake_part(
-        self,
-        k: int,
-        n: int,
-        *,
-        jobs: int = 0,
-        progress: _Progress = None,
-        max_memory: Optional[str] = None,
-    ) -> str: ...
-    def merge_parts(self, parts: Sequence[_Path]) -> Report: ...
     def to_json(self) -> str: ...
     @classmethod
     def from_json(cls, text: str) -> Job: ...
@@ -141,9 +132,12 @@ def bake_model(
     progress: _Progress = None,
     max_memory: Optional[str] = None,
     pack: Optional[str] = None,
+    part: _Part = None,
     allow_external_uris: bool = False,
     max_image_size: Optional[int] = None,
 ) -> Report: ...
+def merge(parts: Sequence[_Path], output: _Path) -> Report: ...
+def part_path(table: _Path, k: int, n: int) -> str: ...
 def export(
     table: Table,
     format: str,

@@ -7,9 +7,10 @@ use pyo3::prelude::*;
 use pyo3::{create_exception, PyErr};
 
 use facetlod_bake::bake::batch::BatchError as LibBatchError;
-use facetlod_bake::bake::config::ConfigError as LibConfigError;
 use facetlod_bake::bake::BakeError as LibBakeError;
+use facetlod_bake::config::ConfigError as LibConfigError;
 use facetlod_bake::export::ExportError as LibExportError;
+use facetlod_bake::parts::PartError as LibPartError;
 
 create_exception!(_facetlod, Error, PyException, "Every facetlod error.");
 create_exception!(
@@ -58,7 +59,8 @@ create_exception!(
     _facetlod,
     PartError,
     Error,
-    "A part bake or a merge of parts failed."
+    "A part that cannot be baked (`kind` `Spec`, `TooMany`), or part files that do not merge \
+     (`Read`, `Malformed`, `Mismatch`, `Empty`, `OutputIsInput`)."
 );
 
 /// The error and its causes on one line, as the CLI prints them (`one_line`): each cause once.
@@ -106,14 +108,16 @@ fn bake_kind(e: &LibBakeError) -> &'static str {
         LibBakeError::Write(_) => "Write",
         LibBakeError::OutputIsInput { .. } => "OutputIsInput",
         LibBakeError::Threads(_) => "Threads",
+        LibBakeError::Part(_) => "Part",
         LibBakeError::Memory { .. } => "Memory",
-        #[allow(unreachable_patterns)] // variants added later (the parts API) keep a kind
-        _ => "Other",
     }
 }
 
 /// A bake's error as the exception of its kind.
 pub fn bake_error(e: &LibBakeError) -> PyErr {
+    if let LibBakeError::Part(p) = e {
+        return part_error(p);
+    }
     let kind = bake_kind(e);
     let message = one_line(e);
     match e {
@@ -126,6 +130,23 @@ pub fn bake_error(e: &LibBakeError) -> PyErr {
         LibBakeError::Write(_) => with_kind::<WriteError>(kind, message),
         _ => with_kind::<BakeError>(kind, message),
     }
+}
+
+/// A part that cannot be baked, or parts that do not merge; a failed write is a `WriteError`
+/// (I/O: may succeed when retried).
+pub fn part_error(e: &LibPartError) -> PyErr {
+    let kind = match e {
+        LibPartError::Spec(_) => "Spec",
+        LibPartError::TooMany { .. } => "TooMany",
+        LibPartError::Read { .. } => "Read",
+        LibPartError::Malformed { .. } => "Malformed",
+        LibPartError::Mismatch { .. } => "Mismatch",
+        LibPartError::Empty => "Empty",
+        LibPartError::OutputIsInput { .. } => "OutputIsInput",
+        LibPartError::Table { .. } => "Table",
+        LibPartError::Write(_) => return with_kind::<WriteError>("Write", one_line(e)),
+    };
+    with_kind::<PartError>(kind, one_line(e))
 }
 
 /// Settings that do not validate.
@@ -152,7 +173,11 @@ pub fn batch_error(e: &LibBatchError) -> PyErr {
 /// A table that does not open (`path` names the file, when there is one).
 pub fn table_error(e: &facetlod_tables::TableError, path: Option<&str>) -> PyErr {
     let kind = format!("{e:?}");
-    let kind = kind.split(['(', ' ', '{']).next().unwrap_or("Table").to_owned();
+    let kind = kind
+        .split(['(', ' ', '{'])
+        .next()
+        .unwrap_or("Table")
+        .to_owned();
     let message = match path {
         Some(p) => format!("{p}: {e}"),
         None => e.to_string(),

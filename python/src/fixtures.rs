@@ -14,14 +14,22 @@ pub fn cylinder_glb(py: Python<'_>, segments: u32) -> PyResult<Bound<'_, PyBytes
     if !(3..=65536).contains(&segments) {
         return Err(PyValueError::new_err("segments: 3 to 65536"));
     }
-    Ok(PyBytes::new(py, &lod_glb(&procedural::cylinder(segments, true))))
+    Ok(PyBytes::new(
+        py,
+        &lod_glb(&procedural::cylinder(segments, true)),
+    ))
 }
 
 /// A unit UV sphere with `stacks` × `slices` quads, as a GLB.
 #[pyfunction]
 pub fn uv_sphere_glb(py: Python<'_>, stacks: u32, slices: u32) -> PyResult<Bound<'_, PyBytes>> {
     if !(2..=4096).contains(&stacks) || !(3..=4096).contains(&slices) {
-        return Err(PyValueError::new_err("stacks: 2 to 4096, slices: 3 to 4096"));
+        return Err(PyValueError::new_err(
+            "stacks: 2 to 4096, slices: 3 to 4096",
+        ));
     }
-    Ok(PyBytes::new(py, &lod_glb(&procedural::uv_sphere(stacks, slices))))
+    Ok(PyBytes::new(
+        py,
+        &lod_glb(&procedural::uv_sphere(stacks, slices)),
+    ))
 }

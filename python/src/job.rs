@@ -335,8 +335,11 @@ impl Job {
     /// Bakes the job in this process, the GIL released; skipped (status `unchanged`) when the
     /// table's content hash matches, unless `force`. `jobs`: worker threads (0: one per core).
     /// `progress`: a callable taking one event dict (`kind`: begin, advance, estimated,
-    /// warning, info, end). Raises `BakeError` (or its subclasses) on failure.
-    #[pyo3(signature = (*, force=false, jobs=0, progress=None, max_memory=None, pack=None))]
+    /// warning, info, end). `part`: `(k, n)` bakes only part k of n of the grid into the part
+    /// file beside the table (`facetlod bake --part K/N`; the report's `output`), for
+    /// `facetlod.merge`. Raises `BakeError` (or its subclasses), `PartError` for a bad part.
+    #[allow(clippy::too_many_arguments)] // the keyword arguments of `facetlod bake`
+    #[pyo3(signature = (*, force=false, jobs=0, progress=None, max_memory=None, pack=None, part=None))]
     fn bake(
         &self,
         py: Python<'_>,
@@ -345,34 +348,12 @@ impl Job {
         progress: Option<Py<PyAny>>,
         max_memory: Option<&str>,
         pack: Option<&str>,
+        part: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Report> {
         let job = self.job()?;
-        let opts = BakeRunOptions::new(jobs, force, self.load, max_memory, pack)?;
+        let part = crate::parts::part_of(part)?;
+        let opts = BakeRunOptions::new(jobs, force, self.load, max_memory, pack, part)?;
         run(py, job, &opts, progress)
-    }
-
-    /// Bakes part `k` of `n` (1-based) of the grid into the part file beside the table
-    /// (`facetlod bake --part K/N`); returns the part file's path. Raises `PartError` in a
-    /// build without the parts API (`facetlod.HAS_PARTS`).
-    #[pyo3(signature = (k, n, *, jobs=0, progress=None, max_memory=None))]
-    fn bake_part(
-        &self,
-        py: Python<'_>,
-        k: u32,
-        n: u32,
-        jobs: usize,
-        progress: Option<Py<PyAny>>,
-        max_memory: Option<&str>,
-    ) -> PyResult<String> {
-        let job = self.job()?;
-        let opts = BakeRunOptions::new(jobs, true, self.load, max_memory, None)?;
-        crate::parts::bake_part(py, job, &opts, k, n, progress)
-    }
-
-    /// Joins part files into the job's table (`facetlod merge PART… -o TABLE`), byte-identical
-    /// to the whole bake.
-    fn merge_parts(&self, py: Python<'_>, parts: Vec<PathBuf>) -> PyResult<Report> {
-        crate::parts::merge(py, self.job()?, &parts)
     }
 
     /// The job as JSON (what a pickle holds): name, source, output, settings, hash.
@@ -447,7 +428,10 @@ pub fn request(
     generate: Option<Vec<f64>>,
 ) -> PyResult<BatchRequest> {
     if let Some(r) = &generate {
-        if let Some(bad) = r.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0)) {
+        if let Some(bad) = r
+            .iter()
+            .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
+        {
             return Err(PyValueError::new_err(format!(
                 "generate: ratio {bad} is not in (0, 1)"
             )));
@@ -493,7 +477,7 @@ pub fn plan(
 /// `facetlod.bake`: one model (or the built-in demo) baked in-process.
 #[allow(clippy::too_many_arguments)] // the keyword arguments of `facetlod bake`
 #[pyfunction]
-#[pyo3(signature = (model=None, lods=None, generate=None, settings=None, output=None, *, reference=None, output_dir=None, force=false, jobs=0, progress=None, max_memory=None, pack=None, allow_external_uris=false, max_image_size=None))]
+#[pyo3(signature = (model=None, lods=None, generate=None, settings=None, output=None, *, reference=None, output_dir=None, force=false, jobs=0, progress=None, max_memory=None, pack=None, part=None, allow_external_uris=false, max_image_size=None))]
 pub fn bake_model(
     py: Python<'_>,
     model: Option<PathBuf>,
@@ -508,6 +492,7 @@ pub fn bake_model(
     progress: Option<Py<PyAny>>,
     max_memory: Option<&str>,
     pack: Option<&str>,
+    part: Option<&Bound<'_, PyAny>>,
     allow_external_uris: bool,
     max_image_size: Option<u32>,
 ) -> PyResult<Report> {
@@ -523,7 +508,8 @@ pub fn bake_model(
     req.reference = reference;
     req.output = output;
     let load = crate::options::load_options(allow_external_uris, max_image_size)?;
-    let opts = BakeRunOptions::new(jobs, force, load, max_memory, pack)?;
+    let part = crate::parts::part_of(part)?;
+    let opts = BakeRunOptions::new(jobs, force, load, max_memory, pack, part)?;
     let mut list = batch::expand(&req, &layers).map_err(|e| batch_error(&e))?;
     let job = match (list.pop(), list.is_empty()) {
         (Some(Ok(job)), true) => job,

@@ -13,20 +13,18 @@ mod table;
 
 use pyo3::prelude::*;
 
-/// Whether this build has `facetlod_bake::parts` (`--part K/N` and merge).
-const HAS_PARTS: bool = cfg!(feature = "parts");
-
 #[pymodule]
 fn _facetlod(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("HAS_PARTS", HAS_PARTS)?;
     m.add_class::<job::Job>()?;
     m.add_class::<report::Report>()?;
     m.add_class::<table::Table>()?;
     m.add_class::<table::Selection>()?;
     m.add_function(wrap_pyfunction!(job::plan, m)?)?;
     m.add_function(wrap_pyfunction!(job::bake_model, m)?)?;
+    m.add_function(wrap_pyfunction!(parts::merge, m)?)?;
+    m.add_function(wrap_pyfunction!(parts::part_path, m)?)?;
     m.add_function(wrap_pyfunction!(table::export_files, m)?)?;
     m.add_function(wrap_pyfunction!(settings::print_config, m)?)?;
     m.add_function(wrap_pyfunction!(fixtures::cylinder_glb, m)?)?;

@@ -6,13 +6,17 @@ use pyo3::prelude::*;
 
 use facetlod_bake::bake::BakeOptions;
 use facetlod_bake::generate::pack::Pack;
+use facetlod_bake::parts::Part;
 use facetlod_bake::scene::LoadOptions;
 
 /// The most worker threads a bake takes (the CLI's `--jobs` limit).
 const MAX_JOBS: usize = 1024;
 
 /// What `--allow-external-uris` and `--max-image-size` give.
-pub fn load_options(allow_external_uris: bool, max_image_size: Option<u32>) -> PyResult<LoadOptions> {
+pub fn load_options(
+    allow_external_uris: bool,
+    max_image_size: Option<u32>,
+) -> PyResult<LoadOptions> {
     let d = LoadOptions::default();
     if max_image_size == Some(0) {
         return Err(PyValueError::new_err("max_image_size 0 must be at least 1"));
@@ -44,6 +48,7 @@ pub struct BakeRunOptions {
     load: LoadOptions,
     max_memory: Option<u64>,
     pack: Pack,
+    part: Option<Part>,
 }
 
 impl BakeRunOptions {
@@ -53,6 +58,7 @@ impl BakeRunOptions {
         load: LoadOptions,
         max_memory: Option<&str>,
         pack_name: Option<&str>,
+        part: Option<Part>,
     ) -> PyResult<Self> {
         if jobs > MAX_JOBS {
             return Err(PyValueError::new_err(format!(
@@ -69,10 +75,11 @@ impl BakeRunOptions {
             load,
             max_memory: crate::job::max_memory(max_memory)?,
             pack: pack(pack_name)?,
+            part,
         })
     }
 
-    /// The library's options (the fields added later, such as a part, at their defaults).
+    /// The library's options.
     pub fn bake_options(&self) -> BakeOptions {
         BakeOptions {
             jobs: self.jobs,
@@ -80,7 +87,7 @@ impl BakeRunOptions {
             load: self.load,
             max_memory: self.max_memory,
             pack: self.pack,
-            ..Default::default()
+            part: self.part,
         }
     }
 }

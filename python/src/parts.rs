@@ -1,86 +1,49 @@
-//! Big assets in parts: `--part K/N` bakes a deterministic share of the grid (by camera
-//! distance) into a part file, and a merge joins the parts into the table, byte-identical to
-//! the whole bake. The API is `facetlod_bake::parts` (feature `parts`); a build without it
-//! raises `PartError` saying so.
+//! Big assets in parts: `part=(k, n)` bakes a deterministic share of the grid (by camera
+//! distance) into a part file beside the table (`facetlod bake --part K/N`), and
+//! [`merge`] joins the N parts into the table, byte-identical to the whole bake
+//! (`facetlod merge PART… -o TABLE`).
 
 use std::path::PathBuf;
 
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
-use facetlod_bake::bake::BakeJob;
+use facetlod_bake::parts::{self, Part};
 
-use crate::options::BakeRunOptions;
+use crate::errors::part_error;
 use crate::report::Report;
 
-#[cfg(feature = "parts")]
-mod imp {
-    use super::*;
-    use crate::errors::{bake_error, one_line, PartError};
-    use crate::progress::PyProgress;
-    use facetlod_bake::bake::{self, BakeOptions};
-    use facetlod_bake::parts::{self, Part};
-
-    pub fn bake_part(
-        py: Python<'_>,
-        job: &BakeJob,
-        opts: &BakeRunOptions,
-        k: u32,
-        n: u32,
-        progress: Option<Py<PyAny>>,
-    ) -> PyResult<String> {
-        let part = Part::parse(&format!("{k}/{n}"))
-            .map_err(|e| PartError::new_err(format!("part {k}/{n}: {}", one_line(&e))))?;
-        let options = BakeOptions {
-            part: Some(part),
-            ..opts.bake_options()
-        };
-        let progress = PyProgress::new(progress);
-        let outcome = py.detach(|| bake::bake(job, &options, &progress));
-        if let Some(e) = progress.take_error() {
-            return Err(e);
-        }
-        outcome.map_err(|e| bake_error(&e))?;
-        Ok(parts::part_output(&job.output, part).display().to_string())
-    }
-
-    pub fn merge(py: Python<'_>, job: &BakeJob, files: &[PathBuf]) -> PyResult<Report> {
-        let started = std::time::Instant::now();
-        py.detach(|| parts::merge_files(files, &job.output))
-            .map_err(|e| PartError::new_err(one_line(&e)))?;
-        let hash = bake::existing_hash(&job.output).ok_or_else(|| {
-            PartError::new_err(format!("{}: the merged table does not open", job.output.display()))
-        })?;
-        Ok(Report::merged(
-            &job.name,
-            &job.output,
-            &hash,
-            started.elapsed().as_secs_f64(),
-        ))
-    }
+/// A part from Python: None, a `(k, n)` pair (1 ≤ k ≤ n) or the CLI's `"K/N"`.
+pub fn part_of(value: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Part>> {
+    let Some(v) = value.filter(|v| !v.is_none()) else {
+        return Ok(None);
+    };
+    let text = if let Ok(s) = v.extract::<String>() {
+        s
+    } else if let Ok((k, n)) = v.extract::<(i64, i64)>() {
+        format!("{k}/{n}")
+    } else {
+        return Err(PyTypeError::new_err(
+            "part: give (k, n) with 1 <= k <= n, or \"K/N\"",
+        ));
+    };
+    Part::parse(&text).map(Some).map_err(|e| part_error(&e))
 }
 
-#[cfg(not(feature = "parts"))]
-mod imp {
-    use super::*;
-    use crate::errors::PartError;
-
-    const MISSING: &str = "this build of facetlod has no parts API (facetlod_bake::parts): \
-                           rebuild the package with the `parts` feature";
-
-    pub fn bake_part(
-        _py: Python<'_>,
-        _job: &BakeJob,
-        _opts: &BakeRunOptions,
-        k: u32,
-        n: u32,
-        _progress: Option<Py<PyAny>>,
-    ) -> PyResult<String> {
-        Err(PartError::new_err(format!("part {k}/{n}: {MISSING}")))
-    }
-
-    pub fn merge(_py: Python<'_>, _job: &BakeJob, _files: &[PathBuf]) -> PyResult<Report> {
-        Err(PartError::new_err(MISSING))
-    }
+/// The part file that part `k` of `n` of the table `table` is written to.
+#[pyfunction]
+pub fn part_path(table: PathBuf, k: u32, n: u32) -> PyResult<String> {
+    let part = Part::parse(&format!("{k}/{n}")).map_err(|e| part_error(&e))?;
+    Ok(parts::part_output(&table, part).display().to_string())
 }
 
-pub use imp::{bake_part, merge};
+/// `facetlod merge PART… -o TABLE`: the N part files (any order) joined into `output`,
+/// written atomically; byte-identical to the whole bake's table, content hash included.
+#[pyfunction]
+pub fn merge(py: Python<'_>, parts: Vec<PathBuf>, output: PathBuf) -> PyResult<Report> {
+    let started = std::time::Instant::now();
+    let r = py
+        .detach(|| parts::merge_files(&parts, &output))
+        .map_err(|e| part_error(&e))?;
+    Ok(Report::merged(&r, started.elapsed().as_secs_f64()))
+}

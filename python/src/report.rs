@@ -8,11 +8,13 @@ use pyo3::types::PyDict;
 
 use facetlod_bake::bake::hash::hex;
 use facetlod_bake::bake::BakeReport;
+use facetlod_bake::parts::MergeReport;
 
 /// The outcome of one bake.
 #[pyclass(module = "facetlod._facetlod", frozen, get_all)]
 pub struct Report {
-    /// `baked`, `unchanged` (the table's content hash matched) or `no-lods-needed`.
+    /// `baked`, `unchanged` (the table's content hash matched), `no-lods-needed`, or `merged`
+    /// (a table [`crate::parts::merge`] joined from parts).
     pub status: &'static str,
     /// The job's name.
     pub name: String,
@@ -77,11 +79,12 @@ impl Report {
         })
     }
 
-    /// The table a merge of parts wrote.
-    #[cfg_attr(not(feature = "parts"), allow(dead_code))]
-    pub fn merged(name: &str, output: &Path, hash: &[u8; 32], seconds: f64) -> Report {
-        let mut r = Report::unchanged(name, output, hash, seconds, Vec::new());
-        r.status = "baked";
+    /// The table a merge of parts wrote (named after its file).
+    pub fn merged(m: &MergeReport, seconds: f64) -> Report {
+        let name = m.output.file_stem().unwrap_or_default().to_string_lossy();
+        let mut r = Report::unchanged(&name, &m.output, &m.hash, seconds, Vec::new());
+        r.status = "merged";
+        r.bytes = m.bytes;
         r
     }
 
@@ -131,7 +134,11 @@ impl Report {
                 estimated_seconds: r.time_estimate.as_secs_f64(),
                 timings: timings.unbind(),
                 memory_estimate: r.memory_estimate,
-                lod_files: r.lod_files.iter().map(|p| p.display().to_string()).collect(),
+                lod_files: r
+                    .lod_files
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect(),
                 generated: r.generated.clone(),
                 no_lods_needed: r.no_lods_needed.clone(),
                 warnings,
@@ -145,7 +152,9 @@ impl Report {
     /// The `message` of the summary record: why no LODs were needed, or how the LODs were made.
     #[getter]
     fn message(&self) -> Option<String> {
-        self.no_lods_needed.clone().or_else(|| self.generated.clone())
+        self.no_lods_needed
+            .clone()
+            .or_else(|| self.generated.clone())
     }
 
     fn __repr__(&self) -> String {

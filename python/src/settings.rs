@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 use facetlod_bake::bake::batch::Layers;
-use facetlod_bake::bake::config::{BakeSettings, RawConfig};
+use facetlod_bake::config::{BakeSettings, RawConfig};
 
 use crate::errors::config_error;
 

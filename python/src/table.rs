@@ -62,9 +62,8 @@ impl Table {
         } else if let Ok(b) = source.extract::<Vec<u8>>() {
             (b, None)
         } else if let Ok(p) = source.extract::<PathBuf>() {
-            let bytes = facetlod_tables::read_file(&p).map_err(|e| {
-                crate::errors::TableError::new_err(format!("{}: {e}", p.display()))
-            })?;
+            let bytes = facetlod_tables::read_file(&p)
+                .map_err(|e| crate::errors::TableError::new_err(format!("{}: {e}", p.display())))?;
             (bytes, Some(p.display().to_string()))
         } else {
             return Err(PyTypeError::new_err(
@@ -80,8 +79,16 @@ impl Table {
     /// `light` (cd/m²), observer distance `observer` (m) and camera distance `distance`
     /// (bounding radii at the table's projection): the runtime's `Selector::select`.
     #[pyo3(signature = (light=DEFAULT_LIGHT, observer=DEFAULT_OBSERVER_M, distance=8.0, threshold=DEFAULT_THRESHOLD))]
-    fn select(&self, light: f32, observer: f32, distance: f32, threshold: f32) -> PyResult<Selection> {
-        let s = self.selector()?.select(&Query::new(light, observer, distance), threshold);
+    fn select(
+        &self,
+        light: f32,
+        observer: f32,
+        distance: f32,
+        threshold: f32,
+    ) -> PyResult<Selection> {
+        let s = self
+            .selector()?
+            .select(&Query::new(light, observer, distance), threshold);
         Ok(Selection {
             lod: s.lod,
             probability: s.probability,
@@ -235,9 +242,8 @@ pub fn export_files<'py>(
                     .map_or_else(|| "export".into(), |s| s.to_string_lossy().into_owned());
                 path.with_file_name(format!("{stem}{}", o.suffix))
             };
-            facetlod_bake::bake::write::write_atomic(&target, &o.bytes).map_err(|e| {
-                crate::errors::WriteError::new_err(crate::errors::one_line(&e))
-            })?;
+            facetlod_bake::write::write_atomic(&target, &o.bytes)
+                .map_err(|e| crate::errors::WriteError::new_err(crate::errors::one_line(&e)))?;
         }
         result.set_item(o.suffix, PyBytes::new(py, &o.bytes))?;
     }

@@ -14,10 +14,11 @@ import facetlod
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
-#: The preview grid from 3 of the 24 views: every test bake takes a second or two.
-TINY = {"preset": "preview", "render": {"views": [0, 9, 17]}}
+#: The preview grid (its lights, observer and camera distances unchanged), rendered from 3 of
+#: the 24 views at 128 pixels high instead of 360, to keep the suite's time down.
+TINY = {"preset": "preview", "render": {"views": [0, 9, 17], "viewport_height": 128}}
 #: The same as a config file for `facetlod bake --config`.
-TINY_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 9, 17]\n'
+TINY_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 9, 17]\nviewport_height = 128\n'
 
 
 def in_ci() -> bool:
@@ -34,14 +35,17 @@ def missing(what: str) -> None:
 
 @pytest.fixture(scope="session")
 def facetlod_bin() -> pathlib.Path:
-    """`facetlod` from this tree: $FACETLOD_BIN, else the release build in the target dir."""
+    """`facetlod` from this tree: $FACETLOD_BIN, else the target dir's debug build (the one
+    `cargo test --workspace` builds; the dev profile is optimised), else its release build."""
     if os.environ.get("FACETLOD_BIN"):
         path = pathlib.Path(os.environ["FACETLOD_BIN"])
     else:
         target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-        path = target / "release" / "facetlod"
+        path = target / "debug" / "facetlod"
+        if not path.is_file():
+            path = target / "release" / "facetlod"
     if not path.is_file():
-        missing(f"no facetlod binary at {path} (cargo build --release -p facetlod)")
+        missing(f"no facetlod binary at {path} (cargo build -p facetlod)")
     return path
 
 

@@ -166,10 +166,89 @@ def test_export_formats(tmp_path):
         facetlod.export(out, "blender")
 
 
-def test_parts_need_the_parts_api(tmp_path):
-    generated_library(tmp_path / "lib", 1)
-    job = facetlod.plan(tmp_path / "lib", TINY, tmp_path)[0]
-    if facetlod.HAS_PARTS:
-        pytest.skip("parts available: tested in test_ray")
-    with pytest.raises(facetlod.PartError, match="parts"):
-        job.bake_part(1, 2)
+def test_the_tests_bake_on_the_preview_grid():
+    tiny, preview = facetlod.settings_of(TINY), facetlod.settings_of({"preset": "preview"})
+    assert tiny["grid"] == preview["grid"] and len(tiny["grid"]["camera_distances"]) == 8
+
+
+def cyl0(lib):
+    return lib / "cyl0.glb", [lib / "cyl0_LOD1.glb", lib / "cyl0_LOD2.glb"]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5])
+def test_parts_merge_into_the_whole_bake(tmp_path, n):
+    lib = tmp_path / "lib"
+    generated_library(lib, count=1)
+    model, lods = cyl0(lib)
+    whole = facetlod.bake(model, lods=lods, settings=TINY, output=tmp_path / "whole.facetlod")
+    out = tmp_path / "split" / "cyl0.facetlod"
+    out.parent.mkdir()
+    reports = [
+        facetlod.bake(model, lods=lods, settings=TINY, output=out, part=(k, n))
+        for k in reversed(range(1, n + 1))  # any order
+    ]
+    paths = [r.output for r in reports]
+    assert paths == [facetlod.part_path(out, k, n) for k in reversed(range(1, n + 1))]
+    assert all(r.status == "baked" and r.content_hash == whole.content_hash for r in reports)
+    assert not out.exists()
+    merged = facetlod.merge(paths, out)
+    assert merged.status == "merged" and merged.content_hash == whole.content_hash
+    assert out.read_bytes() == (tmp_path / "whole.facetlod").read_bytes()
+    assert merged.bytes == out.stat().st_size
+    # A part already baked with this content hash is skipped, as a whole table is.
+    again = facetlod.bake(model, lods=lods, settings=TINY, output=out, part=f"1/{n}")
+    assert again.status == "unchanged"
+
+
+def test_parts_are_the_clis(tmp_path, facetlod_bin):
+    lib = tmp_path / "lib"
+    generated_library(lib, count=1)
+    model, lods = cyl0(lib)
+    cfg = write_config(tmp_path / "tiny.toml")
+    ours, theirs = tmp_path / "ours" / "cyl0.facetlod", tmp_path / "cli" / "cyl0.facetlod"
+    ours.parent.mkdir()
+    theirs.parent.mkdir()
+    lod_args = [a for l in lods for a in ("-l", l)]
+    for k in (1, 2):
+        facetlod.bake(model, lods=lods, settings=TINY, output=ours, part=(k, 2))
+        p = run_cli(facetlod_bin, "bake", model, *lod_args, "--config", cfg, "-o", theirs,
+                    "--part", f"{k}/2", "--quiet")
+        assert p.returncode == 0, p.stderr
+        a, b = facetlod.part_path(ours, k, 2), facetlod.part_path(theirs, k, 2)
+        assert open(a, "rb").read() == open(b, "rb").read()
+    # The CLI's parts merged by the package, the package's by the CLI.
+    facetlod.merge([facetlod.part_path(theirs, k, 2) for k in (1, 2)], tmp_path / "a.facetlod")
+    p = run_cli(facetlod_bin, "merge", *[facetlod.part_path(ours, k, 2) for k in (2, 1)],
+                "-o", tmp_path / "b.facetlod")
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "a.facetlod").read_bytes() == (tmp_path / "b.facetlod").read_bytes()
+
+
+def test_part_errors(tmp_path):
+    lib = tmp_path / "lib"
+    generated_library(lib, count=1)
+    job = facetlod.plan(lib, TINY, tmp_path / "out")[0]
+    for bad in [(3, 2), (0, 2), "2", "a/b"]:
+        with pytest.raises(facetlod.PartError) as e:
+            job.bake(part=bad)
+        assert e.value.kind == "Spec"
+    with pytest.raises(facetlod.PartError, match="camera distances") as e:
+        job.bake(part=(1, 9))  # the preview grid has 8
+    assert e.value.kind == "TooMany"
+    with pytest.raises(TypeError):
+        job.bake(part=1.5)
+    one = job.bake(part=(1, 2)).output
+    with pytest.raises(facetlod.PartError) as e:
+        facetlod.merge([one], tmp_path / "t.facetlod")  # part 2/2 missing
+    assert e.value.kind == "Mismatch" and not (tmp_path / "t.facetlod").exists()
+    with pytest.raises(facetlod.PartError) as e:
+        facetlod.merge([], tmp_path / "t.facetlod")
+    assert e.value.kind == "Empty"
+    damaged = tmp_path / "out" / "damaged.facetlod-part"
+    damaged.write_bytes(open(one, "rb").read()[:40])
+    with pytest.raises(facetlod.PartError) as e:
+        facetlod.merge([one, damaged], tmp_path / "t.facetlod")
+    assert e.value.kind == "Malformed"
+    with pytest.raises(facetlod.PartError) as e:
+        facetlod.merge([one], one)
+    assert e.value.kind == "OutputIsInput"

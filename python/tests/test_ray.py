@@ -10,10 +10,16 @@ import pathlib
 
 import pytest
 
+# Node addresses stay on loopback: without this, Ray swaps 127.0.0.1 for the host's routed IP
+# (`get_node_ip_address`), which the nodes started on 127.0.0.1 do not listen on. (Read when
+# Ray is imported; Ray's own switch, named for the platforms where it is the default.)
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402
 
 import facetlod  # noqa: E402
+import facetlod.ray  # noqa: E402
 from facetlod.ray import bake_all  # noqa: E402
 from conftest import TINY, generated_library, run_cli, tables_of, write_config  # noqa: E402
 
@@ -25,7 +31,6 @@ SLOWER_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 3, 6, 9, 12, 15, 18, 
 
 @pytest.fixture(scope="module")
 def cluster():
-    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
     node = dict(num_cpus=1, node_ip_address=LOOPBACK, object_store_memory=80 * 2**20)
     c = Cluster(
         initialize_head=True,
@@ -164,12 +169,22 @@ def test_a_node_removed_mid_run(cluster, tmp_path, facetlod_bin):
 
 
 def test_a_two_part_bake(cluster, tmp_path, facetlod_bin):
-    if not facetlod.HAS_PARTS:
-        pytest.skip("this build has no parts API (facetlod_bake::parts)")
     lib = tmp_path / "lib"
     generated_library(lib, count=1)
-    job = facetlod.plan(lib, TINY, tmp_path / "out")[0]
-    summary = bake_all(lib, tmp_path / "out", TINY, progress=False, part_seconds=job.estimated_seconds / 2)
-    assert summary.ok and summary.attempts.get("cyl0 part 2/2") == 1
-    cli_bake(facetlod_bin, tmp_path / "cli", lib, config=write_config(tmp_path / "t.toml"))
+    big = facetlod.plan(lib, TINY, tmp_path / "out")[0]
+    limit = big.estimated_seconds * 0.6  # over the limit: ⌈1 / 0.6⌉ = 2 parts
+    assert facetlod.ray.parts_of(big, limit) == 2
+    assert facetlod.ray.parts_of(big, big.estimated_seconds * 1.01) == 1
+    summary = bake_all(lib, tmp_path / "out", TINY, progress=False, part_seconds=limit)
+    assert summary.ok, summary.failed
+    assert summary.tasks == 3  # two parts and their merge
+    assert summary.attempts[f"{big.name} part 1/2"] == 1
+    assert summary.attempts[f"{big.name} part 2/2"] == 1
+    assert big.name not in summary.attempts
+    doc = cli_bake(facetlod_bin, tmp_path / "cli", lib, config=write_config(tmp_path / "t.toml"))
     assert tables_of(tmp_path / "out") == tables_of(tmp_path / "cli")
+    assert not list((tmp_path / "out").glob("*.facetlod-part"))  # the parts are removed
+    ours = comparable(summary.records)
+    for r in ours:
+        r["table"] = r["table"].replace(str(tmp_path / "out"), str(tmp_path / "cli"))
+    assert ours == comparable(doc["assets"])

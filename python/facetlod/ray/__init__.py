@@ -36,7 +36,8 @@ STATUSES = ("baked", "unchanged", "no-lods-needed", "failed", "not-attempted")
 class Summary:
     """The run of ``bake_all``: one record per asset in the plan's order (the keys of ``facetlod
     bake --summary-json``: name, model, lods, table, generated_lods, content_hash, status,
-    seconds, message, warnings), the tasks submitted, and the attempts of the retried ones."""
+    seconds, message, warnings), the Ray tasks submitted (an asset in n parts is n + 1), and
+    each task's attempts (by asset name, or ``"NAME part K/N"``)."""
 
     records: list[dict] = field(default_factory=list)
     tasks: int = 0
@@ -99,10 +100,10 @@ class Summary:
         os.replace(tmp, path)
 
 
-def _parts_of(job: facetlod.Job, part_seconds: Optional[float]) -> int:
-    """How many parts an asset is split into: ⌈estimate / part_seconds⌉, at most one per camera
-    distance; 1 without ``part_seconds`` or without the parts API in this build."""
-    if not part_seconds or not facetlod.HAS_PARTS:
+def parts_of(job: facetlod.Job, part_seconds: Optional[float]) -> int:
+    """How many parts an asset is split into: ⌈estimated seconds / part_seconds⌉, at most one
+    per camera distance; 1 without ``part_seconds``."""
+    if not part_seconds or part_seconds <= 0:
         return 1
     n = math.ceil(job.estimated_seconds / float(part_seconds))
     distances = len(job.camera_distances)
@@ -139,9 +140,9 @@ def bake_all(
     ``settings``: the TOML config's keys (``{"preset": "preview"}`` when None), or a config
     file's path. ``max_retries``: how often a task lost with its worker or node (or failing to
     write) is run again. ``num_cpus``: CPUs (and bake threads) per task. ``part_seconds``:
-    split an asset whose estimated CPU seconds exceed it into parts baked by separate tasks
-    and merged (needs a build with the parts API, ``facetlod.HAS_PARTS``; else each asset is
-    one task). ``on_event(event)``: each task's start (``{"kind": "started", "asset", "node",
+    an asset whose estimated CPU seconds exceed it is split into ⌈estimate / part_seconds⌉
+    parts (at most one per camera distance), baked by separate tasks (``part=(k, n)``) and
+    merged by a last task into the same table byte for byte; the part files are removed. ``on_event(event)``: each task's start (``{"kind": "started", "asset", "node",
     "attempt"}``) and end (``{"kind": "finished", "asset", "status"}``), from the driver.
     Returns the :class:`Summary` (also written to ``summary_json``); failures do not raise.
     """
@@ -161,9 +162,9 @@ def bake_all(
         elif job.up_to_date and not force:
             records[i] = record_of_job(job, "unchanged", content_hash=job.content_hash)
         else:
-            ref = _submit(ray, job, tracker, max_retries, num_cpus, force, part_seconds)
+            ref, tasks = _submit(ray, job, tracker, max_retries, num_cpus, force, part_seconds)
             pending[ref] = i
-    summary.tasks = len(pending)
+            summary.tasks += tasks
     bar = _bar(progress, len(jobs), len(jobs) - len(pending))
     try:
         _collect(ray, pending, jobs, records, tracker, bar, on_event)
@@ -180,14 +181,16 @@ def bake_all(
 
 
 def _submit(ray, job, tracker, max_retries, num_cpus, force, part_seconds):
-    """The task (or the part tasks and their merge) of one asset; returns the record's ref."""
+    """The task (or the part tasks and their merge) of one asset: the record's ref, and how
+    many tasks were submitted."""
     options = dict(num_cpus=num_cpus, max_retries=max_retries, retry_exceptions=[OSError, facetlod.WriteError])
     spec = job.to_json()
-    n = _parts_of(job, part_seconds)
+    n = parts_of(job, part_seconds)
     if n == 1:
-        return bake_task.options(**options).remote(spec, tracker, num_cpus, force)
+        return bake_task.options(**options).remote(spec, tracker, num_cpus, force), 1
     parts = [part_task.options(**options).remote(spec, tracker, num_cpus, k, n) for k in range(1, n + 1)]
-    return merge_task.options(num_cpus=0, max_retries=max_retries).remote(spec, tracker, *parts)
+    merged = merge_task.options(num_cpus=0, max_retries=max_retries).remote(spec, *parts)
+    return merged, n + 1
 
 
 def _bar(progress: bool, total: int, done: int):

@@ -3,6 +3,7 @@ that counts attempts, and the per-asset record of ``facetlod bake --summary-json
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any, Optional
 
@@ -105,22 +106,59 @@ def bake_task(spec: str, tracker, threads: int, force: bool) -> dict:
 
 
 @ray.remote
-def part_task(spec: str, tracker, threads: int, k: int, n: int) -> str:
-    """Bakes part ``k`` of ``n`` of one asset into its part file; returns the file's path."""
+def part_task(spec: str, tracker, threads: int, k: int, n: int) -> dict:
+    """Bakes part ``k`` of ``n`` of one asset into its part file beside the table: ``{"part",
+    "status", "message", "warnings", "generated_lods", "seconds"}``, or ``{"error"}`` for a
+    bad asset (not retried); a write that failed raises (retried by Ray)."""
     job = facetlod.Job.from_json(spec)
     _started(tracker, f"{job.name} part {k}/{n}")
-    return job.bake_part(k, n, jobs=threads)
-
-
-@ray.remote
-def merge_task(spec: str, tracker, *parts: str) -> dict:
-    """Joins the parts into the table (byte-identical to the whole bake)."""
-    job = facetlod.Job.from_json(spec)
     t0 = time.monotonic()
     try:
-        report = job.merge_parts(list(parts))
+        r = job.bake(jobs=threads, part=(k, n))
     except facetlod.WriteError:
         raise
     except facetlod.Error as e:
-        return record_of_job(job, "failed", message=str(e), seconds=time.monotonic() - t0)
-    return record_of_report(job, report, time.monotonic() - t0)
+        return {"error": str(e), "seconds": time.monotonic() - t0}
+    return {
+        "part": r.output,
+        "status": r.status,
+        "message": r.message,
+        "warnings": list(r.warnings),
+        "generated_lods": list(r.lod_files),
+        "seconds": time.monotonic() - t0,
+    }
+
+
+@ray.remote
+def merge_task(spec: str, *parts: dict) -> dict:
+    """Joins the parts into the table (byte-identical to the whole bake) and removes them; the
+    record is the whole bake's (status, message and generated LODs of part 1, each warning
+    once). A failed part fails the asset, with its error, once."""
+    job = facetlod.Job.from_json(spec)
+    t0 = time.monotonic()
+    seconds = sum(p["seconds"] for p in parts)
+    failed = next((p for p in parts if "error" in p), None)
+    if failed is not None:
+        return record_of_job(job, "failed", message=failed["error"], seconds=seconds)
+    try:
+        report = facetlod.merge([p["part"] for p in parts], job.output)
+    except facetlod.WriteError:
+        raise
+    except facetlod.Error as e:
+        return record_of_job(job, "failed", message=str(e), seconds=seconds)
+    for p in parts:
+        try:
+            os.remove(p["part"])
+        except FileNotFoundError:  # a retried merge removed it already
+            pass
+    warnings = list(dict.fromkeys(w for p in parts for w in p["warnings"]))
+    first = parts[0]
+    return record_of_job(
+        job,
+        "no-lods-needed" if first["status"] == "no-lods-needed" else "baked",
+        content_hash=report.content_hash,
+        message=first["message"],
+        seconds=seconds + time.monotonic() - t0,
+        warnings=warnings,
+        generated_lods=first["generated_lods"],
+    )
