@@ -37,7 +37,9 @@ def cluster():
         head_node_args=dict(
             node,
             include_dashboard=False,
-            _system_config={"health_check_period_ms": 1000, "health_check_failure_threshold": 3},
+            # A node that stops answering is dead after 1 s × 10 (Ray's default: 3 s × 5); no
+            # fewer, for a busy 2-core machine's nodes miss beats of their own.
+            _system_config={"health_check_period_ms": 1000, "health_check_failure_threshold": 10},
         ),
     )
     for _ in range(2):
@@ -144,20 +146,23 @@ def test_folder_rerun_edit_and_corrupt_asset(cluster, folder, facetlod_bin):
 def test_a_node_removed_mid_run(cluster, tmp_path, facetlod_bin):
     lib = tmp_path / "lib"
     generated_library(lib, count=6)
+    # The driver's node holds the tracker (and the driver: Ray refuses to remove it); on
+    # loopback the driver may be attached to any of the three.
     head = ray.get_runtime_context().get_node_id()
-    nodes = {n.node_id: n for n in cluster.worker_nodes}
+    nodes = {n.node_id: n for n in cluster.worker_nodes if n.node_id != head}
     removed = []
 
     def on_event(event):
         if event["kind"] == "started" and not removed and event["node"] in nodes:
-            removed.append(event["node"])
-            cluster.remove_node(nodes[event["node"]])
+            removed.append((event["node"], event["asset"]))
+            cluster.remove_node(nodes[event["node"]])  # its raylet and workers killed
 
     out = tmp_path / "out"
     summary = bake_all(lib, out, SLOWER, progress=False, on_event=on_event, max_retries=3)
-    assert removed and removed[0] != head
+    assert removed and removed[0][0] != head
     assert summary.ok, summary.failed
-    assert summary.retried, summary.attempts
+    # The asset whose task ran on the removed node ran again elsewhere.
+    assert summary.retried.get(removed[0][1], 0) >= 2, summary.attempts
     cfg = write_config(tmp_path / "slower.toml", SLOWER_TOML)
     cli_bake(facetlod_bin, tmp_path / "cli", lib, config=cfg)
     ours, theirs = tables_of(out), tables_of(tmp_path / "cli")

@@ -172,8 +172,11 @@ def bake_all(
         if bar is not None:
             bar.close()
     summary.records = [r for r in records if r is not None]
-    summary.attempts = ray.get(tracker.attempts.remote())
-    ray.kill(tracker)
+    summary.attempts = _tracked(ray, tracker.attempts, {})
+    try:
+        ray.kill(tracker)
+    except ray.exceptions.RayError:  # gone with its node
+        pass
     summary.seconds = round(time.monotonic() - started, 3)
     if summary_json is not None:
         summary.write(summary_json)
@@ -208,7 +211,7 @@ def _collect(ray, pending, jobs, records, tracker, bar, on_event):
     spent) becomes a failed record with Ray's reason."""
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
-        for event in ray.get(tracker.drain.remote()):
+        for event in _tracked(ray, tracker.drain, []):
             if on_event is not None:
                 on_event(event)
             if bar is not None:
@@ -224,6 +227,15 @@ def _collect(ray, pending, jobs, records, tracker, bar, on_event):
                 on_event({"kind": "finished", "asset": record["name"], "status": record["status"]})
             if bar is not None:
                 bar.update(1)
+
+
+def _tracked(ray, method, default):
+    """A call of the tracker; its default when the tracker is gone (the counts are lost, the
+    bake goes on)."""
+    try:
+        return ray.get(method.remote(), timeout=30)
+    except (ray.exceptions.RayError, TimeoutError):
+        return default
 
 
 def _reason(e: BaseException) -> str:

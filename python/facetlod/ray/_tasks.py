@@ -85,8 +85,12 @@ def tracker_actor(ray_module: Any):
 
 
 def _started(tracker, asset: str) -> None:
+    """Reports an attempt (best effort: a lost tracker costs the count, not the bake)."""
     node = ray.get_runtime_context().get_node_id()
-    ray.get(tracker.started.remote(asset, node))
+    try:
+        ray.get(tracker.started.remote(asset, node), timeout=30)
+    except (ray.exceptions.RayError, TimeoutError):
+        pass
 
 
 @ray.remote
