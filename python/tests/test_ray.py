@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -24,9 +26,10 @@ from facetlod.ray import bake_all  # noqa: E402
 from conftest import TINY, generated_library, run_cli, tables_of, write_config  # noqa: E402
 
 LOOPBACK = "127.0.0.1"
-#: Heavier than TINY, so that a task is still running when its node goes.
-SLOWER = {"preset": "preview", "render": {"views": [0, 3, 6, 9, 12, 15, 18, 21]}}
-SLOWER_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 3, 6, 9, 12, 15, 18, 21]\n'
+#: Heavier than TINY (12 views at the preview's 360 pixels), so that a task is still running
+#: when its node goes.
+SLOWER = {"preset": "preview", "render": {"views": list(range(0, 24, 2))}}
+SLOWER_TOML = 'preset = "preview"\n\n[render]\nviews = [0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22]\n'
 
 
 @pytest.fixture(scope="module")
@@ -193,3 +196,22 @@ def test_a_two_part_bake(cluster, tmp_path, facetlod_bin):
     for r in ours:
         r["table"] = r["table"].replace(str(tmp_path / "out"), str(tmp_path / "cli"))
     assert ours == comparable(doc["assets"])
+
+
+def test_the_command_line(cluster, tmp_path):
+    lib, out = tmp_path / "lib", tmp_path / "out"
+    generated_library(lib, count=2)
+    cfg = write_config(tmp_path / "tiny.toml")
+    summary = tmp_path / "summary.json"
+    args = [sys.executable, "-m", "facetlod.ray", lib, out, "--config", cfg, "--quiet",
+            "--address", cluster.address, "--summary-json", summary]
+    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "2 baked, 0 unchanged" in p.stdout and "2 tasks" in p.stdout
+    doc = json.loads(summary.read_text())
+    assert doc["counts"]["baked"] == 2 and doc["ray"]["tasks"] == 2
+    ours = {r["name"]: r["content_hash"] for r in doc["assets"]}
+    assert ours == {j.name: j.content_hash for j in facetlod.plan(lib, TINY, out)}
+    (lib / "cyl0.glb").write_bytes(b"not a model")
+    p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1 and "cyl0" in p.stderr

@@ -24,7 +24,7 @@ from typing import Any, Callable, Optional
 
 import facetlod
 
-from ._tasks import bake_task, merge_task, part_task, record_of_job, tracker_actor
+from ._tasks import bake_task, merge_task, part_task, record_of_job, tracked, tracker_actor
 
 __all__ = ["Summary", "bake_all"]
 
@@ -172,7 +172,7 @@ def bake_all(
         if bar is not None:
             bar.close()
     summary.records = [r for r in records if r is not None]
-    summary.attempts = _tracked(ray, tracker.attempts, {})
+    summary.attempts = tracked(tracker.attempts, default={})
     try:
         ray.kill(tracker)
     except ray.exceptions.RayError:  # gone with its node
@@ -211,7 +211,7 @@ def _collect(ray, pending, jobs, records, tracker, bar, on_event):
     spent) becomes a failed record with Ray's reason."""
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
-        for event in _tracked(ray, tracker.drain, []):
+        for event in tracked(tracker.drain, default=[]):
             if on_event is not None:
                 on_event(event)
             if bar is not None:
@@ -227,15 +227,6 @@ def _collect(ray, pending, jobs, records, tracker, bar, on_event):
                 on_event({"kind": "finished", "asset": record["name"], "status": record["status"]})
             if bar is not None:
                 bar.update(1)
-
-
-def _tracked(ray, method, default):
-    """A call of the tracker; its default when the tracker is gone (the counts are lost, the
-    bake goes on)."""
-    try:
-        return ray.get(method.remote(), timeout=30)
-    except (ray.exceptions.RayError, TimeoutError):
-        return default
 
 
 def _reason(e: BaseException) -> str:

@@ -10,6 +10,15 @@ import facetlod
 from facetlod.ray import bake_all
 
 
+def _load_toml(path: str) -> dict:
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        import tomli as tomllib  # type: ignore[no-redef]
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m facetlod.ray", description=__doc__)
     p.add_argument("source", nargs="+", help="folders, manifests (.toml) or model files")
@@ -25,17 +34,12 @@ def main(argv=None) -> int:
     p.add_argument("--summary-json", help="write the summary (the records of facetlod bake --summary-json)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
-    if a.config:
-        import tomllib
-
-        with open(a.config, "rb") as f:
-            settings = tomllib.load(f)
+    if a.config and a.preset:
+        settings = {**_load_toml(a.config), "preset": a.preset}
+    elif a.config:
+        settings = a.config  # read by the library: errors name the file and line
     else:
-        settings = {}
-    if a.preset:
-        settings["preset"] = a.preset
-    elif not a.config:
-        settings["preset"] = "preview"
+        settings = {"preset": a.preset or "preview"}
     generate = [float(x) for x in a.generate_lods.split(",")] if a.generate_lods else None
     source = a.source[0] if len(a.source) == 1 else a.source
     try:

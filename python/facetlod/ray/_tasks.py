@@ -84,13 +84,23 @@ def tracker_actor(ray_module: Any):
     ).remote()
 
 
+def tracked(method, *args, default=None):
+    """A call of the tracker, tried again while it is briefly unreachable (as when a node
+    goes); ``default`` when the tracker is gone: the counts are lost, the bake goes on."""
+    unavailable = getattr(ray.exceptions, "ActorUnavailableError", ())
+    for _ in range(10):
+        try:
+            return ray.get(method.remote(*args), timeout=30)
+        except unavailable:
+            time.sleep(0.5)
+        except (ray.exceptions.RayError, TimeoutError):
+            break
+    return default
+
+
 def _started(tracker, asset: str) -> None:
-    """Reports an attempt (best effort: a lost tracker costs the count, not the bake)."""
-    node = ray.get_runtime_context().get_node_id()
-    try:
-        ray.get(tracker.started.remote(asset, node), timeout=30)
-    except (ray.exceptions.RayError, TimeoutError):
-        pass
+    """Reports an attempt to the tracker."""
+    tracked(tracker.started, asset, ray.get_runtime_context().get_node_id())
 
 
 @ray.remote
