@@ -2,8 +2,8 @@
 
     python python/bench/ray_figures.py [--assets 12] [--binary target/release/facetlod]
 
-Bakes a generated library (cylinders and spheres with LOD files) on the preview grid from 3
-views at the preview's 360-pixel viewport, in-process one after another (the baseline), then
+Bakes a generated library (cylinders and spheres with LOD files) with the preview preset
+(``--views 3``: from 3 of its 24 views), in-process one after another (the baseline), then
 with ``bake_all`` on a local ``ray.cluster_utils.Cluster`` of 1 and of 3 nodes × 1 CPU, then
 again with every table up to date (no task), and with ``facetlod bake`` for the same cache hit.
 Prints one JSON object. Needs ray and the package (``pip install ./python``).
@@ -30,8 +30,8 @@ from ray.cluster_utils import Cluster  # noqa: E402
 import facetlod  # noqa: E402
 from facetlod.ray import bake_all  # noqa: E402
 
-SETTINGS = {"preset": "preview", "render": {"views": [0, 9, 17]}}
-TOML = 'preset = "preview"\n\n[render]\nviews = [0, 9, 17]\n'
+SETTINGS = {"preset": "preview"}
+TOML = 'preset = "preview"\n'
 NODE = dict(num_cpus=1, node_ip_address="127.0.0.1", object_store_memory=80 * 2**20)
 
 
@@ -79,7 +79,13 @@ def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--assets", type=int, default=12)
     p.add_argument("--binary", default="target/release/facetlod")
+    p.add_argument("--views", type=int, default=24, help="of the 24 views, every 24/N-th")
     a = p.parse_args()
+    if a.views != 24:
+        views = list(range(0, 24, 24 // a.views))[: a.views]
+        SETTINGS["render"] = {"views": views}
+        global TOML
+        TOML += f"\n[render]\nviews = {views}\n"
     root = pathlib.Path(tempfile.mkdtemp(prefix="facetlod-figures-"))
     try:
         lib = root / "lib"

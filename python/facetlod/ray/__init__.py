@@ -142,7 +142,8 @@ def bake_all(
     write) is run again. ``num_cpus``: CPUs (and bake threads) per task. ``part_seconds``:
     an asset whose estimated CPU seconds exceed it is split into ⌈estimate / part_seconds⌉
     parts (at most one per camera distance), baked by separate tasks (``part=(k, n)``) and
-    merged by a last task into the same table byte for byte; the part files are removed. ``on_event(event)``: each task's start (``{"kind": "started", "asset", "node",
+    merged by a last task into the same table byte for byte; the part files are removed.
+    ``on_event(event)``: each task's start (``{"kind": "started", "asset", "node",
     "attempt"}``) and end (``{"kind": "finished", "asset", "status"}``), from the driver.
     Returns the :class:`Summary` (also written to ``summary_json``); failures do not raise.
     """
@@ -151,36 +152,49 @@ def bake_all(
         settings = {"preset": "preview"}
     output_dir = os.fspath(output_dir)
     jobs = facetlod.plan(source, settings, output_dir, generate=generate)
-    ray = _init(address)
-    tracker = tracker_actor(ray)
     records: list[Optional[dict]] = [None] * len(jobs)
-    pending: dict[Any, int] = {}
-    summary = Summary()
+    todo = []
     for i, job in enumerate(jobs):
         if job.output is None or job.content_hash is None:
             records[i] = record_of_job(job, "failed", message=job.error)
         elif job.up_to_date and not force:
             records[i] = record_of_job(job, "unchanged", content_hash=job.content_hash)
         else:
-            ref, tasks = _submit(ray, job, tracker, max_retries, num_cpus, force, part_seconds)
-            pending[ref] = i
-            summary.tasks += tasks
+            todo.append(i)
+    summary = Summary()
+    if todo:  # with every table up to date, no task and no cluster call
+        summary.tasks, summary.attempts = _run(
+            _init(address), jobs, todo, records, progress, on_event,
+            (max_retries, num_cpus, force, part_seconds),
+        )
+    summary.records = [r for r in records if r is not None]
+    summary.seconds = round(time.monotonic() - started, 3)
+    if summary_json is not None:
+        summary.write(summary_json)
+    return summary
+
+
+def _run(ray, jobs, todo, records, progress, on_event, options) -> tuple[int, dict]:
+    """Submits the assets `todo` and fills their records: the tasks submitted and the attempts."""
+    tracker = tracker_actor(ray)
+    pending: dict[Any, int] = {}
+    tasks = 0
+    for i in todo:
+        ref, n = _submit(ray, jobs[i], tracker, *options)
+        pending[ref] = i
+        tasks += n
     bar = _bar(progress, len(jobs), len(jobs) - len(pending))
     try:
         _collect(ray, pending, jobs, records, tracker, bar, on_event)
     finally:
         if bar is not None:
             bar.close()
-    summary.records = [r for r in records if r is not None]
-    summary.attempts = tracked(tracker.attempts, default={})
+    attempts = tracked(tracker.attempts, default={})
     try:
         ray.kill(tracker)
     except ray.exceptions.RayError:  # gone with its node
         pass
-    summary.seconds = round(time.monotonic() - started, 3)
-    if summary_json is not None:
-        summary.write(summary_json)
-    return summary
+    return tasks, attempts
 
 
 def _submit(ray, job, tracker, max_retries, num_cpus, force, part_seconds):

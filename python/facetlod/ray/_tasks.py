@@ -75,12 +75,13 @@ class _Tracker:
 
 
 def tracker_actor(ray_module: Any):
-    """A tracker on the driver's node (so it outlives any worker node)."""
+    """A tracker on the driver's node, so that it outlives any other node (pinned: a soft
+    affinity lets Ray place it elsewhere)."""
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     here = ray_module.get_runtime_context().get_node_id()
     return _Tracker.options(
-        scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=here, soft=True)
+        scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=here, soft=False)
     ).remote()
 
 
