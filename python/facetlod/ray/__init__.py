@@ -26,7 +26,7 @@ import facetlod
 
 from ._tasks import bake_task, merge_task, part_task, record_of_job, tracked, tracker_actor
 
-__all__ = ["Summary", "bake_all"]
+__all__ = ["Summary", "bake_all", "parts_of"]
 
 #: The status names of a record, as ``facetlod bake --summary-json`` writes them.
 STATUSES = ("baked", "unchanged", "no-lods-needed", "failed", "not-attempted")
