@@ -17,7 +17,7 @@ pub const DEFAULT_MASKING_EXPONENT: f64 = 0.7;
 /// Per-pixel factors `max(1, |c_m|)^(−exponent)` for one reference and one filter.
 #[derive(Clone, Debug, PartialEq)]
 ///
-/// With a channel bank ([`MaskingMap::channels`]) the factors are per channel, from the masker's
+/// With a channel bank ([`MaskingMap::new`]'s `bank`) the factors are per channel, from the masker's
 /// envelope in each (`channels` module): `CHANNELS` maps, channel-major.
 pub struct MaskingMap {
     width: usize,
@@ -27,49 +27,47 @@ pub struct MaskingMap {
 }
 
 impl MaskingMap {
-    /// Filters the reference's own contrast spectrum with `filter` and derives the factors.
+    /// Filters the reference's own contrast spectrum with `filter` and derives the factors:
+    /// per pixel from `|c_m|` (SPEC §2.7), or with `bank` (built for `filter`; see the
+    /// `channels` module) per channel, `max(1, m_k)^(−exponent)` from the masker's envelope
+    /// `m_k` in each channel.
     pub fn new(
         filter: &CsfFilter,
         reference_spectrum: &Spectrum,
         exponent: f64,
+        bank: Option<Arc<ChannelBank>>,
         ws: &mut Workspace,
     ) -> Result<Self, MetricError> {
         check_exponent(exponent)?;
-        let cm = filter.filter(reference_spectrum, ws)?;
-        let e = exponent as f32;
-        let factor = cm
-            .iter()
-            .map(|&c| c.abs().max(1.0).powf(-e)) // SPEC §2.7: 1 / max(1, |c_m|)^0.7
-            .collect();
-        Ok(Self {
-            width: filter.plan().width(),
-            height: filter.plan().height(),
-            factor,
-            bank: None,
-        })
+        let masker = match &bank {
+            Some(b) => b.envelopes(filter, reference_spectrum, ws)?,
+            None => filter
+                .filter(reference_spectrum, ws)?
+                .iter()
+                .map(|c| c.abs())
+                .collect(),
+        };
+        Ok(Self::elevation(filter, masker, exponent, bank))
     }
 
-    /// Per-channel factors `max(1, m_k)^(−exponent)` from the masker's envelope `m_k` in each
-    /// channel of `bank` (built for `filter`; see the `channels` module).
-    pub fn channels(
-        bank: Arc<ChannelBank>,
+    /// SPEC §2.7's elevation `1 / max(1, m)^exponent` of the masker `m` (`|c_m|`, or a
+    /// channel's envelope), in place.
+    fn elevation(
         filter: &CsfFilter,
-        reference_spectrum: &Spectrum,
+        mut factor: Vec<f32>,
         exponent: f64,
-        ws: &mut Workspace,
-    ) -> Result<Self, MetricError> {
-        check_exponent(exponent)?;
+        bank: Option<Arc<ChannelBank>>,
+    ) -> Self {
         let e = exponent as f32;
-        let mut factor = bank.envelopes(filter, reference_spectrum, ws)?;
         for f in &mut factor {
-            *f = f.max(1.0).powf(-e); // SPEC §2.7's elevation, on the channel's envelope
+            *f = f.max(1.0).powf(-e);
         }
-        Ok(Self {
+        Self {
             width: filter.plan().width(),
             height: filter.plan().height(),
             factor,
-            bank: Some(bank),
-        })
+            bank,
+        }
     }
 
     /// The channel bank of a per-channel map (`None`: SPEC §2.7's single channel).
