@@ -49,10 +49,7 @@ impl Job {
                     Ok(h) => (Some(h), None),
                     Err(e) => (None, Some(crate::errors::one_line(&e))),
                 };
-                let up_to_date = hash.is_some_and(|h| {
-                    bake::existing_hash(&job.output) == Some(h)
-                        && bake::generated::files_present(&job)
-                });
+                let up_to_date = hash.is_some_and(|h| bake::up_to_date(&job, None, &h));
                 Job {
                     name: job.name.clone(),
                     job: Some(job),

@@ -310,11 +310,9 @@ impl<'a> Reader<'a> {
     }
     fn f64s(&mut self, n: usize) -> Option<Vec<f64>> {
         let raw = self.take(n.checked_mul(8)?)?;
-        Some(
-            raw.chunks_exact(8)
-                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-                .collect(),
-        )
+        raw.chunks_exact(8)
+            .map(|c| c.try_into().ok().map(f64::from_le_bytes))
+            .collect()
     }
 }
 

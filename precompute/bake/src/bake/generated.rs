@@ -225,7 +225,7 @@ pub(super) fn write_files(
 
 /// Whether the LOD files of a `--generate-lods` job's table are beside it (an unchanged table
 /// whose generated LODs were removed is rebaked, which writes them again). Other jobs: true.
-pub fn files_present(job: &BakeJob) -> bool {
+pub(super) fn files_present(job: &BakeJob) -> bool {
     match &job.source {
         ChainSource::Files {
             lods: LodSource::Generate(_),

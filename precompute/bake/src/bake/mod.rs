@@ -178,6 +178,17 @@ pub fn existing_part_hash(path: &Path, part: Part) -> Option<[u8; 32]> {
     (file.part == part).then(|| *table.content_hash())
 }
 
+/// Whether `job`'s table (or, with `part`, that part's file) already holds content hash `hash`
+/// and the LOD files a generated chain needs are beside it: what [`bake`] skips without
+/// `force`, and what a planner checks before it schedules the job.
+pub fn up_to_date(job: &BakeJob, part: Option<Part>, hash: &[u8; 32]) -> bool {
+    let existing = match part {
+        Some(p) => existing_part_hash(&parts::part_output(&job.output, p), p),
+        None => existing_hash(&job.output),
+    };
+    existing == Some(*hash) && generated::files_present(job)
+}
+
 /// Runs one job: skip when unchanged, else load, bake and write atomically.
 pub fn bake(
     job: &BakeJob,
@@ -200,11 +211,7 @@ pub fn bake(
         Some(part) => parts::part_output(&job.output, part),
         None => job.output.clone(),
     };
-    let existing = match opts.part {
-        Some(part) => existing_part_hash(&target, part),
-        None => existing_hash(&target),
-    };
-    if !opts.force && existing == Some(hash) && generated::files_present(job) {
+    if !opts.force && up_to_date(job, opts.part, &hash) {
         return Ok(BakeOutcome::Skipped {
             output: target,
             hash,
