@@ -61,7 +61,7 @@ pub use layout::{
 };
 pub use meta::{
     Aggregator, LightDirection, Metadata, PerlinTexture, Shading, UnknownName, ViewAggregation,
-    ALL_VIEWS, REFINEMENT_CONVERGED, REFINEMENT_NONE, REFINEMENT_SPEC,
+    ALL_VIEWS, REFINEMENT_CONVERGED, REFINEMENT_EXACT, REFINEMENT_NONE, REFINEMENT_SPEC,
 };
 pub use reader::{Axis, Table, TableError};
 pub use views::{view_directions, VIEW_COUNT, VIEW_DIRECTIONS};

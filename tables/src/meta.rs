@@ -180,6 +180,13 @@ pub const REFINEMENT_SPEC: u8 = 1;
 /// by `(r_px / 180)²` for objects of projected radius `r_px` < 180 px), up to `edge_samples`
 /// (see the bake's `render::refine`). The default since 2026-12-17.
 pub const REFINEMENT_CONVERGED: u8 = 2;
+/// Refinement rule byte: [`REFINEMENT_CONVERGED`]'s edge pixels, each resolved exactly where
+/// its candidate triangles are few enough: the visible parts of the triangles clipped to the
+/// pixel square give the exact coverage, and each part's shading is integrated with a
+/// degree-2 quadrature rule (SPEC §1's analytic form); the other pixels, and the (reference,
+/// LOD) pairs of a pixel that one of them cannot resolve, are sampled as with
+/// [`REFINEMENT_CONVERGED`] (see the bake's `render::refine::exact`).
+pub const REFINEMENT_EXACT: u8 = 3;
 
 /// View mask with all 24 views (bits 0..24, SPEC §1).
 pub const ALL_VIEWS: u32 = (1 << VIEW_COUNT) - 1;
@@ -247,10 +254,12 @@ pub struct Metadata {
     /// Samples `S_edge` of each refined edge pixel, 0 = no refinement (SPEC §1 suggests 256, the
     /// default here; the bake defaults to 512, see `docs/rendering.md`).
     pub edge_samples: u32,
-    /// [`REFINEMENT_NONE`] exactly when `edge_samples` is 0, else [`REFINEMENT_SPEC`] (the default).
+    /// [`REFINEMENT_NONE`] exactly when `edge_samples` is 0, else [`REFINEMENT_SPEC`],
+    /// [`REFINEMENT_CONVERGED`] or [`REFINEMENT_EXACT`].
     pub refinement_rule: u8,
     /// The stopping rule's tolerance (units of `v`): 0 with [`REFINEMENT_NONE`] and
-    /// [`REFINEMENT_SPEC`], finite > 0 with [`REFINEMENT_CONVERGED`] (the bake's default 0.008).
+    /// [`REFINEMENT_SPEC`], finite > 0 with [`REFINEMENT_CONVERGED`] (the bake's default 0.008),
+    /// finite ≥ 0 with [`REFINEMENT_EXACT`] (its sampled pixels' rule).
     pub edge_tolerance: f32,
     /// The light direction setting (SPEC §1, default headlight); camera and object space directions
     /// finite and not all zero.
@@ -337,6 +346,7 @@ impl Metadata {
                 match rule {
                     (REFINEMENT_NONE, 0) | (REFINEMENT_SPEC, 1..) => self.edge_tolerance == 0.0,
                     (REFINEMENT_CONVERGED, 1..) => positive(self.edge_tolerance),
+                    (REFINEMENT_EXACT, 1..) => non_negative(self.edge_tolerance),
                     _ => false,
                 },
                 "refinement_rule",

@@ -147,10 +147,13 @@ fn invalid_new_fields_are_rejected() {
     assert_eq!(open_edited(&cam, |_| ()), Ok(camera_light));
     let meta = Err(TableError::InvalidMetadata);
 
-    // refinement_rule (72): unknown, or inconsistent with edge_samples (68).
-    for r in [2u8, 3, 0xFF] {
+    // refinement_rule (72): unknown, or inconsistent with edge_samples (68) or the tolerance
+    // (rule 2 needs one > 0; rule 3, exact coverage, takes its sampled pixels' ≥ 0).
+    for r in [2u8, 4, 0xFF] {
         assert_eq!(open_edited(&head, |b| b[72] = r), meta, "rule {r}");
     }
+    let exact = open_edited(&head, |b| b[72] = 3).expect("rule 3 with tolerance 0");
+    assert_eq!(exact.refinement_rule, facetlod_tables::REFINEMENT_EXACT);
     assert_eq!(open_edited(&head, |b| b[72] = 0), meta);
     assert_eq!(open_edited(&head, |b| put_u32(b, 68, 0)), meta);
     let off = open_edited(&head, |b| {

@@ -5,7 +5,7 @@
 use facetlod_tables::{
     write_table, Aggregator, AxisName, LightDirection, Metadata, Shading, Table, TableError,
     TableInput, ViewAggregation, WriteError, ALL_VIEWS, FORMAT_VERSION, HEADER_SIZE,
-    REFINEMENT_CONVERGED, REFINEMENT_NONE, REFINEMENT_SPEC, VIEW_COUNT,
+    REFINEMENT_CONVERGED, REFINEMENT_EXACT, REFINEMENT_NONE, REFINEMENT_SPEC, VIEW_COUNT,
 };
 
 /// splitmix64: a tiny seeded generator (no `rand`).
@@ -204,6 +204,14 @@ fn every_new_field_round_trips() {
         ("stopping rule", |m| {
             m.refinement_rule = REFINEMENT_CONVERGED;
             m.edge_tolerance = 0.008;
+        }),
+        ("exact coverage", |m| {
+            m.refinement_rule = REFINEMENT_EXACT;
+            m.edge_tolerance = 0.008;
+        }),
+        ("exact coverage, exhaustive sampling", |m| {
+            m.refinement_rule = REFINEMENT_EXACT;
+            m.edge_tolerance = 0.0;
         }),
         ("headlight", |m| m.light = LightDirection::Headlight),
         ("camera light", |m| {
@@ -488,6 +496,28 @@ fn writer_refuses_invalid_input() {
             invalid("refinement_rule")
         );
     }
+    // Exact coverage: its sampled pixels' tolerance finite ≥ 0; never without edge samples;
+    // no rule past it.
+    for x in [-1e-3, f32::NAN, f32::INFINITY] {
+        assert_eq!(
+            meta(&|m| {
+                m.refinement_rule = REFINEMENT_EXACT;
+                m.edge_tolerance = x;
+            }),
+            invalid("refinement_rule")
+        );
+    }
+    assert_eq!(
+        meta(&|m| {
+            m.refinement_rule = REFINEMENT_EXACT;
+            m.edge_samples = 0;
+        }),
+        invalid("refinement_rule")
+    );
+    assert_eq!(
+        meta(&|m| m.refinement_rule = REFINEMENT_EXACT + 1),
+        invalid("refinement_rule")
+    );
     for v in [
         [0.0, 0.0, 0.0],
         [-0.0, 0.0, 0.0],

@@ -52,8 +52,8 @@ pub use settings::{Light, RenderSettings, MAX_SAMPLES_PER_AXIS};
 pub use facetlod_tables::Shading;
 
 pub use refine::{
-    EdgeSampling, DEFAULT_EDGE_SAMPLES, DEFAULT_EDGE_TOLERANCE, EDGE_DIFFERENCE, EDGE_SPAN,
-    MAX_EDGE_SAMPLES, MAX_EDGE_TOLERANCE, REFINEMENT_RULE,
+    Coverage, EdgeSampling, DEFAULT_EDGE_SAMPLES, DEFAULT_EDGE_TOLERANCE, EDGE_DIFFERENCE,
+    EDGE_SPAN, MAX_EDGE_SAMPLES, MAX_EDGE_TOLERANCE, REFINEMENT_RULE,
 };
 
 /// One rendered view: the value image `v` and the coverage image (fraction of each pixel's

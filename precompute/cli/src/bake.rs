@@ -250,7 +250,7 @@ fn print_report(r: &BakeReport, jobs: usize) {
     outln!(
         "  time {} wall on {jobs} thread{} (estimated {}): load {}, BVH {}, rendering {}, edge \
          refinement {}, metric {}, writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, \
-         {} to all samples)",
+         {}{} to all samples)",
         secs(t.total),
         if jobs == 1 { "" } else { "s" },
         cost::human(r.time_estimate),
@@ -263,6 +263,11 @@ fn print_report(r: &BakeReport, jobs: usize) {
         r.rays as f64 / 1e6,
         r.refinement.rays as f64 / 1e6,
         r.refinement.pixels,
+        if r.refinement.exact_pixels > 0 {
+            format!("{} exact, ", r.refinement.exact_pixels)
+        } else {
+            String::new()
+        },
         r.refinement.full_pixels
     );
     let m = &t.metric_stages;

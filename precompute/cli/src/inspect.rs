@@ -107,6 +107,9 @@ fn refinement_rule(rule: u8) -> &'static str {
         facetlod_tables::REFINEMENT_NONE => "none",
         facetlod_tables::REFINEMENT_SPEC => "progressive edge refinement",
         facetlod_tables::REFINEMENT_CONVERGED => "progressive edge refinement with a stopping rule",
+        facetlod_tables::REFINEMENT_EXACT => {
+            "exact edge pixels (visible fragments clipped to the pixel), the rest progressive with a stopping rule"
+        }
         _ => "unknown",
     }
 }

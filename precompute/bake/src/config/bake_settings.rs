@@ -8,7 +8,7 @@ use super::{
 };
 use crate::camera::Projection;
 use crate::metric::{MetricSettings, Viewing};
-use crate::render::RenderSettings;
+use crate::render::{Coverage, RenderSettings};
 
 /// Validated bake settings: the grid and every constant of SPEC §1–3. All of it goes into the
 /// content hash (see [`crate::bake::hash`]); `--jobs`, paths and output options do not.
@@ -30,6 +30,10 @@ pub struct BakeSettings {
     pub edge_samples: u32,
     /// Stopping tolerance of the edge refinement (units of `v`; 0 = no stopping rule).
     pub edge_tolerance: f64,
+    /// How edge pixels are resolved: exactly where they can be, or by samples only. Left out
+    /// of the serialisation when sampled, so content hashes of sampled bakes are unchanged.
+    #[serde(skip_serializing_if = "Coverage::is_sampled", default)]
+    pub coverage: Coverage,
     /// Shading model.
     pub shading: Shading,
     /// Light direction.
@@ -81,15 +85,16 @@ impl BakeSettings {
         self.lights.len() * self.observer_distances.len() * self.camera_distances.len()
     }
 
-    /// The render settings of a bake.
     /// The edge refinement's sampling ([`crate::render::EdgeSampling`]).
     pub fn edge_sampling(&self) -> crate::render::EdgeSampling {
         crate::render::EdgeSampling {
             samples: self.edge_samples,
             tolerance: self.edge_tolerance,
+            coverage: self.coverage,
         }
     }
 
+    /// The render settings of a bake.
     pub fn render_settings(&self) -> RenderSettings {
         use crate::render::Light;
         let f = |v: [f64; 3]| v.map(|c| c as f32);
@@ -133,6 +138,8 @@ impl BakeSettings {
             edge_samples: self.edge_samples,
             refinement_rule: if self.edge_samples == 0 {
                 facetlod_tables::REFINEMENT_NONE
+            } else if self.coverage == Coverage::Exact {
+                facetlod_tables::REFINEMENT_EXACT
             } else if self.edge_tolerance == 0.0 {
                 facetlod_tables::REFINEMENT_SPEC
             } else {
@@ -182,6 +189,11 @@ impl BakeSettings {
             samples: m.samples_per_axis,
             edge_samples: m.edge_samples,
             edge_tolerance: dec(m.edge_tolerance),
+            coverage: if m.refinement_rule == facetlod_tables::REFINEMENT_EXACT {
+                Coverage::Exact
+            } else {
+                Coverage::Sampled
+            },
             shading: m.shading,
             light: match m.light {
                 L::Headlight => LightSetting::Headlight,
@@ -255,6 +267,7 @@ impl BakeSettings {
                 samples: Some(i64::from(self.samples)),
                 edge_samples: Some(i64::from(self.edge_samples)),
                 edge_tolerance: Some(self.edge_tolerance),
+                coverage: Some(self.coverage),
                 shading: Some(self.shading),
                 light_direction: Some(self.light.to_string()),
                 ambient: Some(self.ambient),

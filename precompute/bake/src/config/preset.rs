@@ -68,6 +68,7 @@ impl Preset {
             samples: 2,
             edge_samples: crate::render::DEFAULT_EDGE_SAMPLES,
             edge_tolerance: crate::render::DEFAULT_EDGE_TOLERANCE,
+            coverage: crate::render::Coverage::default(),
             shading: Shading::Phong,
             light: LightSetting::Headlight,
             ambient: 0.0,

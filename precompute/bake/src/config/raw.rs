@@ -142,6 +142,9 @@ impl RawConfig {
             }
             s.edge_tolerance = v;
         }
+        if let Some(v) = r.coverage {
+            s.coverage = v;
+        }
         if let Some(v) = r.shading {
             s.shading = v;
         }

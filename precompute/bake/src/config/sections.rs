@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 #[cfg(feature = "clap")]
 use super::flags;
 use super::{invalid, Aggregator, ConfigError, Shading, ViewAggregation, ViewsSpec};
+use crate::render::Coverage;
 
 /// `[grid]`: the three axes of the table (SPEC §3).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
@@ -59,6 +60,10 @@ pub struct RawRender {
     /// (reference, LOD) pair to all edge samples) [render.edge_tolerance].
     #[cfg_attr(feature = "clap", arg(long, value_name = "V"))]
     pub edge_tolerance: Option<f64>,
+    /// Edge pixels: exact (visible fragments clipped to the pixel, where few enough) or
+    /// sampled [render.coverage].
+    #[cfg_attr(feature = "clap", arg(long, value_parser = flags::names::<Coverage>(Coverage::NAMES)))]
+    pub coverage: Option<Coverage>,
     /// Shading model [render.shading].
     #[cfg_attr(feature = "clap", arg(long, value_parser = flags::names::<Shading>(Shading::NAMES)))]
     pub shading: Option<Shading>,

@@ -71,6 +71,11 @@ const CHANNEL_MAP_NS: f64 = 30.6;
 /// Per-channel masking: the channel bank, per cell and camera distance.
 const CHANNEL_BANK_NS: f64 = 12.5;
 
+/// Exact coverage's refinement time over the sampled rule's (`render.coverage = "exact"`;
+/// the probe measures the sampled rule): 1.17 on the bunny's default bake, 1.36 on its
+/// preview (2026-12-22, `docs/rendering.md`, "Exact coverage").
+pub const EXACT_REFINE_FACTOR: f64 = 1.3;
+
 /// Refinement rays per view and pixel of projected radius without a probe, for the shared
 /// bunny's chain: about 49 edge pixels per pixel of radius, three quarters of them to all 512
 /// points for the reference and 2.5 of its 4 LODs without the stopping rule (≈ 60,000 rays),
@@ -227,6 +232,14 @@ pub fn estimate(
         RefineRate {
             converged: rate.exhaustive,
             ..rate
+        }
+    } else {
+        rate
+    };
+    let rate = if s.coverage == crate::render::Coverage::Exact {
+        RefineRate {
+            converged: rate.converged * EXACT_REFINE_FACTOR,
+            exhaustive: rate.exhaustive * EXACT_REFINE_FACTOR,
         }
     } else {
         rate

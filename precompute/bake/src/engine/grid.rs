@@ -174,8 +174,10 @@ impl<'a> GridBake<'a> {
         let rate = |tolerance: f64| -> Result<f64, BakeError> {
             let mut renders = renders.clone();
             let mut stats = refine::Refinement::default();
+            // The sampled rule's rays (the estimate scales them for exact coverage).
             let sampling = refine::EdgeSampling {
                 tolerance,
+                coverage: refine::Coverage::Sampled,
                 ..self.s.edge_sampling()
             };
             self.refine_chunk(&views, dist, sampling, &mut renders, &mut stats)?;

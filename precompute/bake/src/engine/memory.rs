@@ -389,6 +389,27 @@ mod tests {
         assert_eq!(a.bytes, b.bytes);
         // The streamed way traced the LODs' base renders twice.
         assert!(b.rays > a.rays);
+        // Exact coverage too: a pair's exact pixels, and the sampled pairs of a pixel whose
+        // reference is exact, are the chain's.
+        let exact = BakeSettings {
+            coverage: crate::render::Coverage::Exact,
+            ..s.clone()
+        };
+        let bake = |max_memory| {
+            crate::bake::bake_chain_within(
+                "demo",
+                &chain,
+                &exact,
+                [0; 32],
+                2,
+                max_memory,
+                &crate::bake::NoProgress,
+            )
+            .unwrap()
+        };
+        let (c, d) = (bake(None), bake(Some(limit)));
+        assert_eq!(c.bytes, d.bytes);
+        assert_ne!(a.bytes, c.bytes);
     }
 
     #[test]

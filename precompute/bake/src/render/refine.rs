@@ -29,6 +29,7 @@
 
 mod candidates;
 mod edges;
+mod exact;
 mod pixels;
 mod points;
 mod stages;
@@ -45,7 +46,7 @@ use stages::{chain_pixel, ChainScratch, PixelOut};
 pub use edges::{dilate_edges, edge_pixels, seed_edges, EDGE_SPAN};
 pub use points::{radical_inverse, sobol, PixelKey};
 pub use stopping::{
-    first_stage_samples, tolerance_scale, EdgeSampling, CONVERGED_RADIUS_PX,
+    first_stage_samples, tolerance_scale, Coverage, EdgeSampling, CONVERGED_RADIUS_PX,
     DEFAULT_EDGE_TOLERANCE, EDGE_DIFFERENCE, MAX_EDGE_TOLERANCE,
 };
 
@@ -69,6 +70,11 @@ pub struct Refinement {
     pub full_pixels: u64,
     /// Rays traced by the refinement, summed over the models.
     pub rays: u64,
+    /// Of the edge pixels, those whose reference was resolved exactly ([`Coverage::Exact`]).
+    pub exact_pixels: u64,
+    /// (Edge pixel, model) pairs resolved exactly, summed over the models (their work, as
+    /// `rays` is the sampled pixels').
+    pub exact_slots: u64,
 }
 
 impl Refinement {
@@ -77,6 +83,8 @@ impl Refinement {
         self.pixels += other.pixels;
         self.full_pixels += other.full_pixels;
         self.rays += other.rays;
+        self.exact_pixels += other.exact_pixels;
+        self.exact_slots += other.exact_slots;
     }
 }
 
@@ -135,6 +143,7 @@ pub fn refine_chain(
         total,
         count,
         reference_at,
+        exact,
     } = sample_chain(
         renderers,
         &frames[0],
@@ -151,13 +160,17 @@ pub fn refine_chain(
     for (m, patch) in patches.iter_mut().enumerate().skip(1) {
         for (q, &p) in pixels.iter().enumerate() {
             let (r, l) = (q * models, q * models + m);
-            if count[r] > count[l] {
-                let t = &reference_at[l];
-                let inv = 1.0 / f64::from(count[l]);
+            let differs = if exact[r] {
+                !exact[l]
+            } else {
+                count[r] > count[l]
+            };
+            if differs {
+                let (value, coverage) = reference_at[l].estimate(count[l]);
                 patch.push(Patch {
                     pixel: p,
-                    value: (t.sum * inv) as f32,
-                    coverage: (f64::from(t.hits) * inv) as f32,
+                    value,
+                    coverage,
                 });
             }
         }
@@ -166,19 +179,22 @@ pub fn refine_chain(
     for (q, &p) in pixels.iter().enumerate() {
         for (m, render) in renders.iter_mut().enumerate() {
             let i = q * models + m;
-            let inv = 1.0 / f64::from(count[i].max(1));
-            render.value.data_mut()[p as usize] = (total[i].sum * inv) as f32;
-            render.coverage.data_mut()[p as usize] = (f64::from(total[i].hits) * inv) as f32;
+            let (value, coverage) = total[i].estimate(points_of(count[i], exact[i]));
+            render.value.data_mut()[p as usize] = value;
+            render.coverage.data_mut()[p as usize] = coverage;
         }
     }
     let full_pixels = (0..pixels.len())
         .filter(|&q| count[q * models] >= samples)
         .count();
+    let exact_pixels = (0..pixels.len()).filter(|&q| exact[q * models]).count();
     Ok(ChainRefinement {
         stats: Refinement {
             pixels: pixels.len() as u64,
             full_pixels: full_pixels as u64,
             rays,
+            exact_pixels: exact_pixels as u64,
+            exact_slots: exact.iter().filter(|&&e| e).count() as u64,
         },
         reference_patches: patches,
     })
@@ -205,6 +221,7 @@ fn sample_chain(
     let mut total = vec![PixelSamples::default(); slots];
     let mut count = vec![0u32; slots];
     let mut reference_at = vec![PixelSamples::default(); slots];
+    let mut exact = vec![false; slots];
     let chunk = PIXELS_PER_TASK * models;
     let stages = (
         first_stage_samples(samples),
@@ -216,23 +233,27 @@ fn sample_chain(
         .zip(total.par_chunks_mut(chunk))
         .zip(count.par_chunks_mut(chunk))
         .zip(reference_at.par_chunks_mut(chunk))
+        .zip(exact.par_chunks_mut(chunk))
         // One scratch per rayon worker, reused from pixel to pixel.
         .for_each_init(
             || ChainScratch {
                 by_cells,
+                exact: sampling.coverage == Coverage::Exact,
                 ..ChainScratch::new(models, samples)
             },
-            |scratch, (((ps, t), c), r)| {
+            |scratch, ((((ps, t), c), r), e)| {
                 let per_pixel = t
                     .chunks_mut(models)
                     .zip(c.chunks_mut(models))
-                    .zip(r.chunks_mut(models));
-                for (&p, ((total, count), reference_at)) in ps.iter().zip(per_pixel) {
+                    .zip(r.chunks_mut(models))
+                    .zip(e.chunks_mut(models));
+                for (&p, (((total, count), reference_at), exact)) in ps.iter().zip(per_pixel) {
                     let ij = (p as usize % n, p as usize / n);
                     let out = PixelOut {
                         total,
                         count,
                         reference_at,
+                        exact,
                     };
                     chain_pixel(renderers, ctx, key, ij, stages, scratch, out);
                 }
@@ -242,6 +263,16 @@ fn sample_chain(
         total,
         count,
         reference_at,
+        exact,
+    }
+}
+
+/// The points an estimate is over: an exact one's sums are the pixel's means already.
+fn points_of(count: u32, exact: bool) -> u32 {
+    if exact {
+        1
+    } else {
+        count
     }
 }
 
@@ -253,6 +284,8 @@ struct ChainSamples {
     count: Vec<u32>,
     /// The reference's samples over the model's points.
     reference_at: Vec<PixelSamples>,
+    /// Whether the slot's `total` is exact (no points).
+    exact: Vec<bool>,
 }
 
 /// One LOD refined against the reference at given edge pixels ([`refine_pair`]).
@@ -289,8 +322,12 @@ pub fn refine_pair(
     sampling.check()?;
     let ctx = renderers[0].frame_at(camera, settings, pixels)?;
     let mut pixels = pixels.to_vec();
-    let ChainSamples { total, count, .. } =
-        sample_chain(&renderers, &ctx, &mut pixels, key, sampling, camera, true);
+    let ChainSamples {
+        total,
+        count,
+        reference_at,
+        exact,
+    } = sample_chain(&renderers, &ctx, &mut pixels, key, sampling, camera, true);
     let mut out = PairRefinement {
         reference: Vec::with_capacity(pixels.len()),
         lod: Vec::with_capacity(pixels.len()),
@@ -298,14 +335,19 @@ pub fn refine_pair(
             pixels: pixels.len() as u64,
             full_pixels: 0,
             rays: count.iter().map(|&c| u64::from(c)).sum(),
+            exact_pixels: 0,
+            exact_slots: exact.iter().filter(|&&e| e).count() as u64,
         },
     };
     for (q, &pixel) in pixels.iter().enumerate() {
-        // Both models trace the same stages: the reference's count is the LOD's.
+        // Both models trace the same stages: the reference's count is the LOD's, and its
+        // estimate over them is `reference_at` (its exact one where the LOD's is exact too).
         let (r, l) = (2 * q, 2 * q + 1);
         out.stats.full_pixels += u64::from(count[r] >= samples);
-        for (slot, list) in [(r, &mut out.reference), (l, &mut out.lod)] {
-            let (value, coverage) = total[slot].estimate(count[slot]);
+        out.stats.exact_pixels += u64::from(exact[r]);
+        let reference = reference_at[l].estimate(points_of(count[l], exact[l]));
+        let lod = total[l].estimate(points_of(count[l], exact[l]));
+        for ((value, coverage), list) in [(reference, &mut out.reference), (lod, &mut out.lod)] {
             list.push(Patch {
                 pixel,
                 value,

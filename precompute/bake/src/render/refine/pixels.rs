@@ -18,14 +18,23 @@ pub(super) const PIXELS_PER_TASK: usize = 16;
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct PixelSamples {
     pub(super) sum: f64,
-    pub(super) hits: u32,
+    /// Hits (a whole number), or an exact pixel's coverage (module `exact`, with no points).
+    pub(super) hits: f64,
 }
 
 impl PixelSamples {
     #[inline]
     pub(super) fn add(&mut self, value: f32, hit: bool) {
         self.sum += f64::from(value);
-        self.hits += u32::from(hit);
+        self.hits += f64::from(u8::from(hit));
+    }
+
+    /// An exact pixel's `(value, coverage)`, read back by [`Self::estimate`] with no points.
+    pub(super) fn exact((value, coverage): (f64, f64)) -> Self {
+        Self {
+            sum: value,
+            hits: coverage,
+        }
     }
 }
 
@@ -33,7 +42,7 @@ impl PixelSamples {
     /// The box-filtered (value, coverage) over `count` points.
     pub(super) fn estimate(&self, count: u32) -> (f32, f32) {
         let inv = 1.0 / f64::from(count.max(1));
-        ((self.sum * inv) as f32, (f64::from(self.hits) * inv) as f32)
+        ((self.sum * inv) as f32, (self.hits * inv) as f32)
     }
 }
 
@@ -57,7 +66,7 @@ impl Renderer {
         for (&p, t) in pixels.iter().zip(&traced) {
             let inv = 1.0 / f64::from(samples);
             render.value.data_mut()[p as usize] = (t.sum * inv) as f32;
-            render.coverage.data_mut()[p as usize] = (f64::from(t.hits) * inv) as f32;
+            render.coverage.data_mut()[p as usize] = (t.hits * inv) as f32;
         }
         Ok(pixels.len() as u64 * u64::from(samples))
     }

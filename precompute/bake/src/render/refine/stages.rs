@@ -2,6 +2,7 @@
 //! once per packet for every model still going on.
 
 use super::candidates::{gather_candidates, TileTriangles};
+use super::exact::{exact_pixel, ExactScratch};
 use super::pixels::PixelSamples;
 use super::points::{cells_of_packets, PixelPoints};
 use super::stopping::{converged, difference_is_discontinuous};
@@ -19,6 +20,9 @@ pub(super) struct ChainScratch {
     /// Whether stages are traced cell by cell (else in point order, the same bits: a test's
     /// reference).
     pub(super) by_cells: bool,
+    /// Whether pixels are resolved exactly where they can be (else sampled).
+    pub(super) exact: bool,
+    pub(super) exact_scratch: ExactScratch,
     pub(super) gathered: Vec<bool>,
     pub(super) values: Vec<f32>,
     pub(super) hits: Vec<bool>,
@@ -35,6 +39,8 @@ impl ChainScratch {
             candidates: vec![Vec::new(); models],
             order: Vec::new(),
             by_cells: true,
+            exact: false,
+            exact_scratch: ExactScratch::default(),
             gathered: vec![false; models],
             values: vec![0.0; models * stride],
             hits: vec![false; models * stride],
@@ -59,6 +65,9 @@ pub(super) struct PixelOut<'a> {
     /// The reference's samples over the model's `count` points (what the model is compared
     /// with where the reference went on further for another LOD).
     pub(super) reference_at: &'a mut [PixelSamples],
+    /// Whether the model's estimate is exact (module `exact`): its `total` holds the pixel's
+    /// means, over no points.
+    pub(super) exact: &'a mut [bool],
 }
 
 /// Every stage of edge pixel `(i, j)` for every model ([`refine_chain`]'s steps 1 and 2, with
@@ -87,6 +96,14 @@ pub(super) fn chain_pixel(
         gather_candidates(renderers, ctx, (i, j), pixel, tiles, candidates, gathered);
     }
     scratch.active.fill(true);
+    let reference = if scratch.exact {
+        resolve_exactly(renderers, ctx, (points.px, points.py), scratch, &mut out)
+    } else {
+        None
+    };
+    if !scratch.active.iter().any(|&a| a) {
+        return;
+    }
     let scratch_by_cells = scratch.by_cells;
     let mut hit_buf = [Hit::MISS; packet::LANES];
     // Stage 1 for every model, then stages that double the points of the pairs still going on.
@@ -132,6 +149,54 @@ pub(super) fn chain_pixel(
         }
         next = n.saturating_mul(2).min(samples);
     }
+    // The reference went on only for the LODs that are sampled; its own estimate is exact.
+    if let Some(exact) = reference {
+        out.total[0] = exact;
+    }
+}
+
+/// The exact rule ([`exact_pixel`]) for every model of the pixel whose candidates are
+/// complete: where the reference resolves, each LOD that resolves too is done (its
+/// `reference_at` the reference's exact estimate) and leaves `scratch.active`; the others,
+/// and the reference for them, go on to the sampled stages. Returns the reference's exact
+/// estimate (`None`: every model is sampled).
+fn resolve_exactly(
+    renderers: &[&Renderer],
+    ctx: &Frame,
+    corner: (f64, f64),
+    scratch: &mut ChainScratch,
+    out: &mut PixelOut<'_>,
+) -> Option<PixelSamples> {
+    let ChainScratch {
+        candidates,
+        gathered,
+        exact_scratch,
+        active,
+        ..
+    } = scratch;
+    let mut resolve = |m: usize| {
+        gathered[m]
+            .then(|| exact_pixel(renderers[m], ctx, &candidates[m], corner, exact_scratch))
+            .flatten()
+            .map(PixelSamples::exact)
+    };
+    let reference = resolve(0)?;
+    out.exact[0] = true;
+    let mut sampled = false;
+    for (m, going_on) in active.iter_mut().enumerate().skip(1) {
+        if let Some(lod) = resolve(m) {
+            (out.total[m], out.reference_at[m], out.exact[m]) = (lod, reference, true);
+            *going_on = false;
+        } else {
+            sampled = true;
+        }
+    }
+    active[0] = sampled;
+    if !sampled {
+        out.total[0] = reference;
+        out.reference_at[0] = reference;
+    }
+    Some(reference)
 }
 
 /// The stage of points `n .. next` of `points` for every active model, cell by cell (the cut

@@ -72,6 +72,59 @@ pub(super) fn converged(reference: &[f32], lod: &[f32], tolerance: f64) -> bool 
     var <= tolerance * tolerance
 }
 
+/// How an edge pixel's value and coverage are found ([`EdgeSampling::coverage`]).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Coverage {
+    /// Point samples: the progressive Sobol' stages of [`refine_chain`](super::refine_chain)
+    /// (refinement rules 1 and 2).
+    #[default]
+    Sampled,
+    /// Exact where the pixel's triangles are few enough: the visible fragments clipped to the
+    /// pixel square, their shading integrated (module `exact`); the rest sampled (rule 3).
+    Exact,
+}
+
+impl Coverage {
+    /// Every name, as configurations and command lines spell them.
+    pub const NAMES: &'static [&'static str] = &["sampled", "exact"];
+
+    /// The name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Sampled => "sampled",
+            Self::Exact => "exact",
+        }
+    }
+
+    /// Whether point samples only (serde's `skip_serializing_if`).
+    pub fn is_sampled(&self) -> bool {
+        *self == Self::Sampled
+    }
+}
+
+impl std::fmt::Display for Coverage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Coverage {
+    type Err = facetlod_tables::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sampled" => Ok(Self::Sampled),
+            "exact" => Ok(Self::Exact),
+            _ => Err(facetlod_tables::UnknownName {
+                kind: "coverage rule",
+                expected: Self::NAMES,
+            }),
+        }
+    }
+}
+
 /// How [`refine_chain`](super::refine_chain) samples edge pixels: `S_edge` and the stopping rule's tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdgeSampling {
@@ -81,6 +134,8 @@ pub struct EdgeSampling {
     /// [`CONVERGED_RADIUS_PX`]; 0 takes every discontinuous pair to all `samples`
     /// (rule 1, [`facetlod_tables::REFINEMENT_SPEC`]).
     pub tolerance: f64,
+    /// Exact or sampled edge pixels; sampled ones follow `samples` and `tolerance`.
+    pub coverage: Coverage,
 }
 
 impl EdgeSampling {
@@ -89,6 +144,7 @@ impl EdgeSampling {
         Self {
             samples,
             tolerance: DEFAULT_EDGE_TOLERANCE,
+            coverage: Coverage::default(),
         }
     }
 
@@ -97,6 +153,7 @@ impl EdgeSampling {
         Self {
             samples,
             tolerance: 0.0,
+            coverage: Coverage::Sampled,
         }
     }
 

@@ -285,8 +285,10 @@ fn tracing_cell_by_cell_gives_the_point_orders_samples_bit_for_bit() {
                 &cam,
                 by_cells,
             );
-            let bits = |v: &[PixelSamples]| -> Vec<(u64, u32)> {
-                v.iter().map(|p| (p.sum.to_bits(), p.hits)).collect()
+            let bits = |v: &[PixelSamples]| -> Vec<(u64, u64)> {
+                v.iter()
+                    .map(|p| (p.sum.to_bits(), p.hits.to_bits()))
+                    .collect()
             };
             (bits(&chain.total), chain.count, bits(&chain.reference_at))
         };
