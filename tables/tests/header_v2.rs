@@ -152,7 +152,8 @@ fn invalid_new_fields_are_rejected() {
     for r in [2u8, 4, 0xFF] {
         assert_eq!(open_edited(&head, |b| b[72] = r), meta, "rule {r}");
     }
-    let exact = open_edited(&head, |b| b[72] = 3).expect("rule 3 with tolerance 0");
+    // Rule 3 with tolerance 0 is valid.
+    let exact = open_edited(&head, |b| b[72] = 3).unwrap();
     assert_eq!(exact.refinement_rule, facetlod_tables::REFINEMENT_EXACT);
     assert_eq!(open_edited(&head, |b| b[72] = 0), meta);
     assert_eq!(open_edited(&head, |b| put_u32(b, 68, 0)), meta);
