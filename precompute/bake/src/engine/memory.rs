@@ -373,11 +373,11 @@ mod tests {
             .expect("a limit that streams with one stored filter");
         let streamed = plan(&chain, &s, 2, Some(limit)).unwrap();
         assert!(streamed.peak <= limit && streamed.peak < free.peak);
-        let bake = |max_memory| {
+        let bake = |s: &BakeSettings, max_memory| {
             crate::bake::bake_chain_within(
                 "demo",
                 &chain,
-                &s,
+                s,
                 [0; 32],
                 2,
                 max_memory,
@@ -385,7 +385,7 @@ mod tests {
             )
             .unwrap()
         };
-        let (a, b) = (bake(None), bake(Some(limit)));
+        let (a, b) = (bake(&s, None), bake(&s, Some(limit)));
         assert_eq!(a.bytes, b.bytes);
         // The streamed way traced the LODs' base renders twice.
         assert!(b.rays > a.rays);
@@ -395,19 +395,7 @@ mod tests {
             coverage: crate::render::Coverage::Exact,
             ..s.clone()
         };
-        let bake = |max_memory| {
-            crate::bake::bake_chain_within(
-                "demo",
-                &chain,
-                &exact,
-                [0; 32],
-                2,
-                max_memory,
-                &crate::bake::NoProgress,
-            )
-            .unwrap()
-        };
-        let (c, d) = (bake(None), bake(Some(limit)));
+        let (c, d) = (bake(&exact, None), bake(&exact, Some(limit)));
         assert_eq!(c.bytes, d.bytes);
         assert_ne!(a.bytes, c.bytes);
     }

@@ -72,9 +72,6 @@ pub struct Refinement {
     pub rays: u64,
     /// Of the edge pixels, those whose reference was resolved exactly ([`Coverage::Exact`]).
     pub exact_pixels: u64,
-    /// (Edge pixel, model) pairs resolved exactly, summed over the models (their work, as
-    /// `rays` is the sampled pixels').
-    pub exact_slots: u64,
 }
 
 impl Refinement {
@@ -84,7 +81,6 @@ impl Refinement {
         self.full_pixels += other.full_pixels;
         self.rays += other.rays;
         self.exact_pixels += other.exact_pixels;
-        self.exact_slots += other.exact_slots;
     }
 }
 
@@ -194,7 +190,6 @@ pub fn refine_chain(
             full_pixels: full_pixels as u64,
             rays,
             exact_pixels: exact_pixels as u64,
-            exact_slots: exact.iter().filter(|&&e| e).count() as u64,
         },
         reference_patches: patches,
     })
@@ -336,7 +331,6 @@ pub fn refine_pair(
             full_pixels: 0,
             rays: count.iter().map(|&c| u64::from(c)).sum(),
             exact_pixels: 0,
-            exact_slots: exact.iter().filter(|&&e| e).count() as u64,
         },
     };
     for (q, &pixel) in pixels.iter().enumerate() {

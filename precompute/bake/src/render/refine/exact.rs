@@ -26,7 +26,7 @@ use glam::{DVec2, DVec3, Vec3A};
 use crate::render::{packet, Frame, Hit, Renderer};
 
 /// Most triangles overlapping one pixel that the exact rule resolves (more: sampled).
-pub(super) const MAX_TRIANGLES: usize = 256;
+const MAX_TRIANGLES: usize = 256;
 /// Most regions one pixel is cut into (more: sampled).
 const MAX_REGIONS: usize = 192;
 /// Most uncovered pieces at once in the nearest-first pass (more: sampled).
