@@ -493,8 +493,8 @@ mod tests {
         let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
         let measured = grid.run().unwrap().stats.phases.refinement.rays as f64;
         // The estimate scales the probe's rays per pixel of radius by the projected radius; on
-        // the shared models' preview bakes it came within 25 % of the rays traced (demo +6 %,
-        // fandisk −23 %). 35 % leaves room for this smaller grid's six views.
+        // the previews it is 1.04× the rays traced for the demo, 1.23–1.65× for the shared
+        // models (docs/reliability.md, "Time"). 35 % leaves room for this grid's six views.
         let ratio = predicted / measured;
         assert!(
             (ratio - 1.0).abs() < 0.35,
