@@ -64,9 +64,9 @@ impl Renderer {
         let ctx = self.frame(camera, settings, render, pixels)?;
         let traced = self.sample_pixels(&ctx, key, 0..samples, pixels);
         for (&p, t) in pixels.iter().zip(&traced) {
-            let inv = 1.0 / f64::from(samples);
-            render.value.data_mut()[p as usize] = (t.sum * inv) as f32;
-            render.coverage.data_mut()[p as usize] = (t.hits * inv) as f32;
+            let (value, coverage) = t.estimate(samples);
+            render.value.data_mut()[p as usize] = value;
+            render.coverage.data_mut()[p as usize] = coverage;
         }
         Ok(pixels.len() as u64 * u64::from(samples))
     }
