@@ -146,8 +146,12 @@ impl Progress for Reporter {
             .map(|m| format!(", peak memory about {}", memory::human(m)))
             .unwrap_or_default();
         let threads = estimate.threads;
+        let pace = match estimate.rates {
+            cost::Rates::Probed(_) => "at the pace a probe measured on this machine",
+            cost::Rates::Default(_) => "of an idle machine",
+        };
         self.line(&format!(
-            "{job}: estimated {} on {threads} thread{} of an idle machine{memory}",
+            "{job}: estimated {} on {threads} thread{} {pace}{memory}",
             cost::human(estimate.wall()),
             if threads == 1 { "" } else { "s" }
         ));
@@ -248,12 +252,16 @@ fn print_report(r: &BakeReport, jobs: usize) {
         );
     }
     outln!(
-        "  time {} wall on {jobs} thread{} (estimated {}): load {}, BVH {}, rendering {}, edge \
-         refinement {}, metric {}, writing {}; {:.1} M rays ({:.1} M refining {} edge pixels, \
-         {}{} to all samples)",
+        "  time {} wall on {jobs} thread{} (estimated {}: probe {}, rendering {}, refinement {}, \
+         metric {}): load {}, BVH {}, rendering {}, edge refinement {}, metric {}, writing {}; \
+         {:.1} M rays ({:.1} M refining {} edge pixels, {}{} to all samples)",
         secs(t.total),
         if jobs == 1 { "" } else { "s" },
         cost::human(r.time_estimate),
+        secs(r.phase_estimates[0]),
+        secs(r.phase_estimates[1]),
+        secs(r.phase_estimates[2]),
+        secs(r.phase_estimates[3]),
         secs(t.load),
         secs(t.bvh),
         secs(t.render),

@@ -107,6 +107,9 @@ pub struct BakeReport {
     pub streamed: Vec<(f64, memory::Streamed)>,
     /// The grid loop's wall time, estimated before it started ([`crate::engine::cost`]).
     pub time_estimate: Duration,
+    /// The same estimate in parts: the probe (its measured time), base rendering, edge
+    /// refinement, metric.
+    pub phase_estimates: [Duration; 4],
     /// The LOD files the bake generated and wrote beside the table ([`generated`]).
     pub lod_files: Vec<PathBuf>,
     /// How those LODs were made, in words (they record it in their `asset.extras.facetlod`).
@@ -295,6 +298,7 @@ pub fn bake(
         memory_estimate: baked.memory_estimate,
         streamed: baked.streamed,
         time_estimate: baked.time_estimate,
+        phase_estimates: baked.phase_estimates,
         lod_files: lod_files.into_iter().map(|(p, _)| p).collect(),
         generated: made.describe(&chain),
         no_lods_needed: match made {

@@ -1,21 +1,23 @@
 //! A bake's time, estimated before it starts (`docs/reliability.md`, "Time"): the work of each
-//! camera distance counted from the settings and the chain, at per-thread rates measured on
-//! this project's machine.
+//! camera distance counted from the settings and the chain, at per-thread rates, measured on
+//! this machine for this chain where the bake probes it ([`Probe`]), else this project's.
 //!
 //! Per view at camera distance D (window N × N, projected radius `r_px`, `m` models per view,
 //! `k` LODs compared with the reference, `c` cells):
-//! * base rays `m · s² · N²` at [`BASE_RAY_NS`];
-//! * refinement rays `ρ · r_px` at [`REFINE_RAY_NS`]: the edge pixels lie along the
-//!   silhouettes and creases, whose length grows with the projected radius. `ρ`, the rays per
-//!   view and pixel of radius, depends on the model (a cylinder's silhouette is a quarter of a
-//!   bunny's ears and folds); the bake measures it on a small window first
-//!   (`GridBake::probe_refinement`, a few views, well under a second), and
-//!   [`DEFAULT_REFINE_RATE`] stands in without a probe;
+//! * base rays `m · s² · N²`, at the probe's time per base ray at `r_px` (else
+//!   [`BASE_RAY_NS`]);
+//! * refinement rays and time: the edge pixels lie along the silhouettes and creases, whose
+//!   length grows with the projected radius, and the stopping rule's tolerance grows with it
+//!   too, so both depend on the model and on `r_px`. The bake measures them first
+//!   (`GridBake::probe`: the chain rendered, refined and timed on 3 views at a few radii
+//!   spanning the grid's, 0.5–2.5 s) and interpolates per pixel of radius in `log r`;
+//!   without a probe, [`DEFAULT_REFINE_RATE`] rays at [`REFINE_RAY_NS`] each;
 //! * the metric: per compared LOD one forward FFT and `c` cells, a forward transform costing a
 //!   multiple of `P·log₂P` for the padded transform of `P = P_w·P_h` pixels ([`FORWARD_NS`]),
 //!   a cell the same for its CSF multiply and inverse transform ([`CELL_FFT_NS`]) plus a
 //!   multiple of the window's `N²` pixels for the psychometric function and the pooling
-//!   ([`CELL_PIXEL_NS`]); more with masking.
+//!   ([`CELL_PIXEL_NS`]); more with masking. A probe scales these by the metric's time on its
+//!   largest window over theirs, and adds the filters' planning at the rate it measured.
 //!
 //! The wall time is the CPU time over the threads: every phase of the grid loop keeps all of
 //! them busy (views and models in parallel, then pixels).
@@ -23,6 +25,9 @@
 use crate::camera;
 use crate::config::BakeSettings;
 use facetlod_metric::SignalPlan;
+
+mod probe;
+pub use probe::{Probe, ProbePoint};
 
 /// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included), since the bins
 /// of 2026-12-18 (`render::raster`): 14–22 ns on the bakes of `docs/reliability.md#time`
@@ -110,8 +115,24 @@ impl RefineRate {
     }
 }
 
+/// The rates an estimate counts by.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Rates {
+    /// Refinement rays from a density, at this project's measured per-ray rates.
+    Default(RefineRate),
+    /// This chain's rendering and refinement measured on this machine.
+    Probed(Probe),
+}
+
 /// Share of the threads' time the grid loop keeps busy (measured: 1.9 of 2 threads).
 const EFFICIENCY: f64 = 0.95;
+
+/// CPU nanoseconds of a phase that took `wall` on `threads` threads, as [`TimeEstimate::wall`]
+/// counts them (its inverse).
+pub fn cpu_ns(wall: std::time::Duration, threads: usize) -> f64 {
+    let efficiency = if threads > 1 { EFFICIENCY } else { 1.0 };
+    wall.as_secs_f64() * 1e9 * threads.max(1) as f64 * efficiency
+}
 
 /// The estimated work of one camera distance.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,8 +163,10 @@ pub struct TimeEstimate {
     pub distances: Vec<DistanceCost>,
     /// Threads it was estimated for.
     pub threads: usize,
-    /// Refinement rays per view and pixel of radius used (probed or the default).
-    pub refine_rate: RefineRate,
+    /// The rates it counted by (probed or the default).
+    pub rates: Rates,
+    /// The probe's own wall time, spent before the loop and counted in [`TimeEstimate::wall`].
+    pub probe: std::time::Duration,
 }
 
 impl TimeEstimate {
@@ -152,11 +175,22 @@ impl TimeEstimate {
         self.distances.iter().map(DistanceCost::cpu_seconds).sum()
     }
 
-    /// Estimated wall time of the grid loop on [`TimeEstimate::threads`] threads.
+    /// Estimated wall time of the grid loop on [`TimeEstimate::threads`] threads, the probe's
+    /// time included.
     pub fn wall(&self) -> std::time::Duration {
+        self.probe + self.wall_of(self.cpu_seconds())
+    }
+
+    /// Estimated wall time of each phase (base rendering, edge refinement, metric), as
+    /// [`TimeEstimate::wall`] divides it.
+    pub fn phase_walls(&self) -> [std::time::Duration; 3] {
+        std::array::from_fn(|i| self.wall_of(self.distances.iter().map(|d| d.cpu[i]).sum()))
+    }
+
+    fn wall_of(&self, cpu_seconds: f64) -> std::time::Duration {
         let threads = self.threads.max(1) as f64;
         let efficiency = if self.threads > 1 { EFFICIENCY } else { 1.0 };
-        let s = self.cpu_seconds() / (threads * efficiency);
+        let s = cpu_seconds / (threads * efficiency);
         std::time::Duration::from_secs_f64(if s.is_finite() { s.max(0.0) } else { 0.0 })
     }
 }
@@ -205,6 +239,19 @@ impl TimeEstimate {
     }
 }
 
+/// CSF bins a filter of an `n × n` window evaluates when planned (the padded spectrum's
+/// quarter: the other bins mirror them), [`CSF_BIN_NS`]'s unit.
+pub fn planned_bins(n: usize, cells: &[crate::metric::Viewing]) -> f64 {
+    let (pw, ph) = SignalPlan::padded_size_for(n, n, cells).unwrap_or((n, n));
+    ((pw / 2 + 1) * (ph / 2 + 1)) as f64
+}
+
+/// `P·log₂P` of an `n × n` window's padded transform for `cells`.
+pub fn window_units(n: usize, cells: &[crate::metric::Viewing]) -> f64 {
+    let (pw, ph) = SignalPlan::padded_size_for(n, n, cells).unwrap_or((n, n));
+    fft_units(pw, ph)
+}
+
 /// `P·log₂P` of a padded transform of `pw × ph` pixels.
 fn fft_units(pw: usize, ph: usize) -> f64 {
     let p = (pw * ph).max(2) as f64;
@@ -213,7 +260,7 @@ fn fft_units(pw: usize, ph: usize) -> f64 {
 
 /// The estimate for `s`'s grid with `models` renders per view (the reference and the LODs
 /// rendered), `compared` LODs compared with the reference per view, on `threads` threads;
-/// `rate` from a probe or [`DEFAULT_REFINE_RATE`].
+/// `rate` from [`DEFAULT_REFINE_RATE`] (a probed chain: [`estimate_probed`]).
 pub fn estimate(
     s: &BakeSettings,
     models: usize,
@@ -221,11 +268,6 @@ pub fn estimate(
     threads: usize,
     rate: RefineRate,
 ) -> TimeEstimate {
-    let proj = s.projection();
-    let cells = s.cells();
-    let c = cells.len() as f64;
-    let views = s.views.len() as f64;
-    let spp = f64::from(s.samples) * f64::from(s.samples);
     let rate = if s.edge_samples == 0 {
         RefineRate::ZERO
     } else if s.edge_tolerance == 0.0 {
@@ -244,7 +286,55 @@ pub fn estimate(
     } else {
         rate
     };
-    let channels = s.masking && s.masking_channels;
+    let per_view = |r_px: f64, _| (rate.at(r_px) * r_px, REFINE_RAY_NS, BASE_RAY_NS);
+    estimate_with(s, models, compared, threads, per_view, Rates::Default(rate))
+}
+
+/// [`estimate`] from this chain's [`Probe`]: its refinement rays and times and its base
+/// rendering's time per ray at each distance's projected radius (the metric at this
+/// project's rates).
+pub fn estimate_probed(
+    s: &BakeSettings,
+    models: usize,
+    compared: usize,
+    threads: usize,
+    probe: Probe,
+) -> TimeEstimate {
+    let exact = if s.coverage == crate::render::Coverage::Exact {
+        EXACT_REFINE_FACTOR
+    } else {
+        1.0
+    };
+    let per_view = |r_px: f64, base_rays: f64| {
+        let base = probe.base_ray_ns(base_rays).unwrap_or(BASE_RAY_NS);
+        match probe.at(r_px) {
+            Some((rays, ns)) if rays > 0.0 => (rays * r_px, exact * ns / rays, base),
+            _ => (0.0, 0.0, base),
+        }
+    };
+    let rates = Rates::Probed(probe.clone());
+    estimate_with(s, models, compared, threads, per_view, rates)
+}
+
+/// The estimate with `per_view(r_px, base_rays)` = (refinement rays of one view, CPU ns per
+/// refinement ray, CPU ns per base ray) at projected radius `r_px`, for a view of `base_rays`
+/// base rays.
+fn estimate_with(
+    s: &BakeSettings,
+    models: usize,
+    compared: usize,
+    threads: usize,
+    per_view: impl Fn(f64, f64) -> (f64, f64, f64),
+    rates: Rates,
+) -> TimeEstimate {
+    let proj = s.projection();
+    let cells = s.cells();
+    let views = s.views.len() as f64;
+    let spp = f64::from(s.samples) * f64::from(s.samples);
+    let probe = match &rates {
+        Rates::Default(_) => None,
+        Rates::Probed(p) => Some(p),
+    };
     let distances = s
         .camera_distances
         .iter()
@@ -252,30 +342,16 @@ pub fn estimate(
             let n = camera::window_size(&proj, d);
             let r_px = proj.projected_radius_px(d).min(n as f64);
             let base_rays = views * models as f64 * spp * (n * n) as f64;
+            let (rays, refine_ray_ns, base_ray_ns) =
+                per_view(r_px, models as f64 * spp * (n * n) as f64);
             // The edge pixels cannot outnumber the window's pixels (each costs at most
             // S_edge points for every model).
             let cap = views * (n * n) as f64 * models as f64 * f64::from(s.edge_samples);
-            let refine_rays = (views * rate.at(r_px) * r_px).min(cap);
-            let (pw, ph) = SignalPlan::padded_size_for(n, n, &cells).unwrap_or((n, n));
-            let u = fft_units(pw, ph);
-            let plain_cell = CELL_FFT_NS * u + CELL_PIXEL_NS * (n * n) as f64;
-            let cell = match (s.masking, channels) {
-                (false, _) => plain_cell,
-                (true, false) => MASKED_CELL_FACTOR * plain_cell,
-                (true, true) => CHANNEL_CELL_NS * u,
-            };
-            let mut metric_ns = views * compared as f64 * (FORWARD_NS * u + c * cell);
-            if s.masking {
-                // The reference's masking maps, per view (and the channel bank per distance).
-                let map = if channels {
-                    CHANNEL_MAP_NS * u
-                } else {
-                    plain_cell
-                };
-                metric_ns += views * (FORWARD_NS * u + c * map);
-                if channels {
-                    metric_ns += c * u * CHANNEL_BANK_NS;
-                }
+            let refine_rays = (views * rays).min(cap);
+            let mut metric_ns = metric_ns(s, n, views, compared, &cells);
+            if let Some(p) = probe {
+                metric_ns = metric_ns * p.metric_factor_at(window_units(n, &cells))
+                    + cells.len() as f64 * planned_bins(n, &cells) * p.plan_bin_ns;
             }
             DistanceCost {
                 distance: d,
@@ -283,8 +359,8 @@ pub fn estimate(
                 base_rays,
                 refine_rays,
                 cpu: [
-                    base_rays * BASE_RAY_NS * 1e-9,
-                    refine_rays * REFINE_RAY_NS * 1e-9,
+                    base_rays * base_ray_ns * 1e-9,
+                    refine_rays * refine_ray_ns * 1e-9,
                     metric_ns * 1e-9,
                 ],
             }
@@ -293,8 +369,44 @@ pub fn estimate(
     TimeEstimate {
         distances,
         threads: threads.max(1),
-        refine_rate: rate,
+        rates,
+        probe: std::time::Duration::ZERO,
     }
+}
+
+/// CPU nanoseconds of the metric of `views` views in an `n × n` window with `compared` LODs
+/// and `cells`, at this project's rates.
+pub fn metric_ns(
+    s: &BakeSettings,
+    n: usize,
+    views: f64,
+    compared: usize,
+    cells: &[crate::metric::Viewing],
+) -> f64 {
+    let c = cells.len() as f64;
+    let channels = s.masking && s.masking_channels;
+    let (pw, ph) = SignalPlan::padded_size_for(n, n, cells).unwrap_or((n, n));
+    let u = fft_units(pw, ph);
+    let plain_cell = CELL_FFT_NS * u + CELL_PIXEL_NS * (n * n) as f64;
+    let cell = match (s.masking, channels) {
+        (false, _) => plain_cell,
+        (true, false) => MASKED_CELL_FACTOR * plain_cell,
+        (true, true) => CHANNEL_CELL_NS * u,
+    };
+    let mut metric_ns = views * compared as f64 * (FORWARD_NS * u + c * cell);
+    if s.masking {
+        // The reference's masking maps, per view (and the channel bank per distance).
+        let map = if channels {
+            CHANNEL_MAP_NS * u
+        } else {
+            plain_cell
+        };
+        metric_ns += views * (FORWARD_NS * u + c * map);
+        if channels {
+            metric_ns += c * u * CHANNEL_BANK_NS;
+        }
+    }
+    metric_ns
 }
 
 /// A duration as a person reads it: `850 ms`, `42 s`, `5 min 27 s`, `2 h 05 min`.
@@ -315,6 +427,7 @@ pub fn human(d: std::time::Duration) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::probe::tests::{point, probe};
     use super::*;
     use crate::config::Preset;
 
@@ -359,6 +472,47 @@ mod tests {
         let ch = estimate(&masked, 5, 4, 2, RefineRate::ZERO);
         let metric = |e: &TimeEstimate| e.distances.iter().map(|d| d.cpu[2]).sum::<f64>();
         assert!(metric(&m) > metric(&p) && metric(&ch) > 5.0 * metric(&m));
+    }
+
+    #[test]
+    fn a_probed_estimate_gives_the_probe_its_own_time_back() {
+        // One distance whose projected radius and window are the probe's: the estimate's
+        // refinement and base rendering are the probe's per view, times the views, over the
+        // threads.
+        let mut s = Preset::Preview.settings();
+        s.camera_distances = vec![4.0];
+        let proj = s.projection();
+        let r = proj.projected_radius_px(4.0);
+        let n = camera::window_size(&proj, 4.0) as f64;
+        let base_rays = 5.0 * 4.0 * n * n;
+        let p = probe(
+            vec![point(r, 1000.0, 50_000.0, (base_rays, 40.0 * base_rays))],
+            2.0,
+        );
+        let threads = 2;
+        let e = estimate_probed(&s, 5, 4, threads, p);
+        let views = s.views.len() as f64;
+        let d = &e.distances[0];
+        assert!((d.refine_rays - views * 1000.0 * r).abs() < 1e-6 * d.refine_rays);
+        let refine_wall = views * 50_000.0 * r * 1e-9;
+        let spent = std::time::Duration::from_secs_f64(refine_wall / (threads as f64 * EFFICIENCY));
+        assert!((cpu_ns(spent, threads) * 1e-9 - d.cpu[1]).abs() < 1e-6 * d.cpu[1]);
+        let base = views * base_rays * 40e-9;
+        assert!(
+            (d.cpu[0] - base).abs() < 1e-9 * base,
+            "{} vs {base}",
+            d.cpu[0]
+        );
+        // The metric at the project's rates times the probe's factor.
+        let plain = estimate(&s, 5, 4, threads, DEFAULT_REFINE_RATE);
+        assert!((d.cpu[2] - 2.0 * plain.distances[0].cpu[2]).abs() < 1e-12);
+        // The probe's own time is part of the wall time.
+        let mut with_probe = e.clone();
+        with_probe.probe = std::time::Duration::from_secs(3);
+        assert_eq!(
+            with_probe.wall(),
+            e.wall() + std::time::Duration::from_secs(3)
+        );
     }
 
     #[test]

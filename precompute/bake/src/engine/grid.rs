@@ -18,6 +18,8 @@ use crate::progress::Progress;
 use crate::render::{refine, Render};
 use crate::score::{PhaseStats, Scorer};
 
+mod probe;
+
 /// What the grid loop produces: the view-aggregated and per-view probabilities (unclamped)
 /// and the loop's statistics.
 pub(super) struct GridValues {
@@ -130,70 +132,34 @@ impl<'a> GridBake<'a> {
     }
 
     /// The loop's estimated time: with [`Self::with_probe`] and a bake longer than
-    /// [`PROBE_ABOVE`], from this chain's refinement on a small window, else from the default
-    /// density of refinement rays.
+    /// [`PROBE_ABOVE`], from this chain's rendering and refinement measured on this machine
+    /// ([`Self::probe`]), else from the default density of refinement rays.
     fn estimate(&self) -> Result<TimeEstimate, BakeError> {
-        let with = |rate: cost::RefineRate| {
-            let e = cost::estimate(
-                self.s,
-                self.scorer.per_view(),
-                self.scorer.rendered().len(),
-                rayon::current_num_threads(),
-                rate,
-            );
-            match self.memory {
-                Some(plan) => e.with_streaming(self.s, self.scorer.rendered().len(), plan),
-                None => e,
-            }
+        let threads = rayon::current_num_threads();
+        let models = self.scorer.per_view();
+        let compared = self.scorer.rendered().len();
+        let streamed = |e: TimeEstimate| match self.memory {
+            Some(plan) => e.with_streaming(self.s, compared, plan),
+            None => e,
         };
-        let prior = with(cost::DEFAULT_REFINE_RATE);
+        let prior = streamed(cost::estimate(
+            self.s,
+            models,
+            compared,
+            threads,
+            cost::DEFAULT_REFINE_RATE,
+        ));
         if !self.probe || prior.wall() < PROBE_ABOVE {
             return Ok(prior);
         }
-        Ok(with(self.probe_refinement()?))
-    }
-
-    /// Refinement rays per view and pixel of projected radius: the chain rendered and refined
-    /// at a distance where the bounding sphere is [`PROBE_RADIUS_PX`] pixels in radius, from
-    /// [`PROBE_VIEWS`] views spread over the settings' (a small share of a bake's time: a few
-    /// thousand edge pixels).
-    fn probe_refinement(&self) -> Result<cost::RefineRate, BakeError> {
-        if self.s.edge_samples == 0 || self.s.views.is_empty() {
-            return Ok(cost::RefineRate::ZERO);
-        }
-        let proj = self.scorer.projection();
-        let dist = (proj.focal_px() / PROBE_RADIUS_PX).hypot(1.0);
-        let r_px = proj.projected_radius_px(dist);
-        let k = PROBE_VIEWS.min(self.s.views.len());
-        let views: Vec<usize> = (0..k)
-            .map(|i| self.s.views[i * self.s.views.len() / k])
-            .collect();
-        let renders = self.render_chunk(&views, dist)?;
-        // Once with the stopping rule's tolerance as large windows apply it (at 32 px the
-        // rule scales it down), once without the rule (as the smallest windows nearly are).
-        let rate = |tolerance: f64| -> Result<f64, BakeError> {
-            let mut renders = renders.clone();
-            let mut stats = refine::Refinement::default();
-            // The sampled rule's rays (the estimate scales them for exact coverage).
-            let sampling = refine::EdgeSampling {
-                tolerance,
-                coverage: refine::Coverage::Sampled,
-                ..self.s.edge_sampling()
-            };
-            self.refine_chunk(&views, dist, sampling, &mut renders, &mut stats)?;
-            Ok(stats.rays as f64 / (k as f64 * r_px))
-        };
-        let full = self.s.edge_tolerance / refine::tolerance_scale(r_px);
-        let exhaustive = rate(0.0)?;
-        let converged = if self.s.edge_tolerance > 0.0 {
-            rate(full)?
-        } else {
-            exhaustive
-        };
-        Ok(cost::RefineRate {
-            converged,
-            exhaustive,
-        })
+        let t0 = Instant::now();
+        let probe = self.probe()?;
+        let spent = t0.elapsed();
+        let mut e = streamed(cost::estimate_probed(
+            self.s, models, compared, threads, probe,
+        ));
+        e.probe = spent;
+        Ok(e)
     }
 
     /// Runs every camera distance, reporting the estimate and the progress (in estimated
@@ -449,13 +415,6 @@ impl<'a> GridBake<'a> {
     }
 }
 
-/// Projected radius (pixels) of the refinement probe's window: small enough to cost a fraction
-/// of a second, large enough that its edge pixels follow the silhouettes' length.
-const PROBE_RADIUS_PX: f64 = 32.0;
-
-/// Views of the refinement probe.
-const PROBE_VIEWS: usize = 3;
-
 /// Bakes estimated (with the default refinement density) under this are not probed: the
 /// probe would be a noticeable share of them, and their estimate matters little.
 const PROBE_ABOVE: Duration = Duration::from_secs(5);
@@ -469,36 +428,5 @@ fn accumulate(acc: &mut [f64], values: &[f64], aggregation: ViewAggregation, fir
             ViewAggregation::Max if first => *v,
             ViewAggregation::Max => a.max(*v),
         };
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::bake::{load_chain, ChainSource, NoProgress};
-    use crate::config::Preset;
-
-    #[test]
-    fn the_probe_predicts_the_refinement_rays() {
-        let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
-        let mut s = Preset::Preview.settings();
-        s.camera_distances = vec![3.0, 6.0];
-        s.views = (0..24).step_by(4).collect();
-        s.lights = vec![100.0];
-        s.observer_distances = vec![0.5];
-        let scorer = Scorer::new("demo", &chain, &s).unwrap();
-        let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
-        let rate = grid.probe_refinement().unwrap();
-        let e = cost::estimate(&s, scorer.per_view(), scorer.rendered().len(), 1, rate);
-        let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
-        let measured = grid.run().unwrap().stats.phases.refinement.rays as f64;
-        // The estimate scales the probe's rays per pixel of radius by the projected radius; on
-        // the previews it is 1.04× the rays traced for the demo, 1.23–1.65× for the shared
-        // models (docs/reliability.md, "Time"). 35 % leaves room for this grid's six views.
-        let ratio = predicted / measured;
-        assert!(
-            (ratio - 1.0).abs() < 0.35,
-            "predicted {predicted}, traced {measured}"
-        );
     }
 }

@@ -103,6 +103,9 @@ pub struct Baked {
     pub streamed: Vec<(f64, memory::Streamed)>,
     /// The grid loop's wall time, estimated before it started ([`cost`]).
     pub time_estimate: Duration,
+    /// The same estimate in parts: the probe (its measured time), base rendering, edge
+    /// refinement, metric.
+    pub phase_estimates: [Duration; 4],
 }
 
 /// Bakes a loaded chain into table bytes, with `jobs` threads (0 = one per core).
@@ -155,6 +158,7 @@ pub fn bake_chain_within(
             memory_estimate: 0,
             streamed: Vec::new(),
             time_estimate: Duration::ZERO,
+            phase_estimates: [Duration::ZERO; 4],
         });
     }
     in_pool(jobs, || {
@@ -307,6 +311,10 @@ fn finish_table(
         memory_estimate: 0,
         streamed: Vec::new(),
         time_estimate: estimate.wall(),
+        phase_estimates: {
+            let [render, refine, metric] = estimate.phase_walls();
+            [estimate.probe, render, refine, metric]
+        },
     })
 }
 
