@@ -20,6 +20,8 @@ use crate::score::{PhaseStats, Scorer};
 
 mod probe;
 
+use probe::ProbedChunk;
+
 /// What the grid loop produces: the view-aggregated and per-view probabilities (unclamped)
 /// and the loop's statistics.
 pub(super) struct GridValues {
@@ -134,7 +136,8 @@ impl<'a> GridBake<'a> {
     /// The loop's estimated time: with [`Self::with_probe`] and a bake longer than
     /// [`PROBE_ABOVE`], from this chain's rendering and refinement measured on this machine
     /// ([`Self::probe`]), else from the default density of refinement rays.
-    fn estimate(&self) -> Result<TimeEstimate, BakeError> {
+    /// A probe's first chunk of the loop ([`ProbedChunk`]) comes back with it.
+    fn estimate(&self) -> Result<(TimeEstimate, Option<ProbedChunk>), BakeError> {
         let threads = rayon::current_num_threads();
         let models = self.scorer.per_view();
         let compared = self.scorer.rendered().len();
@@ -150,22 +153,35 @@ impl<'a> GridBake<'a> {
             cost::DEFAULT_REFINE_RATE,
         ));
         if !self.probe || prior.wall() < PROBE_ABOVE {
-            return Ok(prior);
+            return Ok((prior, None));
         }
         let t0 = Instant::now();
-        let probe = self.probe()?;
+        let (probe, probed) = self.probe()?;
         let spent = t0.elapsed();
         let mut e = streamed(cost::estimate_probed(
             self.s, models, compared, threads, probe,
         ));
-        e.probe = spent;
-        Ok(e)
+        // The loop's own work done early is the loop's (its rendering and refinement).
+        let lent = probed
+            .as_ref()
+            .map_or(Duration::ZERO, |p| p.render + p.refine);
+        e.probe = spent.saturating_sub(lent);
+        Ok((e, probed))
+    }
+
+    /// The views in flight at camera distance `ci`: memory, not results, depends on it
+    /// (results are per view; a streamed distance has one at a time).
+    fn chunk_len(&self, ci: usize) -> usize {
+        self.memory
+            .and_then(|m| m.views_at_once(ci))
+            .unwrap_or(2 * rayon::current_num_threads().max(1))
+            .max(1)
     }
 
     /// Runs every camera distance, reporting the estimate and the progress (in estimated
     /// microseconds of CPU time, so that the bar's rate and ETA follow the work).
     pub(super) fn run(&self) -> Result<GridValues, BakeError> {
-        let estimate = self.estimate()?;
+        let (estimate, mut probed) = self.estimate()?;
         self.progress
             .estimated(self.name, &estimate, self.memory.map(|m| m.peak));
         let views = self.s.views.len().max(1) as f64;
@@ -191,7 +207,8 @@ impl<'a> GridBake<'a> {
             estimate,
         };
         for (ci, &dist) in self.s.camera_distances.iter().enumerate() {
-            let (results, stopped) = self.distance(ci, dist, units[ci], &mut out.stats)?;
+            let done = probed.take_if(|p| p.ci == ci);
+            let (results, stopped) = self.distance(ci, dist, units[ci], &mut out.stats, done)?;
             out.lower_bounds |= stopped;
             let t = Instant::now();
             self.reduce(ci, results, &mut out)?;
@@ -204,13 +221,15 @@ impl<'a> GridBake<'a> {
     /// Every view at camera distance `dist`, in chunks of a few views per thread, each chunk in
     /// phases (render every (view, model) pair in parallel, refine, then the metric of every
     /// view in parallel): only a chunk's images are alive at a time, and the phases' wall times
-    /// split render/refine/metric. The per-view results come in view order.
+    /// split render/refine/metric. The per-view results come in view order. `probed`: a chunk
+    /// the probe rendered and refined already.
     fn distance(
         &self,
         ci: usize,
         dist: f64,
         units_per_view: u64,
         stats: &mut LoopStats,
+        mut probed: Option<ProbedChunk>,
     ) -> Result<(ViewResults, bool), BakeError> {
         let window = camera::window_size(self.scorer.projection(), dist);
         let streamed = self.memory.and_then(|m| m.distances.get(ci)?.streamed);
@@ -221,13 +240,7 @@ impl<'a> GridBake<'a> {
         let plan = self.scorer.plan(dist, &self.cells, stored)?;
         stats.phases.metric += t_plan.elapsed();
         let step = format!("D = {dist} ({window}² px)");
-        // The views in flight: memory, not results, depends on it (results are per view; a
-        // streamed distance has one at a time).
-        let chunk_len = self
-            .memory
-            .and_then(|m| m.views_at_once(ci))
-            .unwrap_or(2 * rayon::current_num_threads().max(1))
-            .max(1);
+        let chunk_len = self.chunk_len(ci);
         let mut results = Vec::with_capacity(self.s.views.len());
         for chunk in self.s.views.chunks(chunk_len) {
             let chunk_results = if streamed.is_some() {
@@ -237,7 +250,8 @@ impl<'a> GridBake<'a> {
                 }
                 out
             } else {
-                self.chunk_values(&plan, chunk, dist, stats)?
+                let done = probed.take_if(|p| p.views == chunk);
+                self.chunk_values(&plan, chunk, dist, stats, done)?
             };
             self.progress
                 .advance(units_per_view * chunk.len() as u64, &step);
@@ -256,24 +270,37 @@ impl<'a> GridBake<'a> {
     }
 
     /// The views of `chunk` in phases (render every (view, model) pair in parallel, refine,
-    /// then the metric of every view in parallel), their wall times added to `stats`.
+    /// then the metric of every view in parallel), their wall times added to `stats`; `probed`:
+    /// the chunk rendered and refined already, by the probe (its times and counts added).
     fn chunk_values(
         &self,
         plan: &MetricPlan,
         chunk: &[usize],
         dist: f64,
         stats: &mut LoopStats,
+        probed: Option<ProbedChunk>,
     ) -> Result<Vec<ViewValues>, BakeError> {
         let stats = &mut stats.phases;
-        let t = Instant::now();
-        let mut renders = self.render_chunk(chunk, dist)?;
-        stats.render += t.elapsed();
+        let (renders, patches) = match probed {
+            Some(p) => {
+                stats.render += p.render;
+                stats.refine += p.refine;
+                stats.refinement.add(p.refinement);
+                (p.renders, p.patches)
+            }
+            None => {
+                let t = Instant::now();
+                let mut renders = self.render_chunk(chunk, dist)?;
+                stats.render += t.elapsed();
+                let t = Instant::now();
+                let sampling = self.scorer.edge_sampling();
+                let patches =
+                    self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
+                stats.refine += t.elapsed();
+                (renders, patches)
+            }
+        };
         stats.rays += renders.renders.iter().map(|r| r.rays).sum::<u64>();
-        let t = Instant::now();
-        let sampling = self.scorer.edge_sampling();
-        let patches =
-            self.refine_chunk(chunk, dist, sampling, &mut renders, &mut stats.refinement)?;
-        stats.refine += t.elapsed();
         let t = Instant::now();
         let chunk_results = self.compare_chunk(plan, dist, &renders, &patches);
         stats.metric += t.elapsed();

@@ -2,7 +2,7 @@
 //! timed at a few projected radii on this machine, for the time estimate
 //! ([`cost::estimate_probed`], `docs/reliability.md`, "Time").
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use super::{ChunkRenders, GridBake};
 use crate::camera;
@@ -11,18 +11,38 @@ use crate::error::BakeError;
 use crate::metric::StageTimes;
 use crate::render::refine;
 
+/// The loop's first chunk of views at its first distance, rendered and refined by the probe
+/// exactly as the loop does it (same distance, views and sampling), handed to the loop
+/// ([`GridBake::distance`]) instead of being done twice, with the time it took.
+pub(super) struct ProbedChunk {
+    /// The camera distance's index in the settings.
+    pub ci: usize,
+    /// The chunk's views.
+    pub views: Vec<usize>,
+    pub renders: ChunkRenders,
+    pub patches: Vec<refine::ChainRefinement>,
+    /// The refinement's counts for the chunk.
+    pub refinement: refine::Refinement,
+    /// Wall time of the chunk's rendering and of its refinement.
+    pub render: Duration,
+    pub refine: Duration,
+}
+
 impl GridBake<'_> {
     /// The chain rendered and refined (sampled rule) on [`PROBE_VIEWS`] views spread over the
     /// settings', at [`probe_radii`] spanning the grid's projected radii, timed: rays and
-    /// times per view and pixel of radius (about a second of CPU on the bunny's chain).
-    pub(super) fn probe(&self) -> Result<cost::Probe, BakeError> {
+    /// times per view and pixel of radius (about a second of CPU on the bunny's chain). Where
+    /// the largest of those radii is the loop's first distance's (the preview's D = 2), that
+    /// point is the loop's first chunk instead, and comes back for the loop to use.
+    pub(super) fn probe(&self) -> Result<(cost::Probe, Option<ProbedChunk>), BakeError> {
         if self.s.edge_samples == 0 || self.s.views.is_empty() {
-            return Ok(cost::Probe {
+            let probe = cost::Probe {
                 points: Vec::new(),
                 metric_factor: 1.0,
                 plan_bin_ns: 0.0,
                 window_growth: (0.0, 0.0, 1.0),
-            });
+            };
+            return Ok((probe, None));
         }
         let proj = self.scorer.projection();
         let threads = rayon::current_num_threads();
@@ -47,18 +67,27 @@ impl GridBake<'_> {
         let (mut metric_factor, mut plan_bin_ns) = (1.0, 0.0);
         let mut window_growth = (0.0, 0.0, 1.0);
         let probe_radii = probe_radii(&radii);
+        let first = self.first_chunk(sampling, &radii, &probe_radii);
+        let mut probed = None;
         for (i, &r_px) in probe_radii.iter().enumerate() {
-            let dist = (proj.focal_px() / r_px).hypot(1.0);
+            let last = i + 1 == probe_radii.len();
+            let (dist, views) = match (&first, last) {
+                (Some(views), true) => (self.s.camera_distances[0], views),
+                _ => ((proj.focal_px() / r_px).hypot(1.0), &views),
+            };
+            let k = views.len();
             let t = Instant::now();
-            let mut renders = self.render_chunk(&views, dist)?;
-            let render_ns = cost::cpu_ns(t.elapsed(), threads);
+            let mut renders = self.render_chunk(views, dist)?;
+            let render = t.elapsed();
             let t = Instant::now();
             let mut stats = refine::Refinement::default();
-            let patches = self.refine_chunk(&views, dist, sampling, &mut renders, &mut stats)?;
-            let refine_ns = cost::cpu_ns(t.elapsed(), threads);
+            let patches = self.refine_chunk(views, dist, sampling, &mut renders, &mut stats)?;
+            let refine = t.elapsed();
+            let (render_ns, refine_ns) =
+                (cost::cpu_ns(render, threads), cost::cpu_ns(refine, threads));
             // Masking's cells cost many times a plain one (36 channels: about 20×); their
             // rates stay the project's rather than make the probe a large part of the bake.
-            if i + 1 == probe_radii.len() && !self.s.masking {
+            if last && !self.s.masking {
                 (metric_factor, plan_bin_ns) = self.probe_metric(dist, &renders, &patches)?;
                 window_growth = self.window_growth(camera::window_size(proj, dist));
             }
@@ -75,12 +104,43 @@ impl GridBake<'_> {
                 base_rays: base_rays / k as f64,
                 base_ns: render_ns / k as f64,
             });
+            if last && first.is_some() {
+                probed = Some(ProbedChunk {
+                    ci: 0,
+                    views: views.clone(),
+                    renders,
+                    patches,
+                    refinement: stats,
+                    render,
+                    refine,
+                });
+            }
         }
-        Ok(cost::Probe {
+        let probe = cost::Probe {
             points,
             metric_factor,
             plan_bin_ns,
             window_growth,
+        };
+        Ok((probe, probed))
+    }
+
+    /// The views of the loop's first chunk at its first distance, where the probe's largest
+    /// radius is that distance's and the loop would render and refine the chunk as the probe
+    /// does (the same sampling, not streamed); else `None`.
+    fn first_chunk(
+        &self,
+        sampling: refine::EdgeSampling,
+        grid_radii: &[f64],
+        probe_radii: &[f64],
+    ) -> Option<Vec<usize>> {
+        let (&r0, &top) = (grid_radii.first()?, probe_radii.last()?);
+        let streamed = self.memory.and_then(|m| m.distances.first()?.streamed);
+        // The radii are one computation's result or its cap; the tolerance is rounding's.
+        let same_radius = (r0 - top).abs() <= 1e-9 * top;
+        (same_radius && streamed.is_none() && sampling == self.scorer.edge_sampling()).then(|| {
+            let n = self.chunk_len(0).min(self.s.views.len());
+            self.s.views[..n].to_vec()
         })
     }
 
@@ -240,6 +300,41 @@ mod tests {
     }
 
     #[test]
+    fn the_loop_given_the_probes_chunk_computes_what_it_would_have() {
+        let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
+        let mut s = Preset::Preview.settings();
+        // D = 3 first: its 110 px are the probe's largest radius, so its first chunk is lent.
+        s.camera_distances = vec![3.0, 12.0];
+        s.views = (0..24).step_by(4).collect();
+        s.lights = vec![100.0];
+        s.observer_distances = vec![0.5];
+        let scorer = Scorer::new("demo", &chain, &s).unwrap();
+        let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
+        let (_, probed) = grid.probe().unwrap();
+        let probed = probed.expect("the first distance's radius is the probe's largest");
+        assert_eq!(
+            (probed.ci, probed.views.len()),
+            (0, grid.chunk_len(0).min(6))
+        );
+        let mut lent = super::super::LoopStats::default();
+        let (with, _) = grid.distance(0, 3.0, 1, &mut lent, Some(probed)).unwrap();
+        let mut own = super::super::LoopStats::default();
+        let (without, _) = grid.distance(0, 3.0, 1, &mut own, None).unwrap();
+        let bits = |r: &super::super::ViewResults| -> Vec<Vec<u64>> {
+            r.iter()
+                .map(|v| v.as_ref().unwrap().iter().map(|x| x.to_bits()).collect())
+                .collect()
+        };
+        assert_eq!(bits(&with), bits(&without));
+        let counts = |l: &super::super::LoopStats| {
+            let r = l.phases.refinement;
+            (l.phases.rays, r.rays, r.pixels, r.full_pixels)
+        };
+        assert_eq!(counts(&lent), counts(&own));
+        assert!(lent.phases.render > Duration::ZERO && lent.phases.refine > Duration::ZERO);
+    }
+
+    #[test]
     fn the_probe_predicts_the_refinement_rays() {
         let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
         let mut s = Preset::Preview.settings();
@@ -250,7 +345,7 @@ mod tests {
         s.observer_distances = vec![0.5];
         let scorer = Scorer::new("demo", &chain, &s).unwrap();
         let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
-        let probe = grid.probe().unwrap();
+        let (probe, _) = grid.probe().unwrap();
         let e = cost::estimate_probed(&s, scorer.per_view(), scorer.rendered().len(), 1, probe);
         let predicted: f64 = e.distances.iter().map(|d| d.refine_rays).sum();
         let measured = grid.run().unwrap().stats.phases.refinement.rays as f64;
