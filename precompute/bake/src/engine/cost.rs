@@ -27,7 +27,7 @@ use crate::config::BakeSettings;
 use facetlod_metric::SignalPlan;
 
 mod probe;
-pub use probe::{Probe, ProbePoint};
+pub use probe::{Probe, ProbePoint, NO_WINDOW_GROWTH};
 
 /// CPU nanoseconds per base ray (2×2 grid, shading and accumulation included), since the bins
 /// of 2026-12-18 (`render::raster`): 14–22 ns on the bakes of `docs/reliability.md#time`
@@ -130,8 +130,13 @@ const EFFICIENCY: f64 = 0.95;
 /// CPU nanoseconds of a phase that took `wall` on `threads` threads, as [`TimeEstimate::wall`]
 /// counts them (its inverse).
 pub fn cpu_ns(wall: std::time::Duration, threads: usize) -> f64 {
+    wall.as_secs_f64() * 1e9 * busy_threads(threads)
+}
+
+/// The threads' worth of CPU time a phase on `threads` threads gets per second of wall time.
+fn busy_threads(threads: usize) -> f64 {
     let efficiency = if threads > 1 { EFFICIENCY } else { 1.0 };
-    wall.as_secs_f64() * 1e9 * threads.max(1) as f64 * efficiency
+    threads.max(1) as f64 * efficiency
 }
 
 /// The estimated work of one camera distance.
@@ -188,9 +193,7 @@ impl TimeEstimate {
     }
 
     fn wall_of(&self, cpu_seconds: f64) -> std::time::Duration {
-        let threads = self.threads.max(1) as f64;
-        let efficiency = if self.threads > 1 { EFFICIENCY } else { 1.0 };
-        let s = cpu_seconds / (threads * efficiency);
+        let s = cpu_seconds / busy_threads(self.threads);
         std::time::Duration::from_secs_f64(if s.is_finite() { s.max(0.0) } else { 0.0 })
     }
 }
@@ -385,8 +388,7 @@ pub fn metric_ns(
 ) -> f64 {
     let c = cells.len() as f64;
     let channels = s.masking && s.masking_channels;
-    let (pw, ph) = SignalPlan::padded_size_for(n, n, cells).unwrap_or((n, n));
-    let u = fft_units(pw, ph);
+    let u = window_units(n, cells);
     let plain_cell = CELL_FFT_NS * u + CELL_PIXEL_NS * (n * n) as f64;
     let cell = match (s.masking, channels) {
         (false, _) => plain_cell,

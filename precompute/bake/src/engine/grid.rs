@@ -104,9 +104,9 @@ impl<'a> GridBake<'a> {
         }
     }
 
-    /// Measures the chain's refinement on a small window before the loop
-    /// ([`Self::probe_refinement`]), so that the time estimate reported to the progress (and
-    /// the progress units) follow this model's silhouettes rather than the default's.
+    /// Measures the chain's rendering, refinement and metric on this machine before the loop
+    /// ([`Self::probe`]), so that the time estimate reported to the progress (and the progress
+    /// units) follow this model and machine rather than the project's rates.
     pub(super) fn with_probe(mut self) -> Self {
         self.probe = true;
         self

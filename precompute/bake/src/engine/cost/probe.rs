@@ -46,6 +46,14 @@ pub struct Probe {
 }
 
 impl Probe {
+    /// A probe without points or metric measurements: every factor neutral.
+    pub const UNMEASURED: Probe = Probe {
+        points: Vec::new(),
+        metric_factor: 1.0,
+        plan_bin_ns: 0.0,
+        window_growth: NO_WINDOW_GROWTH,
+    };
+
     /// The factor on the project's metric rates for a window of `u` units (`P·log₂P`).
     pub fn metric_factor_at(&self, u: f64) -> f64 {
         let (u0, u1, ratio) = self.window_growth;
@@ -149,6 +157,9 @@ impl Probe {
 /// (Xeon host), so at the default grid's 540 px about 0.8 of it.
 const RAY_TIME_FLOOR: f64 = 0.5;
 
+/// [`Probe::window_growth`] unmeasured: the metric factor the same on every window.
+pub const NO_WINDOW_GROWTH: (f64, f64, f64) = (0.0, 0.0, 1.0);
+
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
@@ -172,8 +183,7 @@ pub(super) mod tests {
         Probe {
             points,
             metric_factor,
-            plan_bin_ns: 0.0,
-            window_growth: (0.0, 0.0, 1.0),
+            ..Probe::UNMEASURED
         }
     }
 

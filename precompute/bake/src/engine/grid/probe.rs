@@ -36,13 +36,7 @@ impl GridBake<'_> {
     /// point is the loop's first chunk instead, and comes back for the loop to use.
     pub(super) fn probe(&self) -> Result<(cost::Probe, Option<ProbedChunk>), BakeError> {
         if self.s.edge_samples == 0 || self.s.views.is_empty() {
-            let probe = cost::Probe {
-                points: Vec::new(),
-                metric_factor: 1.0,
-                plan_bin_ns: 0.0,
-                window_growth: (0.0, 0.0, 1.0),
-            };
-            return Ok((probe, None));
+            return Ok((cost::Probe::UNMEASURED, None));
         }
         let proj = self.scorer.projection();
         let threads = rayon::current_num_threads();
@@ -63,9 +57,7 @@ impl GridBake<'_> {
                     .min(camera::window_size(proj, d) as f64)
             })
             .collect();
-        let mut points = Vec::new();
-        let (mut metric_factor, mut plan_bin_ns) = (1.0, 0.0);
-        let mut window_growth = (0.0, 0.0, 1.0);
+        let mut probe = cost::Probe::UNMEASURED;
         let probe_radii = probe_radii(&radii);
         let first = self.first_chunk(sampling, &radii, &probe_radii);
         let mut probed = None;
@@ -88,20 +80,20 @@ impl GridBake<'_> {
             // Masking's cells cost many times a plain one (36 channels: about 20×); their
             // rates stay the project's rather than make the probe a large part of the bake.
             if last && !self.s.masking {
-                (metric_factor, plan_bin_ns) = self.probe_metric(dist, &renders, &patches)?;
-                window_growth = self.window_growth(camera::window_size(proj, dist));
+                (probe.metric_factor, probe.plan_bin_ns) =
+                    self.probe_metric(dist, &renders, &patches)?;
+                probe.window_growth = self.window_growth(camera::window_size(proj, dist));
             }
             let n = camera::window_size(proj, dist) as f64;
-            let base_rays = (k * self.scorer.per_view()) as f64
-                * f64::from(self.s.samples * self.s.samples)
-                * n
-                * n;
             let per = k as f64 * r_px;
-            points.push(cost::ProbePoint {
+            probe.points.push(cost::ProbePoint {
                 r_px,
                 rays: stats.rays as f64 / per,
                 refine_ns: refine_ns / per,
-                base_rays: base_rays / k as f64,
+                base_rays: self.scorer.per_view() as f64
+                    * f64::from(self.s.samples * self.s.samples)
+                    * n
+                    * n,
                 base_ns: render_ns / k as f64,
             });
             if last && first.is_some() {
@@ -116,12 +108,6 @@ impl GridBake<'_> {
                 });
             }
         }
-        let probe = cost::Probe {
-            points,
-            metric_factor,
-            plan_bin_ns,
-            window_growth,
-        };
         Ok((probe, probed))
     }
 
@@ -205,7 +191,7 @@ impl GridBake<'_> {
             Some(best * 1e9 / cost::window_units(side, &self.cells))
         };
         if largest <= n {
-            return (0.0, 0.0, 1.0);
+            return cost::NO_WINDOW_GROWTH;
         }
         match (per_unit(n), per_unit(largest)) {
             (Some(a), Some(b)) if a > 0.0 && b > 0.0 => (
@@ -213,7 +199,7 @@ impl GridBake<'_> {
                 cost::window_units(largest, &self.cells),
                 b / a,
             ),
-            _ => (0.0, 0.0, 1.0),
+            _ => cost::NO_WINDOW_GROWTH,
         }
     }
 }
@@ -299,15 +285,22 @@ mod tests {
         assert!(probe_radii(&[f64::INFINITY]).is_empty());
     }
 
+    /// The preview's settings on 6 views and one cell at `camera_distances`.
+    fn small_grid(camera_distances: Vec<f64>) -> crate::config::BakeSettings {
+        crate::config::BakeSettings {
+            camera_distances,
+            views: (0..24).step_by(4).collect(),
+            lights: vec![100.0],
+            observer_distances: vec![0.5],
+            ..Preset::Preview.settings()
+        }
+    }
+
     #[test]
     fn the_loop_given_the_probes_chunk_computes_what_it_would_have() {
         let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
-        let mut s = Preset::Preview.settings();
         // D = 3 first: its 110 px are the probe's largest radius, so its first chunk is lent.
-        s.camera_distances = vec![3.0, 12.0];
-        s.views = (0..24).step_by(4).collect();
-        s.lights = vec![100.0];
-        s.observer_distances = vec![0.5];
+        let s = small_grid(vec![3.0, 12.0]);
         let scorer = Scorer::new("demo", &chain, &s).unwrap();
         let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
         let (_, probed) = grid.probe().unwrap();
@@ -337,12 +330,8 @@ mod tests {
     #[test]
     fn the_probe_predicts_the_refinement_rays() {
         let chain = load_chain(&ChainSource::Demo, &Default::default()).unwrap();
-        let mut s = Preset::Preview.settings();
         // Projected radii 110, 80, 53 and 26 px: the probe measures 26, 54 and 110 px.
-        s.camera_distances = vec![3.0, 4.0, 6.0, 12.0];
-        s.views = (0..24).step_by(4).collect();
-        s.lights = vec![100.0];
-        s.observer_distances = vec![0.5];
+        let s = small_grid(vec![3.0, 4.0, 6.0, 12.0]);
         let scorer = Scorer::new("demo", &chain, &s).unwrap();
         let grid = GridBake::new("demo", &chain, &s, &scorer, &NoProgress);
         let (probe, _) = grid.probe().unwrap();
